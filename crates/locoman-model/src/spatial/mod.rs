@@ -1,0 +1,36 @@
+//! Spatial algebra (Featherstone / Pinocchio style) on `f64`, with fixed-size nalgebra storage.
+//!
+//! Conventions (written once for the whole project):
+//! * A 6-vector is stored **linear first, angular second**: a twist `[v; ω]`, a wrench `[f; τ]`.
+//! * [`Se3`] `a_m_b` maps coordinates in frame `b` to frame `a`: `x_a = R x_b + p`.
+//! * A [`Motion`] or [`Force`] is expressed at the origin of the frame it is written in,
+//!   with that frame's axes.
+//! * Rotations from roll-pitch-yaw use `R = Rz(yaw) · Ry(pitch) · Rx(roll)` (URDF's fixed-axis
+//!   X-Y-Z, the ZYX Euler order).
+//! * Quaternions in configuration vectors are stored `(x, y, z, w)`.
+//!
+//! Why hand-written: the controller needs exactly Pinocchio's conventions, fixed-size storage
+//! and no allocation; nalgebra gives the 3×3 / 6×6 storage and products underneath.
+
+mod force;
+mod inertia;
+mod motion;
+mod rotation;
+mod se3;
+
+pub use force::Force;
+pub use inertia::Inertia;
+pub use motion::Motion;
+pub use rotation::{
+    exp_so3, log_so3, matrix_to_quat_xyzw, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, skew,
+};
+pub use se3::Se3;
+
+/// 3-vector of `f64`.
+pub type Vec3 = nalgebra::Vector3<f64>;
+/// 3×3 matrix of `f64`.
+pub type Mat3 = nalgebra::Matrix3<f64>;
+/// 6-vector of `f64` (linear first).
+pub type Vec6 = nalgebra::Vector6<f64>;
+/// 6×6 matrix of `f64` (linear block first).
+pub type Mat6 = nalgebra::Matrix6<f64>;
