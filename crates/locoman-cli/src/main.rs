@@ -1,1 +1,55 @@
-fn main() {}
+//! `locoman`: the one command of locoman-rs. Subcommands follow the data flow; each is a thin
+//! layer over the library crates.
+
+mod bench;
+mod dynamics;
+mod model_summary;
+mod robot;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+/// LocoMan in Rust: model, dynamics and (later) control of a Go1 with two loco-manipulators.
+#[derive(Parser)]
+#[command(name = "locoman", version, about, long_about = None)]
+struct Cli {
+    /// Log filter (tracing's EnvFilter syntax), e.g. `info`, `locoman=debug`.
+    #[arg(long, global = true, default_value = "warn", env = "LOCOMAN_LOG")]
+    log: String,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Print a summary of a robot model: bodies, joints with limits, frames, masses.
+    Model(model_summary::Args),
+    /// Evaluate the rigid-body dynamics at given or random states and print JSON (one line per state).
+    Dynamics(dynamics::Args),
+    /// Time the library's algorithms (median and p99) and compare with a baseline run.
+    Bench(bench::Args),
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_new(&cli.log)?)
+        .with_writer(std::io::stderr)
+        .init();
+    let result = match cli.command {
+        Command::Model(args) => model_summary::run(args),
+        Command::Dynamics(args) => dynamics::run(args),
+        Command::Bench(args) => bench::run(args),
+    };
+    match result {
+        // A closed pipe (`locoman model | head`) is the reader's choice, not a failure.
+        Err(e) if is_broken_pipe(&e) => Ok(()),
+        other => other,
+    }
+}
+
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain()
+        .filter_map(|c| c.downcast_ref::<std::io::Error>())
+        .any(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+}

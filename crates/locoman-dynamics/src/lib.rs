@@ -28,6 +28,7 @@
 pub mod algorithm;
 mod data;
 mod error;
+pub mod sampling;
 
 pub use algorithm::frames::ReferenceFrame;
 pub use data::Data;

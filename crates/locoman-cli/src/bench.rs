@@ -1,0 +1,324 @@
+//! `locoman bench dynamics`: times each dynamics algorithm per call on random states and prints
+//! median and p99, optionally beside a baseline run (a file saved with `--save`, or the output
+//! of `tools/oracle/bench_pinocchio.sh`, which writes the same JSON for Pinocchio in C++).
+//!
+//! Method: 64 random states are cycled; every call is timed alone with the monotonic clock and
+//! the clock's own median overhead is subtracted. Timing belongs here and in the criterion
+//! benches, never in unit tests.
+
+use crate::robot::RobotArgs;
+use anyhow::{Context, Result};
+use locoman_dynamics::algorithm::{aba, cholesky, com, crba, frames, kinematics, rnea};
+use locoman_dynamics::sampling::{random_state, random_vector};
+use locoman_dynamics::{Data, ReferenceFrame};
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use serde::{Deserialize, Serialize};
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// What to benchmark.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum Target {
+    /// The rigid-body dynamics algorithms.
+    Dynamics,
+}
+
+/// Arguments of `locoman bench`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// What to benchmark.
+    #[arg(value_enum)]
+    target: Target,
+    #[command(flatten)]
+    robot: RobotArgs,
+    /// Timed calls per algorithm.
+    #[arg(long, default_value_t = 20_000)]
+    samples: usize,
+    /// Frame used by the frame benchmarks (default: `1_FR_eef`, else the last frame).
+    #[arg(long)]
+    frame: Option<String>,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Also write the results as JSON to this file (to serve as a later baseline).
+    #[arg(long, value_name = "FILE")]
+    save: Option<PathBuf>,
+    /// A previous run's JSON to compare with, side by side.
+    #[arg(long, value_name = "FILE")]
+    baseline: Option<PathBuf>,
+}
+
+/// One algorithm's timing.
+#[derive(Serialize, Deserialize, Clone, Debug)]
+pub struct Row {
+    /// Algorithm name (shared with the Pinocchio harness).
+    pub name: String,
+    /// Median time per call, ns.
+    pub median_ns: f64,
+    /// 99th percentile per call, ns.
+    pub p99_ns: f64,
+}
+
+/// A whole run.
+#[derive(Serialize, Deserialize, Debug)]
+pub struct Report {
+    /// Who produced it (`locoman-rs` or `pinocchio`).
+    pub implementation: String,
+    /// Robot name.
+    pub robot: String,
+    /// Degrees of freedom.
+    pub nv: usize,
+    /// Timed calls per algorithm.
+    pub samples: usize,
+    /// Subtracted clock overhead, ns.
+    pub timer_overhead_ns: f64,
+    /// Per-algorithm results.
+    pub results: Vec<Row>,
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    let idx = ((sorted.len() as f64 - 1.0) * p).round() as usize;
+    sorted[idx]
+}
+
+fn timer_overhead() -> f64 {
+    let mut s: Vec<f64> = (0..20_000)
+        .map(|_| {
+            let t = Instant::now();
+            black_box(());
+            t.elapsed().as_nanos() as f64
+        })
+        .collect();
+    s.sort_by(f64::total_cmp);
+    percentile(&s, 0.5)
+}
+
+/// Times `f(k)` for `samples` calls with `k` cycling over the states.
+fn time<F: FnMut(usize)>(
+    name: &str,
+    samples: usize,
+    overhead: f64,
+    n_states: usize,
+    mut f: F,
+) -> Row {
+    for k in 0..samples.min(2000) {
+        f(k % n_states);
+    }
+    let mut s = Vec::with_capacity(samples);
+    for k in 0..samples {
+        let t = Instant::now();
+        f(k % n_states);
+        s.push((t.elapsed().as_nanos() as f64 - overhead).max(0.0));
+    }
+    s.sort_by(f64::total_cmp);
+    Row {
+        name: name.to_string(),
+        median_ns: percentile(&s, 0.5),
+        p99_ns: percentile(&s, 0.99),
+    }
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args) -> Result<()> {
+    let Target::Dynamics = args.target;
+    let model = args.robot.load()?;
+    let frame = match &args.frame {
+        Some(name) => model
+            .frame_id(name)
+            .with_context(|| format!("no frame `{name}`"))?,
+        None => model.frame_id("1_FR_eef").unwrap_or(model.frames.len() - 1),
+    };
+    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(1);
+    let states: Vec<_> = (0..64).map(|_| random_state(&model, &mut rng)).collect();
+    let taus: Vec<Vec<f64>> = (0..64)
+        .map(|_| random_vector(model.nv, 1.0, &mut rng))
+        .collect();
+    let zero = vec![0.0; model.nv];
+    let mut data = Data::new(&model);
+    let mut jac = DMatrix::zeros(6, model.nv);
+    let mut rhs = DVector::zeros(model.nv);
+    let n = states.len();
+    let m = &model;
+    let samples = args.samples.max(100);
+    let overhead = timer_overhead();
+
+    let names = [
+        "forward_kinematics",
+        "forward_kinematics_acc",
+        "frame_placements",
+        "frame_jacobian",
+        "jdot_qdot",
+        "crba",
+        "rnea",
+        "nonlinear_effects",
+        "gravity",
+        "aba",
+        "cholesky_decompose",
+        "cholesky_solve",
+        "center_of_mass",
+    ];
+    let bar = indicatif::ProgressBar::new(names.len() as u64).with_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
+            .expect("static template"),
+    );
+    let mut results = Vec::new();
+    for name in names {
+        bar.set_message(name);
+        let d = &mut data;
+        let row = match name {
+            "forward_kinematics" => time(name, samples, overhead, n, |k| {
+                kinematics::forward_kinematics(m, d, black_box(&states[k].0)).unwrap();
+            }),
+            "forward_kinematics_acc" => time(name, samples, overhead, n, |k| {
+                let (q, v, a) = &states[k];
+                kinematics::forward_kinematics_acceleration(m, d, black_box(q), v, a).unwrap();
+            }),
+            "frame_placements" => time(name, samples, overhead, n, |k| {
+                kinematics::forward_kinematics(m, d, black_box(&states[k].0)).unwrap();
+                kinematics::update_frame_placements(m, d);
+            }),
+            "frame_jacobian" => time(name, samples, overhead, n, |k| {
+                kinematics::forward_kinematics(m, d, black_box(&states[k].0)).unwrap();
+                frames::frame_jacobian(m, d, frame, ReferenceFrame::LocalWorldAligned, &mut jac)
+                    .unwrap();
+                black_box(&jac);
+            }),
+            "jdot_qdot" => time(name, samples, overhead, n, |k| {
+                let (q, v, _) = &states[k];
+                kinematics::forward_kinematics_acceleration(m, d, black_box(q), v, &zero).unwrap();
+                black_box(
+                    frames::frame_classical_acceleration(
+                        m,
+                        d,
+                        frame,
+                        ReferenceFrame::LocalWorldAligned,
+                    )
+                    .unwrap(),
+                );
+            }),
+            "crba" => time(name, samples, overhead, n, |k| {
+                black_box(crba::crba(m, d, black_box(&states[k].0)).unwrap());
+            }),
+            "rnea" => time(name, samples, overhead, n, |k| {
+                let (q, v, a) = &states[k];
+                black_box(rnea::rnea(m, d, black_box(q), v, a).unwrap());
+            }),
+            "nonlinear_effects" => time(name, samples, overhead, n, |k| {
+                let (q, v, _) = &states[k];
+                black_box(rnea::nonlinear_effects(m, d, black_box(q), v).unwrap());
+            }),
+            "gravity" => time(name, samples, overhead, n, |k| {
+                black_box(rnea::gravity(m, d, black_box(&states[k].0)).unwrap());
+            }),
+            "aba" => time(name, samples, overhead, n, |k| {
+                let (q, v, _) = &states[k];
+                black_box(aba::aba(m, d, black_box(q), v, &taus[k]).unwrap());
+            }),
+            "cholesky_decompose" => {
+                crba::crba(m, d, &states[0].0)?;
+                time(name, samples, overhead, n, |_| {
+                    cholesky::decompose(m, d).unwrap();
+                })
+            }
+            "cholesky_solve" => {
+                crba::crba(m, d, &states[0].0)?;
+                cholesky::decompose(m, d)?;
+                time(name, samples, overhead, n, |k| {
+                    rhs.copy_from_slice(&taus[k]);
+                    cholesky::solve_vector(m, d, &mut rhs).unwrap();
+                    black_box(&rhs);
+                })
+            }
+            "center_of_mass" => time(name, samples, overhead, n, |k| {
+                black_box(com::center_of_mass(m, d, black_box(&states[k].0)).unwrap());
+            }),
+            _ => unreachable!("every name has a case"),
+        };
+        results.push(row);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let report = Report {
+        implementation: "locoman-rs".into(),
+        robot: model.name.clone(),
+        nv: model.nv,
+        samples,
+        timer_overhead_ns: overhead,
+        results,
+    };
+    if let Some(path) = &args.save {
+        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    let baseline: Option<Report> = match &args.baseline {
+        Some(path) => Some(
+            serde_json::from_str(
+                &std::fs::read_to_string(path)
+                    .with_context(|| format!("reading {}", path.display()))?,
+            )
+            .with_context(|| format!("{} is not a bench report", path.display()))?,
+        ),
+        None => None,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    print_table(&report, baseline.as_ref());
+    Ok(())
+}
+
+fn print_table(report: &Report, baseline: Option<&Report>) {
+    println!(
+        "{} on `{}` (nv = {}), {} calls per algorithm, times per call in µs",
+        report.implementation, report.robot, report.nv, report.samples
+    );
+    match baseline {
+        None => {
+            println!("{:<24} {:>10} {:>10}", "algorithm", "median", "p99");
+            for r in &report.results {
+                println!(
+                    "{:<24} {:>10.3} {:>10.3}",
+                    r.name,
+                    r.median_ns / 1e3,
+                    r.p99_ns / 1e3
+                );
+            }
+        }
+        Some(b) => {
+            println!(
+                "baseline: {} on `{}` (nv = {})",
+                b.implementation, b.robot, b.nv
+            );
+            println!(
+                "{:<24} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8}",
+                "algorithm", "median", "p99", "base med", "base p99", "ratio", "p99 ratio"
+            );
+            for r in &report.results {
+                match b.results.iter().find(|x| x.name == r.name) {
+                    Some(x) => println!(
+                        "{:<24} {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>8.2} {:>8.2}",
+                        r.name,
+                        r.median_ns / 1e3,
+                        r.p99_ns / 1e3,
+                        x.median_ns / 1e3,
+                        x.p99_ns / 1e3,
+                        r.median_ns / x.median_ns,
+                        r.p99_ns / x.p99_ns
+                    ),
+                    None => println!(
+                        "{:<24} {:>10.3} {:>10.3} {:>10} {:>10}",
+                        r.name,
+                        r.median_ns / 1e3,
+                        r.p99_ns / 1e3,
+                        "-",
+                        "-"
+                    ),
+                }
+            }
+            println!("ratio = ours / baseline (below 1 is faster)");
+        }
+    }
+}
