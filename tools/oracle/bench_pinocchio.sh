@@ -11,10 +11,13 @@ python3 -c "import pinocchio" 2>/dev/null || python3 -m pip install --quiet pin 
 prefix="$(python3 -c 'import cmeel, os; print(os.path.join(os.path.dirname(cmeel.__file__), "..", "cmeel.prefix"))' 2>/dev/null \
   || python3 -c 'import sysconfig, os; print(os.path.join(sysconfig.get_paths()["purelib"], "cmeel.prefix"))')"
 prefix="$(cd "$prefix" && pwd)"
-out="${TMPDIR:-/tmp}/locoman-bench-pinocchio"
+out="$root/target/pinocchio-bench/bench"
+mkdir -p "$(dirname "$out")"
+if [ ! -x "$out" ] || [ "$root/tools/oracle/bench_pinocchio.cpp" -nt "$out" ]; then
 g++ -std=c++17 -O3 -DNDEBUG ${CXXFLAGS_EXTRA:-} -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12 -o "$out" "$root/tools/oracle/bench_pinocchio.cpp" \
   -I"$prefix/include" -I/usr/include/eigen3 -L"$prefix/lib" -Wl,-rpath,"$prefix/lib" \
   -lpinocchio_default -lboost_serialization >&2
+fi
 python3 - "$root/assets/urdf/locoman.urdf" "$out.model.bin" <<'PY'
 import sys
 import pinocchio as pin

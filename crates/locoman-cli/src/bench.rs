@@ -39,6 +39,9 @@ pub struct Args {
     /// Frame used by the frame benchmarks (default: `1_FR_eef`, else the last frame).
     #[arg(long)]
     frame: Option<String>,
+    /// Only these algorithms (comma-separated names, as printed).
+    #[arg(long, value_delimiter = ',')]
+    only: Vec<String>,
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -159,6 +162,17 @@ pub fn run(args: Args) -> Result<()> {
         "cholesky_solve",
         "center_of_mass",
     ];
+    for name in &args.only {
+        anyhow::ensure!(
+            names.contains(&name.as_str()),
+            "unknown algorithm `{name}`; known: {}",
+            names.join(", ")
+        );
+    }
+    let names: Vec<&str> = names
+        .into_iter()
+        .filter(|n| args.only.is_empty() || args.only.iter().any(|o| o == n))
+        .collect();
     let bar = indicatif::ProgressBar::new(names.len() as u64).with_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
             .expect("static template"),

@@ -1,4 +1,4 @@
-use locoman_model::spatial::{Force, Inertia, Mat6, Motion, Se3, Vec3, Vec6};
+use locoman_model::spatial::{Force, InertiaMoments, Mat6, Motion, Se3, Vec3, Vec6};
 use locoman_model::Model;
 use nalgebra::{DMatrix, DVector};
 
@@ -33,15 +33,19 @@ pub struct Data {
     pub ddq: DVector<f64>,
     /// Joint-space mass matrix of the last CRBA call (full, symmetric).
     pub mass_matrix: DMatrix<f64>,
-    /// Unit lower-triangular factor `L` of `M = Lᵀ D L` (strictly lower part used).
-    pub chol_l: DMatrix<f64>,
-    /// Diagonal `D` of `M = Lᵀ D L`.
+    /// Unit upper-triangular factor `U` of `M = U D Uᵀ`, row-major `nv × nv` (`U[i, k]` at
+    /// `i * nv + k`; only entries with `i` an ancestor of `k` are meaningful, the rest are
+    /// scratch). Read it through [`Data::cholesky_u`].
+    pub(crate) chol_u: Vec<f64>,
+    /// Diagonal `D` of `M = U D Uᵀ`.
     pub chol_d: DVector<f64>,
+    pub(crate) chol_tmp: Vec<f64>,
     /// Centre of mass of the whole robot in the world frame, m.
     pub com: Vec3,
     /// Total mass, kg.
     pub mass: f64,
-    pub(crate) ycrb: Vec<Inertia>,
+    pub(crate) ycrb: Vec<InertiaMoments>,
+    pub(crate) o_s: Vec<Motion>,
     pub(crate) aba_ia: Vec<Mat6>,
     pub(crate) aba_pa: Vec<Vec6>,
     pub(crate) aba_c: Vec<Motion>,
@@ -53,6 +57,19 @@ pub struct Data {
 }
 
 impl Data {
+    /// Entry `(i, k)` of the unit upper-triangular factor `U` of `M = U D Uᵀ` computed by
+    /// `cholesky::decompose` (zero unless `i == k` or DoF `i` is an ancestor of DoF `k`).
+    pub fn cholesky_u(&self, model: &Model, i: usize, k: usize) -> f64 {
+        let n = model.nv;
+        if i == k {
+            1.0
+        } else if i < k && k < model.dof_subtree_end[i] && model.dof_ancestors[k].contains(&i) {
+            self.chol_u[i * n + k]
+        } else {
+            0.0
+        }
+    }
+
     /// Allocates every buffer the algorithms need for `model`.
     pub fn new(model: &Model) -> Self {
         let n = model.njoints();
@@ -70,11 +87,13 @@ impl Data {
             g: DVector::zeros(nv),
             ddq: DVector::zeros(nv),
             mass_matrix: DMatrix::zeros(nv, nv),
-            chol_l: DMatrix::zeros(nv, nv),
+            chol_u: vec![0.0; nv * nv],
+            chol_tmp: vec![0.0; nv],
             chol_d: DVector::zeros(nv),
             com: Vec3::zeros(),
             mass: 0.0,
-            ycrb: vec![Inertia::zero(); n],
+            ycrb: vec![InertiaMoments::zero(); n],
+            o_s: vec![Motion::zero(); nv],
             aba_ia: vec![Mat6::zeros(); n],
             aba_pa: vec![Vec6::zeros(); n],
             aba_c: vec![Motion::zero(); n],

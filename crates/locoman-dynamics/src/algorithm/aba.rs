@@ -24,8 +24,7 @@ pub fn aba<'d>(
     for (k, j) in model.joints.iter().enumerate() {
         let i = k + 1;
         let p = j.parent;
-        data.li_m_i[i] = j.placement * j.kind.transform(&q[j.idx_q..]);
-        data.o_m_i[i] = data.o_m_i[p] * data.li_m_i[i];
+        super::kinematics::place_joint(data, i, j, q);
         let vj = j.kind.motion(&v[j.idx_v..]);
         data.v[i] = data.li_m_i[i].act_inv_motion(&data.v[p]) + vj;
         data.aba_c[i] = data.v[i].cross_motion(&vj);

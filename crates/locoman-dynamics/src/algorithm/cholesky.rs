@@ -1,75 +1,75 @@
-//! Tree-sparse factorisation `M = Lᵀ D L` of the mass matrix (Featherstone's LTDL) and solves
-//! with it, so callers never form `M⁻¹`.
+//! Tree-sparse factorisation `M = U D Uᵀ` of the mass matrix and solves with it, so callers
+//! never form `M⁻¹`.
 //!
-//! `L` is unit lower-triangular and has non-zeros only where a DoF is an ancestor of another
-//! (`Model::dof_parent`), so the factorisation costs far less than a dense Cholesky on a
-//! branched tree, and it fills no entry outside the sparsity of `M`.
+//! `U` is unit upper-triangular with `U[i, k] ≠ 0` only where DoF `i` is an ancestor of DoF
+//! `k` (the sparsity of `M` itself, so nothing fills in). With depth-first numbering the
+//! descendants of a DoF are one contiguous range (`Model::dof_subtree_end`), so every inner
+//! loop is a dense dot product or axpy over a slice. This is the factorisation Featherstone
+//! calls LTDL (`L = Uᵀ`) and Pinocchio's `cholesky` module uses.
 
 use crate::{Data, DynamicsError, Model};
 use nalgebra::{DMatrix, DVector};
 
-/// Factorises `data.mass_matrix` (computed by [`super::crba::crba`]) into `data.chol_l` and
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Factorises `data.mass_matrix` (computed by [`super::crba::crba`]) into `U` and
 /// `data.chol_d`.
 pub fn decompose(model: &Model, data: &mut Data) -> Result<(), DynamicsError> {
     let n = model.nv;
-    let h = &mut data.chol_l;
-    h.copy_from(&data.mass_matrix);
-    for k in (0..n).rev() {
-        let dk = h[(k, k)];
-        if !(dk > 0.0) || !dk.is_finite() {
-            return Err(DynamicsError::NotPositiveDefinite { dof: k, pivot: dk });
+    // M is symmetric, so its column-major storage is also its row-major storage.
+    data.chol_u.copy_from_slice(data.mass_matrix.as_slice());
+    let u = &mut data.chol_u;
+    let d = data.chol_d.as_mut_slice();
+    let tmp = &mut data.chol_tmp;
+    for j in (0..n).rev() {
+        let end = model.dof_subtree_end[j];
+        let (lo, hi) = (j + 1, end);
+        for k in lo..hi {
+            tmp[k] = u[j * n + k] * d[k];
         }
-        let mut i = model.dof_parent[k];
-        while let Some(ii) = i {
-            let a = h[(k, ii)] / dk;
-            let mut j = Some(ii);
-            while let Some(jj) = j {
-                h[(ii, jj)] -= a * h[(k, jj)];
-                j = model.dof_parent[jj];
-            }
-            h[(k, ii)] = a;
-            i = model.dof_parent[ii];
+        let dj = u[j * n + j] - dot(&u[j * n + lo..j * n + hi], &tmp[lo..hi]);
+        if !(dj > 0.0) || !dj.is_finite() {
+            return Err(DynamicsError::NotPositiveDefinite { dof: j, pivot: dj });
         }
-    }
-    for k in 0..n {
-        data.chol_d[k] = h[(k, k)];
-        h[(k, k)] = 1.0;
+        d[j] = dj;
+        for &i in &model.dof_ancestors[j] {
+            let s = dot(&u[i * n + lo..i * n + hi], &tmp[lo..hi]);
+            u[i * n + j] = (u[i * n + j] - s) / dj;
+        }
     }
     Ok(())
 }
 
 /// Solves `M x = b` in place (`b` becomes `x`) with the factor of [`decompose`].
 pub fn solve_in_place(model: &Model, data: &Data, b: &mut [f64]) -> Result<(), DynamicsError> {
-    if b.len() != model.nv {
+    let n = model.nv;
+    if b.len() != n {
         return Err(DynamicsError::WrongLength {
             what: "b",
-            expected: model.nv,
+            expected: n,
             got: b.len(),
         });
     }
-    let l = &data.chol_l;
-    let n = model.nv;
-    // Lᵀ y = b: L is lower, so Lᵀ is upper; solve from the last row up.
-    for k in (0..n).rev() {
-        let yk = b[k];
-        let mut i = model.dof_parent[k];
-        while let Some(ii) = i {
-            b[ii] -= l[(k, ii)] * yk;
-            i = model.dof_parent[ii];
-        }
+    let u = &data.chol_u;
+    // U y = b, from the last row up.
+    for i in (0..n).rev() {
+        let end = model.dof_subtree_end[i];
+        let s = dot(&u[i * n + i + 1..i * n + end], &b[i + 1..end]);
+        b[i] -= s;
     }
-    for k in 0..n {
-        b[k] /= data.chol_d[k];
+    for (x, dk) in b.iter_mut().zip(data.chol_d.iter()) {
+        *x /= dk;
     }
-    // L x = z: forward.
-    for k in 0..n {
-        let mut s = b[k];
-        let mut i = model.dof_parent[k];
-        while let Some(ii) = i {
-            s -= l[(k, ii)] * b[ii];
-            i = model.dof_parent[ii];
+    // Uᵀ x = z, from the first row down: once x_i is final, remove it from its descendants.
+    for i in 0..n {
+        let end = model.dof_subtree_end[i];
+        let xi = b[i];
+        for (bk, uik) in b[i + 1..end].iter_mut().zip(&u[i * n + i + 1..i * n + end]) {
+            *bk -= uik * xi;
         }
-        b[k] = s;
     }
     Ok(())
 }

@@ -1,7 +1,13 @@
 //! Composite rigid-body algorithm: the joint-space mass matrix `M(q)`.
+//!
+//! Written in the world frame (as Pinocchio's WORLD-convention CRBA): composite inertias are
+//! accumulated in world coordinates as moments about the world origin, so adding a child to
+//! its parent is a component-wise sum and no inertia is moved between joint frames, and each entry
+//! `M[r, c] = S_rᵀ Ic_c S_c` is a 6-vector dot product of world Jacobian columns.
 
 use crate::error::check_configuration;
 use crate::{Data, DynamicsError, Model};
+use locoman_model::spatial::InertiaMoments;
 use nalgebra::DMatrix;
 
 /// Computes the full symmetric mass matrix into `data.mass_matrix` and returns it. Also updates
@@ -14,36 +20,28 @@ pub fn crba<'d>(
     check_configuration(model, q)?;
     super::kinematics::placements(model, data, q);
     for (k, j) in model.joints.iter().enumerate() {
-        data.ycrb[k + 1] = j.inertia;
+        let i = k + 1;
+        data.ycrb[i] = InertiaMoments::from_inertia(&j.inertia, &data.o_m_i[i]);
+        for d in 0..j.kind.nv() {
+            data.o_s[j.idx_v + d] = data.o_m_i[i].act_motion(&j.kind.subspace_column(d));
+        }
     }
-    let m = &mut data.mass_matrix;
+    let n = model.nv;
+    let m = data.mass_matrix.as_mut_slice();
     for (k, j) in model.joints.iter().enumerate().rev() {
         let i = k + 1;
         let ycrb = data.ycrb[i];
-        for d in 0..j.kind.nv() {
-            let col = j.idx_v + d;
-            // Force F = Ic S_d, carried up the chain of ancestors: M[row, col] = S_rowᵀ F.
-            let mut force = ycrb.mul_motion(&j.kind.subspace_column(d));
-            for r in 0..=d {
-                let val = j.kind.project_force(&force, r);
-                m[(j.idx_v + r, col)] = val;
-                m[(col, j.idx_v + r)] = val;
-            }
-            let mut a = i;
-            while model.joint(a).parent > 0 {
-                force = data.li_m_i[a].act_force(&force);
-                a = model.joint(a).parent;
-                let ja = model.joint(a);
-                for r in 0..ja.kind.nv() {
-                    let val = ja.kind.project_force(&force, r);
-                    m[(ja.idx_v + r, col)] = val;
-                    m[(col, ja.idx_v + r)] = val;
-                }
+        for col in j.idx_v..j.idx_v + j.kind.nv() {
+            let force = ycrb.mul_motion(&data.o_s[col]);
+            m[col * n + col] = data.o_s[col].dot(&force);
+            for &row in &model.dof_ancestors[col] {
+                let val = data.o_s[row].dot(&force);
+                m[col * n + row] = val;
+                m[row * n + col] = val;
             }
         }
         if j.parent > 0 {
-            let up = ycrb.transformed(&data.li_m_i[i]);
-            data.ycrb[j.parent] += up;
+            data.ycrb[j.parent] += ycrb;
         }
     }
     Ok(&data.mass_matrix)

@@ -62,8 +62,13 @@ pub fn update_frame_placements(model: &Model, data: &mut Data) {
 /// Placements only, inputs already checked.
 pub(crate) fn placements(model: &Model, data: &mut Data, q: &[f64]) {
     for (k, j) in model.joints.iter().enumerate() {
-        let i = k + 1;
-        data.li_m_i[i] = j.placement * j.kind.transform(&q[j.idx_q..]);
-        data.o_m_i[i] = data.o_m_i[j.parent] * data.li_m_i[i];
+        place_joint(data, k + 1, j, q);
     }
+}
+
+/// Sets `li_m_i` and `o_m_i` of joint `i` (whose parent is already placed).
+#[inline]
+pub(crate) fn place_joint(data: &mut Data, i: usize, j: &locoman_model::Joint, q: &[f64]) {
+    data.li_m_i[i] = j.kind.compose(&j.placement, &q[j.idx_q..]);
+    data.o_m_i[i] = data.o_m_i[j.parent] * data.li_m_i[i];
 }

@@ -63,8 +63,7 @@ pub(crate) fn pass(
     for (k, j) in model.joints.iter().enumerate() {
         let i = k + 1;
         let p = j.parent;
-        data.li_m_i[i] = j.placement * j.kind.transform(&q[j.idx_q..]);
-        data.o_m_i[i] = data.o_m_i[p] * data.li_m_i[i];
+        super::kinematics::place_joint(data, i, j, q);
         let mut acc = data.li_m_i[i].act_inv_motion(&data.a_gf[p]);
         if let Some(v) = v {
             let vj = j.kind.motion(&v[j.idx_v..]);

@@ -58,6 +58,36 @@ impl JointKind {
         }
     }
 
+    /// `placement · M_J(q)`: the joint's placement in its parent at configuration `q` (reading
+    /// the joint's own slice of `q`). Axis-aligned revolute joints take a fast path that touches
+    /// only the two columns the rotation changes.
+    #[inline]
+    pub fn compose(&self, placement: &Se3, q: &[f64]) -> Se3 {
+        match *self {
+            JointKind::Revolute { axis, .. } => {
+                let (s, c) = q[0].sin_cos();
+                let r = &placement.rotation;
+                let (c0, c1, c2) = (r.column(0), r.column(1), r.column(2));
+                let rotation = if axis == Vec3::x() {
+                    Mat3::from_columns(&[c0.into_owned(), c1 * c + c2 * s, c2 * c - c1 * s])
+                } else if axis == Vec3::y() {
+                    Mat3::from_columns(&[c0 * c - c2 * s, c1.into_owned(), c0 * s + c2 * c])
+                } else if axis == Vec3::z() {
+                    Mat3::from_columns(&[c0 * c + c1 * s, c1 * c - c0 * s, c2.into_owned()])
+                } else {
+                    let k = skew(&axis);
+                    r * (Mat3::identity() + k * s + k * k * (1.0 - c))
+                };
+                Se3::new(rotation, placement.translation)
+            }
+            JointKind::Prismatic { axis } => Se3::new(
+                placement.rotation,
+                placement.translation + placement.rotation * (axis * q[0]),
+            ),
+            JointKind::FreeFlyer => placement * &self.transform(q),
+        }
+    }
+
     /// The joint twist `S(q) v_J` in the joint's moving frame, from its slice of `v`.
     #[inline]
     pub fn motion(&self, v: &[f64]) -> Motion {

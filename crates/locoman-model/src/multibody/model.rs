@@ -66,6 +66,15 @@ pub struct Model {
     pub dof_parent: Vec<Option<usize>>,
     /// For each velocity index, the joint it belongs to.
     pub dof_joint: Vec<JointIndex>,
+    /// For each velocity index, all its ancestor DoFs, nearest first (the non-zeros of its row
+    /// of `M` left of the diagonal).
+    pub dof_ancestors: Vec<Vec<usize>>,
+    /// For each velocity index `j`, one past the last DoF of the subtree rooted at `j`: the
+    /// descendants of `j` are exactly `j + 1 .. dof_subtree_end[j]` (depth-first numbering).
+    pub dof_subtree_end: Vec<usize>,
+    /// For each joint index, the joints from the root down to it, itself included (empty for
+    /// the universe).
+    pub supports: Vec<Vec<JointIndex>>,
     frame_lookup: HashMap<String, FrameIndex>,
 }
 
@@ -83,6 +92,9 @@ impl Model {
             nv: 0,
             dof_parent: Vec::new(),
             dof_joint: Vec::new(),
+            dof_ancestors: Vec::new(),
+            dof_subtree_end: Vec::new(),
+            supports: vec![Vec::new()],
             frame_lookup: HashMap::new(),
         };
         if base == BaseKind::Floating {
@@ -144,7 +156,16 @@ impl Model {
             };
             self.dof_parent.push(ancestor);
             self.dof_joint.push(index);
+            let mut ancestors = Vec::new();
+            if let Some(a) = ancestor {
+                ancestors.push(a);
+                ancestors.extend_from_slice(&self.dof_ancestors[a]);
+            }
+            self.dof_ancestors.push(ancestors);
         }
+        let mut support = self.supports[parent].clone();
+        support.push(index);
+        self.supports.push(support);
         self.joints.push(Joint {
             name: name.into(),
             kind,
@@ -157,6 +178,15 @@ impl Model {
         });
         self.nq += kind.nq();
         self.nv += kind.nv();
+        // The new DoFs close the subtree of every ancestor DoF.
+        self.dof_subtree_end.resize(self.nv, self.nv);
+        if let Some(&first) = self.dof_ancestors[idx_v].first() {
+            self.dof_subtree_end[first] = self.nv;
+            let ancestors = self.dof_ancestors[first].clone();
+            for a in ancestors {
+                self.dof_subtree_end[a] = self.nv;
+            }
+        }
         index
     }
 

@@ -81,25 +81,117 @@ impl Inertia {
 
 impl Add for Inertia {
     type Output = Inertia;
-    /// Inertia of the rigid union of two bodies expressed in the same frame.
+    /// Inertia of the rigid union of two bodies expressed in the same frame (parallel-axis
+    /// theorem about the common centre of mass).
+    #[inline]
     fn add(self, o: Inertia) -> Inertia {
         let mass = self.mass + o.mass;
         if mass <= 0.0 {
-            return Inertia::zero();
+            return Inertia {
+                mass: 0.0,
+                com: Vec3::zeros(),
+                inertia_com: self.inertia_com + o.inertia_com,
+            };
         }
         let com = (self.com * self.mass + o.com * o.mass) / mass;
-        let d = skew(&(self.com - o.com));
-        let inertia_com = self.inertia_com + o.inertia_com - d * d * (self.mass * o.mass / mass);
+        let d = self.com - o.com;
+        let k = self.mass * o.mass / mass;
+        // k (|d|² E − d dᵀ) = −k [d]×², written out (symmetric).
+        let (xx, yy, zz) = (d.x * d.x, d.y * d.y, d.z * d.z);
+        let (xy, xz, yz) = (-k * d.x * d.y, -k * d.x * d.z, -k * d.y * d.z);
+        let shift = Mat3::new(
+            k * (yy + zz),
+            xy,
+            xz,
+            xy,
+            k * (xx + zz),
+            yz,
+            xz,
+            yz,
+            k * (xx + yy),
+        );
         Inertia {
             mass,
             com,
-            inertia_com,
+            inertia_com: self.inertia_com + o.inertia_com + shift,
         }
     }
 }
 
 impl AddAssign for Inertia {
+    #[inline]
     fn add_assign(&mut self, o: Inertia) {
         *self = *self + o;
+    }
+}
+
+/// A spatial inertia stored by its moments about the frame origin: mass [kg], first moment
+/// `h = m c` [kg·m] and rotational inertia about the origin `I_O = I_c − m [c]×²` [kg·m²].
+///
+/// Unlike [`Inertia`], two of these in the same frame add component-wise (no division, no
+/// parallel-axis shift), which makes it the cheap accumulator for composite bodies.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InertiaMoments {
+    /// Mass, kg.
+    pub mass: f64,
+    /// First moment of mass `m c`, kg·m.
+    pub first_moment: Vec3,
+    /// Rotational inertia about the frame origin, kg·m² (symmetric).
+    pub inertia_origin: Mat3,
+}
+
+impl InertiaMoments {
+    /// A massless body.
+    pub fn zero() -> Self {
+        Self {
+            mass: 0.0,
+            first_moment: Vec3::zeros(),
+            inertia_origin: Mat3::zeros(),
+        }
+    }
+
+    /// The moments of inertia `i` (expressed in frame `b`) expressed in frame `a`, given `a_m_b`.
+    #[inline]
+    pub fn from_inertia(i: &Inertia, a_m_b: &Se3) -> Self {
+        let c = a_m_b.act_point(&i.com);
+        let r = &a_m_b.rotation;
+        let rotated = r * i.inertia_com * r.transpose();
+        let m = i.mass;
+        let (xx, yy, zz) = (c.x * c.x, c.y * c.y, c.z * c.z);
+        let (xy, xz, yz) = (-m * c.x * c.y, -m * c.x * c.z, -m * c.y * c.z);
+        let shift = Mat3::new(
+            m * (yy + zz),
+            xy,
+            xz,
+            xy,
+            m * (xx + zz),
+            yz,
+            xz,
+            yz,
+            m * (xx + yy),
+        );
+        Self {
+            mass: m,
+            first_moment: c * m,
+            inertia_origin: rotated + shift,
+        }
+    }
+
+    /// `I · v`: the momentum of a body moving with twist `v` (both in this frame).
+    #[inline]
+    pub fn mul_motion(&self, v: &Motion) -> Force {
+        Force {
+            linear: v.linear * self.mass - self.first_moment.cross(&v.angular),
+            angular: self.inertia_origin * v.angular + self.first_moment.cross(&v.linear),
+        }
+    }
+}
+
+impl AddAssign for InertiaMoments {
+    #[inline]
+    fn add_assign(&mut self, o: InertiaMoments) {
+        self.mass += o.mass;
+        self.first_moment += o.first_moment;
+        self.inertia_origin += o.inertia_origin;
     }
 }
