@@ -194,9 +194,16 @@ pub fn run(args: Args) -> Result<()> {
                 kinematics::update_frame_placements(m, d);
             }),
             "frame_jacobian" => time(name, samples, overhead, n, |k| {
-                kinematics::forward_kinematics(m, d, black_box(&states[k].0)).unwrap();
-                frames::frame_jacobian(m, d, frame, ReferenceFrame::LocalWorldAligned, &mut jac)
-                    .unwrap();
+                let q = black_box(&states[k].0);
+                frames::compute_frame_jacobian(
+                    m,
+                    d,
+                    q,
+                    frame,
+                    ReferenceFrame::LocalWorldAligned,
+                    &mut jac,
+                )
+                .unwrap();
                 black_box(&jac);
             }),
             "jdot_qdot" => time(name, samples, overhead, n, |k| {

@@ -1,6 +1,7 @@
 //! Frame quantities: velocity, acceleration, classical acceleration (the drift `J̇q̇`) and
 //! Jacobians, in the three reference frames of Pinocchio.
 
+use crate::error::check_configuration;
 use crate::{Data, DynamicsError, Model};
 use locoman_model::spatial::{Motion, Se3};
 use locoman_model::FrameIndex;
@@ -134,4 +135,24 @@ pub fn frame_jacobian(
         i = j.parent;
     }
     Ok(())
+}
+
+/// Computes the placements of the joints that support `frame` (root to the frame's joint, and
+/// nothing else) from `q`, then writes the frame's 6×nv Jacobian in `rf` into `out`. Cheaper
+/// than a full forward kinematics when only one frame is needed; the placements of joints off
+/// the support path in `data` are left as they were.
+pub fn compute_frame_jacobian(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    frame: FrameIndex,
+    rf: ReferenceFrame,
+    out: &mut DMatrix<f64>,
+) -> Result<(), DynamicsError> {
+    check_configuration(model, q)?;
+    frame_check(model, frame)?;
+    for &i in &model.supports[model.frames[frame].parent_joint] {
+        super::kinematics::place_joint(data, i, model.joint(i), q);
+    }
+    frame_jacobian(model, data, frame, rf, out)
 }
