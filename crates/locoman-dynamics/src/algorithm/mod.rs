@@ -4,6 +4,7 @@
 pub mod aba;
 pub mod cholesky;
 pub mod com;
+pub mod configuration;
 pub mod crba;
 pub mod frames;
 pub mod kinematics;

@@ -74,7 +74,15 @@ pub fn exp_so3(w: &Vec3) -> Mat3 {
 }
 
 /// The rotation vector `w` with `exp_so3(w) = r` and `|w| ≤ π` (the SO(3) logarithm map).
+/// Goes through the quaternion (Shepperd's method), so it stays accurate for tiny angles,
+/// where `acos` of the trace would not.
 pub fn log_so3(r: &Mat3) -> Vec3 {
-    let rot = nalgebra::Rotation3::from_matrix_unchecked(*r);
-    rot.scaled_axis()
+    let [x, y, z, w] = matrix_to_quat_xyzw(r);
+    let v = Vec3::new(x, y, z);
+    let s = v.norm();
+    if s < 1e-12 {
+        // θ ≈ 2 s / w with w ≈ 1: first order is exact enough here.
+        return v * (2.0 / w.max(1e-300));
+    }
+    v * (2.0 * s.atan2(w) / s)
 }
