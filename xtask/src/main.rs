@@ -1,1 +1,143 @@
-fn main() {}
+//! `cargo xtask <task>`: the project's runner. Each task does its own set-up, so a fresh clone
+//! needs nothing but the Rust toolchain.
+//!
+//! * `demo`   — the main job: build the `locoman` binary (release) and run it on the built-in
+//!   LocoMan model (until the simulator lands: the model summary), saving it under `runs/`.
+//! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`, and all
+//!   tests in release mode (one build, shared by the tests).
+//! * `oracle` — regenerate the Pinocchio reference data (installs PyPI `pin` if missing).
+//! * `bench`  — `locoman bench dynamics`, beside Pinocchio's C++ when it can be built here.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask lives in the workspace")
+        .to_path_buf()
+}
+
+fn cargo() -> Command {
+    let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+    c.current_dir(root());
+    c
+}
+
+fn run(what: &str, mut cmd: Command) -> Result<(), String> {
+    eprintln!("xtask: {what}");
+    let status = cmd
+        .status()
+        .map_err(|e| format!("{what}: cannot start: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{what}: failed ({status})"))
+    }
+}
+
+fn demo(extra: &[String]) -> Result<(), String> {
+    let mut build = cargo();
+    build.args(["build", "--release", "-p", "locoman-cli"]);
+    run("build locoman (release)", build)?;
+    let exe = root().join("target/release/locoman");
+    let runs = root().join("runs");
+    std::fs::create_dir_all(&runs).map_err(|e| format!("creating {}: {e}", runs.display()))?;
+    let out = Command::new(&exe)
+        .arg("model")
+        .args(extra)
+        .output()
+        .map_err(|e| format!("running {}: {e}", exe.display()))?;
+    if !out.status.success() {
+        return Err(format!(
+            "locoman model failed:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        ));
+    }
+    let file = runs.join("model-summary.txt");
+    std::fs::write(&file, &out.stdout).map_err(|e| format!("writing {}: {e}", file.display()))?;
+    print!("{}", String::from_utf8_lossy(&out.stdout));
+    eprintln!("xtask: model summary saved to {}", file.display());
+    Ok(())
+}
+
+fn test() -> Result<(), String> {
+    let mut fmt = cargo();
+    fmt.args(["fmt", "--all", "--", "--check"]);
+    run("cargo fmt --check", fmt)?;
+    let mut clippy = cargo();
+    clippy.args([
+        "clippy",
+        "--workspace",
+        "--all-targets",
+        "--release",
+        "--",
+        "-D",
+        "warnings",
+    ]);
+    run("cargo clippy -D warnings", clippy)?;
+    let mut tests = cargo();
+    tests.args(["test", "--workspace", "--release"]);
+    run("cargo test --workspace --release", tests)
+}
+
+fn oracle() -> Result<(), String> {
+    let have_pin = Command::new("python3")
+        .args(["-c", "import pinocchio, numpy"])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    if !have_pin {
+        let mut pip = Command::new("python3");
+        pip.args(["-m", "pip", "install", "--quiet", "pin", "numpy"]);
+        run("pip install pin numpy", pip)?;
+    }
+    let mut gen = Command::new("python3");
+    gen.current_dir(root())
+        .arg("tools/oracle/pinocchio_reference.py");
+    run("regenerate tests/data/pinocchio", gen)
+}
+
+fn bench() -> Result<(), String> {
+    let mut build = cargo();
+    build.args(["build", "--release", "-p", "locoman-cli"]);
+    run("build locoman (release)", build)?;
+    let baseline = root().join("target/pinocchio-bench/pinocchio.json");
+    let mut pin = Command::new("bash");
+    pin.arg(root().join("tools/oracle/bench_pinocchio.sh"));
+    let have_baseline = match std::fs::File::create(&baseline) {
+        Ok(file) => {
+            pin.stdout(file);
+            run("Pinocchio C++ baseline", pin).is_ok()
+        }
+        Err(_) => false,
+    };
+    let mut ours = Command::new(root().join("target/release/locoman"));
+    ours.args(["bench", "dynamics"]);
+    if have_baseline {
+        ours.arg("--baseline").arg(&baseline);
+    } else {
+        eprintln!(
+            "xtask: no Pinocchio baseline (see tools/oracle/bench_pinocchio.sh); timing ours alone"
+        );
+    }
+    run("locoman bench dynamics", ours)
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.first().map(String::as_str) {
+        Some("demo") => demo(&args[1..]),
+        Some("test") => test(),
+        Some("oracle") => oracle(),
+        Some("bench") => bench(),
+        _ => Err("usage: cargo xtask <demo|test|oracle|bench>".to_string()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -32,6 +32,9 @@ pub struct Args {
     seed: u64,
 }
 
+/// One state `(q, v, a)`.
+type State = (Vec<f64>, Vec<f64>, Vec<f64>);
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct StateIn {
@@ -62,7 +65,10 @@ struct StateOut<'a> {
     h: Vec<f64>,
     g: Vec<f64>,
     tau: Vec<f64>,
-    ddq: Vec<f64>,
+    /// `null` when the mass matrix is singular (see `warning`).
+    ddq: Option<Vec<f64>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    warning: Option<String>,
     com: [f64; 3],
     mass: f64,
     frames: Vec<FrameOut<'a>>,
@@ -88,7 +94,14 @@ fn evaluate<'a>(
         .to_vec();
     let g = rnea::gravity(model, data, q)?.as_slice().to_vec();
     let tau = rnea::rnea(model, data, q, v, a)?.as_slice().to_vec();
-    let ddq = aba::aba(model, data, q, v, &tau)?.as_slice().to_vec();
+    let (ddq, warning) = match aba::aba(model, data, q, v, &tau) {
+        Ok(ddq) => (Some(ddq.as_slice().to_vec()), None),
+        Err(e @ locoman_dynamics::DynamicsError::NotPositiveDefinite { .. }) => {
+            tracing::warn!("forward dynamics undefined: {e}");
+            (None, Some(format!("ddq undefined: {e}")))
+        }
+        Err(e) => return Err(e.into()),
+    };
     let c = com::center_of_mass(model, data, q)?;
     let zero = vec![0.0; model.nv];
     kinematics::forward_kinematics_acceleration(model, data, q, v, &zero)?;
@@ -135,6 +148,7 @@ fn evaluate<'a>(
         g,
         tau,
         ddq,
+        warning,
         com: [c.x, c.y, c.z],
         mass: data.mass,
         frames: frames_out,
@@ -142,7 +156,7 @@ fn evaluate<'a>(
 }
 
 /// Parses the states given on stdin.
-fn read_states(text: &str, model: &Model) -> Result<Vec<(Vec<f64>, Vec<f64>, Vec<f64>)>> {
+fn read_states(text: &str, model: &Model) -> Result<Vec<State>> {
     let mut out = Vec::new();
     for (k, value) in serde_json::Deserializer::from_str(text)
         .into_iter::<serde_json::Value>()

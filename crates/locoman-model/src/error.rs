@@ -115,9 +115,9 @@ pub enum ModelError {
         /// The mass read, kg.
         mass: f64,
     },
-    /// A link whose rotational inertia is not positive definite (or, when massless, not
-    /// positive semi-definite).
-    #[error("link `{link}` has a rotational inertia that is not positive definite (smallest eigenvalue {min_eigenvalue:e} kg·m²)")]
+    /// A link whose rotational inertia has a clearly negative eigenvalue (not positive
+    /// semi-definite; point masses with zero inertia are accepted).
+    #[error("link `{link}` has a rotational inertia that is not positive (semi-)definite (smallest eigenvalue {min_eigenvalue:e} kg·m²)")]
     InertiaNotPositiveDefinite {
         /// The link.
         link: String,

@@ -33,12 +33,67 @@ pub fn load_urdf_str(text: &str, base: BaseKind) -> Result<Model, ModelError> {
     let robot = match urdf_rs::read_from_string(text) {
         Ok(robot) => robot,
         Err(err) => {
-            return Err(diagnose(text).unwrap_or(ModelError::Parse {
-                message: err.to_string(),
-            }))
+            if let Some(e) = diagnose(text) {
+                return Err(e);
+            }
+            // Dynamics needs no geometry: a description whose visual/collision/material blocks
+            // urdf-rs refuses (e.g. an empty <texture/>) still loads without them.
+            match strip_geometry(text).and_then(|t| urdf_rs::read_from_string(&t).ok()) {
+                Some(robot) => {
+                    tracing::warn!("URDF geometry ignored (it did not parse: {err}); kinematics and inertias are intact");
+                    robot
+                }
+                None => {
+                    return Err(ModelError::Parse {
+                        message: err.to_string(),
+                    })
+                }
+            }
         }
     };
     build(&robot, base)
+}
+
+/// The description without its `<visual>`, `<collision>` and top-level `<material>` elements.
+fn strip_geometry(text: &str) -> Option<String> {
+    use quick_xml::events::Event;
+    let mut reader = quick_xml::Reader::from_str(text);
+    let mut writer = quick_xml::Writer::new(Vec::new());
+    let mut skip_depth = 0usize;
+    let mut depth = 0usize;
+    loop {
+        let event = reader.read_event().ok()?;
+        match &event {
+            Event::Eof => break,
+            Event::Start(e) => {
+                depth += 1;
+                let name = e.name();
+                let drop = matches!(name.as_ref(), b"visual" | b"collision")
+                    || (name.as_ref() == b"material" && depth == 2);
+                if skip_depth == 0 && drop {
+                    skip_depth = depth;
+                }
+                if skip_depth == 0 {
+                    writer.write_event(event.borrow()).ok()?;
+                }
+            }
+            Event::End(_) => {
+                if skip_depth == 0 {
+                    writer.write_event(event.borrow()).ok()?;
+                }
+                if skip_depth == depth {
+                    skip_depth = 0;
+                }
+                depth = depth.saturating_sub(1);
+            }
+            _ => {
+                if skip_depth == 0 {
+                    writer.write_event(event.borrow()).ok()?;
+                }
+            }
+        }
+    }
+    String::from_utf8(writer.into_inner()).ok()
 }
 
 /// Finds, in text urdf-rs refused, a joint whose `type` is not a URDF joint type, so the error
@@ -136,14 +191,12 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Inertia, ModelError> {
     let local = Mat3::new(
         i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
     );
-    let min_eigenvalue = local.symmetric_eigenvalues().min();
-    let all_zero = local.iter().all(|&x| x == 0.0);
-    let acceptable = if mass > 0.0 {
-        min_eigenvalue > 0.0
-    } else {
-        all_zero || min_eigenvalue >= 0.0
-    };
-    if !acceptable {
+    // Physical rotational inertias are positive semi-definite. Point masses (zero inertia) are
+    // common in real descriptions (contact links) and accepted, as is round-off of a few ulps;
+    // a clearly negative eigenvalue is not.
+    let eigen = local.symmetric_eigenvalues();
+    let (min_eigenvalue, max_eigenvalue) = (eigen.min(), eigen.max());
+    if min_eigenvalue < -(1e-9 * max_eigenvalue.abs()).max(1e-12) {
         return Err(ModelError::InertiaNotPositiveDefinite {
             link: name.into(),
             min_eigenvalue,

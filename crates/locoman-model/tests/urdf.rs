@@ -302,3 +302,25 @@ fn fixed_joints_merge_inertia_and_keep_frames() {
         FrameKind::FixedJoint
     );
 }
+
+#[test]
+fn real_world_quirks_still_load() {
+    // A point mass (zero rotational inertia) and round-off below zero are physical enough.
+    let point = r#"<link name="contact"><inertial><mass value="0.01"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>"#;
+    let roundoff = r#"<link name="r"><inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="-1e-20"/></inertial></link>"#;
+    let text = robot(
+        &(link("a")
+            + point
+            + roundoff
+            + &joint("j1", "revolute", "a", "contact")
+            + &joint("j2", "revolute", "a", "r")),
+    );
+    let m = load_urdf_str(&text, BaseKind::Floating).unwrap();
+    assert!((m.total_mass() - 2.01).abs() < 1e-12);
+    // Geometry urdf-rs cannot read (a texture without a file) is dropped, dynamics kept.
+    let textured = r#"<link name="t"><inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial><visual><geometry><box size="1 1 1"/></geometry><material name="m"><texture/></material></visual></link>"#;
+    let text = robot(&(link("a") + textured + &joint("j", "revolute", "a", "t")));
+    let m = load_urdf_str(&text, BaseKind::Floating).unwrap();
+    assert_eq!(m.nv, 7);
+    assert!((m.total_mass() - 2.0).abs() < 1e-12);
+}

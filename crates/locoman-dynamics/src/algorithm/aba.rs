@@ -1,4 +1,7 @@
 //! Articulated-body algorithm: forward dynamics `q̈ = M(q)⁻¹ (τ − h(q, v))` in O(n).
+//!
+//! A tree whose mass matrix is singular (a joint that carries no mass, or a massless floating
+//! base) has no defined `q̈`: that is the typed error `NotPositiveDefinite`, never NaN.
 
 use crate::error::{check_configuration, check_vector};
 use crate::{Data, DynamicsError, Model};
@@ -44,6 +47,12 @@ pub fn aba<'d>(
                 let u = Vec6::from_column_slice(&tau[j.idx_v..j.idx_v + 6]) - pa;
                 data.aba_ff_u[i] = u;
                 data.aba_ff_chol[i] = nalgebra::Cholesky::new(ia);
+                if data.aba_ff_chol[i].is_none() {
+                    return Err(DynamicsError::NotPositiveDefinite {
+                        dof: j.idx_v,
+                        pivot: 0.0,
+                    });
+                }
                 // Ia − U D⁻¹ Uᵀ vanishes for a 6-DoF joint: only the bias passes on.
                 (Mat6::zeros(), pa + u)
             }
@@ -51,6 +60,13 @@ pub fn aba<'d>(
                 let s = j.kind.subspace_column(0).to_vector();
                 let u_vec = ia * s;
                 let d = s.dot(&u_vec);
+                if d.is_nan() || d <= 0.0 {
+                    // A joint that moves no mass: M is singular and q̈ is not defined.
+                    return Err(DynamicsError::NotPositiveDefinite {
+                        dof: j.idx_v,
+                        pivot: d,
+                    });
+                }
                 let uu = tau[j.idx_v] - s.dot(&pa);
                 data.aba_u[i] = u_vec;
                 data.aba_dinv[i] = 1.0 / d;

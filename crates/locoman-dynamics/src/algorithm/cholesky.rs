@@ -31,7 +31,7 @@ pub fn decompose(model: &Model, data: &mut Data) -> Result<(), DynamicsError> {
             tmp[k] = u[j * n + k] * d[k];
         }
         let dj = u[j * n + j] - dot(&u[j * n + lo..j * n + hi], &tmp[lo..hi]);
-        if !(dj > 0.0) || !dj.is_finite() {
+        if dj.is_nan() || dj <= 0.0 || dj.is_infinite() {
             return Err(DynamicsError::NotPositiveDefinite { dof: j, pivot: dj });
         }
         d[j] = dj;

@@ -1,0 +1,212 @@
+//! The `locoman` binary end to end: model summary, dynamics JSON (checked against the committed
+//! Pinocchio reference), benchmarks, and clear errors with a non-zero exit on bad input.
+
+use std::io::{Read, Write};
+use std::process::{Command, Stdio};
+
+fn locoman(args: &[&str], stdin: Option<&str>) -> (bool, String, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_locoman"))
+        .args(args)
+        .env("RUST_BACKTRACE", "0")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("locoman starts");
+    if let Some(text) = stdin {
+        child
+            .stdin
+            .take()
+            .unwrap()
+            .write_all(text.as_bytes())
+            .unwrap();
+    } else {
+        drop(child.stdin.take());
+    }
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.success(),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+fn repo(path: &str) -> String {
+    format!("{}/../../{path}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn model_summary_lists_joints_limits_frames_and_mass() {
+    let (ok, out, err) = locoman(&["model"], None);
+    assert!(ok, "{err}");
+    assert!(out.contains("total mass 13.2779 kg"), "{out}");
+    assert!(out.contains("nq = 25, nv = 24"));
+    for needle in [
+        "1_FR_joint_3",
+        "4_RL_calf_joint",
+        "-2.818",
+        "35.550",
+        "1_FR_eef",
+        "4_RL_foot",
+    ] {
+        assert!(out.contains(needle), "missing {needle}");
+    }
+    let (ok, out, _) = locoman(&["model", "--robot", "go1"], None);
+    assert!(ok && out.contains("total mass 13.0994 kg"), "{out}");
+}
+
+#[test]
+fn dynamics_random_states_are_self_consistent() {
+    let (ok, out, err) = locoman(&["dynamics", "--random", "3", "--seed", "5"], None);
+    assert!(ok, "{err}");
+    let lines: Vec<serde_json::Value> = out
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    for s in &lines {
+        let a: Vec<f64> = serde_json::from_value(s["a"].clone()).unwrap();
+        let ddq: Vec<f64> = serde_json::from_value(s["ddq"].clone()).unwrap();
+        for (x, y) in a.iter().zip(&ddq) {
+            assert!((x - y).abs() < 1e-7, "aba(rnea(a)) = a");
+        }
+        let m: Vec<Vec<f64>> = serde_json::from_value(s["M"].clone()).unwrap();
+        assert_eq!(m.len(), 24);
+        let frames = s["frames"].as_array().unwrap();
+        let eef = frames.iter().find(|f| f["name"] == "1_FR_eef").unwrap();
+        assert_eq!(eef["jacobian"].as_array().unwrap().len(), 6);
+        assert_eq!(eef["jacobian"][0].as_array().unwrap().len(), 24);
+        assert_eq!(eef["jdot_qdot"].as_array().unwrap().len(), 6);
+        assert!((s["mass"].as_f64().unwrap() - 13.27793).abs() < 1e-4);
+    }
+    // Same seed, same states.
+    let (_, again, _) = locoman(&["dynamics", "--random", "3", "--seed", "5"], None);
+    assert_eq!(out, again);
+}
+
+#[test]
+fn dynamics_from_stdin_matches_the_pinocchio_reference() {
+    // First state of the committed reference for the rail arm (fixed base).
+    let header: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repo("tests/data/pinocchio/rail_arm_fixed.json")).unwrap(),
+    )
+    .unwrap();
+    let (nq, nv) = (
+        header["nq"].as_u64().unwrap() as usize,
+        header["nv"].as_u64().unwrap() as usize,
+    );
+    let mut bytes = Vec::new();
+    flate2::read::GzDecoder::new(
+        std::fs::File::open(repo("tests/data/pinocchio/rail_arm_fixed.f64.gz")).unwrap(),
+    )
+    .read_to_end(&mut bytes)
+    .unwrap();
+    let rec: Vec<f64> = bytes
+        .chunks_exact(8)
+        .take(nq + 3 * nv + nv * nv + 3 * nv)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    let (q, rest) = rec.split_at(nq);
+    let (v, rest) = rest.split_at(nv);
+    let (a, rest) = rest.split_at(nv);
+    let (_tau_in, rest) = rest.split_at(nv);
+    let (m_ref, rest) = rest.split_at(nv * nv);
+    let (h_ref, rest) = rest.split_at(nv);
+    let (g_ref, rest) = rest.split_at(nv);
+    let tau_ref = &rest[..nv];
+    let input = serde_json::json!([{ "q": q, "v": v, "a": a }]).to_string();
+    let urdf = repo("tests/data/urdf/rail_arm.urdf");
+    let (ok, out, err) = locoman(
+        &["dynamics", "--urdf", &urdf, "--base", "fixed"],
+        Some(&input),
+    );
+    assert!(ok, "{err}");
+    let s: serde_json::Value = serde_json::from_str(out.lines().next().unwrap()).unwrap();
+    let m: Vec<Vec<f64>> = serde_json::from_value(s["M"].clone()).unwrap();
+    let flat: Vec<f64> = m.into_iter().flatten().collect();
+    for (name, ours, theirs) in [
+        ("M", flat, m_ref.to_vec()),
+        (
+            "h",
+            serde_json::from_value(s["h"].clone()).unwrap(),
+            h_ref.to_vec(),
+        ),
+        (
+            "g",
+            serde_json::from_value(s["g"].clone()).unwrap(),
+            g_ref.to_vec(),
+        ),
+        (
+            "tau",
+            serde_json::from_value(s["tau"].clone()).unwrap(),
+            tau_ref.to_vec(),
+        ),
+    ] {
+        for (x, y) in ours.iter().zip(&theirs) {
+            assert!((x - y).abs() <= 1e-9, "{name}: {x} vs Pinocchio {y}");
+        }
+    }
+}
+
+#[test]
+fn bad_input_is_a_clear_error() {
+    let (ok, _, err) = locoman(&["dynamics"], Some(r#"{"q": [0, 0, 0]}"#));
+    assert!(
+        !ok && err.contains("state 0") && err.contains("q has length 3"),
+        "{err}"
+    );
+    let (ok, _, err) = locoman(&["dynamics"], Some("{not json"));
+    assert!(!ok && err.contains("malformed"), "{err}");
+    let (ok, _, err) = locoman(&["dynamics"], Some(r#"{"q": [], "w": 1}"#));
+    assert!(!ok && err.contains("state 0"), "{err}");
+    let (ok, _, err) = locoman(&["dynamics"], Some(""));
+    assert!(!ok && err.contains("no state"), "{err}");
+    let bad = std::env::temp_dir().join(format!("locoman-bad-{}.urdf", std::process::id()));
+    std::fs::write(&bad, r#"<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="revolute"><parent link="a"/><child link="zzz"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint></robot>"#).unwrap();
+    let (ok, _, err) = locoman(&["model", "--urdf", bad.to_str().unwrap()], None);
+    std::fs::remove_file(&bad).ok();
+    assert!(!ok && err.contains("`j`") && err.contains("`zzz`"), "{err}");
+}
+
+#[test]
+fn bench_prints_json_and_compares_with_a_baseline() {
+    let dir = std::env::temp_dir().join(format!("locoman-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let saved = dir.join("base.json");
+    let (ok, out, err) = locoman(
+        &[
+            "bench",
+            "dynamics",
+            "--samples",
+            "200",
+            "--only",
+            "rnea,crba",
+            "--json",
+            "--save",
+            saved.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(ok, "{err}");
+    let report: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(report["results"].as_array().unwrap().len(), 2);
+    assert!(report["results"][0]["median_ns"].as_f64().unwrap() > 0.0);
+    let (ok, out, err) = locoman(
+        &[
+            "bench",
+            "dynamics",
+            "--samples",
+            "200",
+            "--only",
+            "rnea",
+            "--baseline",
+            saved.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(ok, "{err}");
+    assert!(out.contains("ratio"), "{out}");
+    let (ok, _, err) = locoman(&["bench", "dynamics", "--only", "warp_drive"], None);
+    assert!(!ok && err.contains("unknown algorithm"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
