@@ -44,11 +44,12 @@ static double overhead() {
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: %s MODEL.bin [SAMPLES] [FRAME]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s MODEL.bin [SAMPLES] [FRAME] [ROUNDS]\n", argv[0]);
     return 2;
   }
   const int samples = argc > 2 ? std::stoi(argv[2]) : 20000;
   const std::string frame_name = argc > 3 ? argv[3] : "1_FR_eef";
+  const int rounds = argc > 4 ? std::max(1, std::stoi(argv[4])) : 5;
   pin::Model model;
   model.loadFromBinary(argv[1]);
   pin::Data data(model);
@@ -81,9 +82,17 @@ int main(int argc, char** argv) {
       s.push_back(std::max(0.0, std::chrono::duration<double, std::nano>(e - t).count() - ov));
     }
     std::sort(s.begin(), s.end());
-    rows.push_back({name, percentile(s, 0.5), percentile(s, 0.99)});
+    Row row{name, percentile(s, 0.5), percentile(s, 0.99)};
+    // Keep, per algorithm, the round with the lowest median.
+    for (auto& r : rows)
+      if (r.name == name) {
+        if (row.median < r.median) r = row;
+        return;
+      }
+    rows.push_back(row);
   };
 
+  for (int round = 0; round < rounds; ++round) {
   time("forward_kinematics", [&](int k) { pin::forwardKinematics(model, data, qs[k]); keep(data.oMi.back()); });
   time("forward_kinematics_acc", [&](int k) { pin::forwardKinematics(model, data, qs[k], vs[k], as[k]); keep(data.a.back()); });
   time("frame_placements", [&](int k) { pin::framesForwardKinematics(model, data, qs[k]); keep(data.oMf.back()); });
@@ -106,10 +115,11 @@ int main(int argc, char** argv) {
   time("cholesky_decompose", [&](int) { pin::cholesky::decompose(model, data); keep(data.D[0]); });
   time("cholesky_solve", [&](int k) { rhs = taus[k]; pin::cholesky::solve(model, data, rhs); keep(rhs[0]); });
   time("center_of_mass", [&](int k) { pin::centerOfMass(model, data, qs[k], false); keep(data.com[0]); });
+  }
 
   std::printf("{\n  \"implementation\": \"pinocchio %s (C++, g++ -O3)\",\n  \"robot\": \"%s\",\n  \"nv\": %d,\n",
               PINOCCHIO_VERSION, model.name.c_str(), model.nv);
-  std::printf("  \"samples\": %d,\n  \"timer_overhead_ns\": %.1f,\n  \"results\": [\n", samples, ov);
+  std::printf("  \"samples\": %d,\n  \"rounds\": %d,\n  \"timer_overhead_ns\": %.1f,\n  \"results\": [\n", samples, rounds, ov);
   for (size_t i = 0; i < rows.size(); ++i)
     std::printf("    {\"name\": \"%s\", \"median_ns\": %.1f, \"p99_ns\": %.1f}%s\n", rows[i].name.c_str(), rows[i].median,
                 rows[i].p99, i + 1 < rows.size() ? "," : "");

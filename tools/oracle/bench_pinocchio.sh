@@ -25,4 +25,4 @@ model = pin.buildModelFromUrdf(sys.argv[1], pin.JointModelFreeFlyer())
 model.name = "locoman"
 model.saveToBinary(sys.argv[2])
 PY
-"$out" "$out.model.bin" "${1:-20000}" "${2:-1_FR_eef}"
+"$out" "$out.model.bin" "${1:-20000}" "${2:-1_FR_eef}" "${3:-5}"

@@ -3,7 +3,8 @@
 //! of `tools/oracle/bench_pinocchio.sh`, which writes the same JSON for Pinocchio in C++).
 //!
 //! Method: 64 random states are cycled; every call is timed alone with the monotonic clock and
-//! the clock's own median overhead is subtracted. Timing belongs here and in the criterion
+//! the clock's own median overhead is subtracted; the suite runs `--rounds` times and each
+//! algorithm reports its least disturbed round (lowest median, with that round's p99). Timing belongs here and in the criterion
 //! benches, never in unit tests.
 
 use crate::robot::RobotArgs;
@@ -39,6 +40,10 @@ pub struct Args {
     /// Frame used by the frame benchmarks (default: `1_FR_eef`, else the last frame).
     #[arg(long)]
     frame: Option<String>,
+    /// Repeat the whole suite this many times and keep, per algorithm, the round with the
+    /// lowest median (shared machines are noisy; this is also what the Pinocchio harness does).
+    #[arg(long, default_value_t = 5)]
+    rounds: usize,
     /// Only these algorithms (comma-separated names, as printed).
     #[arg(long, value_delimiter = ',')]
     only: Vec<String>,
@@ -75,10 +80,17 @@ pub struct Report {
     pub nv: usize,
     /// Timed calls per algorithm.
     pub samples: usize,
+    /// Rounds run (each algorithm reports its lowest-median round).
+    #[serde(default = "one")]
+    pub rounds: usize,
     /// Subtracted clock overhead, ns.
     pub timer_overhead_ns: f64,
     /// Per-algorithm results.
     pub results: Vec<Row>,
+}
+
+fn one() -> usize {
+    1
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -173,92 +185,101 @@ pub fn run(args: Args) -> Result<()> {
         .into_iter()
         .filter(|n| args.only.is_empty() || args.only.iter().any(|o| o == n))
         .collect();
-    let bar = indicatif::ProgressBar::new(names.len() as u64).with_style(
+    let rounds = args.rounds.max(1);
+    let bar = indicatif::ProgressBar::new((names.len() * rounds) as u64).with_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
             .expect("static template"),
     );
-    let mut results = Vec::new();
-    for name in names {
-        bar.set_message(name);
-        let d = &mut data;
-        let row = match name {
-            "forward_kinematics" => time(name, samples, overhead, n, |k| {
-                kinematics::forward_kinematics(m, d, black_box(&states[k].0)).unwrap();
-            }),
-            "forward_kinematics_acc" => time(name, samples, overhead, n, |k| {
-                let (q, v, a) = &states[k];
-                kinematics::forward_kinematics_acceleration(m, d, black_box(q), v, a).unwrap();
-            }),
-            "frame_placements" => time(name, samples, overhead, n, |k| {
-                kinematics::forward_kinematics(m, d, black_box(&states[k].0)).unwrap();
-                kinematics::update_frame_placements(m, d);
-            }),
-            "frame_jacobian" => time(name, samples, overhead, n, |k| {
-                let q = black_box(&states[k].0);
-                frames::compute_frame_jacobian(
-                    m,
-                    d,
-                    q,
-                    frame,
-                    ReferenceFrame::LocalWorldAligned,
-                    &mut jac,
-                )
-                .unwrap();
-                black_box(&jac);
-            }),
-            "jdot_qdot" => time(name, samples, overhead, n, |k| {
-                let (q, v, _) = &states[k];
-                kinematics::forward_kinematics_acceleration(m, d, black_box(q), v, &zero).unwrap();
-                black_box(
-                    frames::frame_classical_acceleration(
+    let mut results: Vec<Row> = Vec::new();
+    for round in 0..rounds {
+        for &name in &names {
+            bar.set_message(format!("round {}/{rounds}: {name}", round + 1));
+            let d = &mut data;
+            let row = match name {
+                "forward_kinematics" => time(name, samples, overhead, n, |k| {
+                    kinematics::forward_kinematics(m, d, black_box(&states[k].0)).unwrap();
+                }),
+                "forward_kinematics_acc" => time(name, samples, overhead, n, |k| {
+                    let (q, v, a) = &states[k];
+                    kinematics::forward_kinematics_acceleration(m, d, black_box(q), v, a).unwrap();
+                }),
+                "frame_placements" => time(name, samples, overhead, n, |k| {
+                    kinematics::forward_kinematics(m, d, black_box(&states[k].0)).unwrap();
+                    kinematics::update_frame_placements(m, d);
+                }),
+                "frame_jacobian" => time(name, samples, overhead, n, |k| {
+                    let q = black_box(&states[k].0);
+                    frames::compute_frame_jacobian(
                         m,
                         d,
+                        q,
                         frame,
                         ReferenceFrame::LocalWorldAligned,
+                        &mut jac,
                     )
-                    .unwrap(),
-                );
-            }),
-            "crba" => time(name, samples, overhead, n, |k| {
-                black_box(crba::crba(m, d, black_box(&states[k].0)).unwrap());
-            }),
-            "rnea" => time(name, samples, overhead, n, |k| {
-                let (q, v, a) = &states[k];
-                black_box(rnea::rnea(m, d, black_box(q), v, a).unwrap());
-            }),
-            "nonlinear_effects" => time(name, samples, overhead, n, |k| {
-                let (q, v, _) = &states[k];
-                black_box(rnea::nonlinear_effects(m, d, black_box(q), v).unwrap());
-            }),
-            "gravity" => time(name, samples, overhead, n, |k| {
-                black_box(rnea::gravity(m, d, black_box(&states[k].0)).unwrap());
-            }),
-            "aba" => time(name, samples, overhead, n, |k| {
-                let (q, v, _) = &states[k];
-                black_box(aba::aba(m, d, black_box(q), v, &taus[k]).unwrap());
-            }),
-            "cholesky_decompose" => {
-                crba::crba(m, d, &states[0].0)?;
-                time(name, samples, overhead, n, |_| {
-                    cholesky::decompose(m, d).unwrap();
-                })
+                    .unwrap();
+                    black_box(&jac);
+                }),
+                "jdot_qdot" => time(name, samples, overhead, n, |k| {
+                    let (q, v, _) = &states[k];
+                    kinematics::forward_kinematics_acceleration(m, d, black_box(q), v, &zero)
+                        .unwrap();
+                    black_box(
+                        frames::frame_classical_acceleration(
+                            m,
+                            d,
+                            frame,
+                            ReferenceFrame::LocalWorldAligned,
+                        )
+                        .unwrap(),
+                    );
+                }),
+                "crba" => time(name, samples, overhead, n, |k| {
+                    black_box(crba::crba(m, d, black_box(&states[k].0)).unwrap());
+                }),
+                "rnea" => time(name, samples, overhead, n, |k| {
+                    let (q, v, a) = &states[k];
+                    black_box(rnea::rnea(m, d, black_box(q), v, a).unwrap());
+                }),
+                "nonlinear_effects" => time(name, samples, overhead, n, |k| {
+                    let (q, v, _) = &states[k];
+                    black_box(rnea::nonlinear_effects(m, d, black_box(q), v).unwrap());
+                }),
+                "gravity" => time(name, samples, overhead, n, |k| {
+                    black_box(rnea::gravity(m, d, black_box(&states[k].0)).unwrap());
+                }),
+                "aba" => time(name, samples, overhead, n, |k| {
+                    let (q, v, _) = &states[k];
+                    black_box(aba::aba(m, d, black_box(q), v, &taus[k]).unwrap());
+                }),
+                "cholesky_decompose" => {
+                    crba::crba(m, d, &states[0].0)?;
+                    time(name, samples, overhead, n, |_| {
+                        cholesky::decompose(m, d).unwrap();
+                    })
+                }
+                "cholesky_solve" => {
+                    crba::crba(m, d, &states[0].0)?;
+                    cholesky::decompose(m, d)?;
+                    time(name, samples, overhead, n, |k| {
+                        rhs.copy_from_slice(&taus[k]);
+                        cholesky::solve_vector(m, d, &mut rhs).unwrap();
+                        black_box(&rhs);
+                    })
+                }
+                "center_of_mass" => time(name, samples, overhead, n, |k| {
+                    black_box(com::center_of_mass(m, d, black_box(&states[k].0)).unwrap());
+                }),
+                _ => unreachable!("every name has a case"),
+            };
+            // Keep, per algorithm, the round with the lowest median (the least disturbed one).
+            match results.iter_mut().find(|r| r.name == row.name) {
+                Some(best) if best.median_ns <= row.median_ns => {}
+                Some(best) => *best = row,
+                None => results.push(row),
             }
-            "cholesky_solve" => {
-                crba::crba(m, d, &states[0].0)?;
-                cholesky::decompose(m, d)?;
-                time(name, samples, overhead, n, |k| {
-                    rhs.copy_from_slice(&taus[k]);
-                    cholesky::solve_vector(m, d, &mut rhs).unwrap();
-                    black_box(&rhs);
-                })
-            }
-            "center_of_mass" => time(name, samples, overhead, n, |k| {
-                black_box(com::center_of_mass(m, d, black_box(&states[k].0)).unwrap());
-            }),
-            _ => unreachable!("every name has a case"),
-        };
-        results.push(row);
-        bar.inc(1);
+            bar.inc(1);
+        }
     }
     bar.finish_and_clear();
     let report = Report {
@@ -266,6 +287,7 @@ pub fn run(args: Args) -> Result<()> {
         robot: model.name.clone(),
         nv: model.nv,
         samples,
+        rounds,
         timer_overhead_ns: overhead,
         results,
     };
@@ -293,8 +315,8 @@ pub fn run(args: Args) -> Result<()> {
 
 fn print_table(report: &Report, baseline: Option<&Report>) {
     println!(
-        "{} on `{}` (nv = {}), {} calls per algorithm, times per call in µs",
-        report.implementation, report.robot, report.nv, report.samples
+        "{} on `{}` (nv = {}), {} calls per algorithm, best of {} rounds, times per call in µs",
+        report.implementation, report.robot, report.nv, report.samples, report.rounds
     );
     match baseline {
         None => {

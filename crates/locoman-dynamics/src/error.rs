@@ -73,16 +73,15 @@ pub(crate) fn check_configuration(
     q: &[f64],
 ) -> Result<(), DynamicsError> {
     check_vector("q", q, model.nq)?;
-    for j in &model.joints {
-        if j.kind == locoman_model::JointKind::FreeFlyer {
-            let s = &q[j.idx_q + 3..j.idx_q + 7];
-            let norm = s.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if (norm - 1.0).abs() > 1e-6 {
-                return Err(DynamicsError::NotUnitQuaternion {
-                    joint: j.name.clone(),
-                    norm,
-                });
-            }
+    for &f in &model.free_flyers {
+        let j = model.joint(f);
+        let s = &q[j.idx_q + 3..j.idx_q + 7];
+        let norm = s.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if (norm - 1.0).abs() > 1e-6 {
+            return Err(DynamicsError::NotUnitQuaternion {
+                joint: j.name.clone(),
+                norm,
+            });
         }
     }
     Ok(())

@@ -15,6 +15,25 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// Dot product with four independent accumulators: the long descendant ranges of the base DoFs
+/// would otherwise be one serial chain of dependent floating-point additions.
+#[inline]
+fn dot4(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
 /// Factorises `data.mass_matrix` (computed by [`super::crba::crba`]) into `U` and
 /// `data.chol_d`.
 pub fn decompose(model: &Model, data: &mut Data) -> Result<(), DynamicsError> {
@@ -30,13 +49,13 @@ pub fn decompose(model: &Model, data: &mut Data) -> Result<(), DynamicsError> {
         for k in lo..hi {
             tmp[k] = u[j * n + k] * d[k];
         }
-        let dj = u[j * n + j] - dot(&u[j * n + lo..j * n + hi], &tmp[lo..hi]);
+        let dj = u[j * n + j] - dot4(&u[j * n + lo..j * n + hi], &tmp[lo..hi]);
         if dj.is_nan() || dj <= 0.0 || dj.is_infinite() {
             return Err(DynamicsError::NotPositiveDefinite { dof: j, pivot: dj });
         }
         d[j] = dj;
         for &i in &model.dof_ancestors[j] {
-            let s = dot(&u[i * n + lo..i * n + hi], &tmp[lo..hi]);
+            let s = dot4(&u[i * n + lo..i * n + hi], &tmp[lo..hi]);
             u[i * n + j] = (u[i * n + j] - s) / dj;
         }
     }

@@ -23,7 +23,7 @@ pub fn crba<'d>(
         let i = k + 1;
         data.ycrb[i] = InertiaMoments::from_inertia(&j.inertia, &data.o_m_i[i]);
         for d in 0..j.kind.nv() {
-            data.o_s[j.idx_v + d] = data.o_m_i[i].act_motion(&j.kind.subspace_column(d));
+            data.o_s[j.idx_v + d] = j.kind.world_subspace_column(&data.o_m_i[i], d);
         }
     }
     let n = model.nv;

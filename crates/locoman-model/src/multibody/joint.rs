@@ -118,6 +118,20 @@ impl JointKind {
         }
     }
 
+    /// Column `k` of the motion subspace expressed in the world, `o_m_i · S_k`, where `o_m_i`
+    /// is the joint's world placement (one column of the world joint Jacobian).
+    #[inline]
+    pub fn world_subspace_column(&self, o_m_i: &Se3, k: usize) -> Motion {
+        match *self {
+            JointKind::Revolute { axis, .. } => {
+                let angular = o_m_i.rotation * axis;
+                Motion::new(o_m_i.translation.cross(&angular), angular)
+            }
+            JointKind::Prismatic { axis } => Motion::new(o_m_i.rotation * axis, Vec3::zeros()),
+            JointKind::FreeFlyer => o_m_i.act_motion(&self.subspace_column(k)),
+        }
+    }
+
     /// Component `k` of `Sᵀ f`: the generalized force that wrench `f` (in the joint frame)
     /// exerts along the joint's `k`-th velocity coordinate.
     #[inline]

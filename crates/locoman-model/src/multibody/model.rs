@@ -72,6 +72,8 @@ pub struct Model {
     /// For each velocity index `j`, one past the last DoF of the subtree rooted at `j`: the
     /// descendants of `j` are exactly `j + 1 .. dof_subtree_end[j]` (depth-first numbering).
     pub dof_subtree_end: Vec<usize>,
+    /// The free-flyer joints (whose quaternion must stay unit), usually just `[1]`.
+    pub free_flyers: Vec<JointIndex>,
     /// For each joint index, the joints from the root down to it, itself included (empty for
     /// the universe).
     pub supports: Vec<Vec<JointIndex>>,
@@ -95,6 +97,7 @@ impl Model {
             dof_ancestors: Vec::new(),
             dof_subtree_end: Vec::new(),
             supports: vec![Vec::new()],
+            free_flyers: Vec::new(),
             frame_lookup: HashMap::new(),
         };
         if base == BaseKind::Floating {
@@ -162,6 +165,9 @@ impl Model {
                 ancestors.extend_from_slice(&self.dof_ancestors[a]);
             }
             self.dof_ancestors.push(ancestors);
+        }
+        if kind == JointKind::FreeFlyer {
+            self.free_flyers.push(index);
         }
         let mut support = self.supports[parent].clone();
         support.push(index);
