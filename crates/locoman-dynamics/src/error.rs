@@ -61,8 +61,11 @@ pub(crate) fn check_vector(
             got: x.len(),
         });
     }
-    if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(DynamicsError::NonFinite { what, index, value });
+    // Branch-free scan first (vectorises); look for the culprit only when there is one.
+    if x.iter().fold(false, |bad, v| bad | !v.is_finite()) {
+        if let Some((index, &value)) = x.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(DynamicsError::NonFinite { what, index, value });
+        }
     }
     Ok(())
 }

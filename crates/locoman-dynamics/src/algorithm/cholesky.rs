@@ -54,9 +54,10 @@ pub fn decompose(model: &Model, data: &mut Data) -> Result<(), DynamicsError> {
             return Err(DynamicsError::NotPositiveDefinite { dof: j, pivot: dj });
         }
         d[j] = dj;
+        let inv = 1.0 / dj;
         for &i in &model.dof_ancestors[j] {
             let s = dot4(&u[i * n + lo..i * n + hi], &tmp[lo..hi]);
-            u[i * n + j] = (u[i * n + j] - s) / dj;
+            u[i * n + j] = (u[i * n + j] - s) * inv;
         }
     }
     Ok(())

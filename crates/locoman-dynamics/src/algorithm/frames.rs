@@ -117,7 +117,7 @@ pub fn frame_jacobian(
         let j = model.joint(i);
         let o_m_i = &data.o_m_i[i];
         for k in 0..j.kind.nv() {
-            let world = o_m_i.act_motion(&j.kind.subspace_column(k));
+            let world = j.kind.world_subspace_column(o_m_i, k);
             let col = match rf {
                 ReferenceFrame::World => world,
                 ReferenceFrame::Local => o_m_f.act_inv_motion(&world),
@@ -126,11 +126,9 @@ pub fn frame_jacobian(
                     world.angular,
                 ),
             };
-            let c = j.idx_v + k;
-            for r in 0..3 {
-                out[(r, c)] = col.linear[r];
-                out[(r + 3, c)] = col.angular[r];
-            }
+            let mut dst = out.column_mut(j.idx_v + k);
+            dst.fixed_rows_mut::<3>(0).copy_from(&col.linear);
+            dst.fixed_rows_mut::<3>(3).copy_from(&col.angular);
         }
         i = j.parent;
     }

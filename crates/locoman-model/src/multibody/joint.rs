@@ -128,7 +128,14 @@ impl JointKind {
                 Motion::new(o_m_i.translation.cross(&angular), angular)
             }
             JointKind::Prismatic { axis } => Motion::new(o_m_i.rotation * axis, Vec3::zeros()),
-            JointKind::FreeFlyer => o_m_i.act_motion(&self.subspace_column(k)),
+            JointKind::FreeFlyer => {
+                if k < 3 {
+                    Motion::new(o_m_i.rotation.column(k).into_owned(), Vec3::zeros())
+                } else {
+                    let angular = o_m_i.rotation.column(k - 3).into_owned();
+                    Motion::new(o_m_i.translation.cross(&angular), angular)
+                }
+            }
         }
     }
 
