@@ -102,26 +102,45 @@ fn bench() -> Result<(), String> {
     let mut build = cargo();
     build.args(["build", "--release", "-p", "locoman-cli"]);
     run("build locoman (release)", build)?;
-    let baseline = root().join("target/pinocchio-bench/pinocchio.json");
-    let mut pin = Command::new("bash");
-    pin.arg(root().join("tools/oracle/bench_pinocchio.sh"));
-    let have_baseline = match std::fs::File::create(&baseline) {
-        Ok(file) => {
-            pin.stdout(file);
-            run("Pinocchio C++ baseline", pin).is_ok()
+    let dir = root().join("target/bench-runs");
+    std::fs::create_dir_all(&dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
+    let exe = root().join("target/release/locoman");
+    // Alternate the two implementations so both meet the same machine conditions; each side
+    // then reports, per algorithm, its best round over all of its runs.
+    let (mut ours, mut theirs) = (Vec::new(), Vec::new());
+    for k in 0..3 {
+        let pin_file = dir.join(format!("pinocchio-{k}.json"));
+        let mut pin = Command::new("bash");
+        pin.arg(root().join("tools/oracle/bench_pinocchio.sh"))
+            .args(["20000", "1_FR_eef", "3"]);
+        let file =
+            std::fs::File::create(&pin_file).map_err(|e| format!("{}: {e}", pin_file.display()))?;
+        pin.stdout(file);
+        if run("Pinocchio C++ run", pin).is_ok() {
+            theirs.push(pin_file);
         }
-        Err(_) => false,
-    };
-    let mut ours = Command::new(root().join("target/release/locoman"));
-    ours.args(["bench", "dynamics"]);
-    if have_baseline {
-        ours.arg("--baseline").arg(&baseline);
-    } else {
-        eprintln!(
-            "xtask: no Pinocchio baseline (see tools/oracle/bench_pinocchio.sh); timing ours alone"
-        );
+        let our_file = dir.join(format!("locoman-{k}.json"));
+        let mut me = Command::new(&exe);
+        me.args(["bench", "dynamics", "--rounds", "3", "--save"])
+            .arg(&our_file)
+            .stdout(std::process::Stdio::null());
+        run("locoman-rs run", me)?;
+        ours.push(our_file);
     }
-    run("locoman bench dynamics", ours)
+    let join = |v: &[PathBuf]| {
+        v.iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let mut table = Command::new(&exe);
+    table.args(["bench", "dynamics", "--from", &join(&ours)]);
+    if theirs.is_empty() {
+        eprintln!("xtask: no Pinocchio baseline (see tools/oracle/bench_pinocchio.sh); ours alone");
+    } else {
+        table.args(["--baseline", &join(&theirs)]);
+    }
+    run("side-by-side table", table)
 }
 
 fn main() -> ExitCode {

@@ -53,9 +53,39 @@ pub struct Args {
     /// Also write the results as JSON to this file (to serve as a later baseline).
     #[arg(long, value_name = "FILE")]
     save: Option<PathBuf>,
-    /// A previous run's JSON to compare with, side by side.
-    #[arg(long, value_name = "FILE")]
-    baseline: Option<PathBuf>,
+    /// Previous runs' JSON to compare with, side by side (several files, comma-separated, are
+    /// merged: per algorithm the lowest median).
+    #[arg(long, value_name = "FILE", value_delimiter = ',')]
+    baseline: Vec<PathBuf>,
+    /// Do not measure: report these saved runs of ours instead (merged like --baseline). With
+    /// runs saved alternately with the baseline's, both sides see the same machine conditions.
+    #[arg(long, value_name = "FILE", value_delimiter = ',')]
+    from: Vec<PathBuf>,
+}
+
+/// Reads and merges saved reports: per algorithm, the entry with the lowest median.
+fn merged(paths: &[PathBuf]) -> Result<Option<Report>> {
+    let mut out: Option<Report> = None;
+    for path in paths {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+        let report: Report = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a bench report", path.display()))?;
+        match &mut out {
+            None => out = Some(report),
+            Some(acc) => {
+                acc.rounds += report.rounds;
+                for row in report.results {
+                    match acc.results.iter_mut().find(|r| r.name == row.name) {
+                        Some(best) if best.median_ns <= row.median_ns => {}
+                        Some(best) => *best = row,
+                        None => acc.results.push(row),
+                    }
+                }
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// One algorithm's timing.
@@ -138,6 +168,15 @@ fn time<F: FnMut(usize)>(
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let Target::Dynamics = args.target;
+    if let Some(report) = merged(&args.from)? {
+        let baseline = merged(&args.baseline)?;
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&report)?);
+        } else {
+            print_table(&report, baseline.as_ref());
+        }
+        return Ok(());
+    }
     let model = args.robot.load()?;
     let frame = match &args.frame {
         Some(name) => model
@@ -295,16 +334,7 @@ pub fn run(args: Args) -> Result<()> {
         std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
             .with_context(|| format!("writing {}", path.display()))?;
     }
-    let baseline: Option<Report> = match &args.baseline {
-        Some(path) => Some(
-            serde_json::from_str(
-                &std::fs::read_to_string(path)
-                    .with_context(|| format!("reading {}", path.display()))?,
-            )
-            .with_context(|| format!("{} is not a bench report", path.display()))?,
-        ),
-        None => None,
-    };
+    let baseline = merged(&args.baseline)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
         return Ok(());

@@ -155,7 +155,11 @@ impl InertiaMoments {
     pub fn from_inertia(i: &Inertia, a_m_b: &Se3) -> Self {
         let c = a_m_b.act_point(&i.com);
         let r = &a_m_b.rotation;
-        let rotated = r * i.inertia_com * r.transpose();
+        // R I Rᵀ, computing only the six distinct entries of the symmetric result.
+        let ri = r * i.inertia_com;
+        let e = |a: usize, b: usize| ri.row(a).dot(&r.row(b));
+        let (xx, xy, xz, yy, yz, zz) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
+        let rotated = Mat3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
         let m = i.mass;
         let (xx, yy, zz) = (c.x * c.x, c.y * c.y, c.z * c.z);
         let (xy, xz, yz) = (-m * c.x * c.y, -m * c.x * c.z, -m * c.y * c.z);
