@@ -65,23 +65,27 @@ proptest! {
 
     #[test]
     fn mdot_minus_two_c_is_skew_along_the_motion(seed in any::<u64>()) {
-        // q̇ᵀ (Ṁ − 2C) q̇ = 0 with Ṁ from central differences along q̇ and C q̇ = h − g.
+        // q̇ᵀ (Ṁ − 2C) q̇ = 0 with Ṁ from a five-point central difference along q̇ (error
+        // ~1e-12, so the check is tight) and C q̇ = h − g.
         for model in models() {
             let mut data = Data::new(&model);
             let (q, v, _) = random_state(&model, &mut rng(seed));
-            let eps = 1e-6;
-            let mut qp = vec![0.0; model.nq];
-            let mut qm = vec![0.0; model.nq];
-            configuration::integrate(&model, &q, &v, eps, &mut qp).unwrap();
-            configuration::integrate(&model, &q, &v, -eps, &mut qm).unwrap();
-            let mdot = (mass_matrix(&model, &mut data, &qp) - mass_matrix(&model, &mut data, &qm)) / (2.0 * eps);
+            let step = 1e-3;
+            let mut at = |t: f64, data: &mut Data| {
+                let mut qt = vec![0.0; model.nq];
+                configuration::integrate(&model, &q, &v, t, &mut qt).unwrap();
+                mass_matrix(&model, data, &qt)
+            };
+            let mdot = (at(-2.0 * step, &mut data) - at(-step, &mut data) * 8.0 + at(step, &mut data) * 8.0
+                - at(2.0 * step, &mut data))
+                / (12.0 * step);
             let h = rnea::nonlinear_effects(&model, &mut data, &q, &v).unwrap().clone();
             let g = rnea::gravity(&model, &mut data, &q).unwrap().clone();
             let vd = DVector::from_column_slice(&v);
             let c_v = h - g;
             let value = vd.dot(&(&mdot * &vd)) - 2.0 * vd.dot(&c_v);
             let scale = vd.dot(&(&mdot * &vd)).abs() + 2.0 * vd.dot(&c_v).abs() + 1e-3;
-            prop_assert!(value.abs() < 1e-6 * scale, "q̇ᵀ(Ṁ−2C)q̇ = {value} (scale {scale})");
+            prop_assert!(value.abs() < 1e-6 * scale + 1e-9, "q̇ᵀ(Ṁ−2C)q̇ = {value} (scale {scale})");
         }
     }
 

@@ -46,18 +46,39 @@ pub fn decompose(model: &Model, data: &mut Data) -> Result<(), DynamicsError> {
     for j in (0..n).rev() {
         let end = model.dof_subtree_end[j];
         let (lo, hi) = (j + 1, end);
+        let mut dj = u[j * n + j];
         for k in lo..hi {
-            tmp[k] = u[j * n + k] * d[k];
+            let ujk = u[j * n + k];
+            let t = ujk * d[k];
+            tmp[k] = t;
+            dj -= ujk * t;
         }
-        let dj = u[j * n + j] - dot4(&u[j * n + lo..j * n + hi], &tmp[lo..hi]);
         if dj.is_nan() || dj <= 0.0 || dj.is_infinite() {
             return Err(DynamicsError::NotPositiveDefinite { dof: j, pivot: dj });
         }
         d[j] = dj;
         let inv = 1.0 / dj;
-        for &i in &model.dof_ancestors[j] {
-            let s = dot4(&u[i * n + lo..i * n + hi], &tmp[lo..hi]);
-            u[i * n + j] = (u[i * n + j] - s) * inv;
+        let anc = &model.dof_ancestors[j];
+        match hi - lo {
+            // Leaves and short chains are most of a legged tree: skip the general dot product.
+            0 => {
+                for &i in anc {
+                    u[i * n + j] *= inv;
+                }
+            }
+            1 => {
+                let t = tmp[lo];
+                for &i in anc {
+                    u[i * n + j] = (u[i * n + j] - u[i * n + lo] * t) * inv;
+                }
+            }
+            _ => {
+                let t = &tmp[lo..hi];
+                for &i in anc {
+                    let s = dot4(&u[i * n + lo..i * n + hi], t);
+                    u[i * n + j] = (u[i * n + j] - s) * inv;
+                }
+            }
         }
     }
     Ok(())
@@ -77,8 +98,9 @@ pub fn solve_in_place(model: &Model, data: &Data, b: &mut [f64]) -> Result<(), D
     // U y = b, from the last row up.
     for i in (0..n).rev() {
         let end = model.dof_subtree_end[i];
-        let s = dot(&u[i * n + i + 1..i * n + end], &b[i + 1..end]);
-        b[i] -= s;
+        if end > i + 1 {
+            b[i] -= dot(&u[i * n + i + 1..i * n + end], &b[i + 1..end]);
+        }
     }
     for (x, dk) in b.iter_mut().zip(data.chol_d.iter()) {
         *x /= dk;
