@@ -71,7 +71,7 @@ proptest! {
             let mut data = Data::new(&model);
             let (q, v, _) = random_state(&model, &mut rng(seed));
             let step = 1e-3;
-            let mut at = |t: f64, data: &mut Data| {
+            let at = |t: f64, data: &mut Data| {
                 let mut qt = vec![0.0; model.nq];
                 configuration::integrate(&model, &q, &v, t, &mut qt).unwrap();
                 mass_matrix(&model, data, &qt)
