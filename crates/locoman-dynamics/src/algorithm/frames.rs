@@ -47,6 +47,20 @@ fn express(local: &Motion, o_m_f: &Se3, rf: ReferenceFrame) -> Motion {
     }
 }
 
+/// A per-joint motion (`data.v` or `data.a`) carried to `frame` and expressed in `rf`.
+fn frame_motion(
+    model: &Model,
+    data: &Data,
+    per_joint: &[Motion],
+    frame: FrameIndex,
+    rf: ReferenceFrame,
+) -> Result<Motion, DynamicsError> {
+    frame_check(model, frame)?;
+    let f = &model.frames[frame];
+    let local = f.placement.act_inv_motion(&per_joint[f.parent_joint]);
+    Ok(express(&local, &world_placement(model, data, frame), rf))
+}
+
 /// Spatial velocity of a frame, after `forward_kinematics_velocity` (or `_acceleration`).
 pub fn frame_velocity(
     model: &Model,
@@ -54,10 +68,7 @@ pub fn frame_velocity(
     frame: FrameIndex,
     rf: ReferenceFrame,
 ) -> Result<Motion, DynamicsError> {
-    frame_check(model, frame)?;
-    let f = &model.frames[frame];
-    let local = f.placement.act_inv_motion(&data.v[f.parent_joint]);
-    Ok(express(&local, &world_placement(model, data, frame), rf))
+    frame_motion(model, data, &data.v, frame, rf)
 }
 
 /// Spatial acceleration of a frame, after `forward_kinematics_acceleration`.
@@ -67,10 +78,7 @@ pub fn frame_acceleration(
     frame: FrameIndex,
     rf: ReferenceFrame,
 ) -> Result<Motion, DynamicsError> {
-    frame_check(model, frame)?;
-    let f = &model.frames[frame];
-    let local = f.placement.act_inv_motion(&data.a[f.parent_joint]);
-    Ok(express(&local, &world_placement(model, data, frame), rf))
+    frame_motion(model, data, &data.a, frame, rf)
 }
 
 /// Classical acceleration of a frame (linear part = second derivative of the origin's position,

@@ -1,6 +1,25 @@
 use super::{skew, Force, Mat3, Mat6, Motion, Se3, Vec3};
 use std::ops::{Add, AddAssign};
 
+/// The parallel-axis term `m (|d|² E − d dᵀ) = −m [d]×²` (symmetric), kg·m²: what a point mass
+/// `m` at offset `d` adds to a rotational inertia.
+#[inline]
+fn parallel_axis(d: &Vec3, m: f64) -> Mat3 {
+    let (xx, yy, zz) = (d.x * d.x, d.y * d.y, d.z * d.z);
+    let (xy, xz, yz) = (-m * d.x * d.y, -m * d.x * d.z, -m * d.y * d.z);
+    Mat3::new(
+        m * (yy + zz),
+        xy,
+        xz,
+        xy,
+        m * (xx + zz),
+        yz,
+        xz,
+        yz,
+        m * (xx + yy),
+    )
+}
+
 /// The spatial inertia of a rigid body, stored compactly as mass [kg], centre of mass [m] and
 /// rotational inertia about the centre of mass [kg·m²], all in the axes of the frame it is
 /// expressed in.
@@ -96,20 +115,7 @@ impl Add for Inertia {
         let com = (self.com * self.mass + o.com * o.mass) / mass;
         let d = self.com - o.com;
         let k = self.mass * o.mass / mass;
-        // k (|d|² E − d dᵀ) = −k [d]×², written out (symmetric).
-        let (xx, yy, zz) = (d.x * d.x, d.y * d.y, d.z * d.z);
-        let (xy, xz, yz) = (-k * d.x * d.y, -k * d.x * d.z, -k * d.y * d.z);
-        let shift = Mat3::new(
-            k * (yy + zz),
-            xy,
-            xz,
-            xy,
-            k * (xx + zz),
-            yz,
-            xz,
-            yz,
-            k * (xx + yy),
-        );
+        let shift = parallel_axis(&d, k);
         Inertia {
             mass,
             com,
@@ -161,19 +167,7 @@ impl InertiaMoments {
         let (xx, xy, xz, yy, yz, zz) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
         let rotated = Mat3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
         let m = i.mass;
-        let (xx, yy, zz) = (c.x * c.x, c.y * c.y, c.z * c.z);
-        let (xy, xz, yz) = (-m * c.x * c.y, -m * c.x * c.z, -m * c.y * c.z);
-        let shift = Mat3::new(
-            m * (yy + zz),
-            xy,
-            xz,
-            xy,
-            m * (xx + zz),
-            yz,
-            xz,
-            yz,
-            m * (xx + yy),
-        );
+        let shift = parallel_axis(&c, m);
         Self {
             mass: m,
             first_moment: c * m,

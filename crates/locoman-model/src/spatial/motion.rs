@@ -1,5 +1,4 @@
 use super::{Force, Vec3, Vec6};
-use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 
 /// A spatial motion vector (twist or spatial acceleration): `linear` [m/s] and `angular`
 /// [rad/s], both expressed at the origin and in the axes of one frame.
@@ -12,43 +11,6 @@ pub struct Motion {
 }
 
 impl Motion {
-    /// The zero motion.
-    #[inline]
-    pub fn zero() -> Self {
-        Self {
-            linear: Vec3::zeros(),
-            angular: Vec3::zeros(),
-        }
-    }
-
-    /// Builds a motion from its linear and angular parts.
-    #[inline]
-    pub fn new(linear: Vec3, angular: Vec3) -> Self {
-        Self { linear, angular }
-    }
-
-    /// Builds a motion from a 6-vector `[linear; angular]`.
-    #[inline]
-    pub fn from_vector(v: &Vec6) -> Self {
-        Self {
-            linear: Vec3::new(v[0], v[1], v[2]),
-            angular: Vec3::new(v[3], v[4], v[5]),
-        }
-    }
-
-    /// The 6-vector `[linear; angular]`.
-    #[inline]
-    pub fn to_vector(&self) -> Vec6 {
-        Vec6::new(
-            self.linear.x,
-            self.linear.y,
-            self.linear.z,
-            self.angular.x,
-            self.angular.y,
-            self.angular.z,
-        )
-    }
-
     /// Motion cross product `self × m` (the derivative of `m` moving with `self`).
     #[inline]
     pub fn cross_motion(&self, m: &Motion) -> Motion {
@@ -74,54 +36,4 @@ impl Motion {
     }
 }
 
-impl Add for Motion {
-    type Output = Motion;
-    #[inline]
-    fn add(self, o: Motion) -> Motion {
-        Motion {
-            linear: self.linear + o.linear,
-            angular: self.angular + o.angular,
-        }
-    }
-}
-
-impl AddAssign for Motion {
-    #[inline]
-    fn add_assign(&mut self, o: Motion) {
-        self.linear += o.linear;
-        self.angular += o.angular;
-    }
-}
-
-impl Sub for Motion {
-    type Output = Motion;
-    #[inline]
-    fn sub(self, o: Motion) -> Motion {
-        Motion {
-            linear: self.linear - o.linear,
-            angular: self.angular - o.angular,
-        }
-    }
-}
-
-impl Neg for Motion {
-    type Output = Motion;
-    #[inline]
-    fn neg(self) -> Motion {
-        Motion {
-            linear: -self.linear,
-            angular: -self.angular,
-        }
-    }
-}
-
-impl Mul<f64> for Motion {
-    type Output = Motion;
-    #[inline]
-    fn mul(self, s: f64) -> Motion {
-        Motion {
-            linear: self.linear * s,
-            angular: self.angular * s,
-        }
-    }
-}
+spatial_vector_ops!(Motion);
