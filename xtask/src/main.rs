@@ -7,6 +7,8 @@
 //!   tests in release mode (one build, shared by the tests).
 //! * `oracle` — regenerate the Pinocchio reference data (installs PyPI `pin` if missing).
 //! * `bench`  — `locoman bench dynamics`, beside Pinocchio's C++ when it can be built here.
+//! * `setup`  — only the set-up every task does first: libmujoco from PyPI's `mujoco` wheel into
+//!   `target/mujoco/lib` (idempotent).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -34,6 +36,57 @@ fn run(what: &str, mut cmd: Command) -> Result<(), String> {
     } else {
         Err(format!("{what}: failed ({status})"))
     }
+}
+
+/// MuJoCo version the simulator links (mujoco-rs 7.0.0 binds 3.17.0).
+const MUJOCO_VERSION: &str = "3.17.0";
+
+/// Makes `target/mujoco/lib/libmujoco.so` exist: the library from PyPI's `mujoco` wheel (a
+/// self-contained build), unpacked once. Idempotent; every task calls it first, since the
+/// simulator crate links it (`.cargo/config.toml` points `MUJOCO_DYNAMIC_LINK_DIR` here).
+fn setup_mujoco() -> Result<(), String> {
+    let base = root().join("target/mujoco");
+    let lib_dir = base.join("lib");
+    let versioned = lib_dir.join(format!("libmujoco.so.{MUJOCO_VERSION}"));
+    let plain = lib_dir.join("libmujoco.so");
+    if versioned.is_file() && plain.exists() {
+        return Ok(());
+    }
+    let wheels = base.join("wheel");
+    std::fs::create_dir_all(&lib_dir)
+        .map_err(|e| format!("creating {}: {e}", lib_dir.display()))?;
+    std::fs::create_dir_all(&wheels).map_err(|e| format!("creating {}: {e}", wheels.display()))?;
+    let mut pip = Command::new("python3");
+    pip.args([
+        "-m",
+        "pip",
+        "download",
+        "--quiet",
+        "--no-deps",
+        "--only-binary=:all:",
+    ])
+    .arg(format!("mujoco=={MUJOCO_VERSION}"))
+    .arg("-d")
+    .arg(&wheels);
+    run(
+        &format!("download the mujoco {MUJOCO_VERSION} wheel (PyPI)"),
+        pip,
+    )?;
+    let mut unpack = Command::new("python3");
+    unpack.args([
+        "-c",
+        "import glob, sys, zipfile\n\
+         wheel = sorted(glob.glob(sys.argv[1] + '/mujoco-' + sys.argv[3] + '-*.whl'))[0]\n\
+         open(sys.argv[2], 'wb').write(zipfile.ZipFile(wheel).read('mujoco/libmujoco.so.' + sys.argv[3]))",
+    ]);
+    unpack.arg(&wheels).arg(&versioned).arg(MUJOCO_VERSION);
+    run("unpack libmujoco", unpack)?;
+    if plain.symlink_metadata().is_ok() {
+        std::fs::remove_file(&plain).map_err(|e| format!("{}: {e}", plain.display()))?;
+    }
+    std::os::unix::fs::symlink(format!("libmujoco.so.{MUJOCO_VERSION}"), &plain)
+        .map_err(|e| format!("linking {}: {e}", plain.display()))?;
+    Ok(())
 }
 
 fn demo(extra: &[String]) -> Result<(), String> {
@@ -145,12 +198,17 @@ fn bench() -> Result<(), String> {
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if let Err(e) = setup_mujoco() {
+        eprintln!("xtask: set-up failed: {e}");
+        return ExitCode::FAILURE;
+    }
     let result = match args.first().map(String::as_str) {
+        Some("setup") => Ok(()),
         Some("demo") => demo(&args[1..]),
         Some("test") => test(),
         Some("oracle") => oracle(),
         Some("bench") => bench(),
-        _ => Err("usage: cargo xtask <demo|test|oracle|bench>".to_string()),
+        _ => Err("usage: cargo xtask <demo|test|oracle|bench|setup>".to_string()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -26,7 +26,8 @@ pub mod urdf;
 
 pub use error::ModelError;
 pub use multibody::{
-    BaseKind, Frame, FrameIndex, FrameKind, Joint, JointIndex, JointKind, JointLimits, Model,
+    BaseKind, Collision, Frame, FrameIndex, FrameKind, Joint, JointIndex, JointKind, JointLimits,
+    Model, Shape,
 };
 
 pub use urdf::{load_urdf_file, load_urdf_str};

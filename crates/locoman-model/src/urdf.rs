@@ -210,6 +210,51 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Inertia, ModelError> {
     ))
 }
 
+/// Records a link's collision shapes on the joint body that carries it.
+fn add_collisions(
+    model: &mut Model,
+    link: &urdf_rs::Link,
+    joint: JointIndex,
+    joint_m_link: &Se3,
+) -> Result<(), ModelError> {
+    use crate::multibody::{Collision, Shape};
+    for c in &link.collision {
+        finite_link(&link.name, "collision origin xyz", &c.origin.xyz.0)?;
+        finite_link(&link.name, "collision origin rpy", &c.origin.rpy.0)?;
+        let shape = match &c.geometry {
+            urdf_rs::Geometry::Box { size } => Shape::Box { size: size.0 },
+            urdf_rs::Geometry::Cylinder { radius, length } => Shape::Cylinder {
+                radius: *radius,
+                length: *length,
+            },
+            urdf_rs::Geometry::Capsule { radius, length } => Shape::Capsule {
+                radius: *radius,
+                length: *length,
+            },
+            urdf_rs::Geometry::Sphere { radius } => Shape::Sphere { radius: *radius },
+            urdf_rs::Geometry::Mesh { filename, .. } => Shape::Mesh {
+                filename: filename.clone(),
+            },
+        };
+        let dims: Vec<f64> = match &shape {
+            Shape::Box { size } => size.to_vec(),
+            Shape::Cylinder { radius, length } | Shape::Capsule { radius, length } => {
+                vec![*radius, *length]
+            }
+            Shape::Sphere { radius } => vec![*radius],
+            Shape::Mesh { .. } => vec![],
+        };
+        finite_link(&link.name, "collision size", &dims)?;
+        model.collisions.push(Collision {
+            link: link.name.clone(),
+            parent_joint: joint,
+            placement: *joint_m_link * pose(&c.origin),
+            shape,
+        });
+    }
+    Ok(())
+}
+
 enum Kind {
     Fixed,
     Moving(JointKind),
@@ -375,6 +420,12 @@ fn build(robot: &urdf_rs::Robot, base: BaseKind) -> Result<Model, ModelError> {
         placement: Se3::identity(),
         kind: FrameKind::Body,
     });
+    add_collisions(
+        &mut model,
+        &robot.links[link_index[root]],
+        root_joint,
+        &Se3::identity(),
+    )?;
 
     // Depth-first, pre-order traversal. Each stack entry is a URDF joint still to add, with
     // the model joint carrying its parent link and that link's placement in the joint frame.
@@ -427,6 +478,7 @@ fn build(robot: &urdf_rs::Robot, base: BaseKind) -> Result<Model, ModelError> {
             placement: at,
             kind: FrameKind::Body,
         });
+        add_collisions(&mut model, &robot.links[link_index[child]], carrier, &at)?;
         push_children(&mut stack, child, carrier, at);
     }
     if let Some(orphan) = robot

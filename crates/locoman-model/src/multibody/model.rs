@@ -1,4 +1,4 @@
-use super::{Frame, FrameKind, JointKind, JointLimits};
+use super::{Collision, Frame, FrameKind, JointKind, JointLimits};
 use crate::spatial::{Inertia, Se3, Vec3};
 use std::collections::HashMap;
 
@@ -55,6 +55,8 @@ pub struct Model {
     pub joints: Vec<Joint>,
     /// Named frames (links and joints of the source description).
     pub frames: Vec<Frame>,
+    /// Collision shapes of the links (empty when the description's geometry was dropped).
+    pub collisions: Vec<Collision>,
     /// Gravity acceleration in the world frame, m/s² (default `(0, 0, -9.81)`).
     pub gravity: Vec3,
     /// Length of the configuration vector.
@@ -89,6 +91,7 @@ impl Model {
             base,
             joints: Vec::new(),
             frames: Vec::new(),
+            collisions: Vec::new(),
             gravity: Vec3::new(0.0, 0.0, -9.81),
             nq: 0,
             nv: 0,
