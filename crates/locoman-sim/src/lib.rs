@@ -19,5 +19,5 @@
 pub mod mjcf;
 pub mod mujoco;
 
-pub use mjcf::{model_to_mjcf, MjcfOptions};
+pub use mjcf::{model_to_mjcf, Integrator, MjcfOptions};
 pub use mujoco::{MujocoModel, SimError};

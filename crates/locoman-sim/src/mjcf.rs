@@ -6,28 +6,89 @@ use locoman_model::spatial::{matrix_to_quat_xyzw, Se3};
 use locoman_model::{FrameKind, JointIndex, JointKind, Model, Shape};
 use std::fmt::Write;
 
-/// What to put into the MJCF besides the robot.
+/// MuJoCo's integrator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Semi-implicit Euler.
+    Euler,
+    /// Implicit in velocity for damping and actuators (MuJoCo's recommended default).
+    ImplicitFast,
+    /// Fourth-order Runge–Kutta (energy tests).
+    Rk4,
+}
+
+/// What to put into the MJCF besides the robot's bodies and joints.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MjcfOptions {
     /// Physics time step, s.
     pub timestep: f64,
+    /// Integrator.
+    pub integrator: Integrator,
     /// Add the URDF collision shapes as geoms (meshes are skipped).
     pub collision_geoms: bool,
     /// Add a ground plane at z = 0 with this friction coefficient.
     pub floor_friction: Option<f64>,
     /// Contacts on (they are off for pure rigid-body comparisons).
     pub contacts: bool,
+    /// A torque motor on every 1-DoF joint, limited to the joint's effort limit.
+    pub actuators: bool,
+    /// Two actuated slide jaws on every `*_eef` body (sim-only DoFs, see [`JAW_TRAVEL`]).
+    pub gripper_jaws: bool,
+    /// IMU (orientation, gyro, accelerometer) at the root body and touch sensors at the feet.
+    pub sensors: bool,
+    /// Rotor armature added to every 1-DoF joint, kg·m².
+    pub armature: f64,
+    /// Extra MJCF for the world body (scene objects).
+    pub world_extra: String,
 }
 
 impl Default for MjcfOptions {
     fn default() -> Self {
         Self {
             timestep: 0.0005,
+            integrator: Integrator::ImplicitFast,
             collision_geoms: true,
             floor_friction: Some(0.8),
             contacts: true,
+            actuators: true,
+            gripper_jaws: true,
+            sensors: true,
+            armature: 0.0,
+            world_extra: String::new(),
         }
     }
+}
+
+impl MjcfOptions {
+    /// Bodies and joints only: no geoms, contacts, actuators, jaws or sensors (for comparing
+    /// rigid-body dynamics).
+    pub fn rigid_body_only() -> Self {
+        Self {
+            collision_geoms: false,
+            floor_friction: None,
+            contacts: false,
+            actuators: false,
+            gripper_jaws: false,
+            sensors: false,
+            ..Self::default()
+        }
+    }
+}
+
+/// Travel of each simulated jaw finger from closed to fully open, m.
+pub const JAW_TRAVEL: f64 = 0.03;
+/// Largest jaw servo angle (fully open), rad; the jaw finger opening is proportional to it.
+pub const JAW_MAX_ANGLE: f64 = 0.7;
+
+/// Names of the jaw joints of a gripper body (`<eef>_jaw_a`, `<eef>_jaw_b`).
+pub fn jaw_joint_names(eef: &str) -> [String; 2] {
+    [format!("{eef}_jaw_a"), format!("{eef}_jaw_b")]
+}
+
+/// Name of the touch sensor of a foot.
+pub fn foot_sensor_name(foot: &str) -> String {
+    format!("{foot}_touch")
 }
 
 fn vec3(v: &[f64]) -> String {
@@ -40,6 +101,78 @@ fn pose_attrs(p: &Se3) -> String {
         r#"pos="{}" quat="{w} {x} {y} {z}""#,
         vec3(p.translation.as_slice())
     )
+}
+
+/// Sites and sim-only jaw bodies attached to a joint body: the IMU at the free flyer, touch
+/// sites at `*_foot` frames, two jaws at `*_eef` frames.
+fn extras(
+    model: &Model,
+    joint: JointIndex,
+    options: &MjcfOptions,
+    out: &mut String,
+    indent: usize,
+) {
+    let pad = " ".repeat(indent);
+    if options.sensors && model.joint(joint).kind == JointKind::FreeFlyer {
+        let _ = writeln!(out, r#"{pad}<site name="imu" pos="0 0 0" size="0.01"/>"#);
+    }
+    for f in model
+        .frames
+        .iter()
+        .filter(|f| f.parent_joint == joint && f.kind == FrameKind::Body)
+    {
+        if options.sensors && f.name.ends_with("_foot") {
+            let radius = model
+                .collisions
+                .iter()
+                .find_map(|c| match (&c.shape, c.link == f.name) {
+                    (Shape::Sphere { radius }, true) => Some(*radius),
+                    _ => None,
+                })
+                .unwrap_or(0.02);
+            let _ = writeln!(
+                out,
+                r#"{pad}<site name="{}" type="sphere" size="{}" {}/>"#,
+                foot_sensor_name(&f.name),
+                radius * 1.05,
+                pose_attrs(&f.placement)
+            );
+        }
+        if options.gripper_jaws && f.name.ends_with("_eef") {
+            // Two fingers facing each other along the gripper's x axis, centred 1 cm past the
+            // gripper point along +z (towards the jaw centre, see the spec §2.5).
+            let [a, b] = jaw_joint_names(&f.name);
+            let _ = writeln!(
+                out,
+                r#"{pad}<body name="{}_jaws" {}>"#,
+                f.name,
+                pose_attrs(&f.placement)
+            );
+            for (name, sign) in [(a, 1.0), (b, -1.0)] {
+                let _ = writeln!(
+                    out,
+                    r#"{pad}  <body name="{name}" pos="{} 0 0.01">"#,
+                    sign * 0.006
+                );
+                let _ = writeln!(
+                    out,
+                    r#"{pad}    <joint name="{name}" type="slide" axis="{sign} 0 0" range="0 {JAW_TRAVEL}" damping="0.5" armature="0.001"/>"#
+                );
+                let _ = writeln!(
+                    out,
+                    r#"{pad}    <inertial pos="{} 0 0" mass="0.005" diaginertia="1e-7 1e-7 1e-7"/>"#,
+                    sign * 0.004
+                );
+                let _ = writeln!(
+                    out,
+                    r#"{pad}    <geom name="{name}_pad" type="box" size="0.004 0.012 0.015" pos="{} 0 0" friction="1.5 0.02 0.001" condim="4"/>"#,
+                    sign * 0.004
+                );
+                let _ = writeln!(out, "{pad}  </body>");
+            }
+            let _ = writeln!(out, "{pad}</body>");
+        }
+    }
 }
 
 /// The name of the body a joint carries: its first link (the URDF child link).
@@ -144,6 +277,7 @@ fn body(model: &Model, joint: JointIndex, options: &MjcfOptions, out: &mut Strin
     if options.collision_geoms {
         geoms(model, joint, out, indent + 2);
     }
+    extras(model, joint, options, out, indent + 2);
     for (k, child) in model.joints.iter().enumerate() {
         if child.parent == joint {
             body(model, k + 1, options, out, indent + 2);
@@ -167,9 +301,14 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
     } else {
         "disable"
     };
+    let integrator = match options.integrator {
+        Integrator::Euler => "Euler",
+        Integrator::ImplicitFast => "implicitfast",
+        Integrator::Rk4 => "RK4",
+    };
     let _ = writeln!(
         out,
-        r#"  <option timestep="{}" gravity="{} {} {}"><flag contact="{contact}"/></option>"#,
+        r#"  <option timestep="{}" gravity="{} {} {}" integrator="{integrator}"><flag contact="{contact}" energy="enable"/></option>"#,
         options.timestep, g.x, g.y, g.z
     );
     let _ = writeln!(out, "  <worldbody>");
@@ -187,7 +326,60 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
             body(model, k + 1, options, &mut out, 4);
         }
     }
+    out.push_str(&options.world_extra);
     let _ = writeln!(out, "  </worldbody>");
+    // Self-collisions between a body and its parent are off in MuJoCo already; the merged
+    // rotor and thigh boxes of neighbouring leg links touch at rest, so exclude hip–thigh too.
+    if options.actuators || options.gripper_jaws {
+        let _ = writeln!(out, "  <actuator>");
+        if options.actuators {
+            for j in model.actuated_joints() {
+                let effort = if j.limits.effort.is_finite() && j.limits.effort > 0.0 {
+                    j.limits.effort
+                } else {
+                    1e3
+                };
+                let _ = writeln!(
+                    out,
+                    r#"    <motor name="{}" joint="{}" ctrlrange="{} {}"/>"#,
+                    j.name, j.name, -effort, effort
+                );
+            }
+        }
+        if options.gripper_jaws {
+            for f in model
+                .frames
+                .iter()
+                .filter(|f| f.kind == FrameKind::Body && f.name.ends_with("_eef"))
+            {
+                for name in jaw_joint_names(&f.name) {
+                    let _ = writeln!(
+                        out,
+                        r#"    <position name="{name}" joint="{name}" kp="40" ctrlrange="0 {JAW_TRAVEL}" forcerange="-8 8"/>"#
+                    );
+                }
+            }
+        }
+        let _ = writeln!(out, "  </actuator>");
+    }
+    if options.sensors && model.free_flyers.first().is_some() {
+        let _ = writeln!(out, "  <sensor>");
+        let _ = writeln!(
+            out,
+            r#"    <framequat name="imu_quat" objtype="site" objname="imu"/>"#
+        );
+        let _ = writeln!(out, r#"    <gyro name="imu_gyro" site="imu"/>"#);
+        let _ = writeln!(out, r#"    <accelerometer name="imu_acc" site="imu"/>"#);
+        for f in model
+            .frames
+            .iter()
+            .filter(|f| f.kind == FrameKind::Body && f.name.ends_with("_foot"))
+        {
+            let name = foot_sensor_name(&f.name);
+            let _ = writeln!(out, r#"    <touch name="{name}" site="{name}"/>"#);
+        }
+        let _ = writeln!(out, "  </sensor>");
+    }
     let _ = writeln!(out, "</mujoco>");
     out
 }

@@ -9,10 +9,13 @@
 //!
 //! With `v_ours = T v_mj`, `T = diag(Rᵀ, I, …)`, power invariance gives
 //! `M_mj = Tᵀ M T` and `h_mj = Tᵀ (h + M Ṫ v_mj)`, where `Ṫ v_mj` has linear part `−ω_b × v_b`.
+//! MuJoCo may hold more DoFs than the model (gripper jaws, scene objects); robot joints are
+//! found by name.
 
 use crate::mjcf::{model_to_mjcf, MjcfOptions};
-use locoman_model::spatial::{quat_xyzw_to_matrix, Vec3};
+use locoman_model::spatial::{quat_xyzw_to_matrix, Mat3, Vec3};
 use locoman_model::{JointKind, Model};
+use mujoco_rs::wrappers::mj_model::MjtObjBase;
 use mujoco_rs::wrappers::{MjData, MjModel};
 use std::sync::Arc;
 
@@ -25,17 +28,11 @@ pub enum SimError {
         /// MuJoCo's message.
         message: String,
     },
-    /// MuJoCo's DoFs do not line up with the model's (a bug in the MJCF writer).
-    #[error("MuJoCo has nq = {mj_nq}, nv = {mj_nv}; the model has nq = {nq}, nv = {nv}")]
-    Mismatch {
-        /// MuJoCo nq.
-        mj_nq: usize,
-        /// MuJoCo nv.
-        mj_nv: usize,
-        /// Model nq.
-        nq: usize,
-        /// Model nv.
-        nv: usize,
+    /// A model joint is missing from MuJoCo's model (a bug in the MJCF writer).
+    #[error("joint `{joint}` is not in the MuJoCo model")]
+    MissingJoint {
+        /// The joint.
+        joint: String,
     },
     /// A state vector of the wrong length or with NaN/inf.
     #[error("{what} is invalid: {reason}")]
@@ -45,6 +42,21 @@ pub enum SimError {
         /// What is wrong.
         reason: String,
     },
+    /// A configuration or scene value is impossible.
+    #[error("invalid configuration: {reason}")]
+    Config {
+        /// What is wrong, naming the key.
+        reason: String,
+    },
+}
+
+/// Where a model joint lives in MuJoCo's `qpos` and `qvel`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct JointAddress {
+    /// First index in `qpos`.
+    pub qpos: usize,
+    /// First index in `qvel`.
+    pub dof: usize,
 }
 
 /// A locoman model compiled into MuJoCo, with one `MjData`.
@@ -52,30 +64,46 @@ pub struct MujocoModel {
     model: Model,
     /// The MJCF that was compiled (for inspection and logs).
     pub mjcf: String,
-    data: MjData<Arc<MjModel>>,
+    /// MuJoCo's data (state, contacts, sensors).
+    pub data: MjData<Arc<MjModel>>,
+    /// MuJoCo's model.
+    pub mj: Arc<MjModel>,
+    addresses: Vec<JointAddress>,
 }
 
 impl MujocoModel {
     /// Compiles `model` with `options`.
     pub fn new(model: &Model, options: &MjcfOptions) -> Result<Self, SimError> {
         let mjcf = model_to_mjcf(model, options);
-        let mj = MjModel::from_xml_string(&mjcf).map_err(|e| SimError::Compile {
-            message: e.to_string(),
-        })?;
-        let (mj_nq, mj_nv) = (mj.ffi().nq as usize, mj.ffi().nv as usize);
-        if mj_nq != model.nq || mj_nv != model.nv {
-            return Err(SimError::Mismatch {
-                mj_nq,
-                mj_nv,
-                nq: model.nq,
-                nv: model.nv,
+        Self::from_mjcf(model, mjcf)
+    }
+
+    /// Compiles given MJCF text that contains `model`'s bodies and joints by name.
+    pub fn from_mjcf(model: &Model, mjcf: String) -> Result<Self, SimError> {
+        let mj = Arc::new(
+            MjModel::from_xml_string(&mjcf).map_err(|e| SimError::Compile {
+                message: e.to_string(),
+            })?,
+        );
+        let mut addresses = Vec::with_capacity(model.joints.len());
+        for j in &model.joints {
+            let id = mj
+                .name_to_id(MjtObjBase::mjOBJ_JOINT, &j.name)
+                .ok_or_else(|| SimError::MissingJoint {
+                    joint: j.name.clone(),
+                })?;
+            addresses.push(JointAddress {
+                qpos: mj.jnt_qposadr()[id] as usize,
+                dof: mj.jnt_dofadr()[id] as usize,
             });
         }
-        let data = MjData::new(Arc::new(mj));
+        let data = MjData::new(mj.clone());
         Ok(Self {
             model: model.clone(),
             mjcf,
             data,
+            mj,
+            addresses,
         })
     }
 
@@ -84,9 +112,14 @@ impl MujocoModel {
         &self.model
     }
 
-    /// Sets MuJoCo's state from ours: `q` (quaternion `xyzw`) and `v` (base velocities in the
-    /// base frame), then runs `mj_forward`.
-    pub fn set_state(&mut self, q: &[f64], v: &[f64]) -> Result<(), SimError> {
+    /// Where each model joint (in model order) lives in MuJoCo's vectors.
+    pub fn addresses(&self) -> &[JointAddress] {
+        &self.addresses
+    }
+
+    /// Writes our `q` (quaternion `xyzw`) and `v` (base velocities in the base frame) into
+    /// MuJoCo's `qpos`/`qvel`, leaving other DoFs (jaws, objects) alone. Does not run MuJoCo.
+    pub fn write_state(&mut self, q: &[f64], v: &[f64]) -> Result<(), SimError> {
         let m = &self.model;
         for (what, x, n) in [("q", q, m.nq), ("v", v, m.nv)] {
             if x.len() != n {
@@ -102,109 +135,140 @@ impl MujocoModel {
                 });
             }
         }
-        let qpos = self.data.qpos_mut();
-        qpos.copy_from_slice(q);
-        for j in &m.joints {
+        for (j, a) in m.joints.iter().zip(&self.addresses) {
+            let (iq, iv) = (j.idx_q, j.idx_v);
             if j.kind == JointKind::FreeFlyer {
-                let iq = j.idx_q;
                 let (x, y, z, w) = (q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6]);
-                qpos[iq + 3..iq + 7].copy_from_slice(&[w, x, y, z]);
-            }
-        }
-        let mut qvel = v.to_vec();
-        for j in &m.joints {
-            if j.kind == JointKind::FreeFlyer {
-                let (iq, iv) = (j.idx_q, j.idx_v);
-                let r = quat_xyzw_to_matrix(q[iq + 3], q[iq + 4], q[iq + 5], q[iq + 6]);
+                let r = quat_xyzw_to_matrix(x, y, z, w);
                 let vw = r * Vec3::new(v[iv], v[iv + 1], v[iv + 2]);
-                qvel[iv..iv + 3].copy_from_slice(vw.as_slice());
+                let qpos = self.data.qpos_mut();
+                qpos[a.qpos..a.qpos + 3].copy_from_slice(&q[iq..iq + 3]);
+                qpos[a.qpos + 3..a.qpos + 7].copy_from_slice(&[w, x, y, z]);
+                let qvel = self.data.qvel_mut();
+                qvel[a.dof..a.dof + 3].copy_from_slice(vw.as_slice());
+                qvel[a.dof + 3..a.dof + 6].copy_from_slice(&v[iv + 3..iv + 6]);
+            } else {
+                self.data.qpos_mut()[a.qpos] = q[iq];
+                self.data.qvel_mut()[a.dof] = v[iv];
             }
         }
-        self.data.qvel_mut().copy_from_slice(&qvel);
+        Ok(())
+    }
+
+    /// Sets the state (see [`Self::write_state`]) and runs `mj_forward`.
+    pub fn set_state(&mut self, q: &[f64], v: &[f64]) -> Result<(), SimError> {
+        self.write_state(q, v)?;
         self.data.forward();
         Ok(())
     }
 
-    /// MuJoCo's joint-space mass matrix at the current state, converted to our velocity
-    /// convention (`M = T⁻ᵀ M_mj T⁻¹`), row-major `nv × nv`.
-    pub fn mass_matrix(&self) -> Vec<f64> {
-        let n = self.model.nv;
-        let mut m_mj = vec![0.0; n * n];
-        self.data.full_m(&mut m_mj).expect("buffer sized nv²");
-        let t_inv = self.t_inverse();
-        // M = T⁻ᵀ M_mj T⁻¹ with T⁻¹ = diag(R, I): only the free-flyer linear rows/columns change.
-        let mut out = vec![0.0; n * n];
-        for r in 0..n {
-            for c in 0..n {
-                let mut s = 0.0;
-                for a in 0..n {
-                    let tar = t_inv[a * n + r];
-                    if tar == 0.0 {
-                        continue;
-                    }
-                    for b in 0..n {
-                        let tbc = t_inv[b * n + c];
-                        if tbc != 0.0 {
-                            s += tar * m_mj[a * n + b] * tbc;
-                        }
-                    }
-                }
-                out[r * n + c] = s;
+    /// Reads MuJoCo's state back in our conventions into `q` and `v`.
+    pub fn read_state(&self, q: &mut [f64], v: &mut [f64]) {
+        let (qpos, qvel) = (self.data.qpos(), self.data.qvel());
+        for (j, a) in self.model.joints.iter().zip(&self.addresses) {
+            let (iq, iv) = (j.idx_q, j.idx_v);
+            if j.kind == JointKind::FreeFlyer {
+                let (w, x, y, z) = (
+                    qpos[a.qpos + 3],
+                    qpos[a.qpos + 4],
+                    qpos[a.qpos + 5],
+                    qpos[a.qpos + 6],
+                );
+                q[iq..iq + 3].copy_from_slice(&qpos[a.qpos..a.qpos + 3]);
+                q[iq + 3..iq + 7].copy_from_slice(&[x, y, z, w]);
+                let r = quat_xyzw_to_matrix(x, y, z, w);
+                let vb = r.transpose() * Vec3::new(qvel[a.dof], qvel[a.dof + 1], qvel[a.dof + 2]);
+                v[iv..iv + 3].copy_from_slice(vb.as_slice());
+                v[iv + 3..iv + 6].copy_from_slice(&qvel[a.dof + 3..a.dof + 6]);
+            } else {
+                q[iq] = qpos[a.qpos];
+                v[iv] = qvel[a.dof];
             }
         }
-        out
     }
 
-    /// MuJoCo's bias forces (`qfrc_bias`: Coriolis, centrifugal, gravity) converted to ours:
-    /// `h = T⁻ᵀ h_mj − M Ṫ v_mj`.
-    pub fn bias_forces(&self) -> Vec<f64> {
-        let n = self.model.nv;
-        let h_mj = self.data.qfrc_bias().to_vec();
-        let t_inv = self.t_inverse();
-        let mut h = vec![0.0; n];
-        for (r, hr) in h.iter_mut().enumerate() {
-            *hr = (0..n).map(|a| t_inv[a * n + r] * h_mj[a]).sum();
-        }
-        // Subtract M (Ṫ v_mj): linear part −ω_b × v_b for each free flyer.
-        let m = self.mass_matrix();
-        let q = self.data.qpos();
-        let v = self.data.qvel();
-        let mut tdot_v = vec![0.0; n];
-        for j in &self.model.joints {
-            if j.kind == JointKind::FreeFlyer {
-                let (iq, iv) = (j.idx_q, j.idx_v);
-                let r = quat_xyzw_to_matrix(q[iq + 4], q[iq + 5], q[iq + 6], q[iq + 3]);
-                let vb = r.transpose() * Vec3::new(v[iv], v[iv + 1], v[iv + 2]);
-                let wb = Vec3::new(v[iv + 3], v[iv + 4], v[iv + 5]);
-                let c = -wb.cross(&vb);
-                tdot_v[iv..iv + 3].copy_from_slice(c.as_slice());
+    /// Rotation world←base of each free flyer (model joint order), from MuJoCo's state.
+    fn free_flyer_rotations(&self) -> Vec<(usize, Mat3)> {
+        let qpos = self.data.qpos();
+        self.model
+            .joints
+            .iter()
+            .zip(&self.addresses)
+            .filter(|(j, _)| j.kind == JointKind::FreeFlyer)
+            .map(|(j, a)| {
+                let p = a.qpos;
+                (
+                    j.idx_v,
+                    quat_xyzw_to_matrix(qpos[p + 4], qpos[p + 5], qpos[p + 6], qpos[p + 3]),
+                )
+            })
+            .collect()
+    }
+
+    /// MuJoCo DoF index of each of our velocity indices.
+    fn dof_map(&self) -> Vec<usize> {
+        let mut map = vec![0; self.model.nv];
+        for (j, a) in self.model.joints.iter().zip(&self.addresses) {
+            for k in 0..j.kind.nv() {
+                map[j.idx_v + k] = a.dof + k;
             }
         }
+        map
+    }
+
+    /// MuJoCo's joint-space mass matrix restricted to the robot's DoFs, converted to our
+    /// velocity convention (`M = T⁻ᵀ M_mj T⁻¹`), row-major `nv × nv`. Needs `mj_forward` (or
+    /// [`Self::set_state`]) first.
+    pub fn mass_matrix(&self) -> Vec<f64> {
+        let n = self.model.nv;
+        let nmj = self.mj.ffi().nv as usize;
+        let mut full = vec![0.0; nmj * nmj];
+        self.data.full_m(&mut full).expect("buffer sized nv²");
+        let map = self.dof_map();
+        let mut m: Vec<f64> = (0..n * n)
+            .map(|k| full[map[k / n] * nmj + map[k % n]])
+            .collect();
+        // T⁻¹ = diag(R, I): rows and columns of each free flyer's linear block get R.
+        for (iv, r) in self.free_flyer_rotations() {
+            for c in 0..n {
+                let col = Vec3::new(m[iv * n + c], m[(iv + 1) * n + c], m[(iv + 2) * n + c]);
+                let rc = r.transpose() * col;
+                for a in 0..3 {
+                    m[(iv + a) * n + c] = rc[a];
+                }
+            }
+            for row in 0..n {
+                let rw = Vec3::new(m[row * n + iv], m[row * n + iv + 1], m[row * n + iv + 2]);
+                let rr = r.transpose() * rw;
+                for a in 0..3 {
+                    m[row * n + iv + a] = rr[a];
+                }
+            }
+        }
+        m
+    }
+
+    /// MuJoCo's bias forces (`qfrc_bias`: Coriolis, centrifugal, gravity) on the robot's DoFs,
+    /// converted to ours: `h = T⁻ᵀ h_mj − M Ṫ v_mj`.
+    pub fn bias_forces(&self) -> Vec<f64> {
+        let n = self.model.nv;
+        let map = self.dof_map();
+        let bias = self.data.qfrc_bias();
+        let mut h: Vec<f64> = map.iter().map(|&d| bias[d]).collect();
+        let mut tdot_v = vec![0.0; n];
+        let qvel = self.data.qvel();
+        for (iv, r) in self.free_flyer_rotations() {
+            let hl = r.transpose() * Vec3::new(h[iv], h[iv + 1], h[iv + 2]);
+            h[iv..iv + 3].copy_from_slice(hl.as_slice());
+            let d = map[iv];
+            let vb = r.transpose() * Vec3::new(qvel[d], qvel[d + 1], qvel[d + 2]);
+            let wb = Vec3::new(qvel[d + 3], qvel[d + 4], qvel[d + 5]);
+            tdot_v[iv..iv + 3].copy_from_slice((-wb.cross(&vb)).as_slice());
+        }
+        let m = self.mass_matrix();
         for (r, hr) in h.iter_mut().enumerate() {
             *hr -= (0..n).map(|c| m[r * n + c] * tdot_v[c]).sum::<f64>();
         }
         h
-    }
-
-    /// `T⁻¹` (row-major): `v_mj = T⁻¹ v_ours`, i.e. `R` on each free flyer's linear block.
-    fn t_inverse(&self) -> Vec<f64> {
-        let n = self.model.nv;
-        let q = self.data.qpos();
-        let mut t = vec![0.0; n * n];
-        for k in 0..n {
-            t[k * n + k] = 1.0;
-        }
-        for j in &self.model.joints {
-            if j.kind == JointKind::FreeFlyer {
-                let (iq, iv) = (j.idx_q, j.idx_v);
-                let r = quat_xyzw_to_matrix(q[iq + 4], q[iq + 5], q[iq + 6], q[iq + 3]);
-                for a in 0..3 {
-                    for b in 0..3 {
-                        t[(iv + a) * n + iv + b] = r[(a, b)];
-                    }
-                }
-            }
-        }
-        t
     }
 }

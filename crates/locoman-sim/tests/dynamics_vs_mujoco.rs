@@ -9,18 +9,9 @@ use locoman_model::{assets, load_urdf_file, BaseKind, Model};
 use locoman_sim::{MjcfOptions, MujocoModel};
 use rand::SeedableRng;
 
-fn rigid_body_only() -> MjcfOptions {
-    MjcfOptions {
-        timestep: 0.001,
-        collision_geoms: false,
-        floor_friction: None,
-        contacts: false,
-    }
-}
-
 fn compare(model: &Model, label: &str) {
-    let mut sim =
-        MujocoModel::new(model, &rigid_body_only()).unwrap_or_else(|e| panic!("{label}: {e}"));
+    let mut sim = MujocoModel::new(model, &MjcfOptions::rigid_body_only())
+        .unwrap_or_else(|e| panic!("{label}: {e}"));
     let mut data = Data::new(model);
     let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(21);
     let n = model.nv;

@@ -1,0 +1,182 @@
+//! # locoman-robot
+//!
+//! The interface every robot backend implements — the MuJoCo simulator now, the real Go1 with
+//! its Dynamixel loco-manipulators later — so that estimators and controllers never know which
+//! one they drive.
+//!
+//! Each control tick a caller [`Robot::read`]s [`SensorReadings`], computes a [`RobotCommand`]
+//! (per joint `q_des, q̇_des, τ_ff, Kp, Kd`, the joint-level PD of the paper's Eq. 9, plus two
+//! gripper-jaw targets), [`Robot::write`]s it and [`Robot::step`]s. Joint vectors are in the
+//! model's actuated-joint order (for LocoMan: FR leg, right arm, FL leg, left arm, RR leg, RL
+//! leg). Units: rad, rad/s, N·m; jaw openings in rad of the jaw servo (larger = more open).
+//!
+//! Ground truth (what only a simulator knows) is a separate trait, [`GroundTruthSource`], for
+//! tests and metrics; controllers must not use it.
+
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+use serde::{Deserialize, Serialize};
+
+/// Index of each leg in foot arrays: FR, FL, RR, RL.
+pub const LEGS: [&str; 4] = ["FR", "FL", "RR", "RL"];
+
+/// One joint's command: the torque applied is
+/// `τ = Kp (q_des − q) + Kd (q̇_des − q̇) + τ_ff`, clipped to the joint's effort limit.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct JointCommand {
+    /// Desired position, rad.
+    pub q_des: f64,
+    /// Desired velocity, rad/s.
+    pub dq_des: f64,
+    /// Feed-forward torque, N·m.
+    pub tau_ff: f64,
+    /// Position gain, N·m/rad (≥ 0).
+    pub kp: f64,
+    /// Velocity gain, N·m·s/rad (≥ 0).
+    pub kd: f64,
+}
+
+impl JointCommand {
+    /// Pure damping (`Kd` only, no target): what an e-stop falls back to.
+    pub fn damping(kd: f64) -> Self {
+        Self {
+            kd,
+            ..Self::default()
+        }
+    }
+}
+
+/// A whole-robot command for one control tick.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RobotCommand {
+    /// Per actuated joint, in model order.
+    pub joints: Vec<JointCommand>,
+    /// Jaw opening targets of the right and left gripper, rad (larger = more open).
+    pub gripper_jaws: [f64; 2],
+}
+
+impl RobotCommand {
+    /// Checks the command before anything moves: lengths, finiteness, non-negative gains,
+    /// jaw targets within `jaw_range`.
+    pub fn validate(&self, joints: usize, jaw_range: (f64, f64)) -> Result<(), RobotError> {
+        if self.joints.len() != joints {
+            return Err(RobotError::BadCommand {
+                reason: format!("{} joint commands for {joints} joints", self.joints.len()),
+            });
+        }
+        for (k, j) in self.joints.iter().enumerate() {
+            for (name, x) in [
+                ("q_des", j.q_des),
+                ("dq_des", j.dq_des),
+                ("tau_ff", j.tau_ff),
+                ("kp", j.kp),
+                ("kd", j.kd),
+            ] {
+                if !x.is_finite() {
+                    return Err(RobotError::BadCommand {
+                        reason: format!("joint {k}: {name} is {x}"),
+                    });
+                }
+            }
+            if j.kp < 0.0 || j.kd < 0.0 {
+                return Err(RobotError::BadCommand {
+                    reason: format!("joint {k}: negative gain (kp {}, kd {})", j.kp, j.kd),
+                });
+            }
+        }
+        for (side, x) in ["right", "left"].iter().zip(self.gripper_jaws) {
+            if !x.is_finite() || x < jaw_range.0 || x > jaw_range.1 {
+                return Err(RobotError::BadCommand {
+                    reason: format!(
+                        "{side} jaw target {x} outside [{}, {}] rad",
+                        jaw_range.0, jaw_range.1
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Inertial measurement unit readings, in the IMU (base) frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Imu {
+    /// Orientation world←base as a quaternion `(x, y, z, w)`.
+    pub orientation_xyzw: [f64; 4],
+    /// Angular velocity, base frame, rad/s.
+    pub gyro_b: [f64; 3],
+    /// Specific force (acceleration minus gravity), base frame, m/s².
+    pub accelerometer_b: [f64; 3],
+}
+
+/// What the robot's own sensors report at one tick.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct SensorReadings {
+    /// Time since start, s.
+    pub time: f64,
+    /// Joint positions, rad (actuated joints, model order).
+    pub q: Vec<f64>,
+    /// Joint velocities, rad/s.
+    pub dq: Vec<f64>,
+    /// Joint torques applied by the actuators, N·m.
+    pub tau: Vec<f64>,
+    /// IMU.
+    pub imu: Imu,
+    /// Normal contact force on each foot (FR, FL, RR, RL), N.
+    pub foot_forces: [f64; 4],
+    /// Measured jaw openings of the right and left gripper, rad.
+    pub gripper_jaws: [f64; 2],
+}
+
+/// What only a simulator knows, for tests and metrics.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct GroundTruth {
+    /// Time since start, s.
+    pub time: f64,
+    /// Full configuration in the model's convention (base position, quaternion `xyzw`, joints).
+    pub q: Vec<f64>,
+    /// Full velocity in the model's convention (base twist in the base frame, joint rates).
+    pub v: Vec<f64>,
+    /// True normal contact force on each foot (FR, FL, RR, RL), N.
+    pub foot_forces: [f64; 4],
+    /// Whether any part of the robot other than feet and grippers touches something.
+    pub body_contact: bool,
+}
+
+/// Why a backend refused or failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RobotError {
+    /// A command was malformed; nothing was applied.
+    #[error("command refused: {reason}")]
+    BadCommand {
+        /// What is wrong.
+        reason: String,
+    },
+    /// The backend failed (simulation diverged, link lost, ...).
+    #[error("robot backend failure: {reason}")]
+    Backend {
+        /// What happened.
+        reason: String,
+    },
+}
+
+/// A robot that can be commanded at the joint level.
+pub trait Robot {
+    /// Number of actuated joints.
+    fn joint_count(&self) -> usize;
+    /// Control period, s.
+    fn control_dt(&self) -> f64;
+    /// The latest sensor readings.
+    fn read(&self) -> &SensorReadings;
+    /// Sets the command used from the next step on. A refused command changes nothing.
+    fn write(&mut self, command: &RobotCommand) -> Result<(), RobotError>;
+    /// Advances one control period (a simulator integrates, a real robot waits for its tick).
+    fn step(&mut self) -> Result<(), RobotError>;
+}
+
+/// A backend that knows the true state (simulators).
+pub trait GroundTruthSource {
+    /// The true state at the latest step.
+    fn ground_truth(&self) -> &GroundTruth;
+}
