@@ -362,7 +362,7 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
         }
         let _ = writeln!(out, "  </actuator>");
     }
-    if options.sensors && model.free_flyers.first().is_some() {
+    if options.sensors && !model.free_flyers.is_empty() {
         let _ = writeln!(out, "  <sensor>");
         let _ = writeln!(
             out,
