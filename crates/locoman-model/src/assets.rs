@@ -46,3 +46,32 @@ pub fn go1() -> Model {
         .model()
         .expect("the embedded Go1 URDF is valid")
 }
+
+/// The reference standing pose of LocoMan / Go1 (spec §2.9): legs `(0, 0.9, −1.8)` rad, arms
+/// folded along the calves (`joint_1 = −π`, `joint_2 = ∓0.05`, `joint_3 = 0`), base upright at
+/// `base_height` metres. Joints are recognised by name suffix; others stay at zero.
+pub fn standing_configuration(model: &Model, base_height: f64) -> Vec<f64> {
+    let mut q = model.neutral_configuration();
+    for j in &model.joints {
+        let value = match j.kind {
+            crate::JointKind::FreeFlyer => {
+                q[j.idx_q + 2] = base_height;
+                continue;
+            }
+            _ if j.name.ends_with("hip_joint") => 0.0,
+            _ if j.name.ends_with("thigh_joint") => 0.9,
+            _ if j.name.ends_with("calf_joint") => -1.8,
+            _ if j.name.ends_with("joint_1") => -std::f64::consts::PI,
+            _ if j.name.ends_with("joint_2") => {
+                if j.name.contains("FR") {
+                    -0.05
+                } else {
+                    0.05
+                }
+            }
+            _ => 0.0,
+        };
+        q[j.idx_q] = value;
+    }
+    q
+}

@@ -1,0 +1,471 @@
+//! The MuJoCo backend of the robot interface: joint-level PD (the paper's Eq. 9) evaluated
+//! inside the physics loop at the physics rate, commands taken at the control rate, optional
+//! actuation delay, sensor noise and bias, and ground truth on the side.
+
+use crate::mjcf::{
+    foot_sensor_name, jaw_joint_names, Integrator, MjcfOptions, JAW_MAX_ANGLE, JAW_TRAVEL,
+};
+use crate::mujoco::{JointAddress, MujocoModel, SimError};
+use crate::scene::Scene;
+use locoman_model::{JointKind, Model};
+use locoman_robot::{
+    GroundTruth, GroundTruthSource, Imu, JointCommand, Robot, RobotCommand, RobotError,
+    SensorReadings,
+};
+use mujoco_rs::wrappers::mj_model::MjtObjBase;
+use rand::{RngExt, SeedableRng};
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// Sensor imperfections, all zero by default. Standard deviations are per reading.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorNoise {
+    /// Gyro white noise, rad/s.
+    pub gyro_std: f64,
+    /// Gyro constant bias, rad/s (base frame).
+    pub gyro_bias: [f64; 3],
+    /// Accelerometer white noise, m/s².
+    pub accel_std: f64,
+    /// Accelerometer constant bias, m/s² (base frame).
+    pub accel_bias: [f64; 3],
+    /// Encoder resolution, rad (0: exact); positions are rounded to it.
+    pub encoder_resolution: f64,
+    /// Joint velocity white noise, rad/s.
+    pub joint_velocity_std: f64,
+    /// Foot force white noise, N.
+    pub foot_force_std: f64,
+    /// Seed of the noise generator.
+    pub seed: u64,
+}
+
+impl Default for SensorNoise {
+    fn default() -> Self {
+        Self {
+            gyro_std: 0.0,
+            gyro_bias: [0.0; 3],
+            accel_std: 0.0,
+            accel_bias: [0.0; 3],
+            encoder_resolution: 0.0,
+            joint_velocity_std: 0.0,
+            foot_force_std: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+/// Simulation settings (TOML table `[sim]` of a scene file). Defaults follow the issue: physics
+/// at 2 kHz, control at 400 Hz.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Physics (and joint PD) step, s.
+    pub physics_dt: f64,
+    /// Control period, s (a whole multiple of `physics_dt`).
+    pub control_dt: f64,
+    /// Integrator.
+    pub integrator: Integrator,
+    /// Delay between a command and its effect on the actuators, s (rounded to physics steps).
+    pub actuation_delay: f64,
+    /// Rotor armature on every actuated joint, kg·m².
+    pub armature: f64,
+    /// Initial base height, m.
+    pub initial_height: f64,
+    /// Sensor imperfections.
+    pub noise: SensorNoise,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            physics_dt: 0.0005,
+            control_dt: 0.0025,
+            integrator: Integrator::ImplicitFast,
+            actuation_delay: 0.0,
+            armature: 0.0,
+            initial_height: 0.29,
+            noise: SensorNoise::default(),
+        }
+    }
+}
+
+impl SimConfig {
+    /// Checks the values and returns the number of physics steps per control step.
+    pub fn validate(&self) -> Result<usize, SimError> {
+        let bad = |reason: String| Err(SimError::Config { reason });
+        if !(self.physics_dt > 0.0 && self.physics_dt <= 0.01) {
+            return bad(format!(
+                "sim.physics_dt = {} s must be in (0, 0.01]",
+                self.physics_dt
+            ));
+        }
+        let ratio = self.control_dt / self.physics_dt;
+        if !(self.control_dt >= self.physics_dt) || (ratio - ratio.round()).abs() > 1e-6 {
+            return bad(format!(
+                "sim.control_dt = {} s must be a whole multiple of sim.physics_dt = {} s",
+                self.control_dt, self.physics_dt
+            ));
+        }
+        if !(self.actuation_delay >= 0.0 && self.actuation_delay <= 1.0) {
+            return bad(format!(
+                "sim.actuation_delay = {} s must be in [0, 1]",
+                self.actuation_delay
+            ));
+        }
+        if !(self.armature >= 0.0) || !self.armature.is_finite() {
+            return bad(format!("sim.armature = {} must be ≥ 0", self.armature));
+        }
+        if !(self.initial_height > 0.0 && self.initial_height < 10.0) {
+            return bad(format!(
+                "sim.initial_height = {} m must be in (0, 10)",
+                self.initial_height
+            ));
+        }
+        let n = &self.noise;
+        for (key, x) in [
+            ("sim.noise.gyro_std", n.gyro_std),
+            ("sim.noise.accel_std", n.accel_std),
+            ("sim.noise.encoder_resolution", n.encoder_resolution),
+            ("sim.noise.joint_velocity_std", n.joint_velocity_std),
+            ("sim.noise.foot_force_std", n.foot_force_std),
+        ] {
+            if !(x >= 0.0) || !x.is_finite() {
+                return bad(format!("{key} = {x} must be ≥ 0"));
+            }
+        }
+        Ok(ratio.round() as usize)
+    }
+}
+
+/// Per actuated joint: where it is in MuJoCo and its actuator.
+#[derive(Debug, Clone, Copy)]
+struct Actuated {
+    address: JointAddress,
+    actuator: usize,
+    effort: f64,
+}
+
+/// LocoMan (or any model) in MuJoCo behind the [`Robot`] interface.
+pub struct SimRobot {
+    sim: MujocoModel,
+    config: SimConfig,
+    substeps: usize,
+    actuated: Vec<Actuated>,
+    jaws: Vec<[(usize, usize); 2]>,
+    command: RobotCommand,
+    /// Written commands with the physics step from which each acts.
+    pending: VecDeque<(u64, RobotCommand)>,
+    delay_steps: usize,
+    imu: Option<(usize, usize, usize)>,
+    feet: Vec<Option<usize>>,
+    body_geom: Vec<bool>,
+    readings: SensorReadings,
+    truth: GroundTruth,
+    rng: rand::rngs::Xoshiro256PlusPlus,
+    steps: u64,
+}
+
+impl SimRobot {
+    /// Builds the simulation of `model` in `scene`, standing at the reference pose.
+    pub fn new(model: &Model, config: SimConfig, scene: &Scene) -> Result<Self, SimError> {
+        let substeps = config.validate()?;
+        let options = MjcfOptions {
+            timestep: config.physics_dt,
+            integrator: config.integrator,
+            floor_friction: Some(scene.floor.friction),
+            armature: config.armature,
+            world_extra: scene.to_mjcf()?,
+            ..MjcfOptions::default()
+        };
+        let sim = MujocoModel::new(model, &options)?;
+        let mj = sim.mj.clone();
+        let id = |kind: MjtObjBase, name: &str| mj.name_to_id(kind, name);
+        let mut actuated = Vec::new();
+        for (j, a) in model.joints.iter().zip(sim.addresses()) {
+            if j.kind == JointKind::FreeFlyer {
+                continue;
+            }
+            let actuator =
+                id(MjtObjBase::mjOBJ_ACTUATOR, &j.name).ok_or_else(|| SimError::MissingJoint {
+                    joint: j.name.clone(),
+                })?;
+            let effort = if j.limits.effort.is_finite() && j.limits.effort > 0.0 {
+                j.limits.effort
+            } else {
+                1e3
+            };
+            actuated.push(Actuated {
+                address: *a,
+                actuator,
+                effort,
+            });
+        }
+        let mut jaws = Vec::new();
+        for eef in ["1_FR_eef", "2_FL_eef"] {
+            if model.frame_id(eef).is_none() {
+                continue;
+            }
+            let [ja, jb] = jaw_joint_names(eef);
+            let mut pair = [(0, 0); 2];
+            for (slot, name) in pair.iter_mut().zip([ja, jb]) {
+                let act = id(MjtObjBase::mjOBJ_ACTUATOR, &name).ok_or_else(|| {
+                    SimError::MissingJoint {
+                        joint: name.clone(),
+                    }
+                })?;
+                let jid =
+                    id(MjtObjBase::mjOBJ_JOINT, &name).ok_or_else(|| SimError::MissingJoint {
+                        joint: name.clone(),
+                    })?;
+                *slot = (act, mj.jnt_qposadr()[jid] as usize);
+            }
+            jaws.push(pair);
+        }
+        let sensor =
+            |name: &str| id(MjtObjBase::mjOBJ_SENSOR, name).map(|s| mj.sensor_adr()[s] as usize);
+        let imu = match (sensor("imu_quat"), sensor("imu_gyro"), sensor("imu_acc")) {
+            (Some(a), Some(b), Some(c)) => Some((a, b, c)),
+            _ => None,
+        };
+        let feet = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"]
+            .iter()
+            .map(|f| sensor(&foot_sensor_name(f)))
+            .collect();
+        let body_geom = (0..mj.ffi().ngeom as usize)
+            .map(|g| {
+                let name = mj.id_to_name(MjtObjBase::mjOBJ_GEOM, g).unwrap_or("");
+                match name.split_once("_collision_") {
+                    Some((link, _)) => {
+                        !(link.ends_with("_foot") || link.ends_with("_eef")) && !is_arm_link(link)
+                    }
+                    None => false,
+                }
+            })
+            .collect();
+        let n = actuated.len();
+        let stand = locoman_model::assets::standing_configuration(model, config.initial_height);
+        let joints: Vec<JointCommand> = model
+            .actuated_joints()
+            .map(|j| JointCommand {
+                q_des: stand[j.idx_q],
+                kp: 0.0,
+                kd: 0.0,
+                ..JointCommand::default()
+            })
+            .collect();
+        let delay_steps = (config.actuation_delay / config.physics_dt).round() as usize;
+        let command = RobotCommand {
+            joints,
+            gripper_jaws: [0.02, 0.02],
+        };
+        let rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(config.noise.seed);
+        let mut robot = Self {
+            sim,
+            config,
+            substeps,
+            actuated,
+            jaws,
+            command: command.clone(),
+            pending: VecDeque::new(),
+            delay_steps,
+            imu,
+            feet,
+            body_geom,
+            readings: SensorReadings {
+                q: vec![0.0; n],
+                dq: vec![0.0; n],
+                tau: vec![0.0; n],
+                ..SensorReadings::default()
+            },
+            truth: GroundTruth::default(),
+            rng,
+            steps: 0,
+        };
+        robot.reset(&stand)?;
+        Ok(robot)
+    }
+
+    /// Puts the robot at configuration `q` (model convention) at rest, time zero.
+    pub fn reset(&mut self, q: &[f64]) -> Result<(), SimError> {
+        self.sim.data.reset();
+        let v = vec![0.0; self.sim.model().nv];
+        self.sim.set_state(q, &v)?;
+        self.pending.clear();
+        self.steps = 0;
+        self.refresh(&vec![0.0; self.actuated.len()]);
+        Ok(())
+    }
+
+    /// The MuJoCo model and data (for tests and tools).
+    pub fn mujoco(&self) -> &MujocoModel {
+        &self.sim
+    }
+
+    /// Mutable access to MuJoCo (to place scene objects in tests and tools).
+    pub fn mujoco_mut(&mut self) -> &mut MujocoModel {
+        &mut self.sim
+    }
+
+    /// Physics steps per control step.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    /// Total (potential, kinetic) energy as MuJoCo computes it, J.
+    pub fn energy(&self) -> [f64; 2] {
+        *self.sim.data.energy()
+    }
+
+    /// One physics step with the joint PD; returns the applied torques.
+    fn physics_step(&mut self, cmd: &RobotCommand, tau: &mut [f64]) {
+        {
+            let qpos = self.sim.data.qpos();
+            let qvel = self.sim.data.qvel();
+            for (k, (a, c)) in self.actuated.iter().zip(&cmd.joints).enumerate() {
+                let q = qpos[a.address.qpos];
+                let dq = qvel[a.address.dof];
+                let t = c.kp * (c.q_des - q) + c.kd * (c.dq_des - dq) + c.tau_ff;
+                tau[k] = t.clamp(-a.effort, a.effort);
+            }
+        }
+        let ctrl = self.sim.data.ctrl_mut();
+        for (a, t) in self.actuated.iter().zip(tau.iter()) {
+            ctrl[a.actuator] = *t;
+        }
+        for (pair, target) in self.jaws.iter().zip(cmd.gripper_jaws) {
+            let opening = (target / JAW_MAX_ANGLE).clamp(0.0, 1.0) * JAW_TRAVEL;
+            for (act, _) in pair {
+                ctrl[*act] = opening;
+            }
+        }
+        self.sim.data.step();
+    }
+
+    /// Updates readings and ground truth from MuJoCo's current state.
+    fn refresh(&mut self, tau: &[f64]) {
+        let time = self.steps as f64 * self.config.physics_dt;
+        let model = self.sim.model().clone();
+        let mut q = vec![0.0; model.nq];
+        let mut v = vec![0.0; model.nv];
+        self.sim.read_state(&mut q, &mut v);
+        let noise = self.config.noise.clone();
+        let gauss = |rng: &mut rand::rngs::Xoshiro256PlusPlus, std: f64| -> f64 {
+            if std == 0.0 {
+                return 0.0;
+            }
+            let u1: f64 = rng.random_range(f64::EPSILON..1.0);
+            let u2: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+            std * (-2.0 * u1.ln()).sqrt() * u2.cos()
+        };
+        let sensordata = self.sim.data.sensordata().to_vec();
+        let mut feet = [0.0; 4];
+        for (k, adr) in self.feet.iter().enumerate() {
+            if let Some(a) = adr {
+                feet[k] = sensordata[*a];
+            }
+        }
+        let r = &mut self.readings;
+        r.time = time;
+        for (k, j) in model.actuated_joints().enumerate() {
+            let mut qk = q[j.idx_q];
+            if noise.encoder_resolution > 0.0 {
+                qk = (qk / noise.encoder_resolution).round() * noise.encoder_resolution;
+            }
+            r.q[k] = qk;
+            r.dq[k] = v[j.idx_v] + gauss(&mut self.rng, noise.joint_velocity_std);
+            r.tau[k] = tau[k];
+        }
+        if let Some((iq, ig, ia)) = self.imu {
+            let s = &sensordata;
+            let mut imu = Imu {
+                orientation_xyzw: [s[iq + 1], s[iq + 2], s[iq + 3], s[iq]],
+                gyro_b: [s[ig], s[ig + 1], s[ig + 2]],
+                accelerometer_b: [s[ia], s[ia + 1], s[ia + 2]],
+            };
+            for a in 0..3 {
+                imu.gyro_b[a] += noise.gyro_bias[a] + gauss(&mut self.rng, noise.gyro_std);
+                imu.accelerometer_b[a] +=
+                    noise.accel_bias[a] + gauss(&mut self.rng, noise.accel_std);
+            }
+            r.imu = imu;
+        }
+        for (k, f) in feet.iter().enumerate() {
+            r.foot_forces[k] = (f + gauss(&mut self.rng, noise.foot_force_std)).max(0.0);
+        }
+        let qpos = self.sim.data.qpos();
+        for (k, pair) in self.jaws.iter().enumerate() {
+            let opening = 0.5 * (qpos[pair[0].1] + qpos[pair[1].1]);
+            r.gripper_jaws[k] = opening / JAW_TRAVEL * JAW_MAX_ANGLE;
+        }
+        let body_contact = self.sim.data.contact().iter().any(|c| {
+            c.geom
+                .iter()
+                .any(|&g| g >= 0 && self.body_geom.get(g as usize).copied().unwrap_or(false))
+        });
+        self.truth = GroundTruth {
+            time,
+            q,
+            v,
+            foot_forces: feet,
+            body_contact,
+        };
+    }
+}
+
+/// Manipulator links (they may touch what they grasp).
+fn is_arm_link(link: &str) -> bool {
+    link.ends_with("_link_1") || link.ends_with("_link_2") || link.ends_with("_link_3")
+}
+
+impl Robot for SimRobot {
+    fn joint_count(&self) -> usize {
+        self.actuated.len()
+    }
+
+    fn control_dt(&self) -> f64 {
+        self.config.control_dt
+    }
+
+    fn read(&self) -> &SensorReadings {
+        &self.readings
+    }
+
+    fn write(&mut self, command: &RobotCommand) -> Result<(), RobotError> {
+        command.validate(self.actuated.len(), (0.0, JAW_MAX_ANGLE))?;
+        // It acts `delay_steps` physics steps from now.
+        self.pending
+            .push_back((self.steps + self.delay_steps as u64, command.clone()));
+        Ok(())
+    }
+
+    fn step(&mut self) -> Result<(), RobotError> {
+        let mut tau = vec![0.0; self.actuated.len()];
+        for _ in 0..self.substeps {
+            while self
+                .pending
+                .front()
+                .is_some_and(|(at, _)| *at <= self.steps)
+            {
+                if let Some((_, c)) = self.pending.pop_front() {
+                    self.command = c;
+                }
+            }
+            let cmd = self.command.clone();
+            self.physics_step(&cmd, &mut tau);
+            self.steps += 1;
+        }
+        if self.sim.data.qpos().iter().any(|x| !x.is_finite()) {
+            return Err(RobotError::Backend {
+                reason: format!("simulation diverged at t = {:.4} s", self.truth.time),
+            });
+        }
+        self.refresh(&tau);
+        Ok(())
+    }
+}
+
+impl GroundTruthSource for SimRobot {
+    fn ground_truth(&self) -> &GroundTruth {
+        &self.truth
+    }
+}

@@ -1,0 +1,462 @@
+//! Scenes in TOML: the floor, static obstacles (the paper's "bed" and "cabinet"), graspable
+//! objects, a sliding drawer and a swing-door cabinet. Unknown keys and impossible values are
+//! errors that name them.
+//!
+//! ```toml
+//! [floor]
+//! friction = 0.8
+//!
+//! [[obstacle]]            # static box; size = full side lengths, m
+//! name = "bed_top"
+//! size = [0.6, 0.8, 0.04]
+//! pos = [0.6, 0.0, 0.27]
+//! rpy = [0.0, 0.0, 0.0]   # optional
+//!
+//! [[object]]              # free body; box: size = [x, y, z]; cylinder: [radius, length]; sphere: [radius]
+//! name = "cube"
+//! shape = "box"
+//! size = [0.03, 0.03, 0.03]
+//! mass = 0.05
+//! pos = [0.4, 0.0, 0.015]
+//! friction = 1.0          # optional
+//!
+//! [[drawer]]              # cabinet with a drawer sliding out along −x of the cabinet
+//! name = "drawer"
+//! pos = [0.8, 0.0, 0.15]
+//! size = [0.3, 0.4, 0.3]
+//! travel = 0.2
+//! damping = 2.0           # N·s/m
+//!
+//! [[door]]                # cabinet with a door hinged on its front-left edge
+//! name = "door"
+//! pos = [0.8, 0.6, 0.2]
+//! size = [0.3, 0.4, 0.4]
+//! damping = 0.2           # N·m·s/rad
+//! ```
+
+use crate::mujoco::SimError;
+use locoman_model::spatial::{matrix_to_quat_xyzw, rpy_to_matrix};
+use serde::{Deserialize, Serialize};
+use std::fmt::Write;
+
+/// The ground.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Floor {
+    /// Sliding friction coefficient.
+    pub friction: f64,
+}
+
+impl Default for Floor {
+    fn default() -> Self {
+        Self { friction: 0.8 }
+    }
+}
+
+/// A static box.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Obstacle {
+    /// Unique name.
+    pub name: String,
+    /// Full side lengths, m.
+    pub size: [f64; 3],
+    /// Centre, m (world).
+    pub pos: [f64; 3],
+    /// Orientation, rad (roll, pitch, yaw).
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+/// Shape of a graspable object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObjectShape {
+    /// `size = [x, y, z]` full side lengths.
+    Box,
+    /// `size = [radius, length]`, axis along z.
+    Cylinder,
+    /// `size = [radius]`.
+    Sphere,
+}
+
+/// A free rigid body that can be pushed or grasped.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Object {
+    /// Unique name (the MuJoCo body and free joint are called this).
+    pub name: String,
+    /// Shape.
+    pub shape: ObjectShape,
+    /// Dimensions, m (see [`ObjectShape`]).
+    pub size: Vec<f64>,
+    /// Mass, kg.
+    pub mass: f64,
+    /// Initial centre, m.
+    pub pos: [f64; 3],
+    /// Initial orientation, rad.
+    #[serde(default)]
+    pub rpy: [f64; 3],
+    /// Sliding friction coefficient.
+    #[serde(default = "one")]
+    pub friction: f64,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// A cabinet with a drawer on a damped slide joint and a handle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Drawer {
+    /// Unique name (joint `<name>_slide`).
+    pub name: String,
+    /// Cabinet centre, m; its front faces −x.
+    pub pos: [f64; 3],
+    /// Cabinet outer full sizes, m.
+    pub size: [f64; 3],
+    /// How far the drawer slides out, m.
+    pub travel: f64,
+    /// Slide damping, N·s/m.
+    pub damping: f64,
+}
+
+/// A cabinet whose door swings on a damped hinge, with a handle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Door {
+    /// Unique name (joint `<name>_hinge`).
+    pub name: String,
+    /// Cabinet centre, m; its front faces −x.
+    pub pos: [f64; 3],
+    /// Cabinet outer full sizes, m.
+    pub size: [f64; 3],
+    /// Hinge damping, N·m·s/rad.
+    pub damping: f64,
+}
+
+/// A whole scene. Every table is optional; an empty file is a flat floor.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// The ground.
+    #[serde(default)]
+    pub floor: Floor,
+    /// Static boxes.
+    #[serde(default, rename = "obstacle")]
+    pub obstacles: Vec<Obstacle>,
+    /// Free objects.
+    #[serde(default, rename = "object")]
+    pub objects: Vec<Object>,
+    /// Drawers.
+    #[serde(default, rename = "drawer")]
+    pub drawers: Vec<Drawer>,
+    /// Doors.
+    #[serde(default, rename = "door")]
+    pub doors: Vec<Door>,
+    /// Simulation settings.
+    #[serde(default)]
+    pub sim: crate::backend::SimConfig,
+}
+
+fn positive(key: String, values: &[f64]) -> Result<(), SimError> {
+    match values.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+        Some(x) => Err(SimError::Config {
+            reason: format!("{key} = {x} must be a positive number"),
+        }),
+        None => Ok(()),
+    }
+}
+
+fn finite(key: String, values: &[f64]) -> Result<(), SimError> {
+    match values.iter().find(|x| !x.is_finite()) {
+        Some(x) => Err(SimError::Config {
+            reason: format!("{key} = {x} must be finite"),
+        }),
+        None => Ok(()),
+    }
+}
+
+fn pose(pos: &[f64; 3], rpy: &[f64; 3]) -> String {
+    let [x, y, z, w] = matrix_to_quat_xyzw(&rpy_to_matrix(rpy[0], rpy[1], rpy[2]));
+    format!(
+        r#"pos="{} {} {}" quat="{w} {x} {y} {z}""#,
+        pos[0], pos[1], pos[2]
+    )
+}
+
+/// Collision classes: cabinets collide with the robot but not with their own drawer or door.
+const CABINET: &str = r#"contype="2" conaffinity="1""#;
+const MOVING_PART: &str = r#"contype="4" conaffinity="1""#;
+
+impl Scene {
+    /// Parses TOML; errors name the line and key.
+    pub fn from_toml(text: &str) -> Result<Self, SimError> {
+        let scene: Scene = toml::from_str(text).map_err(|e| SimError::Config {
+            reason: e.to_string(),
+        })?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Reads a scene file.
+    pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<Self, SimError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| SimError::Config {
+            reason: format!("cannot read {}: {e}", path.display()),
+        })?;
+        Self::from_toml(&text).map_err(|e| match e {
+            SimError::Config { reason } => SimError::Config {
+                reason: format!("{}: {reason}", path.display()),
+            },
+            other => other,
+        })
+    }
+
+    /// Checks every value and that names are unique.
+    pub fn validate(&self) -> Result<(), SimError> {
+        positive("floor.friction".into(), &[self.floor.friction])?;
+        self.sim.validate()?;
+        let mut names = std::collections::HashSet::new();
+        let mut unique = |kind: &str, name: &str| {
+            if name.is_empty() || !names.insert(name.to_string()) {
+                return Err(SimError::Config {
+                    reason: format!("{kind} name `{name}` is empty or used twice"),
+                });
+            }
+            Ok(())
+        };
+        for o in &self.obstacles {
+            unique("obstacle", &o.name)?;
+            positive(format!("obstacle `{}` size", o.name), &o.size)?;
+            finite(format!("obstacle `{}` pos", o.name), &o.pos)?;
+            finite(format!("obstacle `{}` rpy", o.name), &o.rpy)?;
+        }
+        for o in &self.objects {
+            unique("object", &o.name)?;
+            let need = match o.shape {
+                ObjectShape::Box => 3,
+                ObjectShape::Cylinder => 2,
+                ObjectShape::Sphere => 1,
+            };
+            if o.size.len() != need {
+                return Err(SimError::Config {
+                    reason: format!(
+                        "object `{}`: a {:?} takes {need} size values, got {}",
+                        o.name,
+                        o.shape,
+                        o.size.len()
+                    ),
+                });
+            }
+            positive(format!("object `{}` size", o.name), &o.size)?;
+            positive(format!("object `{}` mass", o.name), &[o.mass])?;
+            positive(format!("object `{}` friction", o.name), &[o.friction])?;
+            finite(format!("object `{}` pos", o.name), &o.pos)?;
+            finite(format!("object `{}` rpy", o.name), &o.rpy)?;
+        }
+        for d in &self.drawers {
+            unique("drawer", &d.name)?;
+            positive(format!("drawer `{}` size", d.name), &d.size)?;
+            positive(format!("drawer `{}` travel", d.name), &[d.travel])?;
+            finite(format!("drawer `{}` pos", d.name), &d.pos)?;
+            if !(d.damping >= 0.0 && d.damping.is_finite()) {
+                return Err(SimError::Config {
+                    reason: format!("drawer `{}` damping = {} must be ≥ 0", d.name, d.damping),
+                });
+            }
+            if d.travel > 0.9 * d.size[0] {
+                return Err(SimError::Config {
+                    reason: format!(
+                        "drawer `{}` travel = {} m exceeds 90 % of its depth {} m",
+                        d.name, d.travel, d.size[0]
+                    ),
+                });
+            }
+        }
+        for d in &self.doors {
+            unique("door", &d.name)?;
+            positive(format!("door `{}` size", d.name), &d.size)?;
+            finite(format!("door `{}` pos", d.name), &d.pos)?;
+            if !(d.damping >= 0.0 && d.damping.is_finite()) {
+                return Err(SimError::Config {
+                    reason: format!("door `{}` damping = {} must be ≥ 0", d.name, d.damping),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// MJCF for the world body (everything but the floor, which the robot's MJCF writes).
+    pub fn to_mjcf(&self) -> Result<String, SimError> {
+        self.validate()?;
+        let mut out = String::new();
+        for o in &self.obstacles {
+            let s = o.size;
+            let _ = writeln!(
+                out,
+                r#"    <geom name="{}" type="box" size="{} {} {}" {} rgba="0.6 0.5 0.4 1"/>"#,
+                o.name,
+                s[0] / 2.0,
+                s[1] / 2.0,
+                s[2] / 2.0,
+                pose(&o.pos, &o.rpy)
+            );
+        }
+        for o in &self.objects {
+            let (kind, size, inertia) = match o.shape {
+                ObjectShape::Box => {
+                    let (x, y, z) = (o.size[0], o.size[1], o.size[2]);
+                    let k = o.mass / 12.0;
+                    (
+                        "box",
+                        format!("{} {} {}", x / 2.0, y / 2.0, z / 2.0),
+                        [
+                            k * (y * y + z * z),
+                            k * (x * x + z * z),
+                            k * (x * x + y * y),
+                        ],
+                    )
+                }
+                ObjectShape::Cylinder => {
+                    let (r, l) = (o.size[0], o.size[1]);
+                    let side = o.mass * (3.0 * r * r + l * l) / 12.0;
+                    (
+                        "cylinder",
+                        format!("{r} {}", l / 2.0),
+                        [side, side, o.mass * r * r / 2.0],
+                    )
+                }
+                ObjectShape::Sphere => {
+                    let r = o.size[0];
+                    let i = 0.4 * o.mass * r * r;
+                    ("sphere", format!("{r}"), [i, i, i])
+                }
+            };
+            let _ = writeln!(
+                out,
+                r#"    <body name="{}" {}>"#,
+                o.name,
+                pose(&o.pos, &o.rpy)
+            );
+            let _ = writeln!(out, r#"      <freejoint name="{}"/>"#, o.name);
+            let _ = writeln!(
+                out,
+                r#"      <inertial pos="0 0 0" mass="{}" diaginertia="{} {} {}"/>"#,
+                o.mass, inertia[0], inertia[1], inertia[2]
+            );
+            let _ = writeln!(
+                out,
+                r#"      <geom name="{}_geom" type="{kind}" size="{size}" friction="{} 0.02 0.001" condim="4" rgba="0.2 0.5 0.9 1"/>"#,
+                o.name, o.friction
+            );
+            let _ = writeln!(out, "    </body>");
+        }
+        for d in &self.drawers {
+            let s = d.size;
+            let (hx, hy, hz) = (s[0] / 2.0, s[1] / 2.0, s[2] / 2.0);
+            let wall = 0.01;
+            let _ = writeln!(
+                out,
+                r#"    <body name="{}_cabinet" pos="{} {} {}">"#,
+                d.name, d.pos[0], d.pos[1], d.pos[2]
+            );
+            // Back, sides, top and bottom; the front is open for the drawer.
+            for (part, size, pos) in [
+                ("back", [wall, hy, hz], [hx - wall, 0.0, 0.0]),
+                ("left", [hx, wall, hz], [0.0, hy - wall, 0.0]),
+                ("right", [hx, wall, hz], [0.0, -hy + wall, 0.0]),
+                ("top", [hx, hy, wall], [0.0, 0.0, hz - wall]),
+                ("bottom", [hx, hy, wall], [0.0, 0.0, -hz + wall]),
+            ] {
+                let _ = writeln!(
+                    out,
+                    r#"      <geom name="{}_{part}" type="box" size="{} {} {}" pos="{} {} {}" {CABINET} rgba="0.7 0.7 0.7 1"/>"#,
+                    d.name, size[0], size[1], size[2], pos[0], pos[1], pos[2]
+                );
+            }
+            let (dx, dy, dz) = (hx - 2.0 * wall, hy - 2.0 * wall, hz - 2.0 * wall);
+            let _ = writeln!(out, r#"      <body name="{}" pos="0 0 0">"#, d.name);
+            let _ = writeln!(
+                out,
+                r#"        <joint name="{}_slide" type="slide" axis="-1 0 0" range="0 {}" damping="{}"/>"#,
+                d.name, d.travel, d.damping
+            );
+            let _ = writeln!(
+                out,
+                r#"        <inertial pos="0 0 0" mass="0.5" diaginertia="0.005 0.005 0.005"/>"#
+            );
+            let _ = writeln!(
+                out,
+                r#"        <geom name="{}_box" type="box" size="{dx} {dy} {}" pos="0 0 {}" {MOVING_PART} rgba="0.8 0.6 0.3 1"/>"#,
+                d.name,
+                0.8 * dz,
+                -0.1 * dz
+            );
+            let _ = writeln!(
+                out,
+                r#"        <geom name="{}_handle" type="box" size="0.01 0.05 0.01" pos="{} 0 0" {MOVING_PART} rgba="0.2 0.2 0.2 1"/>"#,
+                d.name,
+                -dx - 0.02
+            );
+            let _ = writeln!(out, "      </body>");
+            let _ = writeln!(out, "    </body>");
+        }
+        for d in &self.doors {
+            let s = d.size;
+            let (hx, hy, hz) = (s[0] / 2.0, s[1] / 2.0, s[2] / 2.0);
+            let wall = 0.01;
+            let _ = writeln!(
+                out,
+                r#"    <body name="{}_cabinet" pos="{} {} {}">"#,
+                d.name, d.pos[0], d.pos[1], d.pos[2]
+            );
+            for (part, size, pos) in [
+                ("back", [wall, hy, hz], [hx - wall, 0.0, 0.0]),
+                ("left", [hx, wall, hz], [0.0, hy - wall, 0.0]),
+                ("right", [hx, wall, hz], [0.0, -hy + wall, 0.0]),
+                ("top", [hx, hy, wall], [0.0, 0.0, hz - wall]),
+                ("bottom", [hx, hy, wall], [0.0, 0.0, -hz + wall]),
+            ] {
+                let _ = writeln!(
+                    out,
+                    r#"      <geom name="{}_{part}" type="box" size="{} {} {}" pos="{} {} {}" {CABINET} rgba="0.7 0.7 0.7 1"/>"#,
+                    d.name, size[0], size[1], size[2], pos[0], pos[1], pos[2]
+                );
+            }
+            // Hinge on the front-left vertical edge; the door spans towards −y.
+            let _ = writeln!(
+                out,
+                r#"      <body name="{}" pos="{} {} 0">"#,
+                d.name,
+                -hx - 0.01,
+                hy
+            );
+            let _ = writeln!(
+                out,
+                r#"        <joint name="{}_hinge" type="hinge" axis="0 0 1" range="-1.9 0" damping="{}"/>"#,
+                d.name, d.damping
+            );
+            let _ = writeln!(
+                out,
+                r#"        <inertial pos="0 {} 0" mass="0.3" diaginertia="0.005 0.005 0.005"/>"#,
+                -hy
+            );
+            let _ = writeln!(
+                out,
+                r#"        <geom name="{}_panel" type="box" size="0.008 {hy} {hz}" pos="0 {} 0" {MOVING_PART} rgba="0.8 0.6 0.3 1"/>"#,
+                d.name, -hy
+            );
+            let _ = writeln!(
+                out,
+                r#"        <geom name="{}_handle" type="box" size="0.01 0.01 0.05" pos="-0.025 {} 0" {MOVING_PART} rgba="0.2 0.2 0.2 1"/>"#,
+                d.name,
+                -1.8 * hy
+            );
+            let _ = writeln!(out, "      </body>");
+            let _ = writeln!(out, "    </body>");
+        }
+        Ok(out)
+    }
+}

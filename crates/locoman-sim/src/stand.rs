@@ -1,0 +1,80 @@
+//! A PD stand: the joint targets of the reference standing pose, with the feed-forward torques
+//! that hold the robot's weight on its four feet. It is what `locoman sim` runs until the
+//! whole-body controller exists, and what the simulator's own tests hold the robot with.
+
+use locoman_dynamics::algorithm::{frames, kinematics, rnea};
+use locoman_dynamics::{Data, ReferenceFrame};
+use locoman_model::Model;
+use locoman_robot::{JointCommand, RobotCommand};
+use nalgebra::{DMatrix, DVector};
+
+/// Feed-forward joint torques (actuated order) that hold the robot static at `q` with the four
+/// feet (`*_foot` frames) in contact: `τ = g_j − J_jᵀ f`, with the smallest foot forces `f` that
+/// balance the base, `J_bᵀ f = g_b`.
+pub fn standing_feedforward(model: &Model, q: &[f64]) -> Vec<f64> {
+    let mut data = Data::new(model);
+    let g = rnea::gravity(model, &mut data, q)
+        .expect("valid configuration")
+        .clone();
+    kinematics::forward_kinematics(model, &mut data, q).expect("valid configuration");
+    let feet: Vec<usize> = model
+        .frames
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| f.name.ends_with("_foot"))
+        .map(|(k, _)| k)
+        .collect();
+    let mut jc = DMatrix::zeros(3 * feet.len(), model.nv);
+    let mut jac = DMatrix::zeros(6, model.nv);
+    for (k, &f) in feet.iter().enumerate() {
+        frames::frame_jacobian(model, &data, f, ReferenceFrame::LocalWorldAligned, &mut jac)
+            .expect("frame exists");
+        jc.rows_mut(3 * k, 3).copy_from(&jac.rows(0, 3));
+    }
+    let nb = model.nv - model.actuated_joints().count();
+    let jb = jc.columns(0, nb).transpose();
+    let forces = jb
+        .clone()
+        .svd(true, true)
+        .solve(&g.rows(0, nb), 1e-12)
+        .unwrap_or_else(|_| DVector::zeros(3 * feet.len()));
+    let tau = g - jc.transpose() * forces;
+    model.actuated_joints().map(|j| tau[j.idx_v]).collect()
+}
+
+/// PD gains of the stand for each actuated joint, by joint name: legs `Kp = 200, Kd = 2`
+/// (spec §3.2, reset gains), manipulator joints `(50, 5, 0.05)` / `(0.1, 0.01, 0.0001)`.
+pub fn stand_gains(name: &str) -> (f64, f64) {
+    if name.ends_with("joint_1") {
+        (50.0, 0.1)
+    } else if name.ends_with("joint_2") {
+        (5.0, 0.01)
+    } else if name.ends_with("joint_3") {
+        (0.05, 0.0001)
+    } else {
+        (200.0, 2.0)
+    }
+}
+
+/// The stand command for configuration `q` (targets = its joint angles).
+pub fn stand_command(model: &Model, q: &[f64]) -> RobotCommand {
+    let ff = standing_feedforward(model, q);
+    let joints = model
+        .actuated_joints()
+        .zip(ff)
+        .map(|(j, tau_ff)| {
+            let (kp, kd) = stand_gains(&j.name);
+            JointCommand {
+                q_des: q[j.idx_q],
+                dq_des: 0.0,
+                tau_ff,
+                kp,
+                kd,
+            }
+        })
+        .collect();
+    RobotCommand {
+        joints,
+        gripper_jaws: [0.02, 0.02],
+    }
+}
