@@ -100,7 +100,7 @@ impl SimConfig {
             ));
         }
         let ratio = self.control_dt / self.physics_dt;
-        if !(self.control_dt >= self.physics_dt) || (ratio - ratio.round()).abs() > 1e-6 {
+        if self.control_dt.is_nan() || self.control_dt < self.physics_dt || (ratio - ratio.round()).abs() > 1e-6 {
             return bad(format!(
                 "sim.control_dt = {} s must be a whole multiple of sim.physics_dt = {} s",
                 self.control_dt, self.physics_dt
@@ -112,7 +112,7 @@ impl SimConfig {
                 self.actuation_delay
             ));
         }
-        if !(self.armature >= 0.0) || !self.armature.is_finite() {
+        if !(self.armature.is_finite() && self.armature >= 0.0) {
             return bad(format!("sim.armature = {} must be ≥ 0", self.armature));
         }
         if !(self.initial_height > 0.0 && self.initial_height < 10.0) {
@@ -129,7 +129,7 @@ impl SimConfig {
             ("sim.noise.joint_velocity_std", n.joint_velocity_std),
             ("sim.noise.foot_force_std", n.foot_force_std),
         ] {
-            if !(x >= 0.0) || !x.is_finite() {
+            if !(x.is_finite() && x >= 0.0) {
                 return bad(format!("{key} = {x} must be ≥ 0"));
             }
         }
