@@ -236,7 +236,7 @@ impl SimRobot {
                 let name = mj.id_to_name(MjtObjBase::mjOBJ_GEOM, g).unwrap_or("");
                 match name.split_once("_collision_") {
                     Some((link, _)) => {
-                        !(link.ends_with("_foot") || link.ends_with("_eef")) && !is_arm_link(link)
+                        !(link.ends_with("_foot") || link.ends_with("_eef") || is_arm_link(link))
                     }
                     None => false,
                 }
