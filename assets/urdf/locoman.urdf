@@ -255,15 +255,15 @@
       <inertia ixx="4.89357650784539e-06" ixy="-1.02471635077391e-09" ixz="-1.81801095874302e-07" iyy="4.41355535993267e-06" iyz="7.72057020217287e-09" izz="3.34104296413481e-06"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.025" rpy="0 0 0"/>
+      <origin xyz="0 0 0.0225" rpy="0 0 0"/>
       <geometry>
-        <box size="0.03 0.02 0.05"/>
+        <box size="0.03 0.02 0.045"/>
       </geometry>
     </visual>
     <collision>
-      <origin xyz="0 0 0.025" rpy="0 0 0"/>
+      <origin xyz="0 0 0.0225" rpy="0 0 0"/>
       <geometry>
-        <box size="0.03 0.02 0.05"/>
+        <box size="0.03 0.02 0.045"/>
       </geometry>
     </collision>
   </link>
@@ -495,15 +495,15 @@
       <inertia ixx="4.89310283023738e-06" ixy="-1.02469769104025e-09" ixz="-1.81800973831625e-07" iyy="4.41308154517087e-06" iyz="7.72058499079955e-09" izz="3.34011139187202e-06"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.025" rpy="0 0 0"/>
+      <origin xyz="0 0 0.0225" rpy="0 0 0"/>
       <geometry>
-        <box size="0.03 0.02 0.05"/>
+        <box size="0.03 0.02 0.045"/>
       </geometry>
     </visual>
     <collision>
-      <origin xyz="0 0 0.025" rpy="0 0 0"/>
+      <origin xyz="0 0 0.0225" rpy="0 0 0"/>
       <geometry>
-        <box size="0.03 0.02 0.05"/>
+        <box size="0.03 0.02 0.045"/>
       </geometry>
     </collision>
   </link>

@@ -153,7 +153,7 @@ def robot(with_arms: bool) -> str:
             out.append(joint(f"{prefix}_joint_3", "revolute", f"{prefix}_link_3", f"{prefix}_eef",
                              "0 0 -0.086", "0 0 1", (-3.15, 3.15, 1, 1)))
             out.append(link(f"{prefix}_eef", arm["eef"],
-                            [('<box size="0.03 0.02 0.05"/>', "0 0 0.025")]))
+                            [('<box size="0.03 0.02 0.045"/>', "0 0 0.0225")]))
     out.append("</robot>\n")
     return "".join(out)
 

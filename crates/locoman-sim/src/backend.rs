@@ -69,7 +69,8 @@ pub struct SimConfig {
     pub actuation_delay: f64,
     /// Rotor armature on every actuated joint, kg·m².
     pub armature: f64,
-    /// Initial base height, m.
+    /// Initial base height, m (default: the standing pose with the feet just carrying the
+    /// weight, 0.2848 m minus about 1.5 mm of contact penetration).
     pub initial_height: f64,
     /// Sensor imperfections.
     pub noise: SensorNoise,
@@ -83,7 +84,7 @@ impl Default for SimConfig {
             integrator: Integrator::ImplicitFast,
             actuation_delay: 0.0,
             armature: 0.0,
-            initial_height: 0.29,
+            initial_height: 0.2835,
             noise: SensorNoise::default(),
         }
     }
@@ -100,7 +101,10 @@ impl SimConfig {
             ));
         }
         let ratio = self.control_dt / self.physics_dt;
-        if self.control_dt.is_nan() || self.control_dt < self.physics_dt || (ratio - ratio.round()).abs() > 1e-6 {
+        if self.control_dt.is_nan()
+            || self.control_dt < self.physics_dt
+            || (ratio - ratio.round()).abs() > 1e-6
+        {
             return bad(format!(
                 "sim.control_dt = {} s must be a whole multiple of sim.physics_dt = {} s",
                 self.control_dt, self.physics_dt

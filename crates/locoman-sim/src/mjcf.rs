@@ -80,6 +80,9 @@ impl MjcfOptions {
 pub const JAW_TRAVEL: f64 = 0.03;
 /// Largest jaw servo angle (fully open), rad; the jaw finger opening is proportional to it.
 pub const JAW_MAX_ANGLE: f64 = 0.7;
+/// Where the simulated jaws close, along the gripper frame's z axis, m: just beyond the gripper
+/// point, away from the arm (the gripper housing occupies `z ∈ [0, 0.045]`).
+pub const JAW_CENTRE_Z: f64 = -0.016;
 
 /// Names of the jaw joints of a gripper body (`<eef>_jaw_a`, `<eef>_jaw_b`).
 pub fn jaw_joint_names(eef: &str) -> [String; 2] {
@@ -139,8 +142,8 @@ fn extras(
             );
         }
         if options.gripper_jaws && f.name.ends_with("_eef") {
-            // Two fingers facing each other along the gripper's x axis, centred 1 cm past the
-            // gripper point along +z (towards the jaw centre, see the spec §2.5).
+            // Two fingers facing each other along the gripper's x axis, centred at
+            // JAW_CENTRE_Z (beyond the gripper point, clear of the gripper housing).
             let [a, b] = jaw_joint_names(&f.name);
             let _ = writeln!(
                 out,
@@ -151,12 +154,12 @@ fn extras(
             for (name, sign) in [(a, 1.0), (b, -1.0)] {
                 let _ = writeln!(
                     out,
-                    r#"{pad}  <body name="{name}" pos="{} 0 0.01">"#,
+                    r#"{pad}  <body name="{name}" pos="{} 0 {JAW_CENTRE_Z}">"#,
                     sign * 0.006
                 );
                 let _ = writeln!(
                     out,
-                    r#"{pad}    <joint name="{name}" type="slide" axis="{sign} 0 0" range="0 {JAW_TRAVEL}" damping="0.5" armature="0.001"/>"#
+                    r#"{pad}    <joint name="{name}" type="slide" axis="{sign} 0 0" range="0 {JAW_TRAVEL}" damping="1" armature="0.001"/>"#
                 );
                 let _ = writeln!(
                     out,
@@ -308,7 +311,7 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
     };
     let _ = writeln!(
         out,
-        r#"  <option timestep="{}" gravity="{} {} {}" integrator="{integrator}"><flag contact="{contact}" energy="enable"/></option>"#,
+        r#"  <option timestep="{}" gravity="{} {} {}" integrator="{integrator}" cone="elliptic" impratio="10"><flag contact="{contact}" energy="enable"/></option>"#,
         options.timestep, g.x, g.y, g.z
     );
     let _ = writeln!(out, "  <worldbody>");
@@ -355,7 +358,7 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
                 for name in jaw_joint_names(&f.name) {
                     let _ = writeln!(
                         out,
-                        r#"    <position name="{name}" joint="{name}" kp="40" ctrlrange="0 {JAW_TRAVEL}" forcerange="-8 8"/>"#
+                        r#"    <position name="{name}" joint="{name}" kp="200" ctrlrange="0 {JAW_TRAVEL}" forcerange="-8 8"/>"#
                     );
                 }
             }

@@ -271,4 +271,59 @@ impl MujocoModel {
         }
         h
     }
+
+    /// World pose of a MuJoCo body by name: position (m) and rotation matrix, from the last
+    /// `mj_forward`/`mj_step`.
+    pub fn body_pose(&self, body: &str) -> Option<(Vec3, Mat3)> {
+        let id = self.mj.name_to_id(MjtObjBase::mjOBJ_BODY, body)?;
+        let p = self.data.xpos()[id];
+        let m = self.data.xmat()[id];
+        Some((
+            Vec3::new(p[0], p[1], p[2]),
+            Mat3::new(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]),
+        ))
+    }
+
+    /// Places a free body (scene object) by the name of its free joint: position (m) and
+    /// quaternion `(x, y, z, w)`, at rest. Does not run MuJoCo.
+    pub fn set_free_body_pose(
+        &mut self,
+        joint: &str,
+        pos: [f64; 3],
+        quat_xyzw: [f64; 4],
+    ) -> Result<(), SimError> {
+        let id = self
+            .mj
+            .name_to_id(MjtObjBase::mjOBJ_JOINT, joint)
+            .ok_or_else(|| SimError::MissingJoint {
+                joint: joint.to_string(),
+            })?;
+        let (qa, da) = (
+            self.mj.jnt_qposadr()[id] as usize,
+            self.mj.jnt_dofadr()[id] as usize,
+        );
+        let [x, y, z, w] = quat_xyzw;
+        let qpos = self.data.qpos_mut();
+        qpos[qa..qa + 3].copy_from_slice(&pos);
+        qpos[qa + 3..qa + 7].copy_from_slice(&[w, x, y, z]);
+        self.data.qvel_mut()[da..da + 6].fill(0.0);
+        Ok(())
+    }
+
+    /// Sets the position of a 1-DoF MuJoCo joint by name (e.g. a jaw), at rest.
+    pub fn set_joint_position(&mut self, joint: &str, value: f64) -> Result<(), SimError> {
+        let id = self
+            .mj
+            .name_to_id(MjtObjBase::mjOBJ_JOINT, joint)
+            .ok_or_else(|| SimError::MissingJoint {
+                joint: joint.to_string(),
+            })?;
+        let (qa, da) = (
+            self.mj.jnt_qposadr()[id] as usize,
+            self.mj.jnt_dofadr()[id] as usize,
+        );
+        self.data.qpos_mut()[qa] = value;
+        self.data.qvel_mut()[da] = 0.0;
+        Ok(())
+    }
 }

@@ -25,6 +25,7 @@ fn pd_stand_holds_for_ten_seconds() {
     let p0 = Vec3::new(q0[0], q0[1], q0[2]);
     let r0 = quat_xyzw_to_matrix(q0[3], q0[4], q0[5], q0[6]);
     let (mut worst_p, mut worst_r, mut worst_j) = (0.0f64, 0.0f64, 0.0f64);
+    let mut worst_name = String::new();
     for _ in 0..10 * steps_per_s {
         robot.write(&cmd).unwrap();
         robot.step().unwrap();
@@ -39,10 +40,14 @@ fn pd_stand_holds_for_ten_seconds() {
         let r = quat_xyzw_to_matrix(q[3], q[4], q[5], q[6]);
         worst_r = worst_r.max(log_so3(&(r0.transpose() * r)).norm());
         for j in model.actuated_joints() {
-            worst_j = worst_j.max((q[j.idx_q] - target[j.idx_q]).abs());
+            let e = (q[j.idx_q] - target[j.idx_q]).abs();
+            if e > worst_j {
+                worst_j = e;
+                worst_name = j.name.clone();
+            }
         }
     }
-    println!("base drift {worst_p:.2e} m, {worst_r:.2e} rad; joint error {worst_j:.2e} rad");
+    println!("base drift {worst_p:.2e} m, {worst_r:.2e} rad; joint error {worst_j:.2e} rad ({worst_name})");
     assert!(worst_p < 0.002, "base moved {worst_p} m");
     assert!(worst_r < 0.01, "base turned {worst_r} rad");
     assert!(worst_j < 0.01, "joint error {worst_j} rad");
