@@ -16,6 +16,8 @@ use crate::mjcf::{model_to_mjcf, MjcfOptions};
 use locoman_model::spatial::{quat_xyzw_to_matrix, Mat3, Vec3};
 use locoman_model::{JointKind, Model};
 use mujoco_rs::wrappers::mj_model::MjtObjBase;
+/// MuJoCo object kinds (for `name_to_id` on the compiled model).
+pub use mujoco_rs::wrappers::mj_model::MjtObjBase as MjtObj;
 use mujoco_rs::wrappers::{MjData, MjModel};
 use std::sync::Arc;
 

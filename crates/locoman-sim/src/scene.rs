@@ -190,7 +190,45 @@ fn pose(pos: &[f64; 3], rpy: &[f64; 3]) -> String {
 const CABINET: &str = r#"contype="2" conaffinity="1""#;
 const MOVING_PART: &str = r#"contype="4" conaffinity="1""#;
 
+/// The scenes shipped with locoman-rs (`assets/scenes/`), embedded in the binary.
+pub const BUILTIN_SCENES: [(&str, &str); 4] = [
+    ("flat", include_str!("../../../assets/scenes/flat.toml")),
+    ("bed", include_str!("../../../assets/scenes/bed.toml")),
+    (
+        "cabinet",
+        include_str!("../../../assets/scenes/cabinet.toml"),
+    ),
+    (
+        "objects",
+        include_str!("../../../assets/scenes/objects.toml"),
+    ),
+];
+
 impl Scene {
+    /// A built-in scene by name (`flat`, `bed`, `cabinet`, `objects`).
+    pub fn builtin(name: &str) -> Result<Self, SimError> {
+        let text = BUILTIN_SCENES
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, t)| *t)
+            .ok_or_else(|| SimError::Config {
+                reason: format!(
+                    "no built-in scene `{name}` (known: {})",
+                    BUILTIN_SCENES
+                        .iter()
+                        .map(|(n, _)| *n)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            })?;
+        Self::from_toml(text).map_err(|e| match e {
+            SimError::Config { reason } => SimError::Config {
+                reason: format!("built-in scene `{name}`: {reason}"),
+            },
+            other => other,
+        })
+    }
+
     /// Parses TOML; errors name the line and key.
     pub fn from_toml(text: &str) -> Result<Self, SimError> {
         let scene: Scene = toml::from_str(text).map_err(|e| SimError::Config {

@@ -1,0 +1,133 @@
+//! Scenes: every built-in scene loads and simulates; bad files are errors naming the key;
+//! the drawer slides and the door swings, slowed by their damping.
+
+use locoman_model::assets;
+use locoman_robot::Robot;
+use locoman_sim::scene::BUILTIN_SCENES;
+use locoman_sim::stand::stand_command;
+use locoman_sim::{Scene, SimConfig, SimError, SimRobot};
+
+#[test]
+fn builtin_scenes_load_and_the_robot_stands_in_them() {
+    let model = assets::locoman();
+    for (name, _) in BUILTIN_SCENES {
+        let scene = Scene::builtin(name).unwrap();
+        let mut robot = SimRobot::new(&model, SimConfig::default(), &scene)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let q = assets::standing_configuration(&model, SimConfig::default().initial_height);
+        let cmd = stand_command(&model, &q);
+        for _ in 0..200 {
+            robot.write(&cmd).unwrap();
+            robot.step().unwrap();
+        }
+    }
+    let bed = Scene::builtin("bed").unwrap();
+    let top = bed.obstacles.iter().find(|o| o.name == "bed_top").unwrap();
+    assert!(
+        (top.pos[2] - top.size[2] / 2.0 - 0.25).abs() < 1e-12,
+        "0.25 m clearance"
+    );
+    let cab = Scene::builtin("cabinet").unwrap();
+    let (lo, hi) = (&cab.obstacles[0], &cab.obstacles[1]);
+    let gap = (hi.pos[2] - hi.size[2] / 2.0) - (lo.pos[2] + lo.size[2] / 2.0);
+    assert!((gap - 0.09).abs() < 1e-12, "0.09 m gap, got {gap}");
+}
+
+fn config_error(text: &str) -> String {
+    match Scene::from_toml(text) {
+        Err(SimError::Config { reason }) => reason,
+        other => panic!("expected a config error, got {other:?}"),
+    }
+}
+
+#[test]
+fn bad_scenes_name_the_problem() {
+    let e = config_error("[floor]\nfrction = 0.8\n");
+    assert!(e.contains("frction"), "{e}");
+    let e = config_error("[floor]\nfriction = -1.0\n");
+    assert!(e.contains("floor.friction"), "{e}");
+    let e = config_error("[[object]]\nname = \"c\"\nshape = \"box\"\nsize = [0.1, 0.1]\nmass = 1.0\npos = [0, 0, 0]\n");
+    assert!(
+        e.contains("object `c`") && e.contains("3 size values"),
+        "{e}"
+    );
+    let e = config_error(
+        "[[object]]\nname = \"c\"\nshape = \"blob\"\nsize = [0.1]\nmass = 1.0\npos = [0, 0, 0]\n",
+    );
+    assert!(e.contains("blob"), "{e}");
+    let e = config_error("[[obstacle]]\nname = \"w\"\nsize = [1, 0, 1]\npos = [0, 0, 0]\n");
+    assert!(e.contains("obstacle `w` size"), "{e}");
+    let e = config_error("[[obstacle]]\nname = \"w\"\nsize = [1, 1, 1]\npos = [0, 0, 0]\n[[obstacle]]\nname = \"w\"\nsize = [1, 1, 1]\npos = [2, 0, 0]\n");
+    assert!(e.contains("`w`") && e.contains("twice"), "{e}");
+    let e = config_error("[[drawer]]\nname = \"d\"\npos = [1, 0, 0.2]\nsize = [0.3, 0.4, 0.3]\ntravel = 0.5\ndamping = 1.0\n");
+    assert!(e.contains("drawer `d` travel"), "{e}");
+    let e = config_error("[sim]\ncontrol_dt = 0.0013\n");
+    assert!(e.contains("sim.control_dt"), "{e}");
+    assert!(matches!(
+        Scene::builtin("moon"),
+        Err(SimError::Config { .. })
+    ));
+}
+
+#[test]
+fn drawer_slides_and_door_swings_with_damping() {
+    use locoman_model::spatial::Vec3;
+    let model = assets::locoman();
+    let scene = Scene::builtin("objects").unwrap();
+    let mut robot = SimRobot::new(&model, SimConfig::default(), &scene).unwrap();
+    // Start the drawer and the door moving and watch damping stop them.
+    let drawer0 = robot.mujoco().body_pose("drawer").unwrap().0;
+    let door0 = robot.mujoco().body_pose("door").unwrap().1;
+    {
+        let sim = robot.mujoco_mut();
+        let (jd, jh) = (
+            sim.mj.name_to_id(mujoco_rs_obj(), "drawer_slide").unwrap(),
+            sim.mj.name_to_id(mujoco_rs_obj(), "door_hinge").unwrap(),
+        );
+        let (dd, dh) = (
+            sim.mj.jnt_dofadr()[jd] as usize,
+            sim.mj.jnt_dofadr()[jh] as usize,
+        );
+        sim.data.qvel_mut()[dd] = 0.5;
+        sim.data.qvel_mut()[dh] = -2.0;
+    }
+    let q = assets::standing_configuration(&model, SimConfig::default().initial_height);
+    let cmd = stand_command(&model, &q);
+    for _ in 0..800 {
+        robot.write(&cmd).unwrap();
+        robot.step().unwrap();
+    }
+    let drawer1 = robot.mujoco().body_pose("drawer").unwrap().0;
+    let door1 = robot.mujoco().body_pose("door").unwrap().1;
+    let slid = drawer0 - drawer1;
+    assert!(
+        slid.x > 0.02 && slid.x <= 0.2 + 1e-3,
+        "the drawer slid out along -x by {}",
+        slid.x
+    );
+    assert!(
+        Vec3::new(slid.y, slid.z, 0.0).norm() < 1e-3,
+        "only along its rail"
+    );
+    let swung = locoman_model::spatial::log_so3(&(door0.transpose() * door1));
+    assert!(
+        swung.z < -0.1 && swung.z >= -1.9 - 1e-2,
+        "the door swung open by {} rad",
+        swung.z
+    );
+    // Damped: 2 s later both are at rest.
+    let sim = robot.mujoco();
+    let speed: f64 = ["drawer_slide", "door_hinge"]
+        .iter()
+        .map(|n| {
+            sim.data.qvel()
+                [sim.mj.jnt_dofadr()[sim.mj.name_to_id(mujoco_rs_obj(), n).unwrap()] as usize]
+                .abs()
+        })
+        .sum();
+    assert!(speed < 1e-2, "damping stops them, speed {speed}");
+}
+
+fn mujoco_rs_obj() -> locoman_sim::mujoco::MjtObj {
+    locoman_sim::mujoco::MjtObj::mjOBJ_JOINT
+}
