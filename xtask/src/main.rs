@@ -193,7 +193,67 @@ fn bench() -> Result<(), String> {
     } else {
         table.args(["--baseline", &join(&theirs)]);
     }
-    run("side-by-side table", table)
+    run("side-by-side table", table)?;
+    bench_sim(&exe, &dir)
+}
+
+/// Simulator steps/s against a plain `mujoco` Python loop on the same model, alternated.
+fn bench_sim(exe: &Path, dir: &Path) -> Result<(), String> {
+    let have_mujoco = Command::new("python3")
+        .args(["-c", "import mujoco"])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    if !have_mujoco {
+        let wheels = root().join("target/mujoco/wheel");
+        let wheel = std::fs::read_dir(&wheels)
+            .map_err(|e| format!("{}: {e}", wheels.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .find(|p| p.extension().is_some_and(|x| x == "whl"))
+            .ok_or("no mujoco wheel in target/mujoco/wheel")?;
+        let mut pip = Command::new("python3");
+        pip.args(["-m", "pip", "install", "--quiet"]).arg(wheel);
+        run("pip install mujoco (the downloaded wheel)", pip)?;
+    }
+    let export = dir.join("sim");
+    let (mut ours, mut theirs) = (Vec::new(), Vec::new());
+    for k in 0..3 {
+        let our_file = dir.join(format!("sim-locoman-{k}.json"));
+        let mut me = Command::new(exe);
+        me.args(["bench", "sim", "--rounds", "3", "--export"])
+            .arg(&export)
+            .arg("--save")
+            .arg(&our_file);
+        me.stdout(std::process::Stdio::null());
+        run("locoman-rs simulator run", me)?;
+        ours.push(our_file);
+        let py_file = dir.join(format!("sim-python-{k}.json"));
+        let mut py = Command::new("python3");
+        py.arg(root().join("tools/bench/sim_python.py"))
+            .arg(&export)
+            .arg("3");
+        py.stdout(
+            std::fs::File::create(&py_file).map_err(|e| format!("{}: {e}", py_file.display()))?,
+        );
+        run("mujoco Python run", py)?;
+        theirs.push(py_file);
+    }
+    let join = |v: &[PathBuf]| {
+        v.iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let mut table = Command::new(exe);
+    table.args([
+        "bench",
+        "sim",
+        "--from",
+        &join(&ours),
+        "--baseline",
+        &join(&theirs),
+    ]);
+    run("simulator table", table)
 }
 
 fn main() -> ExitCode {

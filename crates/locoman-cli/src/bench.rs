@@ -24,6 +24,9 @@ use std::time::Instant;
 pub enum Target {
     /// The rigid-body dynamics algorithms.
     Dynamics,
+    /// Simulator steps: raw `mj_step` on LocoMan standing on four feet, and the full backend
+    /// step with the joint PD (per physics step).
+    Sim,
 }
 
 /// Arguments of `locoman bench`.
@@ -57,6 +60,10 @@ pub struct Args {
     /// merged: per algorithm the lowest median).
     #[arg(long, value_name = "FILE", value_delimiter = ',')]
     baseline: Vec<PathBuf>,
+    /// With `bench sim`: also write `scene.mjcf` and `initial.json` (state, controls, steps) to
+    /// this folder, for `tools/bench/sim_python.py` to time the same loop in Python.
+    #[arg(long, value_name = "DIR")]
+    export: Option<PathBuf>,
     /// Do not measure: report these saved runs of ours instead (merged like --baseline). With
     /// runs saved alternately with the baseline's, both sides see the same machine conditions.
     #[arg(long, value_name = "FILE", value_delimiter = ',')]
@@ -167,7 +174,9 @@ fn time<F: FnMut(usize)>(
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
-    let Target::Dynamics = args.target;
+    if let Target::Sim = args.target {
+        return run_sim(&args);
+    }
     if let Some(report) = merged(&args.from)? {
         let baseline = merged(&args.baseline)?;
         if args.json {
@@ -394,4 +403,123 @@ fn print_table(report: &Report, baseline: Option<&Report>) {
             println!("ratio = ours / baseline (below 1 is faster)");
         }
     }
+}
+
+/// What `tools/bench/sim_python.py` needs to run the same loop.
+#[derive(Serialize)]
+struct SimExport {
+    qpos: Vec<f64>,
+    ctrl: Vec<f64>,
+    steps: usize,
+    reset_every: usize,
+}
+
+/// `locoman bench sim`.
+fn run_sim(args: &Args) -> Result<()> {
+    use locoman_robot::Robot;
+    let model = args.robot.load()?;
+    let scene = locoman_sim::Scene::default();
+    let config = locoman_sim::SimConfig::default();
+    let target = locoman_model::assets::standing_configuration(&model, config.initial_height);
+    let cmd = locoman_sim::stand::stand_command(&model, &target);
+    let samples = args.samples.max(100);
+    let reset_every = 2000;
+    let overhead = timer_overhead();
+
+    // Raw physics: the compiled scene, standing, constant controls (the stand's feed-forward).
+    let mut robot = locoman_sim::SimRobot::new(&model, config.clone(), &scene)?;
+    let initial_qpos = robot.mujoco().data.qpos().to_vec();
+    let mut ctrl = vec![0.0; robot.mujoco().data.ctrl().len()];
+    for (j, c) in model.actuated_joints().zip(&cmd.joints) {
+        if let Some(id) = robot
+            .mujoco()
+            .mj
+            .name_to_id(locoman_sim::mujoco::MjtObj::mjOBJ_ACTUATOR, &j.name)
+        {
+            ctrl[id] = c.tau_ff;
+        }
+    }
+    if let Some(dir) = &args.export {
+        std::fs::create_dir_all(dir)?;
+        std::fs::write(dir.join("scene.mjcf"), &robot.mujoco().mjcf)?;
+        let export = SimExport {
+            qpos: initial_qpos.clone(),
+            ctrl: ctrl.clone(),
+            steps: samples,
+            reset_every,
+        };
+        std::fs::write(
+            dir.join("initial.json"),
+            serde_json::to_string(&export)? + "\n",
+        )?;
+    }
+    let mut rounds_raw: Vec<Row> = Vec::new();
+    let mut rounds_pd: Vec<Row> = Vec::new();
+    for _ in 0..args.rounds.max(1) {
+        let sim = robot.mujoco_mut();
+        let mut t = Vec::with_capacity(samples);
+        for k in 0..samples {
+            if k % reset_every == 0 {
+                sim.data.reset();
+                sim.data.qpos_mut().copy_from_slice(&initial_qpos);
+                sim.data.ctrl_mut().copy_from_slice(&ctrl);
+            }
+            let start = Instant::now();
+            sim.data.step();
+            t.push((start.elapsed().as_nanos() as f64 - overhead).max(0.0));
+        }
+        t.sort_by(f64::total_cmp);
+        rounds_raw.push(Row {
+            name: "mj_step".into(),
+            median_ns: percentile(&t, 0.5),
+            p99_ns: percentile(&t, 0.99),
+        });
+        // The backend: PD evaluated every physics step, sensors and ground truth every tick.
+        robot.reset(&target)?;
+        let substeps = robot.substeps() as f64;
+        let ticks = (samples / robot.substeps()).max(10);
+        let mut t = Vec::with_capacity(ticks);
+        for k in 0..ticks {
+            if k % (reset_every / robot.substeps()) == 0 {
+                robot.reset(&target)?;
+            }
+            robot.write(&cmd)?;
+            let start = Instant::now();
+            robot.step()?;
+            t.push((start.elapsed().as_nanos() as f64 - overhead).max(0.0) / substeps);
+        }
+        t.sort_by(f64::total_cmp);
+        rounds_pd.push(Row {
+            name: "sim_robot_physics_step".into(),
+            median_ns: percentile(&t, 0.5),
+            p99_ns: percentile(&t, 0.99),
+        });
+    }
+    let best = |rows: Vec<Row>| {
+        rows.into_iter()
+            .min_by(|a, b| a.median_ns.total_cmp(&b.median_ns))
+            .expect("one round")
+    };
+    let report = Report {
+        implementation: "locoman-rs (mujoco-rs 7.0.0, MuJoCo 3.17.0)".into(),
+        robot: model.name.clone(),
+        nv: model.nv,
+        samples,
+        rounds: args.rounds.max(1),
+        timer_overhead_ns: overhead,
+        results: vec![best(rounds_raw), best(rounds_pd)],
+    };
+    if let Some(path) = &args.save {
+        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")?;
+    }
+    let baseline = merged(&args.baseline)?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    print_table(&report, baseline.as_ref());
+    for r in &report.results {
+        println!("{:<24} {:>10.0} steps/s", r.name, 1e9 / r.median_ns);
+    }
+    Ok(())
 }

@@ -5,6 +5,7 @@ mod bench;
 mod dynamics;
 mod model_summary;
 mod robot;
+mod sim;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -26,6 +27,8 @@ enum Command {
     Model(model_summary::Args),
     /// Evaluate the rigid-body dynamics at given or random states and print JSON (one line per state).
     Dynamics(dynamics::Args),
+    /// Run the robot in the MuJoCo simulator (PD stand for now) and write a run folder with a log.
+    Sim(sim::Args),
     /// Time the library's algorithms (median and p99) and compare with a baseline run.
     Bench(bench::Args),
 }
@@ -39,6 +42,7 @@ fn main() -> Result<()> {
     let result = match cli.command {
         Command::Model(args) => model_summary::run(args),
         Command::Dynamics(args) => dynamics::run(args),
+        Command::Sim(args) => sim::run(args),
         Command::Bench(args) => bench::run(args),
     };
     match result {

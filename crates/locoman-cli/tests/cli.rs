@@ -210,3 +210,44 @@ fn bench_prints_json_and_compares_with_a_baseline() {
     assert!(!ok && err.contains("unknown algorithm"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn sim_writes_a_run_folder_and_refuses_bad_scenes() {
+    let dir = std::env::temp_dir().join(format!("locoman-sim-{}", std::process::id()));
+    let (ok, out, err) = locoman(
+        &["sim", "--duration", "0.5", "--out", dir.to_str().unwrap()],
+        None,
+    );
+    assert!(ok, "{err}");
+    assert!(out.contains("body contact: false"), "{out}");
+    let log = std::fs::read_to_string(dir.join("log.csv")).unwrap();
+    let lines: Vec<&str> = log.lines().collect();
+    assert_eq!(lines.len(), 1 + 200, "header and one row per 2.5 ms tick");
+    let cols = lines[0].split(',').count();
+    assert!(lines[1..].iter().all(|l| l.split(',').count() == cols));
+    assert!(
+        lines[0].contains("true_base_z")
+            && lines[0].contains("foot_force_FR")
+            && lines[0].contains("tau_1_FR_calf_joint")
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["min_base_height_m"].as_f64().unwrap() > 0.27);
+    assert!(std::fs::read_to_string(dir.join("scene.mjcf"))
+        .unwrap()
+        .contains("<mujoco"));
+    std::fs::remove_dir_all(&dir).ok();
+
+    let (ok, _, err) = locoman(&["sim", "--scene", "moon", "--duration", "0.1"], None);
+    assert!(!ok && err.contains("moon"), "{err}");
+    let bad = std::env::temp_dir().join(format!("locoman-bad-scene-{}.toml", std::process::id()));
+    std::fs::write(&bad, "[floor]\nfriction = 0.8\nbounciness = 2\n").unwrap();
+    let (ok, _, err) = locoman(
+        &["sim", "--scene", bad.to_str().unwrap(), "--duration", "0.1"],
+        None,
+    );
+    std::fs::remove_file(&bad).ok();
+    assert!(!ok && err.contains("bounciness"), "{err}");
+    let (ok, _, err) = locoman(&["sim", "--duration", "NaN"], None);
+    assert!(!ok && err.contains("duration"), "{err}");
+}
