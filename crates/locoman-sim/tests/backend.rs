@@ -1,0 +1,129 @@
+//! The backend's timing and sensor models: the actuation delay shifts when a command takes
+//! effect, sensor noise has the configured spread and bias, bad commands are refused.
+
+use locoman_model::assets;
+use locoman_robot::{GroundTruthSource, Robot};
+use locoman_sim::stand::stand_command;
+use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
+
+fn standing(config: SimConfig) -> (locoman_model::Model, SimRobot, locoman_robot::RobotCommand) {
+    let model = assets::locoman();
+    let robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
+    let q = assets::standing_configuration(&model, config.initial_height);
+    let cmd = stand_command(&model, &q);
+    (model, robot, cmd)
+}
+
+#[test]
+fn actuation_delay_shifts_the_response() {
+    // A torque step on one joint shows in the applied torque exactly `delay` later.
+    for delay_ticks in [0usize, 3] {
+        let config = SimConfig {
+            actuation_delay: delay_ticks as f64 * 0.0025,
+            ..SimConfig::default()
+        };
+        let (_, mut robot, cmd) = standing(config);
+        for _ in 0..100 {
+            robot.write(&cmd).unwrap();
+            robot.step().unwrap();
+        }
+        let mut kicked = cmd.clone();
+        kicked.joints[0].tau_ff += 5.0;
+        let before = robot.read().tau[0];
+        let mut first_change = None;
+        for k in 0..10 {
+            robot.write(&kicked).unwrap();
+            robot.step().unwrap();
+            if first_change.is_none() && (robot.read().tau[0] - before).abs() > 2.0 {
+                first_change = Some(k);
+            }
+        }
+        assert_eq!(
+            first_change,
+            Some(delay_ticks),
+            "delay of {delay_ticks} ticks"
+        );
+    }
+}
+
+#[test]
+fn sensor_noise_has_the_configured_spread_and_bias() {
+    let noise = SensorNoise {
+        gyro_std: 0.01,
+        gyro_bias: [0.02, -0.01, 0.005],
+        accel_std: 0.05,
+        encoder_resolution: 0.001,
+        seed: 5,
+        ..SensorNoise::default()
+    };
+    let (_, mut robot, cmd) = standing(SimConfig {
+        noise,
+        ..SimConfig::default()
+    });
+    for _ in 0..200 {
+        robot.write(&cmd).unwrap();
+        robot.step().unwrap();
+    }
+    let n = 2000;
+    let (mut mean, mut sq) = ([0.0f64; 3], [0.0f64; 3]);
+    let mut acc_z = Vec::new();
+    for _ in 0..n {
+        robot.write(&cmd).unwrap();
+        robot.step().unwrap();
+        let r = robot.read();
+        let truth = robot.ground_truth();
+        for a in 0..3 {
+            let e = r.imu.gyro_b[a] - truth.v[3 + a];
+            mean[a] += e / n as f64;
+            sq[a] += e * e / n as f64;
+        }
+        acc_z.push(r.imu.accelerometer_b[2]);
+        for q in &r.q {
+            let steps = q / 0.001;
+            assert!(
+                (steps - steps.round()).abs() < 1e-6,
+                "encoder quantised to 1 mrad"
+            );
+        }
+    }
+    for (a, bias) in [0.02, -0.01, 0.005].iter().enumerate() {
+        let std = (sq[a] - mean[a] * mean[a]).sqrt();
+        assert!((mean[a] - bias).abs() < 0.002, "gyro bias {a}: {}", mean[a]);
+        assert!((std - 0.01).abs() < 0.0015, "gyro std {a}: {std}");
+    }
+    // Standing still, the accelerometer reads +g along z, with the configured noise.
+    let m = acc_z.iter().sum::<f64>() / n as f64;
+    let s = (acc_z.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n as f64).sqrt();
+    assert!((m - 9.81).abs() < 0.05, "accelerometer reads gravity: {m}");
+    assert!((s - 0.05).abs() < 0.01, "accelerometer noise {s}");
+}
+
+#[test]
+fn bad_commands_are_refused_and_change_nothing() {
+    let (_, mut robot, cmd) = standing(SimConfig::default());
+    robot.write(&cmd).unwrap();
+    let mut nan = cmd.clone();
+    nan.joints[3].q_des = f64::NAN;
+    assert!(robot.write(&nan).is_err());
+    let mut negative = cmd.clone();
+    negative.joints[0].kp = -1.0;
+    assert!(robot.write(&negative).is_err());
+    let mut short = cmd.clone();
+    short.joints.pop();
+    assert!(robot.write(&short).is_err());
+    let mut jaw = cmd.clone();
+    jaw.gripper_jaws = [2.0, 0.0];
+    assert!(robot.write(&jaw).is_err());
+    for _ in 0..400 {
+        robot.step().unwrap();
+    }
+    assert!(
+        robot.ground_truth().q[2] > 0.27,
+        "still standing on the last good command"
+    );
+    let bad = SimConfig {
+        control_dt: 0.0013,
+        ..SimConfig::default()
+    };
+    assert!(SimRobot::new(&assets::locoman(), bad, &Scene::default()).is_err());
+}
