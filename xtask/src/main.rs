@@ -1,8 +1,10 @@
 //! `cargo xtask <task>`: the project's runner. Each task does its own set-up, so a fresh clone
 //! needs nothing but the Rust toolchain.
 //!
-//! * `demo`   — the main job: build the `locoman` binary (release) and run it on the built-in
-//!   LocoMan model (until the simulator lands: the model summary), saving it under `runs/`.
+//! * `demo`   — the main job: build the `locoman` binary (release), save the LocoMan model
+//!   summary, and simulate LocoMan standing in the `objects` scene for 5 s in MuJoCo, writing
+//!   `runs/demo/` (log.csv, scene.mjcf, summary.json). Until the whole-body controller lands the
+//!   robot holds a PD stand.
 //! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`, and all
 //!   tests in release mode (one build, shared by the tests).
 //! * `oracle` — regenerate the Pinocchio reference data (installs PyPI `pin` if missing).
@@ -96,22 +98,18 @@ fn demo(extra: &[String]) -> Result<(), String> {
     let exe = root().join("target/release/locoman");
     let runs = root().join("runs");
     std::fs::create_dir_all(&runs).map_err(|e| format!("creating {}: {e}", runs.display()))?;
-    let out = Command::new(&exe)
-        .arg("model")
-        .args(extra)
-        .output()
-        .map_err(|e| format!("running {}: {e}", exe.display()))?;
+    let out = Command::new(&exe).arg("model").output().map_err(|e| format!("running {}: {e}", exe.display()))?;
     if !out.status.success() {
-        return Err(format!(
-            "locoman model failed:\n{}",
-            String::from_utf8_lossy(&out.stderr)
-        ));
+        return Err(format!("locoman model failed:\n{}", String::from_utf8_lossy(&out.stderr)));
     }
     let file = runs.join("model-summary.txt");
     std::fs::write(&file, &out.stdout).map_err(|e| format!("writing {}: {e}", file.display()))?;
-    print!("{}", String::from_utf8_lossy(&out.stdout));
     eprintln!("xtask: model summary saved to {}", file.display());
-    Ok(())
+    // Until the controller lands, the demo is the PD stand in the scene with objects, drawer
+    // and door; extra arguments go to `locoman sim` (e.g. --scene bed --duration 10).
+    let mut sim = Command::new(&exe);
+    sim.args(["sim", "--scene", "objects", "--duration", "5", "--out"]).arg(runs.join("demo")).args(extra);
+    run("locoman sim (PD stand in the `objects` scene)", sim)
 }
 
 fn test() -> Result<(), String> {
