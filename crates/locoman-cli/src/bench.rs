@@ -174,17 +174,20 @@ fn time<F: FnMut(usize)>(
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
-    if let Target::Sim = args.target {
-        return run_sim(&args);
-    }
     if let Some(report) = merged(&args.from)? {
         let baseline = merged(&args.baseline)?;
         if args.json {
             println!("{}", serde_json::to_string_pretty(&report)?);
         } else {
             print_table(&report, baseline.as_ref());
+            if let Target::Sim = args.target {
+                print_rates(&report);
+            }
         }
         return Ok(());
+    }
+    if let Target::Sim = args.target {
+        return run_sim(&args);
     }
     let model = args.robot.load()?;
     let frame = match &args.frame {
@@ -518,8 +521,13 @@ fn run_sim(args: &Args) -> Result<()> {
         return Ok(());
     }
     print_table(&report, baseline.as_ref());
+    print_rates(&report);
+    Ok(())
+}
+
+/// Steps per second from per-step medians.
+fn print_rates(report: &Report) {
     for r in &report.results {
         println!("{:<24} {:>10.0} steps/s", r.name, 1e9 / r.median_ns);
     }
-    Ok(())
 }
