@@ -98,9 +98,15 @@ fn demo(extra: &[String]) -> Result<(), String> {
     let exe = root().join("target/release/locoman");
     let runs = root().join("runs");
     std::fs::create_dir_all(&runs).map_err(|e| format!("creating {}: {e}", runs.display()))?;
-    let out = Command::new(&exe).arg("model").output().map_err(|e| format!("running {}: {e}", exe.display()))?;
+    let out = Command::new(&exe)
+        .arg("model")
+        .output()
+        .map_err(|e| format!("running {}: {e}", exe.display()))?;
     if !out.status.success() {
-        return Err(format!("locoman model failed:\n{}", String::from_utf8_lossy(&out.stderr)));
+        return Err(format!(
+            "locoman model failed:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        ));
     }
     let file = runs.join("model-summary.txt");
     std::fs::write(&file, &out.stdout).map_err(|e| format!("writing {}: {e}", file.display()))?;
@@ -108,7 +114,9 @@ fn demo(extra: &[String]) -> Result<(), String> {
     // Until the controller lands, the demo is the PD stand in the scene with objects, drawer
     // and door; extra arguments go to `locoman sim` (e.g. --scene bed --duration 10).
     let mut sim = Command::new(&exe);
-    sim.args(["sim", "--scene", "objects", "--duration", "5", "--out"]).arg(runs.join("demo")).args(extra);
+    sim.args(["sim", "--scene", "objects", "--duration", "5", "--out"])
+        .arg(runs.join("demo"))
+        .args(extra);
     run("locoman sim (PD stand in the `objects` scene)", sim)
 }
 

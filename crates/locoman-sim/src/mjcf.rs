@@ -236,7 +236,11 @@ fn body(model: &Model, joint: JointIndex, options: &MjcfOptions, out: &mut Strin
         JointKind::FreeFlyer => {
             let _ = writeln!(out, r#"{pad2}<freejoint name="{}"/>"#, j.name);
         }
-        JointKind::Revolute { axis, bounded } => {
+        JointKind::Revolute { axis, .. } | JointKind::Prismatic { axis } => {
+            let (kind, bounded) = match j.kind {
+                JointKind::Revolute { bounded, .. } => ("hinge", bounded),
+                _ => ("slide", true),
+            };
             let range = if bounded && j.limits.lower.is_finite() && j.limits.upper.is_finite() {
                 format!(r#" range="{} {}""#, j.limits.lower, j.limits.upper)
             } else {
@@ -244,22 +248,10 @@ fn body(model: &Model, joint: JointIndex, options: &MjcfOptions, out: &mut Strin
             };
             let _ = writeln!(
                 out,
-                r#"{pad2}<joint name="{}" type="hinge" axis="{}"{range}/>"#,
+                r#"{pad2}<joint name="{}" type="{kind}" axis="{}"{range} armature="{}"/>"#,
                 j.name,
-                vec3(axis.as_slice())
-            );
-        }
-        JointKind::Prismatic { axis } => {
-            let range = if j.limits.lower.is_finite() && j.limits.upper.is_finite() {
-                format!(r#" range="{} {}""#, j.limits.lower, j.limits.upper)
-            } else {
-                String::new()
-            };
-            let _ = writeln!(
-                out,
-                r#"{pad2}<joint name="{}" type="slide" axis="{}"{range}/>"#,
-                j.name,
-                vec3(axis.as_slice())
+                vec3(axis.as_slice()),
+                options.armature
             );
         }
     }

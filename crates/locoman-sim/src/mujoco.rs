@@ -286,6 +286,20 @@ impl MujocoModel {
         ))
     }
 
+    /// Where a MuJoCo joint (robot, jaw or scene object) lives in `qpos` and `qvel`.
+    pub fn joint_address(&self, joint: &str) -> Result<JointAddress, SimError> {
+        let id = self
+            .mj
+            .name_to_id(MjtObjBase::mjOBJ_JOINT, joint)
+            .ok_or_else(|| SimError::MissingJoint {
+                joint: joint.to_string(),
+            })?;
+        Ok(JointAddress {
+            qpos: self.mj.jnt_qposadr()[id] as usize,
+            dof: self.mj.jnt_dofadr()[id] as usize,
+        })
+    }
+
     /// Places a free body (scene object) by the name of its free joint: position (m) and
     /// quaternion `(x, y, z, w)`, at rest. Does not run MuJoCo.
     pub fn set_free_body_pose(
@@ -294,16 +308,7 @@ impl MujocoModel {
         pos: [f64; 3],
         quat_xyzw: [f64; 4],
     ) -> Result<(), SimError> {
-        let id = self
-            .mj
-            .name_to_id(MjtObjBase::mjOBJ_JOINT, joint)
-            .ok_or_else(|| SimError::MissingJoint {
-                joint: joint.to_string(),
-            })?;
-        let (qa, da) = (
-            self.mj.jnt_qposadr()[id] as usize,
-            self.mj.jnt_dofadr()[id] as usize,
-        );
+        let JointAddress { qpos: qa, dof: da } = self.joint_address(joint)?;
         let [x, y, z, w] = quat_xyzw;
         let qpos = self.data.qpos_mut();
         qpos[qa..qa + 3].copy_from_slice(&pos);
@@ -314,16 +319,7 @@ impl MujocoModel {
 
     /// Sets the position of a 1-DoF MuJoCo joint by name (e.g. a jaw), at rest.
     pub fn set_joint_position(&mut self, joint: &str, value: f64) -> Result<(), SimError> {
-        let id = self
-            .mj
-            .name_to_id(MjtObjBase::mjOBJ_JOINT, joint)
-            .ok_or_else(|| SimError::MissingJoint {
-                joint: joint.to_string(),
-            })?;
-        let (qa, da) = (
-            self.mj.jnt_qposadr()[id] as usize,
-            self.mj.jnt_dofadr()[id] as usize,
-        );
+        let JointAddress { qpos: qa, dof: da } = self.joint_address(joint)?;
         self.data.qpos_mut()[qa] = value;
         self.data.qvel_mut()[da] = 0.0;
         Ok(())

@@ -204,6 +204,35 @@ pub const BUILTIN_SCENES: [(&str, &str); 4] = [
     ),
 ];
 
+/// Wall thickness of the drawer and door cabinets, m.
+const CABINET_WALL: f64 = 0.01;
+
+/// Opens the static cabinet body `<name>_cabinet` centred at `pos` and writes its back, sides,
+/// top and bottom (the front, facing −x, is open). The caller adds the moving part and closes
+/// the body.
+fn cabinet_shell(name: &str, pos: &[f64; 3], size: &[f64; 3], out: &mut String) {
+    let (hx, hy, hz) = (size[0] / 2.0, size[1] / 2.0, size[2] / 2.0);
+    let wall = CABINET_WALL;
+    let _ = writeln!(
+        out,
+        r#"    <body name="{name}_cabinet" pos="{} {} {}">"#,
+        pos[0], pos[1], pos[2]
+    );
+    for (part, half, at) in [
+        ("back", [wall, hy, hz], [hx - wall, 0.0, 0.0]),
+        ("left", [hx, wall, hz], [0.0, hy - wall, 0.0]),
+        ("right", [hx, wall, hz], [0.0, -hy + wall, 0.0]),
+        ("top", [hx, hy, wall], [0.0, 0.0, hz - wall]),
+        ("bottom", [hx, hy, wall], [0.0, 0.0, -hz + wall]),
+    ] {
+        let _ = writeln!(
+            out,
+            r#"      <geom name="{name}_{part}" type="box" size="{} {} {}" pos="{} {} {}" {CABINET} rgba="0.7 0.7 0.7 1"/>"#,
+            half[0], half[1], half[2], at[0], at[1], at[2]
+        );
+    }
+}
+
 impl Scene {
     /// A built-in scene by name (`flat`, `bed`, `cabinet`, `objects`).
     pub fn builtin(name: &str) -> Result<Self, SimError> {
@@ -394,26 +423,8 @@ impl Scene {
         for d in &self.drawers {
             let s = d.size;
             let (hx, hy, hz) = (s[0] / 2.0, s[1] / 2.0, s[2] / 2.0);
-            let wall = 0.01;
-            let _ = writeln!(
-                out,
-                r#"    <body name="{}_cabinet" pos="{} {} {}">"#,
-                d.name, d.pos[0], d.pos[1], d.pos[2]
-            );
-            // Back, sides, top and bottom; the front is open for the drawer.
-            for (part, size, pos) in [
-                ("back", [wall, hy, hz], [hx - wall, 0.0, 0.0]),
-                ("left", [hx, wall, hz], [0.0, hy - wall, 0.0]),
-                ("right", [hx, wall, hz], [0.0, -hy + wall, 0.0]),
-                ("top", [hx, hy, wall], [0.0, 0.0, hz - wall]),
-                ("bottom", [hx, hy, wall], [0.0, 0.0, -hz + wall]),
-            ] {
-                let _ = writeln!(
-                    out,
-                    r#"      <geom name="{}_{part}" type="box" size="{} {} {}" pos="{} {} {}" {CABINET} rgba="0.7 0.7 0.7 1"/>"#,
-                    d.name, size[0], size[1], size[2], pos[0], pos[1], pos[2]
-                );
-            }
+            let wall = CABINET_WALL;
+            cabinet_shell(&d.name, &d.pos, &d.size, &mut out);
             let (dx, dy, dz) = (hx - 2.0 * wall, hy - 2.0 * wall, hz - 2.0 * wall);
             let _ = writeln!(out, r#"      <body name="{}" pos="0 0 0">"#, d.name);
             let _ = writeln!(
@@ -444,25 +455,7 @@ impl Scene {
         for d in &self.doors {
             let s = d.size;
             let (hx, hy, hz) = (s[0] / 2.0, s[1] / 2.0, s[2] / 2.0);
-            let wall = 0.01;
-            let _ = writeln!(
-                out,
-                r#"    <body name="{}_cabinet" pos="{} {} {}">"#,
-                d.name, d.pos[0], d.pos[1], d.pos[2]
-            );
-            for (part, size, pos) in [
-                ("back", [wall, hy, hz], [hx - wall, 0.0, 0.0]),
-                ("left", [hx, wall, hz], [0.0, hy - wall, 0.0]),
-                ("right", [hx, wall, hz], [0.0, -hy + wall, 0.0]),
-                ("top", [hx, hy, wall], [0.0, 0.0, hz - wall]),
-                ("bottom", [hx, hy, wall], [0.0, 0.0, -hz + wall]),
-            ] {
-                let _ = writeln!(
-                    out,
-                    r#"      <geom name="{}_{part}" type="box" size="{} {} {}" pos="{} {} {}" {CABINET} rgba="0.7 0.7 0.7 1"/>"#,
-                    d.name, size[0], size[1], size[2], pos[0], pos[1], pos[2]
-                );
-            }
+            cabinet_shell(&d.name, &d.pos, &d.size, &mut out);
             // Hinge on the front-left vertical edge; the door spans towards −y.
             let _ = writeln!(
                 out,

@@ -81,3 +81,28 @@ fn full_scene_with_geoms_compiles() {
     );
     assert!(sim.mjcf.contains(r#"type="plane""#));
 }
+
+#[test]
+fn armature_adds_to_the_joint_diagonal() {
+    use locoman_dynamics::algorithm::crba;
+    let model = assets::locoman();
+    let options = MjcfOptions {
+        armature: 0.01,
+        ..MjcfOptions::rigid_body_only()
+    };
+    let mut sim = MujocoModel::new(&model, &options).unwrap();
+    let q = assets::standing_configuration(&model, 0.3);
+    sim.set_state(&q, &vec![0.0; model.nv]).unwrap();
+    let mut data = Data::new(&model);
+    let m = crba::crba(&model, &mut data, &q).unwrap().clone();
+    let m_mj = sim.mass_matrix();
+    let n = model.nv;
+    for k in 0..n {
+        let expected = m[(k, k)] + if k >= 6 { 0.01 } else { 0.0 };
+        assert!(
+            (m_mj[k * n + k] - expected).abs() < 1e-10,
+            "dof {k}: {} vs {expected}",
+            m_mj[k * n + k]
+        );
+    }
+}
