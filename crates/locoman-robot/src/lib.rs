@@ -129,6 +129,17 @@ pub struct SensorReadings {
     pub gripper_jaws: [f64; 2],
 }
 
+/// One contact the simulator found.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Contact {
+    /// The two touching shapes (simulator geom names).
+    pub shapes: [String; 2],
+    /// Contact point, world frame, m.
+    pub position_w: [f64; 3],
+    /// Normal force, N (≥ 0).
+    pub normal_force: f64,
+}
+
 /// What only a simulator knows, for tests and metrics.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct GroundTruth {
@@ -140,8 +151,10 @@ pub struct GroundTruth {
     pub v: Vec<f64>,
     /// True normal contact force on each foot (FR, FL, RR, RL), N.
     pub foot_forces: [f64; 4],
-    /// Whether any part of the robot other than feet and grippers touches something.
+    /// Whether any part of the robot other than feet, arms and grippers touches something.
     pub body_contact: bool,
+    /// Every contact of the step (robot and scene).
+    pub contacts: Vec<Contact>,
 }
 
 /// Why a backend refused or failed.

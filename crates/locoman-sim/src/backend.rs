@@ -9,7 +9,7 @@ use crate::mujoco::{JointAddress, MujocoModel, SimError};
 use crate::scene::Scene;
 use locoman_model::{JointKind, Model};
 use locoman_robot::{
-    GroundTruth, GroundTruthSource, Imu, JointCommand, Robot, RobotCommand, RobotError,
+    Contact, GroundTruth, GroundTruthSource, Imu, JointCommand, Robot, RobotCommand, RobotError,
     SensorReadings,
 };
 use mujoco_rs::wrappers::mj_model::MjtObjBase;
@@ -310,6 +310,22 @@ impl SimRobot {
         &mut self.sim
     }
 
+    /// True world pose of a model frame (link or joint name): forward kinematics of the true
+    /// configuration (our kinematics agree with MuJoCo's to 1e-9).
+    pub fn frame_pose(&self, frame: &str) -> Option<locoman_model::spatial::Se3> {
+        let model = self.sim.model();
+        let f = model.frame_id(frame)?;
+        let mut data = locoman_dynamics::Data::new(model);
+        locoman_dynamics::algorithm::kinematics::forward_kinematics(
+            model,
+            &mut data,
+            &self.truth.q,
+        )
+        .ok()?;
+        let fr = &model.frames[f];
+        Some(data.o_m_i[fr.parent_joint] * fr.placement)
+    }
+
     /// Physics steps per control step.
     pub fn substeps(&self) -> usize {
         self.substeps
@@ -406,12 +422,30 @@ impl SimRobot {
                 .iter()
                 .any(|&g| g >= 0 && self.body_geom.get(g as usize).copied().unwrap_or(false))
         });
+        let contacts = (0..self.sim.data.contact().len())
+            .map(|k| {
+                let c = &self.sim.data.contact()[k];
+                let name = |g: i32| {
+                    usize::try_from(g)
+                        .ok()
+                        .and_then(|g| self.sim.mj.id_to_name(MjtObjBase::mjOBJ_GEOM, g))
+                        .unwrap_or("")
+                        .to_string()
+                };
+                Contact {
+                    shapes: [name(c.geom[0]), name(c.geom[1])],
+                    position_w: c.pos,
+                    normal_force: self.sim.data.contact_force(k)[0].abs(),
+                }
+            })
+            .collect();
         self.truth = GroundTruth {
             time,
             q,
             v,
             foot_forces: feet,
             body_contact,
+            contacts,
         };
     }
 }

@@ -53,6 +53,20 @@ fn pd_stand_holds_for_ten_seconds() {
     assert!(worst_j < 0.01, "joint error {worst_j} rad");
     let height = robot.ground_truth().q[2];
     assert!((0.26..0.30).contains(&height), "standing height {height} m");
+    // Ground truth: four foot contacts with the floor, and frame poses from the true state.
+    let truth = robot.ground_truth();
+    let foot_contacts = truth
+        .contacts
+        .iter()
+        .filter(|c| c.shapes.iter().any(|s| s.contains("_foot_collision")))
+        .count();
+    assert!(foot_contacts >= 4, "{:?}", truth.contacts);
+    let foot = robot.frame_pose("1_FR_foot").unwrap();
+    assert!(
+        (foot.translation.z - 0.02).abs() < 0.003,
+        "FR foot sphere centre one radius above ground: {}",
+        foot.translation.z
+    );
     let feet = robot.read().foot_forces;
     let weight = model.total_mass() * 9.81;
     assert!(
