@@ -1,0 +1,486 @@
+//! Goldfarb–Idnani dual active-set method for dense, strictly convex quadratic programs
+//! (D. Goldfarb, A. Idnani, "A numerically stable dual method for solving strictly convex
+//! quadratic programs", Mathematical Programming 27, 1983).
+//!
+//! ```text
+//! minimise   ½ xᵀ G x + gᵀ x          G symmetric positive definite (n × n)
+//! subject to A_eq x  = b_eq            (rows are constraints)
+//!            A_in x ≥ b_in
+//! ```
+//!
+//! Why written here: the WBIC solves one such QP (12–18 variables, 20–30 constraints) every
+//! tick, and the only dense active-set crate is GPL; an interior-point solver (clarabel) is
+//! about 20× slower at this size. The dual method starts from the unconstrained minimum
+//! `x = −G⁻¹g` and adds violated constraints one at a time, keeping the factors
+//! `J = L⁻ᵀ Q` and `R` (from `L⁻¹ N = Q [R; 0]`, `N` the active normals) up to date with Givens
+//! rotations, so each step costs O(n²) and nothing is refactorised.
+//!
+//! All buffers are allocated once for the largest problem ([`GoldfarbIdnani::new`]); solving
+//! does not allocate.
+
+use nalgebra::{DMatrix, DVector};
+
+/// A QP in the form above. Borrowed: the solver copies what it needs.
+#[derive(Debug, Clone, Copy)]
+pub struct QpProblem<'a> {
+    /// `G`, symmetric positive definite, n × n.
+    pub hessian: &'a DMatrix<f64>,
+    /// `g`, length n.
+    pub gradient: &'a DVector<f64>,
+    /// Equality rows, meq × n.
+    pub eq_matrix: &'a DMatrix<f64>,
+    /// Equality right-hand side, length meq.
+    pub eq_rhs: &'a DVector<f64>,
+    /// Inequality rows (`A_in x ≥ b_in`), mi × n.
+    pub ineq_matrix: &'a DMatrix<f64>,
+    /// Inequality right-hand side, length mi.
+    pub ineq_rhs: &'a DVector<f64>,
+}
+
+/// Why no solution was returned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum QpError {
+    /// Sizes disagree, or exceed what the solver was built for.
+    #[error("QP dimensions: {reason}")]
+    Dimensions {
+        /// What is wrong.
+        reason: String,
+    },
+    /// An entry is NaN or infinite.
+    #[error("QP data is not finite ({what})")]
+    NotFinite {
+        /// Which array.
+        what: &'static str,
+    },
+    /// `G` is not positive definite (Cholesky failed).
+    #[error("QP Hessian is not positive definite")]
+    NotPositiveDefinite,
+    /// The constraints cannot all hold; `constraint` is the one that could not be added
+    /// (equalities first, then inequalities, numbered together).
+    #[error("QP is infeasible (constraint {constraint} cannot be satisfied with the active ones)")]
+    Infeasible {
+        /// Index of the offending constraint.
+        constraint: usize,
+    },
+    /// The iteration limit was reached.
+    #[error("QP did not converge in {iterations} iterations")]
+    MaxIterations {
+        /// Iterations done.
+        iterations: usize,
+    },
+}
+
+/// Dense Goldfarb–Idnani solver with preallocated workspace.
+#[derive(Debug, Clone)]
+pub struct GoldfarbIdnani {
+    n_max: usize,
+    m_max: usize,
+    /// `J`, n × n, row-major.
+    j: Vec<f64>,
+    /// `R`, upper triangular, row-major n × n.
+    r: Vec<f64>,
+    d: Vec<f64>,
+    z: Vec<f64>,
+    rv: Vec<f64>,
+    np: Vec<f64>,
+    /// Multipliers of the active constraints (in active order), plus one slot.
+    u: Vec<f64>,
+    active: Vec<usize>,
+    /// −1 where an equality was added with its normal flipped.
+    active_sign: Vec<f64>,
+    is_active: Vec<bool>,
+    last_n: usize,
+    last_m: usize,
+    x: DVector<f64>,
+    multipliers: DVector<f64>,
+    chol: Vec<f64>,
+    /// Iterations of the last solve.
+    pub iterations: usize,
+    /// Objective value of the last solution.
+    pub objective: f64,
+}
+
+const EPS: f64 = 1e-14;
+
+impl GoldfarbIdnani {
+    /// A solver for up to `n_max` variables and `m_max` constraints in all.
+    pub fn new(n_max: usize, m_max: usize) -> Self {
+        Self {
+            n_max,
+            m_max,
+            j: vec![0.0; n_max * n_max],
+            r: vec![0.0; n_max * n_max],
+            d: vec![0.0; n_max],
+            z: vec![0.0; n_max],
+            rv: vec![0.0; n_max],
+            np: vec![0.0; n_max],
+            u: vec![0.0; n_max + 1],
+            active: Vec::with_capacity(n_max + 1),
+            active_sign: Vec::with_capacity(n_max + 1),
+            is_active: vec![false; m_max],
+            last_n: 0,
+            last_m: 0,
+            x: DVector::zeros(n_max),
+            multipliers: DVector::zeros(m_max),
+            chol: vec![0.0; n_max * n_max],
+            iterations: 0,
+            objective: 0.0,
+        }
+    }
+
+    /// The solution of the last successful solve (length n).
+    pub fn solution(&self) -> &[f64] {
+        &self.x.as_slice()[..self.last_n]
+    }
+
+    /// Lagrange multipliers of the last solve, one per constraint (equalities first): ≥ 0 for
+    /// inequalities, zero for inactive ones.
+    pub fn multipliers(&self) -> &[f64] {
+        &self.multipliers.as_slice()[..self.last_m]
+    }
+
+    /// Indices of the constraints active at the last solution (equalities first).
+    pub fn active_set(&self) -> &[usize] {
+        &self.active
+    }
+}
+
+impl GoldfarbIdnani {
+    /// Solves `problem`; on success the solution is [`Self::solution`].
+    pub fn solve(&mut self, p: &QpProblem<'_>) -> Result<&[f64], QpError> {
+        let n = p.hessian.nrows();
+        let meq = p.eq_matrix.nrows();
+        let mi = p.ineq_matrix.nrows();
+        let m = meq + mi;
+        check_dims(p, n, meq, mi, self.n_max, self.m_max)?;
+        for (what, ok) in [
+            ("hessian", p.hessian.iter().all(|v| v.is_finite())),
+            ("gradient", p.gradient.iter().all(|v| v.is_finite())),
+            ("eq_matrix", p.eq_matrix.iter().all(|v| v.is_finite())),
+            ("eq_rhs", p.eq_rhs.iter().all(|v| v.is_finite())),
+            ("ineq_matrix", p.ineq_matrix.iter().all(|v| v.is_finite())),
+            ("ineq_rhs", p.ineq_rhs.iter().all(|v| v.is_finite())),
+        ] {
+            if !ok {
+                return Err(QpError::NotFinite { what });
+            }
+        }
+        self.last_n = n;
+        self.last_m = m;
+
+        // Cholesky G = L Lᵀ (lower, row-major in `chol`).
+        let l = &mut self.chol;
+        for i in 0..n {
+            for k in 0..=i {
+                let mut s = p.hessian[(i, k)];
+                for t in 0..k {
+                    s -= l[i * n + t] * l[k * n + t];
+                }
+                if i == k {
+                    if s <= 0.0 || !s.is_finite() {
+                        return Err(QpError::NotPositiveDefinite);
+                    }
+                    l[i * n + i] = s.sqrt();
+                } else {
+                    l[i * n + k] = s / l[k * n + k];
+                }
+            }
+        }
+        // J = L⁻ᵀ: solve Lᵀ J = I column by column (J upper triangular).
+        let j = &mut self.j;
+        j[..n * n].fill(0.0);
+        for c in 0..n {
+            for i in (0..=c).rev() {
+                let mut s = if i == c { 1.0 } else { 0.0 };
+                for t in i + 1..=c {
+                    s -= l[t * n + i] * j[t * n + c];
+                }
+                j[i * n + c] = s / l[i * n + i];
+            }
+        }
+        // x = −G⁻¹ g = −J Jᵀ g.
+        for i in 0..n {
+            let mut s = 0.0;
+            for t in 0..n {
+                s += j[t * n + i] * p.gradient[t];
+            }
+            self.d[i] = s;
+        }
+        for i in 0..n {
+            let mut s = 0.0;
+            for t in 0..n {
+                s += j[i * n + t] * self.d[t];
+            }
+            self.x[i] = -s;
+        }
+        self.objective = 0.5 * (0..n).map(|i| p.gradient[i] * self.x[i]).sum::<f64>();
+        self.active.clear();
+        self.active_sign.clear();
+        self.is_active[..m].fill(false);
+        self.multipliers.fill(0.0);
+        let mut iq = 0usize;
+        let max_iter = 10 * (n + m) + 20;
+        self.iterations = 0;
+
+        let row = |c: usize, out: &mut [f64]| {
+            if c < meq {
+                for (k, o) in out.iter_mut().enumerate().take(n) {
+                    *o = p.eq_matrix[(c, k)];
+                }
+                p.eq_rhs[c]
+            } else {
+                for (k, o) in out.iter_mut().enumerate().take(n) {
+                    *o = p.ineq_matrix[(c - meq, k)];
+                }
+                p.ineq_rhs[c - meq]
+            }
+        };
+
+        loop {
+            // Step 1: the next constraint to add: equalities first, then the most violated.
+            let mut chosen: Option<(usize, f64)> = None;
+            for c in 0..meq {
+                if !self.is_active[c] {
+                    chosen = Some((c, 0.0));
+                    break;
+                }
+            }
+            if chosen.is_none() {
+                let mut worst = 0.0;
+                for c in meq..m {
+                    if self.is_active[c] {
+                        continue;
+                    }
+                    let (a, b) = (p.ineq_matrix.row(c - meq), p.ineq_rhs[c - meq]);
+                    let s = a
+                        .iter()
+                        .zip(self.x.iter())
+                        .map(|(ai, xi)| ai * xi)
+                        .sum::<f64>()
+                        - b;
+                    let tol = 1e-10 * (1.0 + b.abs());
+                    if s < -tol && s < worst {
+                        worst = s;
+                        chosen = Some((c, s));
+                    }
+                }
+            }
+            let Some((pc, _)) = chosen else {
+                break;
+            };
+            let mut b = row(pc, &mut self.np);
+            // Equalities are added from the side that is violated.
+            let mut s = (0..n).map(|k| self.np[k] * self.x[k]).sum::<f64>() - b;
+            let mut sign = 1.0;
+            if pc < meq && s > 0.0 {
+                for v in self.np[..n].iter_mut() {
+                    *v = -*v;
+                }
+                b = -b;
+                s = -s;
+                sign = -1.0;
+            }
+            let _ = b;
+            self.u[iq] = 0.0;
+            // Step 2: move until the constraint holds, dropping blocking ones.
+            loop {
+                self.iterations += 1;
+                if self.iterations > max_iter {
+                    return Err(QpError::MaxIterations {
+                        iterations: self.iterations,
+                    });
+                }
+                let j = &self.j;
+                // d = Jᵀ n⁺
+                for i in 0..n {
+                    let mut t = 0.0;
+                    for k in 0..n {
+                        t += j[k * n + i] * self.np[k];
+                    }
+                    self.d[i] = t;
+                }
+                // z = J₂ d₂ (primal direction)
+                let mut z_norm2 = 0.0;
+                for i in 0..n {
+                    let mut t = 0.0;
+                    for k in iq..n {
+                        t += j[i * n + k] * self.d[k];
+                    }
+                    self.z[i] = t;
+                    z_norm2 += t * t;
+                }
+                // r = R⁻¹ d₁ (dual direction)
+                for i in (0..iq).rev() {
+                    let mut t = self.d[i];
+                    for k in i + 1..iq {
+                        t -= self.r[i * n + k] * self.rv[k];
+                    }
+                    self.rv[i] = t / self.r[i * n + i];
+                }
+                // Partial step: the first active inequality whose multiplier reaches zero.
+                let mut t1 = f64::INFINITY;
+                let mut drop_at = None;
+                for k in 0..iq {
+                    if self.active[k] >= meq && self.rv[k] > EPS {
+                        let t = self.u[k] / self.rv[k];
+                        if t < t1 {
+                            t1 = t;
+                            drop_at = Some(k);
+                        }
+                    }
+                }
+                // Full step: the constraint becomes active.
+                let zn = (0..n).map(|k| self.z[k] * self.np[k]).sum::<f64>();
+                let t2 = if z_norm2 > EPS * EPS && zn.abs() > EPS {
+                    -s / zn
+                } else {
+                    f64::INFINITY
+                };
+                let t = t1.min(t2);
+                if !t.is_finite() {
+                    return Err(QpError::Infeasible { constraint: pc });
+                }
+                if t2.is_finite() {
+                    for k in 0..n {
+                        self.x[k] += t * self.z[k];
+                    }
+                    self.objective += t * zn * (0.5 * t + self.u[iq]);
+                    s += t * zn;
+                }
+                for k in 0..iq {
+                    self.u[k] -= t * self.rv[k];
+                }
+                self.u[iq] += t;
+                if t2 <= t1 {
+                    // Add the constraint: rotate d so that d[iq+1..] = 0, then R gains a column.
+                    self.add_constraint(n, iq);
+                    self.active.push(pc);
+                    self.active_sign.push(sign);
+                    self.is_active[pc] = true;
+                    iq += 1;
+                    break;
+                }
+                // Drop the blocking constraint and try again with the same one.
+                let k = drop_at.expect("t1 finite implies a blocking constraint");
+                self.drop_constraint(n, iq, k);
+                let removed = self.active.remove(k);
+                self.active_sign.remove(k);
+                self.is_active[removed] = false;
+                let pending = self.u[iq];
+                for t in k..iq - 1 {
+                    self.u[t] = self.u[t + 1];
+                }
+                iq -= 1;
+                self.u[iq] = pending;
+            }
+        }
+        // λ with G x + g = Σ λ_c a_c (an equality added flipped gets its sign back).
+        for (k, &c) in self.active.iter().enumerate() {
+            self.multipliers[c] = self.active_sign[k] * self.u[k];
+        }
+        Ok(&self.x.as_slice()[..n])
+    }
+
+    /// Givens rotations that zero `d[iq+1..n]` (applied to the columns of `J`), then `R`'s
+    /// column `iq` becomes `d[..=iq]`.
+    fn add_constraint(&mut self, n: usize, iq: usize) {
+        for k in (iq + 1..n).rev() {
+            let (a, b) = (self.d[k - 1], self.d[k]);
+            if b == 0.0 {
+                continue;
+            }
+            let h = a.hypot(b);
+            let (c, s) = (a / h, b / h);
+            self.d[k - 1] = h;
+            self.d[k] = 0.0;
+            for i in 0..n {
+                let (x, y) = (self.j[i * n + k - 1], self.j[i * n + k]);
+                self.j[i * n + k - 1] = c * x + s * y;
+                self.j[i * n + k] = -s * x + c * y;
+            }
+        }
+        for i in 0..=iq {
+            self.r[i * n + iq] = self.d[i];
+        }
+        for i in iq + 1..n {
+            self.r[i * n + iq] = 0.0;
+        }
+    }
+
+    /// Removes active constraint `k` of `iq`: shifts `R`'s columns left and restores its upper
+    /// triangle with Givens rotations on rows, applied to the columns of `J` as well.
+    fn drop_constraint(&mut self, n: usize, iq: usize, k: usize) {
+        for c in k..iq - 1 {
+            for i in 0..n {
+                self.r[i * n + c] = self.r[i * n + c + 1];
+            }
+        }
+        for i in 0..n {
+            self.r[i * n + iq - 1] = 0.0;
+        }
+        for l in k..iq - 1 {
+            let (a, b) = (self.r[l * n + l], self.r[(l + 1) * n + l]);
+            if b == 0.0 {
+                continue;
+            }
+            let h = a.hypot(b);
+            let (c, s) = (a / h, b / h);
+            for col in l..iq - 1 {
+                let (x, y) = (self.r[l * n + col], self.r[(l + 1) * n + col]);
+                self.r[l * n + col] = c * x + s * y;
+                self.r[(l + 1) * n + col] = -s * x + c * y;
+            }
+            self.r[(l + 1) * n + l] = 0.0;
+            for i in 0..n {
+                let (x, y) = (self.j[i * n + l], self.j[i * n + l + 1]);
+                self.j[i * n + l] = c * x + s * y;
+                self.j[i * n + l + 1] = -s * x + c * y;
+            }
+        }
+    }
+}
+
+fn check_dims(
+    p: &QpProblem<'_>,
+    n: usize,
+    meq: usize,
+    mi: usize,
+    n_max: usize,
+    m_max: usize,
+) -> Result<(), QpError> {
+    let bad = |reason: String| Err(QpError::Dimensions { reason });
+    if p.hessian.ncols() != n {
+        return bad(format!("hessian is {}×{}", n, p.hessian.ncols()));
+    }
+    if p.gradient.len() != n {
+        return bad(format!(
+            "gradient has {} entries for {n} variables",
+            p.gradient.len()
+        ));
+    }
+    if p.eq_matrix.ncols() != n && meq > 0 {
+        return bad(format!(
+            "eq_matrix has {} columns for {n} variables",
+            p.eq_matrix.ncols()
+        ));
+    }
+    if p.ineq_matrix.ncols() != n && mi > 0 {
+        return bad(format!(
+            "ineq_matrix has {} columns for {n} variables",
+            p.ineq_matrix.ncols()
+        ));
+    }
+    if p.eq_rhs.len() != meq || p.ineq_rhs.len() != mi {
+        return bad("right-hand sides do not match the constraint rows".into());
+    }
+    if n > n_max || meq + mi > m_max {
+        return bad(format!(
+            "{n} variables and {} constraints exceed the solver's {n_max} and {m_max}",
+            meq + mi
+        ));
+    }
+    if meq > n {
+        return bad(format!("{meq} equalities for {n} variables"));
+    }
+    Ok(())
+}
