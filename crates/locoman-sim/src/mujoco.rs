@@ -324,4 +324,24 @@ impl MujocoModel {
         self.data.qvel_mut()[da] = 0.0;
         Ok(())
     }
+
+    /// Applies a constant external force (N) and torque (N·m), world frame, at the centre of
+    /// mass of a MuJoCo body until changed (zeros to stop). For disturbance tests.
+    pub fn set_external_wrench(
+        &mut self,
+        body: &str,
+        force_w: Vec3,
+        torque_w: Vec3,
+    ) -> Result<(), SimError> {
+        let id = self
+            .mj
+            .name_to_id(MjtObjBase::mjOBJ_BODY, body)
+            .ok_or_else(|| SimError::MissingJoint {
+                joint: format!("body {body}"),
+            })?;
+        self.data.xfrc_applied_mut()[id] = [
+            force_w.x, force_w.y, force_w.z, torque_w.x, torque_w.y, torque_w.z,
+        ];
+        Ok(())
+    }
 }

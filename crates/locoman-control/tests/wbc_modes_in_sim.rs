@@ -1,0 +1,112 @@
+//! Closed loop in MuJoCo (ground-truth state): three-foot stance with the lifted front foot
+//! tracking a 3D path, and a 50 N lateral push in four-foot stance.
+
+mod common;
+
+use common::{blend, Rig};
+use locoman_model::spatial::{log_so3, Vec3};
+use locoman_robot::GroundTruthSource;
+
+#[test]
+fn lifted_front_foot_tracks_a_3d_path_on_three_feet() {
+    let mut rig = Rig::standing();
+    let (p0, r0) = rig.torso();
+    let dt = rig.dt();
+    // 1. Shift the torso over the FL–RR–RL support triangle (2 s, four feet).
+    let shifted = p0 + Vec3::new(-0.04, 0.05, 0.0);
+    let n = |s: f64| (s / dt).round() as usize;
+    for k in 0..n(2.5) {
+        let mut cmd = rig.stance_command(p0, r0);
+        cmd.torso_position = blend(p0, shifted, k as f64 * dt, 2.0);
+        rig.tick(&cmd).unwrap();
+    }
+    // 2. Lift the FR foot 6 cm (1 s), then trace a 3 cm circle in its sagittal plane (4 s).
+    let foot0 = rig.frame_position("1_FR_foot");
+    let up = foot0 + Vec3::new(0.0, 0.0, 0.06);
+    let (radius, w) = (0.03, std::f64::consts::TAU / 4.0);
+    let (mut sum, mut count) = (0.0, 0usize);
+    let path = |t: f64| {
+        let (s, c) = (w * t).sin_cos();
+        let position = up + Vec3::new(radius * s, 0.0, radius * (1.0 - c));
+        let velocity = Vec3::new(radius * w * c, 0.0, radius * w * s);
+        let acceleration = Vec3::new(-radius * w * w * s, 0.0, radius * w * w * c);
+        locoman_control::wbic::PointTarget {
+            position,
+            velocity,
+            acceleration,
+        }
+    };
+    for k in 0..n(5.5) {
+        let t = k as f64 * dt;
+        let target = if t < 1.5 {
+            blend(foot0, up, t, 1.0)
+        } else {
+            path(t - 1.5)
+        };
+        let mut cmd = rig.stance_command(shifted, r0);
+        cmd.contacts[0] = false;
+        cmd.swing_feet[0] = Some(target);
+        rig.tick(&cmd).unwrap();
+        if t >= 1.5 {
+            let reached = path(t - 1.5 + dt).position;
+            sum += (rig.frame_position("1_FR_foot") - reached).norm();
+            count += 1;
+        }
+    }
+    let mae = sum / count as f64;
+    let (p, r) = rig.torso();
+    println!(
+        "lifted foot MAE over the 4 s circle: {:.3} mm; torso off by {:.2} mm",
+        mae * 1e3,
+        (p - shifted).norm() * 1e3
+    );
+    assert!(mae <= 0.001, "foot MAE {mae} m");
+    assert!(
+        (p - shifted).norm() < 0.005 && log_so3(&(r0 * r.transpose())).norm() < 0.02,
+        "the torso held its pose"
+    );
+}
+
+#[test]
+fn a_50_newton_push_does_not_topple_four_foot_stance() {
+    let mut rig = Rig::standing();
+    let (p0, r0) = rig.torso();
+    let dt = rig.dt();
+    let n = |s: f64| (s / dt).round() as usize;
+    let (mut worst_tilt, mut worst_drop) = (0.0f64, 0.0f64);
+    let mut fewest = 4;
+    for k in 0..n(3.0) {
+        let t = k as f64 * dt;
+        let push = if (0.5..0.6).contains(&t) { 50.0 } else { 0.0 };
+        rig.robot
+            .mujoco_mut()
+            .set_external_wrench("base", Vec3::new(0.0, push, 0.0), Vec3::zeros())
+            .unwrap();
+        let cmd = rig.stance_command(p0, r0);
+        rig.tick(&cmd).unwrap();
+        let (p, r) = rig.torso();
+        worst_tilt = worst_tilt.max(log_so3(&(r0 * r.transpose())).norm());
+        worst_drop = worst_drop.max(p0.z - p.z);
+        let loaded = rig
+            .robot
+            .ground_truth()
+            .foot_forces
+            .iter()
+            .filter(|f| **f > 1.0)
+            .count();
+        fewest = fewest.min(loaded);
+    }
+    let forces = rig.robot.ground_truth().foot_forces;
+    assert!(
+        forces.iter().all(|f| *f > 5.0),
+        "back on four feet: {forces:?}"
+    );
+    let (p, _) = rig.torso();
+    println!(
+        "50 N × 0.1 s push: worst tilt {worst_tilt:.3} rad, worst drop {:.1} mm, final offset {:.1} mm, fewest loaded feet {fewest}",
+        worst_drop * 1e3,
+        (p - p0).norm() * 1e3
+    );
+    assert!(worst_tilt < 0.2 && worst_drop < 0.03, "did not topple");
+    assert!((p - p0).norm() < 0.02, "recovered its pose");
+}
