@@ -110,3 +110,103 @@ fn a_50_newton_push_does_not_topple_four_foot_stance() {
     assert!(worst_tilt < 0.2 && worst_drop < 0.03, "did not topple");
     assert!((p - p0).norm() < 0.02, "recovered its pose");
 }
+
+#[test]
+fn single_gripper_tracks_a_6d_pose_while_the_torso_moves() {
+    use locoman_control::wbic::{OrientationTarget, PointTarget};
+    use locoman_model::spatial::exp_so3;
+    let mut rig = Rig::standing();
+    let (p0, r0) = rig.torso();
+    let dt = rig.dt();
+    let n = |s: f64| (s / dt).round() as usize;
+    let shifted = p0 + Vec3::new(-0.04, 0.05, 0.0);
+    for k in 0..n(2.5) {
+        let mut cmd = rig.stance_command(p0, r0);
+        cmd.torso_position = blend(p0, shifted, k as f64 * dt, 2.0);
+        rig.tick(&cmd).unwrap();
+    }
+    // Lift the FR foot, then unfold its arm forward (joint_1 from −π to −1.6 rad over 2 s).
+    let foot0 = rig.frame_position("1_FR_foot");
+    let up = foot0 + Vec3::new(0.0, 0.0, 0.06);
+    for k in 0..n(3.5) {
+        let t = k as f64 * dt;
+        let mut cmd = rig.stance_command(shifted, r0);
+        cmd.contacts[0] = false;
+        cmd.swing_feet[0] = Some(blend(foot0, up, t, 1.0));
+        let (s, _, _) = common::smooth(t - 1.2, 2.0);
+        let q1 = -std::f64::consts::PI + s * (std::f64::consts::PI - 1.6);
+        let q = rig.q();
+        cmd.gripper_orientations[0] = OrientationTarget::hold(
+            rig.wbc
+                .gripper_rotation_for_arm_angles(&q, 0, [q1, -0.05, 0.0])
+                .unwrap(),
+        );
+        rig.tick(&cmd).unwrap();
+    }
+    // Manipulate: the gripper follows a 2 cm circle with a 0.1 rad wobble while the torso bobs 1 cm.
+    let start = rig.robot.frame_pose("1_FR_eef").unwrap();
+    let w = std::f64::consts::TAU / 4.0;
+    let target = |t: f64| {
+        let (s, c) = (w * t).sin_cos();
+        let r = 0.02;
+        let position = PointTarget {
+            position: start.translation + Vec3::new(0.0, r * s, r * (1.0 - c)),
+            velocity: Vec3::new(0.0, r * w * c, r * w * s),
+            acceleration: Vec3::new(0.0, -r * w * w * s, r * w * w * c),
+        };
+        let axis = Vec3::new(0.0, 0.1, 0.1);
+        let orientation = OrientationTarget {
+            rotation: exp_so3(&(axis * s)) * start.rotation,
+            angular_velocity: axis * (w * c),
+            angular_acceleration: axis * (-w * w * s),
+        };
+        (position, orientation)
+    };
+    let (mut sum_p, mut sum_r, mut count) = (0.0, 0.0, 0usize);
+    for k in 0..n(6.0) {
+        let t = k as f64 * dt;
+        let track = (t - 1.0).max(0.0);
+        let mut cmd = rig.stance_command(shifted, r0);
+        let (s, ds, dds) = (
+            (w * t).sin() * 0.01,
+            (w * t).cos() * 0.01 * w,
+            -(w * t).sin() * 0.01 * w * w,
+        );
+        cmd.torso_position = PointTarget {
+            position: shifted + Vec3::new(0.0, 0.0, s),
+            velocity: Vec3::new(0.0, 0.0, ds),
+            acceleration: Vec3::new(0.0, 0.0, dds),
+        };
+        cmd.contacts[0] = false;
+        let (gp, go) = if t < 1.0 {
+            (
+                PointTarget::hold(start.translation),
+                OrientationTarget::hold(start.rotation),
+            )
+        } else {
+            target(track)
+        };
+        cmd.gripper_positions[0] = Some(gp);
+        cmd.gripper_orientations[0] = go;
+        rig.tick(&cmd).unwrap();
+        if t >= 1.0 + 0.5 {
+            let (want_p, want_r) = target(track + dt);
+            let eef = rig.robot.frame_pose("1_FR_eef").unwrap();
+            sum_p += (eef.translation - want_p.position).norm();
+            sum_r += log_so3(&(want_r.rotation * eef.rotation.transpose())).norm();
+            count += 1;
+        }
+    }
+    let (mae_p, mae_r) = (sum_p / count as f64, sum_r / count as f64);
+    println!(
+        "gripper 6D tracking while the torso moves: MAE {:.3} mm, {:.4} rad",
+        mae_p * 1e3,
+        mae_r
+    );
+    assert!(mae_p <= 0.001, "gripper position MAE {mae_p} m");
+    assert!(mae_r <= 0.02, "gripper orientation MAE {mae_r} rad");
+    assert!(
+        rig.robot.ground_truth().foot_forces[0] < 1.0,
+        "the manipulating leg stays up"
+    );
+}
