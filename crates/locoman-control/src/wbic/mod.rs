@@ -22,16 +22,20 @@
 //!   dynamics equality is exact (the code relaxes it to ±1e-4).
 //! * Orientation errors are `log(R_des Rᵀ)` (the code takes the rpy of the error rotation).
 //! * Null-space projectors are accumulated as `N_i = N_{i−1}(I − J_pre⁺ J_pre)` (the
-//!   standard recursion of Kim et al.), and swing-foot / gripper tasks use their full
-//!   Jacobians (the code zeroes the base columns).
+//!   standard recursion of Kim et al., evaluated as `N_{i−1} − J_pre⁺ J_pre`), where the code
+//!   multiplies in the projector of each task against the previous one alone; swing-foot and
+//!   gripper tasks use their full Jacobians (the code zeroes the base columns).
 //! * Torques are clipped to the actuator limits (the code never clips).
 //!
-//! Not yet here (see the issue note): the allocation-free variant of the hierarchy (it uses
-//! nalgebra's SVD, which allocates) and the per-mode task tables of the commander.
+//! Nothing allocates per tick: every matrix is sized once for the largest stack, and the
+//! pseudo-inverses run on preallocated buffers ([`pinv`] module doc).
 
 mod pinv;
+mod small_gemm;
 
-pub use pinv::{dynamically_consistent_pinv, pinv, PINV_TOLERANCE};
+use small_gemm::gemm;
+
+pub use pinv::{dynamically_consistent_pinv_into, pinv, pinv_into, PinvWorkspace, PINV_TOLERANCE};
 
 use crate::qp::{GoldfarbIdnani, QpError, QpProblem};
 use locoman_dynamics::algorithm::{cholesky, crba, frames, kinematics, rnea};
@@ -279,27 +283,81 @@ pub enum WbcError {
     },
 }
 
-/// One task of the stack.
-struct Task {
-    jacobian: DMatrix<f64>,
-    error: DVector<f64>,
-    velocity: DVector<f64>,
-    acceleration: DVector<f64>,
-    drift: DVector<f64>,
+/// Most rows a task stack can have: torso 3 + 3, four swing feet or grippers 12, two gripper
+/// orientations 3 + 3.
+const MAX_TASK_ROWS: usize = 24;
+/// Most tasks: torso position, torso orientation, stacked points, two gripper orientations.
+const MAX_TASKS: usize = 5;
+
+/// Preallocated buffers of the contact QP for one number of stance feet.
+#[derive(Debug, Clone)]
+struct QpBuffers {
+    hessian: DMatrix<f64>,
+    gradient: DVector<f64>,
+    eq_matrix: DMatrix<f64>,
+    eq_rhs: DVector<f64>,
+    ineq_matrix: DMatrix<f64>,
+    ineq_rhs: DVector<f64>,
+}
+
+impl QpBuffers {
+    fn new(nc: usize) -> Self {
+        let nx = 6 + 3 * nc;
+        Self {
+            hessian: DMatrix::zeros(nx, nx),
+            gradient: DVector::zeros(nx),
+            eq_matrix: DMatrix::zeros(6, nx),
+            eq_rhs: DVector::zeros(6),
+            ineq_matrix: DMatrix::zeros(6 * nc, nx),
+            ineq_rhs: DVector::zeros(6 * nc),
+        }
+    }
 }
 
 /// The whole-body controller for one model. Frames: the torso is the free flyer's frame
 /// (`root_joint`), feet `1_FR_foot` … `4_RL_foot`, grippers `1_FR_eef`, `2_FL_eef`.
+///
+/// Every buffer is allocated in [`WholeBodyController::new`]; a tick allocates nothing (see
+/// `tests/no_alloc.rs`).
 pub struct WholeBodyController {
     model: Model,
     data: Data,
     qp: GoldfarbIdnani,
+    qp_buffers: Vec<QpBuffers>,
     config: WbcConfig,
     torso: FrameIndex,
     feet: [FrameIndex; 4],
     grippers: Option<[FrameIndex; 2]>,
-    last_safe: Option<WbcOutput>,
+    last_safe: WbcOutput,
+    has_safe: bool,
+    output: WbcOutput,
     jac: DMatrix<f64>,
+    zero_v: Vec<f64>,
+    q_scratch: Vec<f64>,
+    // Contact terms.
+    jc: DMatrix<f64>,
+    jc_drift: DVector<f64>,
+    // Task stack: rows of all tasks, and the row range of each task.
+    task_j: DMatrix<f64>,
+    task_err: DVector<f64>,
+    task_vel: DVector<f64>,
+    task_acc: DVector<f64>,
+    task_drift: DVector<f64>,
+    task_rows: [(usize, usize); MAX_TASKS],
+    // Hierarchy.
+    n_kin: DMatrix<f64>,
+    n_dyn: DMatrix<f64>,
+    j_pre: DMatrix<f64>,
+    j_pre_pinv: DMatrix<f64>,
+    j_dyn: DMatrix<f64>,
+    j_dyn_bar: DMatrix<f64>,
+    task_vec: DVector<f64>,
+    ws: PinvWorkspace,
+    dq: DVector<f64>,
+    qdot: DVector<f64>,
+    ddq: DVector<f64>,
+    tau: DVector<f64>,
+    forces: DVector<f64>,
 }
 
 const FEET: [&str; 4] = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"];
@@ -327,23 +385,59 @@ impl WholeBodyController {
             (Some(a), Some(b)) => Some([a, b]),
             _ => None,
         };
+        let n = model.nv;
+        let joints = model.actuated_joints().count();
+        let output = WbcOutput {
+            q_des: Vec::with_capacity(joints),
+            dq_des: Vec::with_capacity(joints),
+            tau_ff: Vec::with_capacity(joints),
+            contact_forces: Vec::with_capacity(4),
+            ddq: Vec::with_capacity(n),
+        };
+        let k = MAX_TASK_ROWS.max(12);
         Ok(Self {
             model: model.clone(),
             data: Data::new(model),
             qp: GoldfarbIdnani::new(18, 36),
+            qp_buffers: (0..=4).map(QpBuffers::new).collect(),
             config,
             torso: frame("root_joint")?,
             feet,
             grippers,
-            last_safe: None,
-            jac: DMatrix::zeros(6, model.nv),
+            last_safe: output.clone(),
+            has_safe: false,
+            output,
+            jac: DMatrix::zeros(6, n),
+            zero_v: vec![0.0; n],
+            q_scratch: vec![0.0; model.nq],
+            jc: DMatrix::zeros(12, n),
+            jc_drift: DVector::zeros(12),
+            task_j: DMatrix::zeros(MAX_TASK_ROWS, n),
+            task_err: DVector::zeros(MAX_TASK_ROWS),
+            task_vel: DVector::zeros(MAX_TASK_ROWS),
+            task_acc: DVector::zeros(MAX_TASK_ROWS),
+            task_drift: DVector::zeros(MAX_TASK_ROWS),
+            task_rows: [(0, 0); MAX_TASKS],
+            n_kin: DMatrix::zeros(n, n),
+            n_dyn: DMatrix::zeros(n, n),
+            j_pre: DMatrix::zeros(k, n),
+            j_pre_pinv: DMatrix::zeros(n, k),
+            j_dyn: DMatrix::zeros(k, n),
+            j_dyn_bar: DMatrix::zeros(n, k),
+            task_vec: DVector::zeros(k),
+            ws: PinvWorkspace::new(k, n),
+            dq: DVector::zeros(n),
+            qdot: DVector::zeros(n),
+            ddq: DVector::zeros(n),
+            tau: DVector::zeros(n),
+            forces: DVector::zeros(12),
         })
     }
 
     /// The last command that passed every check (what the robot should keep doing when a tick
     /// fails).
     pub fn last_safe(&self) -> Option<&WbcOutput> {
-        self.last_safe.as_ref()
+        self.has_safe.then_some(&self.last_safe)
     }
 
     /// World rotation of a gripper whose arm joints were at `arm_q` (its leg as now): the
@@ -359,19 +453,21 @@ impl WholeBodyController {
                 reason: "the model has no grippers".into(),
             });
         };
-        let prefix = if gripper == 0 { "1_FR" } else { "2_FL" };
-        let mut qa = q.to_vec();
-        for (k, value) in arm_q.iter().enumerate() {
-            let name = format!("{prefix}_joint_{}", k + 1);
-            let j = self
-                .model
-                .joint_id(&name)
-                .ok_or_else(|| WbcError::BadInput {
-                    reason: format!("no joint {name}"),
-                })?;
-            qa[self.model.joint(j).idx_q] = *value;
+        if q.len() != self.model.nq || gripper > 1 {
+            return Err(WbcError::BadInput {
+                reason: "configuration length or gripper index".into(),
+            });
         }
-        kinematics::forward_kinematics(&self.model, &mut self.data, &qa)?;
+        self.q_scratch.copy_from_slice(q);
+        // The arm's three joints follow its leg's calf in joint order.
+        let eef_joint = self.model.frames[grippers[gripper]].parent_joint;
+        let mut j = eef_joint;
+        for value in arm_q.iter().rev() {
+            let joint = self.model.joint(j);
+            self.q_scratch[joint.idx_q] = *value;
+            j = joint.parent;
+        }
+        kinematics::forward_kinematics(&self.model, &mut self.data, &self.q_scratch)?;
         let f = &self.model.frames[grippers[gripper]];
         Ok(self.data.o_m_i[f.parent_joint].rotation * f.placement.rotation)
     }
@@ -382,12 +478,14 @@ impl WholeBodyController {
         (m.translation, m.rotation)
     }
 
-    /// Rows `rows` (0 = linear, 3 = angular) of a frame's LWA Jacobian, its drift and velocity.
-    fn frame_terms(
+    /// Writes 3 rows (`part` 0 = linear, 3 = angular) of a frame's LWA Jacobian at `row` of the
+    /// task stack; returns the frame's drift and velocity parts.
+    fn frame_rows(
         &mut self,
         frame: FrameIndex,
-        rows: usize,
-    ) -> Result<(DMatrix<f64>, Vec3, Vec3), WbcError> {
+        part: usize,
+        row: usize,
+    ) -> Result<(Vec3, Vec3), WbcError> {
         frames::frame_jacobian(
             &self.model,
             &self.data,
@@ -407,50 +505,115 @@ impl WholeBodyController {
             frame,
             ReferenceFrame::LocalWorldAligned,
         )?;
-        let j = self.jac.rows(rows, 3).into_owned();
-        if rows == 0 {
-            Ok((j, drift.linear, vel.linear))
+        self.task_j
+            .rows_mut(row, 3)
+            .copy_from(&self.jac.rows(part, 3));
+        Ok(if part == 0 {
+            (drift.linear, vel.linear)
         } else {
-            Ok((j, drift.angular, vel.angular))
+            (drift.angular, vel.angular)
+        })
+    }
+
+    fn set_rows(&mut self, row: usize, err: Vec3, vel: Vec3, acc: Vec3, drift: Vec3) {
+        for a in 0..3 {
+            self.task_err[row + a] = err[a];
+            self.task_vel[row + a] = vel[a];
+            self.task_acc[row + a] = acc[a];
+            self.task_drift[row + a] = drift[a];
         }
     }
 
-    fn point_task(
+    fn point_rows(
         &mut self,
         frame: FrameIndex,
         t: &PointTarget,
         g: Gains,
-    ) -> Result<Task, WbcError> {
-        let (j, drift, vel) = self.frame_terms(frame, 0)?;
+        row: usize,
+    ) -> Result<(), WbcError> {
+        let (drift, vel) = self.frame_rows(frame, 0, row)?;
         let (p, _) = self.frame_pose(frame);
         let e = t.position - p;
         let acc = t.acceleration + e * g.kp + (t.velocity - vel) * g.kd;
-        Ok(Task {
-            jacobian: j,
-            error: DVector::from_column_slice(e.as_slice()),
-            velocity: DVector::from_column_slice(t.velocity.as_slice()),
-            acceleration: DVector::from_column_slice(acc.as_slice()),
-            drift: DVector::from_column_slice(drift.as_slice()),
-        })
+        self.set_rows(row, e, t.velocity, acc, drift);
+        Ok(())
     }
 
-    fn orientation_task(
+    fn orientation_rows(
         &mut self,
         frame: FrameIndex,
         t: &OrientationTarget,
         g: Gains,
-    ) -> Result<Task, WbcError> {
-        let (j, drift, omega) = self.frame_terms(frame, 3)?;
+        row: usize,
+    ) -> Result<(), WbcError> {
+        let (drift, omega) = self.frame_rows(frame, 3, row)?;
         let (_, r) = self.frame_pose(frame);
         let e = log_so3(&(t.rotation * r.transpose()));
         let acc = t.angular_acceleration + e * g.kp + (t.angular_velocity - omega) * g.kd;
-        Ok(Task {
-            jacobian: j,
-            error: DVector::from_column_slice(e.as_slice()),
-            velocity: DVector::from_column_slice(t.angular_velocity.as_slice()),
-            acceleration: DVector::from_column_slice(acc.as_slice()),
-            drift: DVector::from_column_slice(drift.as_slice()),
-        })
+        self.set_rows(row, e, t.angular_velocity, acc, drift);
+        Ok(())
+    }
+
+    /// Builds the task stack in priority order; returns the number of tasks.
+    fn build_tasks(&mut self, cmd: &WbcCommand) -> Result<usize, WbcError> {
+        let mut row = 0;
+        let mut count = 0;
+        self.point_rows(
+            self.torso,
+            &cmd.torso_position,
+            cmd.gains.torso_position,
+            row,
+        )?;
+        self.task_rows[count] = (row, 3);
+        (row, count) = (row + 3, count + 1);
+        self.orientation_rows(
+            self.torso,
+            &cmd.torso_orientation,
+            cmd.gains.torso_orientation,
+            row,
+        )?;
+        self.task_rows[count] = (row, 3);
+        (row, count) = (row + 3, count + 1);
+        // Swing feet and manipulated grippers share one priority level.
+        let start = row;
+        for (leg, foot_name) in FEET.iter().enumerate() {
+            if cmd.contacts[leg] {
+                continue;
+            }
+            let manipulated_gripper = leg < 2 && cmd.gripper_positions[leg].is_some();
+            match (&cmd.swing_feet[leg], manipulated_gripper) {
+                (Some(t), _) => {
+                    self.point_rows(self.feet[leg], t, cmd.gains.foot_position, row)?;
+                    row += 3;
+                }
+                (None, true) => {}
+                (None, false) => {
+                    return Err(WbcError::BadInput {
+                        reason: format!("foot {foot_name} is in swing without a target"),
+                    });
+                }
+            }
+        }
+        if let Some(grippers) = self.grippers {
+            for (k, target) in cmd.gripper_positions.iter().enumerate() {
+                if let Some(t) = target {
+                    self.point_rows(grippers[k], t, cmd.gains.gripper_position, row)?;
+                    row += 3;
+                }
+            }
+        }
+        if row > start {
+            self.task_rows[count] = (start, row - start);
+            count += 1;
+        }
+        if let Some(grippers) = self.grippers {
+            for (k, target) in cmd.gripper_orientations.iter().enumerate() {
+                self.orientation_rows(grippers[k], target, cmd.gains.gripper_orientation, row)?;
+                self.task_rows[count] = (row, 3);
+                (row, count) = (row + 3, count + 1);
+            }
+        }
+        Ok(count)
     }
 
     /// Runs one tick. On error nothing new is returned: keep [`Self::last_safe`].
@@ -460,161 +623,152 @@ impl WholeBodyController {
         v: &[f64],
         cmd: &WbcCommand,
     ) -> Result<&WbcOutput, WbcError> {
-        let model = self.model.clone();
-        let nv = model.nv;
+        let nv = self.model.nv;
         validate_command(cmd)?;
         // Rigid-body terms at (q, v); FK with a = 0 makes frame accelerations the drifts.
-        crba::crba(&model, &mut self.data, q)?;
-        cholesky::decompose(&model, &mut self.data)?;
-        let m = self.data.mass_matrix.clone();
-        let h = rnea::nonlinear_effects(&model, &mut self.data, q, v)?.clone();
-        kinematics::forward_kinematics_acceleration(&model, &mut self.data, q, v, &vec![0.0; nv])?;
-        let vd = DVector::from_column_slice(v);
+        crba::crba(&self.model, &mut self.data, q)?;
+        cholesky::decompose(&self.model, &mut self.data)?;
+        rnea::nonlinear_effects(&self.model, &mut self.data, q, v)?;
+        kinematics::forward_kinematics_acceleration(
+            &self.model,
+            &mut self.data,
+            q,
+            v,
+            &self.zero_v,
+        )?;
 
-        // Contact Jacobian and drift of the stance feet.
-        let stance: Vec<usize> = (0..4).filter(|&k| cmd.contacts[k]).collect();
-        let nc = stance.len();
-        let mut jc = DMatrix::zeros(3 * nc, nv);
-        let mut jc_drift = DVector::zeros(3 * nc);
-        for (row, &leg) in stance.iter().enumerate() {
-            let (j, drift, _) = self.frame_terms(self.feet[leg], 0)?;
-            jc.rows_mut(3 * row, 3).copy_from(&j);
-            jc_drift
-                .rows_mut(3 * row, 3)
-                .copy_from(&DVector::from_column_slice(drift.as_slice()));
-        }
-
-        // The task stack, in priority order.
-        let mut tasks = vec![
-            self.point_task(self.torso, &cmd.torso_position, cmd.gains.torso_position)?,
-            self.orientation_task(
-                self.torso,
-                &cmd.torso_orientation,
-                cmd.gains.torso_orientation,
-            )?,
-        ];
-        let mut stacked: Option<Task> = None;
-        let push_stacked = |t: Task, stacked: &mut Option<Task>| match stacked {
-            None => *stacked = Some(t),
-            Some(s) => {
-                let rows = s.jacobian.nrows();
-                let mut j = DMatrix::zeros(rows + 3, nv);
-                j.rows_mut(0, rows).copy_from(&s.jacobian);
-                j.rows_mut(rows, 3).copy_from(&t.jacobian);
-                let cat = |a: &DVector<f64>, b: &DVector<f64>| {
-                    let mut v = DVector::zeros(a.len() + b.len());
-                    v.rows_mut(0, a.len()).copy_from(a);
-                    v.rows_mut(a.len(), b.len()).copy_from(b);
-                    v
-                };
-                *stacked = Some(Task {
-                    jacobian: j,
-                    error: cat(&s.error, &t.error),
-                    velocity: cat(&s.velocity, &t.velocity),
-                    acceleration: cat(&s.acceleration, &t.acceleration),
-                    drift: cat(&s.drift, &t.drift),
-                });
-            }
-        };
-        for (leg, foot_name) in FEET.iter().enumerate() {
-            if cmd.contacts[leg] {
+        // Contact Jacobian and drift of the stance feet, in FR, FL, RR, RL order.
+        let mut nc = 0;
+        for leg in 0..4 {
+            if !cmd.contacts[leg] {
                 continue;
             }
-            let manipulated_gripper = leg < 2 && cmd.gripper_positions[leg].is_some();
-            match (&cmd.swing_feet[leg], manipulated_gripper) {
-                (Some(t), _) => {
-                    let task = self.point_task(self.feet[leg], t, cmd.gains.foot_position)?;
-                    push_stacked(task, &mut stacked);
-                }
-                (None, true) => {}
-                (None, false) => {
-                    return Err(WbcError::BadInput {
-                        reason: format!("foot {foot_name} is in swing without a target"),
-                    })
-                }
+            let (drift, _) = self.frame_rows(self.feet[leg], 0, 0)?;
+            self.jc
+                .rows_mut(3 * nc, 3)
+                .copy_from(&self.task_j.rows(0, 3));
+            for a in 0..3 {
+                self.jc_drift[3 * nc + a] = drift[a];
             }
+            nc += 1;
         }
-        if let Some(grippers) = self.grippers {
-            for (k, target) in cmd.gripper_positions.iter().enumerate() {
-                if let Some(t) = target {
-                    let task = self.point_task(grippers[k], t, cmd.gains.gripper_position)?;
-                    push_stacked(task, &mut stacked);
-                }
-            }
-        }
-        if let Some(t) = stacked {
-            tasks.push(t);
-        }
-        if let Some(grippers) = self.grippers {
-            for (k, target) in cmd.gripper_orientations.iter().enumerate() {
-                tasks.push(self.orientation_task(
-                    grippers[k],
-                    target,
-                    cmd.gains.gripper_orientation,
-                )?);
-            }
-        }
+        let tasks = self.build_tasks(cmd)?;
 
         // Hierarchy (Eq. 1, 5, 6) inside the contact null space.
-        let eye = DMatrix::<f64>::identity(nv, nv);
-        let (mut n_kin, mut n_dyn, mut ddq) = if nc > 0 {
-            let jc_pinv = pinv(&jc);
-            let jc_bar = dynamically_consistent_pinv(&model, &self.data, &jc);
-            (
-                &eye - &jc_pinv * &jc,
-                &eye - &jc_bar * &jc,
-                &jc_bar * (-&jc_drift),
-            )
-        } else {
-            (eye.clone(), eye.clone(), DVector::zeros(nv))
-        };
-        let mut dq = DVector::zeros(nv);
-        let mut qdot = DVector::zeros(nv);
-        for t in &tasks {
-            let j_pre = &t.jacobian * &n_kin;
-            let j_pre_pinv = pinv(&j_pre);
-            dq += &j_pre_pinv * (&t.error - &t.jacobian * &dq);
-            qdot += &j_pre_pinv * (&t.velocity - &t.jacobian * &qdot);
-            let j_dyn = &t.jacobian * &n_dyn;
-            let j_dyn_bar = dynamically_consistent_pinv(&model, &self.data, &j_dyn);
-            ddq += &j_dyn_bar * (&t.acceleration - &t.drift - &t.jacobian * &ddq);
-            n_kin = &n_kin * (&eye - &j_pre_pinv * &j_pre);
-            n_dyn = &n_dyn * (&eye - &j_dyn_bar * &j_dyn);
+        self.n_kin.fill_with_identity();
+        self.n_dyn.fill_with_identity();
+        self.dq.fill(0.0);
+        self.qdot.fill(0.0);
+        self.ddq.fill(0.0);
+        if nc > 0 {
+            let k = 3 * nc;
+            pinv_into(&self.jc, k, &mut self.ws, &mut self.j_pre_pinv);
+            gemm(
+                &mut self.n_kin,
+                -1.0,
+                &self.j_pre_pinv.columns(0, k),
+                &self.jc.rows(0, k),
+                1.0,
+            );
+            dynamically_consistent_pinv_into(
+                &self.model,
+                &self.data,
+                &self.jc,
+                k,
+                &mut self.ws,
+                &mut self.j_dyn_bar,
+            );
+            gemm(
+                &mut self.n_dyn,
+                -1.0,
+                &self.j_dyn_bar.columns(0, k),
+                &self.jc.rows(0, k),
+                1.0,
+            );
+            self.ddq.gemv(
+                -1.0,
+                &self.j_dyn_bar.columns(0, k),
+                &self.jc_drift.rows(0, k),
+                0.0,
+            );
         }
-        let _ = &vd;
+        for &(start, k) in &self.task_rows[..tasks] {
+            let j = self.task_j.rows(start, k);
+            // Kinematic levels: J_pre = J N, Δq += J_pre⁺ (e − J Δq), q̇ += J_pre⁺ (ẋ − J q̇).
+            gemm(&mut self.j_pre.rows_mut(0, k), 1.0, &j, &self.n_kin, 0.0);
+            pinv_into(&self.j_pre, k, &mut self.ws, &mut self.j_pre_pinv);
+            let pinv_k = self.j_pre_pinv.columns(0, k);
+            let mut t = self.task_vec.rows_mut(0, k);
+            t.copy_from(&self.task_err.rows(start, k));
+            t.gemv(-1.0, &j, &self.dq, 1.0);
+            self.dq.gemv(1.0, &pinv_k, &t, 1.0);
+            t.copy_from(&self.task_vel.rows(start, k));
+            t.gemv(-1.0, &j, &self.qdot, 1.0);
+            self.qdot.gemv(1.0, &pinv_k, &t, 1.0);
+            // Dynamic level: q̈ += J̄_pre (ẍ − J̇q̇ − J q̈).
+            gemm(&mut self.j_dyn.rows_mut(0, k), 1.0, &j, &self.n_dyn, 0.0);
+            dynamically_consistent_pinv_into(
+                &self.model,
+                &self.data,
+                &self.j_dyn,
+                k,
+                &mut self.ws,
+                &mut self.j_dyn_bar,
+            );
+            t.copy_from(&self.task_acc.rows(start, k));
+            t -= &self.task_drift.rows(start, k);
+            t.gemv(-1.0, &j, &self.ddq, 1.0);
+            self.ddq.gemv(1.0, &self.j_dyn_bar.columns(0, k), &t, 1.0);
+            // N_i = N_{i−1}(I − J_pre⁺ J_pre) = N_{i−1} − J_pre⁺ J_pre, because N_{i−1} is a
+            // symmetric idempotent projector and J_pre = J N_{i−1} (so N_{i−1} J_pre⁺ = J_pre⁺);
+            // likewise for the dynamically consistent projector, which is idempotent and
+            // M⁻¹-symmetric. This costs O(k n²) per task instead of O(n³).
+            gemm(&mut self.n_kin, -1.0, &pinv_k, &self.j_pre.rows(0, k), 1.0);
+            gemm(
+                &mut self.n_dyn,
+                -1.0,
+                &self.j_dyn_bar.columns(0, k),
+                &self.j_dyn.rows(0, k),
+                1.0,
+            );
+        }
 
         // Safety checks on the raw commands.
-        let joints: Vec<_> = model.actuated_joints().cloned().collect();
-        for j in &joints {
+        for j in self
+            .model
+            .joints
+            .iter()
+            .filter(|j| j.kind != locoman_model::JointKind::FreeFlyer)
+        {
             let k = j.idx_v;
-            let (lim, name) = (&cmd.limits, &j.name);
-            let check = |what: &'static str, value: f64, limit: f64| {
+            let lim = &cmd.limits;
+            for (what, value, limit) in [
+                ("|Δq|", self.dq[k], lim.max_delta_q),
+                ("|q̇_des|", self.qdot[k], lim.max_dq),
+                ("|q̈_cmd|", self.ddq[k], lim.max_ddq),
+            ] {
                 if !value.is_finite() || value.abs() > limit {
-                    Err(WbcError::Unsafe {
-                        joint: name.clone(),
+                    return Err(WbcError::Unsafe {
+                        joint: j.name.clone(),
                         what,
                         value,
                         limit,
-                    })
-                } else {
-                    Ok(())
+                    });
                 }
-            };
-            check("|Δq|", dq[k], lim.max_delta_q)?;
-            check("|q̇_des|", qdot[k], lim.max_dq)?;
-            check("|q̈_cmd|", ddq[k], lim.max_ddq)?;
+            }
             if lim.check_position_limits {
-                let target = q[j.idx_q] + dq[k];
+                let target = q[j.idx_q] + self.dq[k];
                 if target < j.limits.lower || target > j.limits.upper {
+                    let limit = if target < j.limits.lower {
+                        j.limits.lower
+                    } else {
+                        j.limits.upper
+                    };
                     return Err(WbcError::Unsafe {
-                        joint: name.clone(),
+                        joint: j.name.clone(),
                         what: "q_des",
                         value: target,
-                        limit: if target < j.limits.lower {
-                            j.limits.lower
-                        } else {
-                            j.limits.upper
-                        },
+                        limit,
                     });
                 }
             }
@@ -623,89 +777,120 @@ impl WholeBodyController {
         // Clip accelerations (spec §3.4).
         let (lo, hi) = self.config.base_acc_limits;
         for k in 0..6 {
-            ddq[k] = ddq[k].clamp(lo[k], hi[k]);
+            self.ddq[k] = self.ddq[k].clamp(lo[k], hi[k]);
         }
         for k in 6..nv {
-            ddq[k] = ddq[k].clamp(-self.config.joint_acc_limit, self.config.joint_acc_limit);
+            self.ddq[k] =
+                self.ddq[k].clamp(-self.config.joint_acc_limit, self.config.joint_acc_limit);
         }
 
-        // Contact QP (Eq. 7): x = [δ (6); f (3 nc)].
+        // Contact QP (Eq. 7): x = [δ (6); f (3 nc)], minimise ½ δᵀWδ + ½ w_f |f|² subject to
+        // M_bb δ − J_c,bᵀ f = −(M_b q̈_cmd + h_b), friction pyramids and normal-force bounds.
+        let m = &self.data.mass_matrix;
+        let b = &mut self.qp_buffers[nc];
         let nx = 6 + 3 * nc;
-        let mut g = DMatrix::zeros(nx, nx);
+        b.hessian.fill(0.0);
         for k in 0..6 {
-            g[(k, k)] = self.config.base_weights[k];
+            b.hessian[(k, k)] = self.config.base_weights[k];
         }
         for k in 6..nx {
-            g[(k, k)] = self.config.force_weight;
+            b.hessian[(k, k)] = self.config.force_weight;
         }
-        let grad = DVector::zeros(nx);
-        // M_bb δ − J_c,bᵀ f = −(M_b q̈_cmd + h_b)
-        let mut ae = DMatrix::zeros(6, nx);
-        ae.view_mut((0, 0), (6, 6))
+        b.eq_matrix
+            .view_mut((0, 0), (6, 6))
             .copy_from(&m.view((0, 0), (6, 6)));
-        if nc > 0 {
-            ae.view_mut((0, 6), (6, 3 * nc))
-                .copy_from(&(-jc.columns(0, 6).transpose()));
+        for r in 0..6 {
+            for c in 0..3 * nc {
+                b.eq_matrix[(r, 6 + c)] = -self.jc[(c, r)];
+            }
         }
-        let be = -(m.rows(0, 6) * &ddq + h.rows(0, 6));
+        b.eq_rhs.gemv(-1.0, &m.rows(0, 6), &self.ddq, 0.0);
+        b.eq_rhs -= &self.data.nle.rows(0, 6);
         let mu = self.config.friction;
         let (fmin, fmax) = self.config.normal_force;
-        let mut ai = DMatrix::zeros(6 * nc, nx);
-        let mut bi = DVector::zeros(6 * nc);
+        b.ineq_matrix.fill(0.0);
         for c in 0..nc {
             let (x, y, z) = (6 + 3 * c, 7 + 3 * c, 8 + 3 * c);
             let r = 6 * c;
-            ai[(r, z)] = 1.0;
-            bi[r] = fmin;
-            ai[(r + 1, z)] = -1.0;
-            bi[r + 1] = -fmax;
+            b.ineq_matrix[(r, z)] = 1.0;
+            b.ineq_rhs[r] = fmin;
+            b.ineq_matrix[(r + 1, z)] = -1.0;
+            b.ineq_rhs[r + 1] = -fmax;
             for (k, (col, sign)) in [(x, 1.0), (x, -1.0), (y, 1.0), (y, -1.0)]
                 .iter()
                 .enumerate()
             {
-                ai[(r + 2 + k, *col)] = *sign;
-                ai[(r + 2 + k, z)] = mu;
+                b.ineq_matrix[(r + 2 + k, *col)] = *sign;
+                b.ineq_matrix[(r + 2 + k, z)] = mu;
+                b.ineq_rhs[r + 2 + k] = 0.0;
             }
         }
         let problem = QpProblem {
-            hessian: &g,
-            gradient: &grad,
-            eq_matrix: &ae,
-            eq_rhs: &be,
-            ineq_matrix: &ai,
-            ineq_rhs: &bi,
+            hessian: &b.hessian,
+            gradient: &b.gradient,
+            eq_matrix: &b.eq_matrix,
+            eq_rhs: &b.eq_rhs,
+            ineq_matrix: &b.ineq_matrix,
+            ineq_rhs: &b.ineq_rhs,
         };
-        let sol = DVector::from_column_slice(self.qp.solve(&problem)?);
-        for k in 0..6 {
-            ddq[k] += sol[k];
+        let sol = self.qp.solve(&problem)?;
+        for (a, s) in self.ddq.iter_mut().zip(&sol[..6]) {
+            *a += s;
         }
-        let f = sol.rows(6, 3 * nc).into_owned();
+        self.forces
+            .rows_mut(0, 3 * nc)
+            .copy_from_slice(&sol[6..6 + 3 * nc]);
 
-        // Torques (Eq. 8), clipped.
-        let tau = &m * &ddq + &h
-            - if nc > 0 {
-                jc.transpose() * &f
-            } else {
-                DVector::zeros(nv)
-            };
-        let mut out = WbcOutput::default();
-        for j in &joints {
+        // Torques (Eq. 8), τ = M q̈ + h − J_cᵀ f, clipped.
+        self.tau.copy_from(&self.data.nle);
+        self.tau.gemv(1.0, &self.data.mass_matrix, &self.ddq, 1.0);
+        if nc > 0 {
+            self.tau.gemv_tr(
+                -1.0,
+                &self.jc.rows(0, 3 * nc),
+                &self.forces.rows(0, 3 * nc),
+                1.0,
+            );
+        }
+        let out = &mut self.output;
+        out.q_des.clear();
+        out.dq_des.clear();
+        out.tau_ff.clear();
+        out.contact_forces.clear();
+        out.ddq.clear();
+        for j in self
+            .model
+            .joints
+            .iter()
+            .filter(|j| j.kind != locoman_model::JointKind::FreeFlyer)
+        {
             let k = j.idx_v;
-            out.q_des.push(q[j.idx_q] + dq[k]);
-            out.dq_des.push(qdot[k]);
+            out.q_des.push(q[j.idx_q] + self.dq[k]);
+            out.dq_des.push(self.qdot[k]);
             let limit = if j.limits.effort.is_finite() && j.limits.effort > 0.0 {
                 j.limits.effort
             } else {
                 f64::INFINITY
             };
-            out.tau_ff.push(tau[k].clamp(-limit, limit));
+            out.tau_ff.push(self.tau[k].clamp(-limit, limit));
         }
-        out.contact_forces = (0..nc)
-            .map(|c| Vec3::new(f[3 * c], f[3 * c + 1], f[3 * c + 2]))
-            .collect();
-        out.ddq = ddq.as_slice().to_vec();
-        self.last_safe = Some(out);
-        Ok(self.last_safe.as_ref().expect("just set"))
+        for c in 0..nc {
+            out.contact_forces.push(Vec3::new(
+                self.forces[3 * c],
+                self.forces[3 * c + 1],
+                self.forces[3 * c + 2],
+            ));
+        }
+        out.ddq.extend_from_slice(self.ddq.as_slice());
+        // Field by field: `Vec::clone_from` reuses capacity (a derived `clone_from` would not).
+        let (safe, out) = (&mut self.last_safe, &self.output);
+        safe.q_des.clone_from(&out.q_des);
+        safe.dq_des.clone_from(&out.dq_des);
+        safe.tau_ff.clone_from(&out.tau_ff);
+        safe.contact_forces.clone_from(&out.contact_forces);
+        safe.ddq.clone_from(&out.ddq);
+        self.has_safe = true;
+        Ok(&self.output)
     }
 }
 
