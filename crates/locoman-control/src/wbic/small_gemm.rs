@@ -2,7 +2,7 @@
 //! because nalgebra's dynamic `gemm` goes through `matrixmultiply`, which allocates packing
 //! buffers on every call; the control tick must not allocate.
 
-use nalgebra::{Dim, Matrix, Storage, StorageMut};
+use nalgebra::{Dim, Matrix, Storage, StorageMut, U1};
 
 /// `c ← alpha · a · b + beta · c` (`a`: m × k, `b`: k × n, `c`: m × n).
 pub fn gemm<R1, C1, R2, C2, R3, C3, SA, SB, SC>(
@@ -18,25 +18,38 @@ pub fn gemm<R1, C1, R2, C2, R3, C3, SA, SB, SC>(
     C2: Dim,
     R3: Dim,
     C3: Dim,
-    SA: Storage<f64, R1, C1>,
+    SA: Storage<f64, R1, C1, RStride = U1>,
     SB: Storage<f64, R2, C2>,
-    SC: StorageMut<f64, R3, C3>,
+    SC: StorageMut<f64, R3, C3, RStride = U1>,
 {
     let (m, k) = a.shape();
     let n = b.ncols();
     debug_assert_eq!(b.nrows(), k);
     debug_assert_eq!(c.shape(), (m, n));
+    // Task Jacobians have many all-zero columns (joints that do not move the frame): skip them.
+    let mut nonzero = [true; 64];
+    if k <= 64 {
+        for (p, flag) in nonzero.iter_mut().enumerate().take(k) {
+            *flag = (0..m).any(|i| a[(i, p)] != 0.0);
+        }
+    }
     for j in 0..n {
-        for i in 0..m {
-            c[(i, j)] *= beta;
+        let mut cj = c.column_mut(j);
+        let cj = cj.as_mut_slice();
+        if beta != 1.0 {
+            cj.iter_mut().for_each(|x| *x *= beta);
         }
         for p in 0..k {
+            if k <= 64 && !nonzero[p] {
+                continue;
+            }
             let bpj = alpha * b[(p, j)];
             if bpj == 0.0 {
                 continue;
             }
-            for i in 0..m {
-                c[(i, j)] += a[(i, p)] * bpj;
+            let ap = a.column(p);
+            for (ci, ai) in cj.iter_mut().zip(ap.as_slice()) {
+                *ci += ai * bpj;
             }
         }
     }
