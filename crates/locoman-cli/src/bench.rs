@@ -367,10 +367,10 @@ fn print_table(report: &Report, baseline: Option<&Report>) {
     );
     match baseline {
         None => {
-            println!("{:<24} {:>10} {:>10}", "algorithm", "median", "p99");
+            println!("{:<36} {:>10} {:>10}", "algorithm", "median", "p99");
             for r in &report.results {
                 println!(
-                    "{:<24} {:>10.3} {:>10.3}",
+                    "{:<36} {:>10.3} {:>10.3}",
                     r.name,
                     r.median_ns / 1e3,
                     r.p99_ns / 1e3
@@ -383,13 +383,13 @@ fn print_table(report: &Report, baseline: Option<&Report>) {
                 b.implementation, b.robot, b.nv
             );
             println!(
-                "{:<24} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8}",
+                "{:<36} {:>10} {:>10} {:>10} {:>10} {:>8} {:>8}",
                 "algorithm", "median", "p99", "base med", "base p99", "ratio", "p99 ratio"
             );
             for r in &report.results {
                 match b.results.iter().find(|x| x.name == r.name) {
                     Some(x) => println!(
-                        "{:<24} {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>8.2} {:>8.2}",
+                        "{:<36} {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>8.2} {:>8.2}",
                         r.name,
                         r.median_ns / 1e3,
                         r.p99_ns / 1e3,
@@ -399,7 +399,7 @@ fn print_table(report: &Report, baseline: Option<&Report>) {
                         r.p99_ns / x.p99_ns
                     ),
                     None => println!(
-                        "{:<24} {:>10.3} {:>10.3} {:>10} {:>10}",
+                        "{:<36} {:>10.3} {:>10.3} {:>10} {:>10}",
                         r.name,
                         r.median_ns / 1e3,
                         r.p99_ns / 1e3,
@@ -547,87 +547,104 @@ fn run_wbc(args: &Args) -> Result<()> {
     use locoman_model::spatial::{quat_xyzw_to_matrix, Vec3};
     use rand::RngExt;
     let model = args.robot.load()?;
-    let mut wbc = WholeBodyController::new(&model, WbcConfig::default())?;
     let base = locoman_model::assets::standing_configuration(&model, 0.28);
-    let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(3);
-    let states: Vec<(Vec<f64>, Vec<f64>)> = (0..64)
-        .map(|_| {
-            let mut q = base.clone();
-            for j in model.actuated_joints() {
-                q[j.idx_q] += rng.random_range(-0.02..0.02);
+    let mut results = Vec::new();
+    for solver in [
+        locoman_control::wbic::QpSolver::GoldfarbIdnani,
+        locoman_control::wbic::QpSolver::Clarabel,
+    ] {
+        let suffix = match solver {
+            locoman_control::wbic::QpSolver::GoldfarbIdnani => "",
+            locoman_control::wbic::QpSolver::Clarabel => " (clarabel)",
+        };
+        let mut wbc = WholeBodyController::new(
+            &model,
+            WbcConfig {
+                qp_solver: solver,
+                ..WbcConfig::default()
+            },
+        )?;
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(3);
+        let states: Vec<(Vec<f64>, Vec<f64>)> = (0..64)
+            .map(|_| {
+                let mut q = base.clone();
+                for j in model.actuated_joints() {
+                    q[j.idx_q] += rng.random_range(-0.02..0.02);
+                }
+                let v = (0..model.nv)
+                    .map(|_| rng.random_range(-0.05..0.05))
+                    .collect();
+                (q, v)
+            })
+            .collect();
+        let q0 = &states[0].0;
+        let p = Vec3::new(q0[0], q0[1], q0[2]);
+        let r = quat_xyzw_to_matrix(q0[3], q0[4], q0[5], q0[6]);
+        let mut grip = [OrientationTarget::hold(r); 2];
+        for (k, g) in grip.iter_mut().enumerate() {
+            let side = if k == 0 { -0.05 } else { 0.05 };
+            *g = OrientationTarget::hold(wbc.gripper_rotation_for_arm_angles(
+                q0,
+                k,
+                [-1.6, side, 0.0],
+            )?);
+        }
+        let eef = |name: &str, wbc_model: &locoman_model::Model| -> Vec3 {
+            let mut data = locoman_dynamics::Data::new(wbc_model);
+            locoman_dynamics::algorithm::kinematics::forward_kinematics(wbc_model, &mut data, q0)
+                .expect("valid");
+            let f = &wbc_model.frames[wbc_model.frame_id(name).expect("LocoMan frame")];
+            (data.o_m_i[f.parent_joint] * f.placement).translation
+        };
+        let stance = WbcCommand {
+            torso_position: PointTarget::hold(p),
+            torso_orientation: OrientationTarget::hold(r),
+            contacts: [true; 4],
+            swing_feet: [None; 4],
+            gripper_positions: [None, None],
+            gripper_orientations: grip,
+            gains: TaskGains::manipulation(),
+            limits: SafetyLimits::locomotion(),
+        };
+        let mut single = stance.clone();
+        single.contacts[0] = false;
+        single.gripper_positions[0] = Some(PointTarget::hold(eef("1_FR_eef", &model)));
+        let mut bimanual = single.clone();
+        bimanual.contacts[1] = false;
+        bimanual.gripper_positions[1] = Some(PointTarget::hold(eef("2_FL_eef", &model)));
+        let samples = args.samples.clamp(100, 5000);
+        let overhead = timer_overhead();
+        for (name, cmd) in [
+            ("four_feet_stance", &stance),
+            ("three_feet_one_gripper", &single),
+            ("two_feet_two_grippers", &bimanual),
+        ] {
+            let mut best: Option<Row> = None;
+            for _ in 0..args.rounds.max(1) {
+                let mut t = Vec::with_capacity(samples);
+                for k in 0..samples {
+                    let (q, v) = &states[k % states.len()];
+                    let start = Instant::now();
+                    black_box(wbc.compute(q, v, cmd)?);
+                    t.push((start.elapsed().as_nanos() as f64 - overhead).max(0.0));
+                }
+                t.sort_by(f64::total_cmp);
+                let row = Row {
+                    name: format!("{name}{suffix}"),
+                    median_ns: percentile(&t, 0.5),
+                    p99_ns: percentile(&t, 0.99),
+                };
+                if best.as_ref().is_none_or(|b| row.median_ns < b.median_ns) {
+                    best = Some(row);
+                }
             }
-            let v = (0..model.nv)
-                .map(|_| rng.random_range(-0.05..0.05))
-                .collect();
-            (q, v)
-        })
-        .collect();
-    let q0 = &states[0].0;
-    let p = Vec3::new(q0[0], q0[1], q0[2]);
-    let r = quat_xyzw_to_matrix(q0[3], q0[4], q0[5], q0[6]);
-    let mut grip = [OrientationTarget::hold(r); 2];
-    for (k, g) in grip.iter_mut().enumerate() {
-        let side = if k == 0 { -0.05 } else { 0.05 };
-        *g = OrientationTarget::hold(wbc.gripper_rotation_for_arm_angles(
-            q0,
-            k,
-            [-1.6, side, 0.0],
-        )?);
+            results.push(best.expect("one round"));
+        }
     }
-    let eef = |name: &str, wbc_model: &locoman_model::Model| -> Vec3 {
-        let mut data = locoman_dynamics::Data::new(wbc_model);
-        locoman_dynamics::algorithm::kinematics::forward_kinematics(wbc_model, &mut data, q0)
-            .expect("valid");
-        let f = &wbc_model.frames[wbc_model.frame_id(name).expect("LocoMan frame")];
-        (data.o_m_i[f.parent_joint] * f.placement).translation
-    };
-    let stance = WbcCommand {
-        torso_position: PointTarget::hold(p),
-        torso_orientation: OrientationTarget::hold(r),
-        contacts: [true; 4],
-        swing_feet: [None; 4],
-        gripper_positions: [None, None],
-        gripper_orientations: grip,
-        gains: TaskGains::manipulation(),
-        limits: SafetyLimits::locomotion(),
-    };
-    let mut single = stance.clone();
-    single.contacts[0] = false;
-    single.gripper_positions[0] = Some(PointTarget::hold(eef("1_FR_eef", &model)));
-    let mut bimanual = single.clone();
-    bimanual.contacts[1] = false;
-    bimanual.gripper_positions[1] = Some(PointTarget::hold(eef("2_FL_eef", &model)));
     let samples = args.samples.clamp(100, 5000);
     let overhead = timer_overhead();
-    let mut results = Vec::new();
-    for (name, cmd) in [
-        ("four_feet_stance", &stance),
-        ("three_feet_one_gripper", &single),
-        ("two_feet_two_grippers", &bimanual),
-    ] {
-        let mut best: Option<Row> = None;
-        for _ in 0..args.rounds.max(1) {
-            let mut t = Vec::with_capacity(samples);
-            for k in 0..samples {
-                let (q, v) = &states[k % states.len()];
-                let start = Instant::now();
-                black_box(wbc.compute(q, v, cmd)?);
-                t.push((start.elapsed().as_nanos() as f64 - overhead).max(0.0));
-            }
-            t.sort_by(f64::total_cmp);
-            let row = Row {
-                name: name.to_string(),
-                median_ns: percentile(&t, 0.5),
-                p99_ns: percentile(&t, 0.99),
-            };
-            if best.as_ref().is_none_or(|b| row.median_ns < b.median_ns) {
-                best = Some(row);
-            }
-        }
-        results.push(best.expect("one round"));
-    }
     let report = Report {
-        implementation: "locoman-rs WBIC (Goldfarb–Idnani QP)".into(),
+        implementation: "locoman-rs WBIC (Goldfarb–Idnani QP; clarabel rows for comparison)".into(),
         robot: model.name.clone(),
         nv: model.nv,
         samples,

@@ -206,9 +206,22 @@ pub struct WbcCommand {
     pub limits: SafetyLimits,
 }
 
+/// Which QP solver the controller uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum QpSolver {
+    /// The dense Goldfarb–Idnani solver (allocation-free; the default).
+    #[default]
+    GoldfarbIdnani,
+    /// clarabel (feature `clarabel`; allocates; for benchmarks).
+    #[cfg(feature = "clarabel")]
+    Clarabel,
+}
+
 /// Tunable parts of the controller (defaults from spec §3.4).
 #[derive(Debug, Clone, PartialEq)]
 pub struct WbcConfig {
+    /// The QP solver.
+    pub qp_solver: QpSolver,
     /// Friction coefficient of the pyramids.
     pub friction: f64,
     /// Normal force bounds per stance foot, N.
@@ -226,6 +239,7 @@ pub struct WbcConfig {
 impl Default for WbcConfig {
     fn default() -> Self {
         Self {
+            qp_solver: QpSolver::GoldfarbIdnani,
             friction: 0.6,
             normal_force: (0.0, 400.0),
             base_weights: [20.0, 20.0, 5.0, 1.0, 1.0, 0.2],
@@ -358,6 +372,8 @@ pub struct WholeBodyController {
     ddq: DVector<f64>,
     tau: DVector<f64>,
     forces: DVector<f64>,
+    #[cfg(feature = "clarabel")]
+    clarabel_x: Vec<f64>,
 }
 
 const FEET: [&str; 4] = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"];
@@ -431,6 +447,8 @@ impl WholeBodyController {
             ddq: DVector::zeros(n),
             tau: DVector::zeros(n),
             forces: DVector::zeros(12),
+            #[cfg(feature = "clarabel")]
+            clarabel_x: Vec::new(),
         })
     }
 
@@ -833,7 +851,14 @@ impl WholeBodyController {
             ineq_matrix: &b.ineq_matrix,
             ineq_rhs: &b.ineq_rhs,
         };
-        let sol = self.qp.solve(&problem)?;
+        let sol: &[f64] = match self.config.qp_solver {
+            QpSolver::GoldfarbIdnani => self.qp.solve(&problem)?,
+            #[cfg(feature = "clarabel")]
+            QpSolver::Clarabel => {
+                crate::qp::clarabel_backend::solve(&problem, &mut self.clarabel_x)?;
+                &self.clarabel_x
+            }
+        };
         for (a, s) in self.ddq.iter_mut().zip(&sol[..6]) {
             *a += s;
         }
