@@ -605,6 +605,7 @@ fn run_wbc(args: &Args) -> Result<()> {
             gripper_orientations: grip,
             gains: TaskGains::manipulation(),
             limits: SafetyLimits::locomotion(),
+            torso_tasks: true,
         };
         let mut single = stance.clone();
         single.contacts[0] = false;

@@ -37,6 +37,7 @@ fn a_tick_does_not_allocate() {
         gripper_orientations: grip,
         gains: TaskGains::manipulation(),
         limits: SafetyLimits::locomotion(),
+        torso_tasks: true,
     };
     let mut three_feet = stance.clone();
     three_feet.contacts[0] = false;

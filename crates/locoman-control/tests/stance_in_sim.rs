@@ -85,6 +85,7 @@ fn four_foot_stance_tracks_a_torso_trajectory() {
             gripper_orientations: grippers,
             gains: TaskGains::manipulation(),
             limits: SafetyLimits::manipulation(),
+            torso_tasks: true,
         };
         let out = wbc
             .compute(&truth.q, &truth.v, &cmd)
@@ -160,6 +161,7 @@ fn bad_commands_are_refused_and_the_last_safe_one_stands() {
         gripper_orientations: grippers,
         gains: TaskGains::manipulation(),
         limits: SafetyLimits::manipulation(),
+        torso_tasks: true,
     };
     let first = wbc.compute(q, &truth.v, &good).unwrap().clone();
     // NaN target.

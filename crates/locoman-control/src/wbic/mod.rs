@@ -204,6 +204,119 @@ pub struct WbcCommand {
     pub gains: TaskGains,
     /// Safety limits of the current mode.
     pub limits: SafetyLimits,
+    /// Track the torso tasks (first in every mode but bimanual, where the paper's Table III
+    /// leads with the grippers and leaves the torso to the null space).
+    pub torso_tasks: bool,
+}
+
+/// A 6D target of a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseTarget {
+    /// Position part.
+    pub position: PointTarget,
+    /// Orientation part.
+    pub orientation: OrientationTarget,
+}
+
+impl WbcCommand {
+    fn base(locomotion: bool, torso: &PoseTarget, grippers: [OrientationTarget; 2]) -> Self {
+        Self {
+            torso_position: torso.position,
+            torso_orientation: torso.orientation,
+            contacts: [true; 4],
+            swing_feet: [None; 4],
+            gripper_positions: [None, None],
+            gripper_orientations: grippers,
+            gains: if locomotion {
+                TaskGains::locomotion()
+            } else {
+                TaskGains::manipulation()
+            },
+            limits: if locomotion {
+                SafetyLimits::locomotion()
+            } else {
+                SafetyLimits::manipulation()
+            },
+            torso_tasks: true,
+        }
+    }
+
+    /// Stance: torso 6D on four feet; `arms` hold the grippers (e.g. at folded joint angles,
+    /// see [`WholeBodyController::gripper_rotation_for_arm_angles`]).
+    pub fn stance(torso: &PoseTarget, arms: [OrientationTarget; 2]) -> Self {
+        Self::base(false, torso, arms)
+    }
+
+    /// Single-foot manipulation (Table III): torso 6D, then front `leg` (0 = FR, 1 = FL)
+    /// lifted to `foot`.
+    pub fn single_foot(
+        torso: &PoseTarget,
+        leg: usize,
+        foot: PointTarget,
+        arms: [OrientationTarget; 2],
+    ) -> Self {
+        let leg = leg.min(1);
+        let mut c = Self::base(false, torso, arms);
+        c.contacts[leg] = false;
+        c.swing_feet[leg] = Some(foot);
+        c
+    }
+
+    /// Single-gripper manipulation (Table III): torso 6D, then the gripper on front leg `side`
+    /// (0 = right, 1 = left) in 6D; the other arm holds.
+    pub fn single_gripper(
+        torso: &PoseTarget,
+        side: usize,
+        gripper: &PoseTarget,
+        other_arm: OrientationTarget,
+    ) -> Self {
+        let side = side.min(1);
+        let mut arms = [other_arm; 2];
+        arms[side] = gripper.orientation;
+        let mut c = Self::base(false, torso, arms);
+        c.contacts[side] = false;
+        c.gripper_positions[side] = Some(gripper.position);
+        c
+    }
+
+    /// Bimanual manipulation on the rear feet (Table III): gripper positions, then gripper
+    /// orientations; no torso task (set `torso_tasks` to add the reference code's).
+    pub fn bimanual(torso: &PoseTarget, grippers: [PoseTarget; 2]) -> Self {
+        let mut c = Self::base(
+            false,
+            torso,
+            [grippers[0].orientation, grippers[1].orientation],
+        );
+        c.contacts = [false, false, true, true];
+        c.gripper_positions = [Some(grippers[0].position), Some(grippers[1].position)];
+        c.torso_tasks = false;
+        c
+    }
+
+    /// Locomotion (Table III): torso 6D (integrated from the velocity command), the gait's
+    /// contacts and the swing feet; the arms hold.
+    pub fn locomotion(
+        torso: &PoseTarget,
+        contacts: [bool; 4],
+        swing_feet: [Option<PointTarget>; 4],
+        arms: [OrientationTarget; 2],
+    ) -> Self {
+        let mut c = Self::base(true, torso, arms);
+        c.contacts = contacts;
+        c.swing_feet = swing_feet;
+        c
+    }
+
+    /// Loco-manipulation (Table III): locomotion with the gripper orientations given in the
+    /// world.
+    pub fn loco_manipulation(
+        torso: &PoseTarget,
+        contacts: [bool; 4],
+        swing_feet: [Option<PointTarget>; 4],
+        grippers_world: [OrientationTarget; 2],
+    ) -> Self {
+        Self::locomotion(torso, contacts, swing_feet, grippers_world)
+    }
 }
 
 /// Which QP solver the controller uses.
@@ -576,22 +689,24 @@ impl WholeBodyController {
     fn build_tasks(&mut self, cmd: &WbcCommand) -> Result<usize, WbcError> {
         let mut row = 0;
         let mut count = 0;
-        self.point_rows(
-            self.torso,
-            &cmd.torso_position,
-            cmd.gains.torso_position,
-            row,
-        )?;
-        self.task_rows[count] = (row, 3);
-        (row, count) = (row + 3, count + 1);
-        self.orientation_rows(
-            self.torso,
-            &cmd.torso_orientation,
-            cmd.gains.torso_orientation,
-            row,
-        )?;
-        self.task_rows[count] = (row, 3);
-        (row, count) = (row + 3, count + 1);
+        if cmd.torso_tasks {
+            self.point_rows(
+                self.torso,
+                &cmd.torso_position,
+                cmd.gains.torso_position,
+                row,
+            )?;
+            self.task_rows[count] = (row, 3);
+            (row, count) = (row + 3, count + 1);
+            self.orientation_rows(
+                self.torso,
+                &cmd.torso_orientation,
+                cmd.gains.torso_orientation,
+                row,
+            )?;
+            self.task_rows[count] = (row, 3);
+            (row, count) = (row + 3, count + 1);
+        }
         // Swing feet and manipulated grippers share one priority level.
         let start = row;
         for (leg, foot_name) in FEET.iter().enumerate() {

@@ -127,6 +127,7 @@ impl Rig {
             gripper_orientations: self.folded_grippers(),
             gains: TaskGains::manipulation(),
             limits: SafetyLimits::manipulation(),
+            torso_tasks: true,
         }
     }
 
