@@ -210,3 +210,78 @@ fn single_gripper_tracks_a_6d_pose_while_the_torso_moves() {
         "the manipulating leg stays up"
     );
 }
+
+#[test]
+fn four_foot_stance_tracks_a_spline_through_four_torso_poses() {
+    use common::Spline3;
+    use locoman_control::wbic::{OrientationTarget, PointTarget};
+    use locoman_model::spatial::exp_so3;
+    let mut rig = Rig::standing();
+    let (p0, r0) = rig.torso();
+    let dt = rig.dt();
+    // Four poses (the first is where the torso is), 8 s, as the paper's tracking experiments.
+    let knots = [0.0, 8.0 / 3.0, 16.0 / 3.0, 8.0];
+    let positions = [
+        p0,
+        p0 + Vec3::new(0.03, -0.02, -0.03),
+        p0 + Vec3::new(-0.02, 0.03, 0.02),
+        p0 + Vec3::new(0.01, 0.0, -0.02),
+    ];
+    let angles = [
+        Vec3::zeros(),
+        Vec3::new(0.1, -0.08, 0.1),
+        Vec3::new(-0.08, 0.1, -0.1),
+        Vec3::new(0.05, 0.05, 0.0),
+    ];
+    let (pos, rot) = (
+        Spline3::new(&knots, &positions),
+        Spline3::new(&knots, &angles),
+    );
+    let target = |t: f64| {
+        let (p, v, a) = pos.eval(t);
+        let (phi, w, al) = rot.eval(t);
+        (
+            PointTarget {
+                position: p,
+                velocity: v,
+                acceleration: a,
+            },
+            // World-frame rotation vector φ(t) applied to the start: ω ≈ φ̇ for these small angles.
+            OrientationTarget {
+                rotation: exp_so3(&phi) * r0,
+                angular_velocity: w,
+                angular_acceleration: al,
+            },
+        )
+    };
+    for (k, t) in knots.iter().enumerate() {
+        assert!(
+            (target(*t).0.position - positions[k]).norm() < 1e-12,
+            "the spline passes through pose {k}"
+        );
+    }
+    let steps = (8.0 / dt).round() as usize;
+    let (mut sum_p, mut sum_r) = (0.0, 0.0);
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        let (tp, to) = target(t);
+        let mut cmd = rig.stance_command(p0, r0);
+        cmd.torso_position = tp;
+        cmd.torso_orientation = to;
+        rig.tick(&cmd).unwrap();
+        let (wp, wo) = target(t + dt);
+        let (p, r) = rig.torso();
+        sum_p += (p - wp.position).norm();
+        sum_r += log_so3(&(wo.rotation * r.transpose())).norm();
+    }
+    let (mae_p, mae_r) = (sum_p / steps as f64, sum_r / steps as f64);
+    println!(
+        "torso spline through four poses, 8 s: MAE {:.3} mm, {:.4} rad",
+        mae_p * 1e3,
+        mae_r
+    );
+    assert!(
+        mae_p <= 0.001 && mae_r <= 0.01,
+        "MAE {mae_p} m, {mae_r} rad"
+    );
+}

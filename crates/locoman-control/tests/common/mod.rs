@@ -169,3 +169,93 @@ impl Rig {
         self.robot.control_dt()
     }
 }
+
+/// A clamped cubic spline (zero end slopes) through `(t_k, y_k)`: the interpolating C² curve
+/// the paper's tracking experiments use between their poses. Test scaffolding until the
+/// commander's planners land.
+pub struct Spline {
+    t: Vec<f64>,
+    y: Vec<f64>,
+    /// Second derivatives at the knots.
+    m: Vec<f64>,
+}
+
+impl Spline {
+    pub fn new(t: &[f64], y: &[f64]) -> Self {
+        let n = t.len();
+        // Tridiagonal system for the knot second derivatives, clamped ends (y' = 0).
+        let h: Vec<f64> = (0..n - 1).map(|i| t[i + 1] - t[i]).collect();
+        let mut a = vec![0.0; n];
+        let mut b = vec![0.0; n];
+        let mut c = vec![0.0; n];
+        let mut d = vec![0.0; n];
+        b[0] = 2.0 * h[0];
+        c[0] = h[0];
+        d[0] = 6.0 * ((y[1] - y[0]) / h[0]);
+        for i in 1..n - 1 {
+            a[i] = h[i - 1];
+            b[i] = 2.0 * (h[i - 1] + h[i]);
+            c[i] = h[i];
+            d[i] = 6.0 * ((y[i + 1] - y[i]) / h[i] - (y[i] - y[i - 1]) / h[i - 1]);
+        }
+        a[n - 1] = h[n - 2];
+        b[n - 1] = 2.0 * h[n - 2];
+        d[n - 1] = -6.0 * ((y[n - 1] - y[n - 2]) / h[n - 2]);
+        for i in 1..n {
+            let w = a[i] / b[i - 1];
+            b[i] -= w * c[i - 1];
+            d[i] -= w * d[i - 1];
+        }
+        let mut m = vec![0.0; n];
+        m[n - 1] = d[n - 1] / b[n - 1];
+        for i in (0..n - 1).rev() {
+            m[i] = (d[i] - c[i] * m[i + 1]) / b[i];
+        }
+        Self {
+            t: t.to_vec(),
+            y: y.to_vec(),
+            m,
+        }
+    }
+
+    /// Value, first and second derivative at `s` (held constant outside the knots).
+    pub fn eval(&self, s: f64) -> (f64, f64, f64) {
+        let n = self.t.len();
+        if s <= self.t[0] {
+            return (self.y[0], 0.0, 0.0);
+        }
+        if s >= self.t[n - 1] {
+            return (self.y[n - 1], 0.0, 0.0);
+        }
+        let i = (0..n - 1).find(|&i| s <= self.t[i + 1]).unwrap_or(n - 2);
+        let (t0, t1) = (self.t[i], self.t[i + 1]);
+        let h = t1 - t0;
+        let (a, b) = ((t1 - s) / h, (s - t0) / h);
+        let (m0, m1) = (self.m[i], self.m[i + 1]);
+        let (y0, y1) = (self.y[i], self.y[i + 1]);
+        let y = a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * h * h / 6.0;
+        let dy = (y1 - y0) / h + (-(3.0 * a * a - 1.0) * m0 + (3.0 * b * b - 1.0) * m1) * h / 6.0;
+        let ddy = a * m0 + b * m1;
+        (y, dy, ddy)
+    }
+}
+
+/// Splines for a 3-vector, one per axis.
+pub struct Spline3([Spline; 3]);
+
+impl Spline3 {
+    pub fn new(t: &[f64], points: &[Vec3]) -> Self {
+        let axis = |a: usize| Spline::new(t, &points.iter().map(|p| p[a]).collect::<Vec<_>>());
+        Self([axis(0), axis(1), axis(2)])
+    }
+
+    /// Value, velocity and acceleration at `s`.
+    pub fn eval(&self, s: f64) -> (Vec3, Vec3, Vec3) {
+        let e: Vec<(f64, f64, f64)> = self.0.iter().map(|sp| sp.eval(s)).collect();
+        (
+            Vec3::new(e[0].0, e[1].0, e[2].0),
+            Vec3::new(e[0].1, e[1].1, e[2].1),
+            Vec3::new(e[0].2, e[1].2, e[2].2),
+        )
+    }
+}
