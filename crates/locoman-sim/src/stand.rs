@@ -42,9 +42,20 @@ pub fn standing_feedforward(model: &Model, q: &[f64]) -> Vec<f64> {
     model.actuated_joints().map(|j| tau[j.idx_v]).collect()
 }
 
-/// PD gains of the stand for each actuated joint, by joint name: legs `Kp = 200, Kd = 2`
-/// (spec §3.2, reset gains), manipulator joints `(50, 5, 0.05)` / `(0.1, 0.01, 0.0001)`.
-pub fn stand_gains(name: &str) -> (f64, f64) {
+/// The joint PD gain sets of spec §3.2, per leg `[hip, thigh, calf, arm_1, arm_2, arm_3]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GainSet {
+    /// Reset / stand-up: legs 200 / 2.
+    Reset,
+    /// Stance and manipulation modes: legs 60 / 2.
+    Manipulation,
+    /// Locomotion modes: legs 30 / 1.
+    Locomotion,
+}
+
+/// `(Kp, Kd)` of an actuated joint by name in a gain set; the manipulator joints take
+/// `(50, 5, 0.05)` / `(0.1, 0.01, 0.0001)` in every set.
+pub fn joint_gains(set: GainSet, name: &str) -> (f64, f64) {
     if name.ends_with("joint_1") {
         (50.0, 0.1)
     } else if name.ends_with("joint_2") {
@@ -52,7 +63,11 @@ pub fn stand_gains(name: &str) -> (f64, f64) {
     } else if name.ends_with("joint_3") {
         (0.05, 0.0001)
     } else {
-        (200.0, 2.0)
+        match set {
+            GainSet::Reset => (200.0, 2.0),
+            GainSet::Manipulation => (60.0, 2.0),
+            GainSet::Locomotion => (30.0, 1.0),
+        }
     }
 }
 
@@ -63,7 +78,7 @@ pub fn stand_command(model: &Model, q: &[f64]) -> RobotCommand {
         .actuated_joints()
         .zip(ff)
         .map(|(j, tau_ff)| {
-            let (kp, kd) = stand_gains(&j.name);
+            let (kp, kd) = joint_gains(GainSet::Reset, &j.name);
             JointCommand {
                 q_des: q[j.idx_q],
                 dq_des: 0.0,

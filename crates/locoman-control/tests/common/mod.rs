@@ -21,15 +21,7 @@ pub const FOLDED: [[f64; 3]; 2] = [
 
 /// Joint PD gains of the manipulation modes (spec §3.2, `*_stance_mani`).
 pub fn joint_gains(name: &str) -> (f64, f64) {
-    if name.ends_with("joint_1") {
-        (50.0, 0.1)
-    } else if name.ends_with("joint_2") {
-        (5.0, 0.01)
-    } else if name.ends_with("joint_3") {
-        (0.05, 0.0001)
-    } else {
-        (60.0, 2.0)
-    }
+    locoman_sim::stand::joint_gains(locoman_sim::stand::GainSet::Manipulation, name)
 }
 
 /// Quintic smooth step from 0 to 1 over `duration`: (s, ṡ, s̈) at time `t`.
