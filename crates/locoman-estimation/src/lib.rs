@@ -1,0 +1,17 @@
+//! # locoman-estimation
+//!
+//! State estimation, between the robot backends and the controller: on hardware there is no
+//! ground truth, so the controller runs on estimated `(q, v)` (paper appendix C, Table III's last
+//! column).
+//!
+//! * [`kinematic`]: the manipulation modes' estimator. At mode entry the world frame is set to
+//!   the base frame and the stance feet are recorded; each tick the base pose is the proper
+//!   rigid fit (Kabsch / orthogonal Procrustes) of the current foot positions onto the recorded
+//!   ones, and the base twist the least-squares solution that keeps the stance feet still.
+
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod kinematic;
+
+pub use kinematic::{EstimatorError, KinematicEstimator};

@@ -1,0 +1,192 @@
+//! The kinematic estimator against MuJoCo's ground truth while the WBIC moves the torso on four
+//! feet, then with the controller closing its loop on the estimate (and noisy encoders).
+
+use locoman_control::wbic::{
+    OrientationTarget, PointTarget, PoseTarget, WbcCommand, WbcConfig, WholeBodyController,
+};
+use locoman_estimation::KinematicEstimator;
+use locoman_model::spatial::{exp_so3, log_so3, quat_xyzw_to_matrix, Mat3, Se3, Vec3};
+use locoman_model::{assets, Model};
+use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand};
+use locoman_sim::stand::{joint_gains, stand_command, GainSet};
+use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
+
+const FOLDED: [[f64; 3]; 2] = [
+    [-std::f64::consts::PI, -0.05, 0.0],
+    [-std::f64::consts::PI, 0.05, 0.0],
+];
+
+/// The ground normal in the base frame from the accelerometer at rest.
+fn up(robot: &SimRobot) -> Vec3 {
+    let a = robot.read().imu.accelerometer_b;
+    Vec3::new(a[0], a[1], a[2])
+}
+
+fn pose_of(q: &[f64]) -> Se3 {
+    Se3::new(
+        quat_xyzw_to_matrix(q[3], q[4], q[5], q[6]),
+        Vec3::new(q[0], q[1], q[2]),
+    )
+}
+
+fn standing(noise: SensorNoise) -> (Model, SimRobot) {
+    let model = assets::locoman();
+    let config = SimConfig {
+        noise,
+        ..SimConfig::default()
+    };
+    let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
+    let hold = stand_command(
+        &model,
+        &assets::standing_configuration(&model, config.initial_height),
+    );
+    for _ in 0..200 {
+        robot.write(&hold).unwrap();
+        robot.step().unwrap();
+    }
+    (model, robot)
+}
+
+fn send(model: &Model, robot: &mut SimRobot, out: &locoman_control::wbic::WbcOutput) {
+    let joints = model
+        .actuated_joints()
+        .enumerate()
+        .map(|(i, j)| {
+            let (kp, kd) = joint_gains(GainSet::Manipulation, &j.name);
+            JointCommand {
+                q_des: out.q_des[i],
+                dq_des: out.dq_des[i],
+                tau_ff: out.tau_ff[i],
+                kp,
+                kd,
+            }
+        })
+        .collect();
+    robot
+        .write(&RobotCommand {
+            joints,
+            gripper_jaws: [0.02, 0.02],
+        })
+        .unwrap();
+    robot.step().unwrap();
+}
+
+/// Torso target at time t: sinusoids about (p0, r0), in whichever world p0, r0 are given.
+fn torso_target(p0: Vec3, r0: Mat3, t: f64) -> PoseTarget {
+    let w = std::f64::consts::TAU / 4.0;
+    let (s, c) = (w * t).sin_cos();
+    let (ap, ar) = (Vec3::new(0.02, 0.015, 0.025), Vec3::new(0.06, 0.08, 0.08));
+    PoseTarget {
+        position: PointTarget {
+            position: p0 + ap * s,
+            velocity: ap * (w * c),
+            acceleration: ap * (-w * w * s),
+        },
+        orientation: OrientationTarget {
+            rotation: exp_so3(&(ar * s)) * r0,
+            angular_velocity: ar * (w * c),
+            angular_acceleration: ar * (-w * w * s),
+        },
+    }
+}
+
+#[test]
+fn estimate_matches_ground_truth_while_the_torso_moves() {
+    let (model, mut robot) = standing(SensorNoise::default());
+    let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
+    let mut est = KinematicEstimator::new(&model).unwrap();
+    est.reset(&robot.read().q, [true; 4], Some(up(&robot)))
+        .unwrap();
+    let world_m_base0 = pose_of(&robot.ground_truth().q);
+    let (p0, r0) = (world_m_base0.translation, world_m_base0.rotation);
+    let dt = robot.control_dt();
+    let (mut worst_p, mut worst_r, mut sq_v) = (0.0f64, 0.0f64, 0.0f64);
+    let steps = (6.0 / dt) as usize;
+    for k in 0..steps {
+        let truth = robot.ground_truth().clone();
+        let arms = [
+            OrientationTarget::hold(
+                wbc.gripper_rotation_for_arm_angles(&truth.q, 0, FOLDED[0])
+                    .unwrap(),
+            ),
+            OrientationTarget::hold(
+                wbc.gripper_rotation_for_arm_angles(&truth.q, 1, FOLDED[1])
+                    .unwrap(),
+            ),
+        ];
+        let cmd = WbcCommand::stance(&torso_target(p0, r0, k as f64 * dt), arms);
+        let out = wbc.compute(&truth.q, &truth.v, &cmd).unwrap().clone();
+        send(&model, &mut robot, &out);
+        let r = robot.read().clone();
+        est.update(&r.q, &r.dq).unwrap();
+        // Ground truth expressed in the estimator's world (the base frame at reset).
+        let t = robot.ground_truth();
+        let rel = world_m_base0.inverse() * pose_of(&t.q);
+        let e = pose_of(&est.q);
+        worst_p = worst_p.max((e.translation - rel.translation).norm());
+        worst_r = worst_r.max(log_so3(&(e.rotation * rel.rotation.transpose())).norm());
+        sq_v += (0..6).map(|a| (est.v[a] - t.v[a]).powi(2)).sum::<f64>() / 6.0;
+    }
+    let rmse_v = (sq_v / steps as f64).sqrt();
+    println!("kinematic estimate vs ground truth: worst {:.3} mm, {:.5} rad; base twist RMSE {rmse_v:.4}", worst_p * 1e3, worst_r);
+    assert!(worst_p <= 0.001, "position error {worst_p} m");
+    assert!(worst_r <= 0.005, "orientation error {worst_r} rad");
+    assert!(rmse_v <= 0.01, "twist RMSE {rmse_v}");
+}
+
+#[test]
+fn controller_closes_the_loop_on_the_estimate_with_noisy_encoders() {
+    let noise = SensorNoise {
+        encoder_resolution: 2e-4,
+        joint_velocity_std: 0.02,
+        seed: 9,
+        ..SensorNoise::default()
+    };
+    let (model, mut robot) = standing(noise);
+    let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
+    let mut est = KinematicEstimator::new(&model).unwrap();
+    est.reset(&robot.read().q, [true; 4], Some(up(&robot)))
+        .unwrap();
+    let world_m_base0 = pose_of(&robot.ground_truth().q);
+    // In the estimator's world the torso starts at the identity.
+    let (p0, r0) = (Vec3::zeros(), Mat3::identity());
+    let dt = robot.control_dt();
+    let steps = (8.0 / dt) as usize;
+    let (mut sum_p, mut sum_r) = (0.0, 0.0);
+    for k in 0..steps {
+        let r = robot.read().clone();
+        est.update(&r.q, &r.dq).unwrap();
+        let arms = [
+            OrientationTarget::hold(
+                wbc.gripper_rotation_for_arm_angles(&est.q, 0, FOLDED[0])
+                    .unwrap(),
+            ),
+            OrientationTarget::hold(
+                wbc.gripper_rotation_for_arm_angles(&est.q, 1, FOLDED[1])
+                    .unwrap(),
+            ),
+        ];
+        let t = k as f64 * dt;
+        let cmd = WbcCommand::stance(&torso_target(p0, r0, t), arms);
+        let out = wbc
+            .compute(&est.q, &est.v, &cmd)
+            .unwrap_or_else(|e| panic!("t = {t}: {e}"))
+            .clone();
+        send(&model, &mut robot, &out);
+        let rel = world_m_base0.inverse() * pose_of(&robot.ground_truth().q);
+        let want = torso_target(p0, r0, t + dt);
+        sum_p += (rel.translation - want.position.position).norm();
+        sum_r += log_so3(&(want.orientation.rotation * rel.rotation.transpose())).norm();
+        assert!(!robot.ground_truth().body_contact);
+    }
+    let (mae_p, mae_r) = (sum_p / steps as f64, sum_r / steps as f64);
+    println!(
+        "WBIC on the kinematic estimate (noisy encoders): true torso MAE {:.3} mm, {:.4} rad",
+        mae_p * 1e3,
+        mae_r
+    );
+    assert!(
+        mae_p <= 0.001 && mae_r <= 0.01,
+        "MAE {mae_p} m, {mae_r} rad"
+    );
+}
