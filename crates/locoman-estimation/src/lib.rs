@@ -8,10 +8,15 @@
 //!   the base frame and the stance feet are recorded; each tick the base pose is the proper
 //!   rigid fit (Kabsch / orthogonal Procrustes) of the current foot positions onto the recorded
 //!   ones, and the base twist the least-squares solution that keeps the stance feet still.
+//! * [`kalman`]: the locomotion modes' estimator: IMU orientation in a zero-yaw world and a
+//!   linear Kalman filter over base position, base velocity and foot positions, trusting each
+//!   foot's measurements by its contact force.
 
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod kalman;
 pub mod kinematic;
 
+pub use kalman::{ImuLegReadings, KalmanConfig, KalmanEstimator};
 pub use kinematic::{EstimatorError, KinematicEstimator};

@@ -1,0 +1,355 @@
+//! Kalman-filter estimator for locomotion and loco-manipulation (paper appendix C; the
+//! linear filter of Bledt et al., "MIT Cheetah 3", 2018).
+//!
+//! Orientation comes from the IMU, expressed in a **zero-yaw world**: the world's z axis is up
+//! (gravity) and its x axis the base heading at [`KalmanEstimator::reset`]; the origin is below
+//! the base on the ground at reset. A linear Kalman filter estimates
+//! `x = [p_w (3), v_w (3), foot_1 … foot_4 (3 each)]` (base position and velocity, foot-sphere
+//! centres, world frame):
+//! * predict with the accelerometer: `a_w = R a_b + g`, `p += v dt + ½ a dt²`, `v += a dt`,
+//!   feet still;
+//! * correct with, per foot, its position relative to the base from leg kinematics
+//!   (`foot_i − p = R b_i`), the velocity it implies for a foot that stays (rolling) on the
+//!   ground (`v = −R(ω × b_i + ḃ_i) + ω_foot × r ẑ`), and its height (`foot_i,z = r`).
+//!
+//! Trust follows contact: each foot's measurement and process noises are scaled by its contact
+//! weight `w ∈ [0, 1]` (from the foot force, see [`KalmanConfig::contact_force_range`]), so a
+//! swing foot's velocity and height say nothing and its position simply follows the leg.
+//!
+//! Differences from the public reference (spec §12), where the orientation quaternion and the
+//! x, y position were never updated in locomotion: here both come out every tick.
+//! Everything is fixed-size (stack) storage: an update allocates nothing.
+
+use locoman_dynamics::algorithm::{frames, kinematics};
+use locoman_dynamics::{Data, ReferenceFrame};
+use locoman_model::spatial::{
+    matrix_to_quat_xyzw, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3,
+};
+use locoman_model::{FrameIndex, JointKind, Model};
+use nalgebra::{SMatrix, SVector};
+
+use crate::EstimatorError;
+
+const NX: usize = 18;
+const NZ: usize = 28;
+
+/// Noise parameters (standard deviations) of the filter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KalmanConfig {
+    /// Base position process noise, m/√s.
+    pub position_process: f64,
+    /// Accelerometer noise as velocity process noise, m/s/√s.
+    pub acceleration_process: f64,
+    /// Stance-foot position process noise (slip, rolling), m/√s.
+    pub foot_process: f64,
+    /// Leg-kinematics foot position noise, m.
+    pub foot_position_measurement: f64,
+    /// Foot-velocity measurement noise, m/s.
+    pub foot_velocity_measurement: f64,
+    /// Foot height measurement noise, m.
+    pub foot_height_measurement: f64,
+    /// Foot normal force (N) below which a foot has no weight and above which full weight.
+    pub contact_force_range: (f64, f64),
+}
+
+impl Default for KalmanConfig {
+    fn default() -> Self {
+        Self {
+            position_process: 0.002,
+            acceleration_process: 0.1,
+            foot_process: 0.002,
+            foot_position_measurement: 0.002,
+            foot_velocity_measurement: 0.05,
+            foot_height_measurement: 0.005,
+            contact_force_range: (5.0, 20.0),
+        }
+    }
+}
+
+const FEET: [&str; 4] = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"];
+
+/// The Kalman-filter estimator (see the module doc).
+pub struct KalmanEstimator {
+    model: Model,
+    data: Data,
+    feet: [FrameIndex; 4],
+    config: KalmanConfig,
+    radius: f64,
+    x: SVector<f64, NX>,
+    p: SMatrix<f64, NX, NX>,
+    yaw0: Mat3,
+    ready: bool,
+    q_local: Vec<f64>,
+    v_local: Vec<f64>,
+    /// Estimated configuration (model convention, zero-yaw world).
+    pub q: Vec<f64>,
+    /// Estimated velocity (model convention: base twist in the base frame).
+    pub v: Vec<f64>,
+}
+
+/// One tick's measurements.
+#[derive(Debug, Clone, Copy)]
+pub struct ImuLegReadings<'a> {
+    /// Joint positions, rad (actuated order).
+    pub joints_q: &'a [f64],
+    /// Joint velocities, rad/s.
+    pub joints_dq: &'a [f64],
+    /// IMU orientation world←base `(x, y, z, w)` (any yaw; removed at reset).
+    pub orientation_xyzw: [f64; 4],
+    /// Gyro, base frame, rad/s.
+    pub gyro_b: [f64; 3],
+    /// Accelerometer (specific force), base frame, m/s².
+    pub accelerometer_b: [f64; 3],
+    /// Foot normal forces (FR, FL, RR, RL), N.
+    pub foot_forces: [f64; 4],
+}
+
+impl KalmanEstimator {
+    /// A filter for a floating-base quadruped model with `*_foot` frames.
+    pub fn new(model: &Model, config: KalmanConfig) -> Result<Self, EstimatorError> {
+        if model.free_flyers.first() != Some(&1) {
+            return Err(EstimatorError::Model {
+                reason: "needs a floating base".into(),
+            });
+        }
+        let mut feet = [0; 4];
+        for (k, name) in FEET.iter().enumerate() {
+            feet[k] = model.frame_id(name).ok_or_else(|| EstimatorError::Model {
+                reason: format!("no frame {name}"),
+            })?;
+        }
+        let radius = model
+            .collisions
+            .iter()
+            .find_map(|c| match (&c.shape, c.link.ends_with("_foot")) {
+                (locoman_model::Shape::Sphere { radius }, true) => Some(*radius),
+                _ => None,
+            })
+            .unwrap_or(0.02);
+        Ok(Self {
+            model: model.clone(),
+            data: Data::new(model),
+            feet,
+            config,
+            radius,
+            x: SVector::zeros(),
+            p: SMatrix::identity(),
+            yaw0: Mat3::identity(),
+            ready: false,
+            q_local: model.neutral_configuration(),
+            v_local: vec![0.0; model.nv],
+            q: model.neutral_configuration(),
+            v: vec![0.0; model.nv],
+        })
+    }
+
+    /// Leg kinematics with the base at the identity: foot positions, velocities, angular
+    /// velocities, base frame.
+    fn legs(
+        &mut self,
+        r: &ImuLegReadings<'_>,
+    ) -> Result<([Vec3; 4], [Vec3; 4], [Vec3; 4]), EstimatorError> {
+        let n = self.model.actuated_joints().count();
+        if r.joints_q.len() != n || r.joints_dq.len() != n {
+            return Err(EstimatorError::BadMeasurement {
+                reason: format!(
+                    "{} / {} joint values for {n} joints",
+                    r.joints_q.len(),
+                    r.joints_dq.len()
+                ),
+            });
+        }
+        let finite = r
+            .joints_q
+            .iter()
+            .chain(r.joints_dq)
+            .chain(&r.orientation_xyzw)
+            .chain(&r.gyro_b)
+            .chain(&r.accelerometer_b)
+            .chain(&r.foot_forces);
+        if finite.into_iter().any(|x| !x.is_finite()) {
+            return Err(EstimatorError::BadMeasurement {
+                reason: "a reading is not finite".into(),
+            });
+        }
+        for (k, j) in self
+            .model
+            .joints
+            .iter()
+            .filter(|j| j.kind != JointKind::FreeFlyer)
+            .enumerate()
+        {
+            self.q_local[j.idx_q] = r.joints_q[k];
+            self.v_local[j.idx_v] = r.joints_dq[k];
+        }
+        self.q_local[..7].copy_from_slice(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+        self.v_local[..6].fill(0.0);
+        kinematics::forward_kinematics_velocity(
+            &self.model,
+            &mut self.data,
+            &self.q_local,
+            &self.v_local,
+        )
+        .map_err(|e| EstimatorError::BadMeasurement {
+            reason: e.to_string(),
+        })?;
+        let (mut pos, mut vel, mut omega) =
+            ([Vec3::zeros(); 4], [Vec3::zeros(); 4], [Vec3::zeros(); 4]);
+        for (k, &f) in self.feet.iter().enumerate() {
+            let fr = &self.model.frames[f];
+            pos[k] = self.data.o_m_i[fr.parent_joint].act_point(&fr.placement.translation);
+            let tw = frames::frame_velocity(
+                &self.model,
+                &self.data,
+                f,
+                ReferenceFrame::LocalWorldAligned,
+            )
+            .map_err(|e| EstimatorError::BadMeasurement {
+                reason: e.to_string(),
+            })?;
+            vel[k] = tw.linear;
+            omega[k] = tw.angular;
+        }
+        Ok((pos, vel, omega))
+    }
+
+    fn rotation(&self, r: &ImuLegReadings<'_>) -> Mat3 {
+        let [x, y, z, w] = r.orientation_xyzw;
+        let n = (x * x + y * y + z * z + w * w).sqrt();
+        self.yaw0.transpose() * quat_xyzw_to_matrix(x / n, y / n, z / n, w / n)
+    }
+
+    /// Starts the filter with the robot at rest: the zero-yaw world is set from the IMU heading,
+    /// the base above the origin at the height the stance legs give.
+    pub fn reset(&mut self, r: &ImuLegReadings<'_>) -> Result<(), EstimatorError> {
+        let (b, _, _) = self.legs(r)?;
+        let [x, y, z, w] = r.orientation_xyzw;
+        let rpy = matrix_to_rpy(&quat_xyzw_to_matrix(x, y, z, w));
+        self.yaw0 = rpy_to_matrix(0.0, 0.0, rpy.z);
+        let rot = self.rotation(r);
+        let weights = self.contact_weights(r);
+        let total: f64 = weights.iter().sum();
+        // Height: the weighted feet rest on the ground (centres one radius up).
+        let height = if total > 0.0 {
+            (0..4)
+                .map(|k| weights[k] * (self.radius - (rot * b[k]).z))
+                .sum::<f64>()
+                / total
+        } else {
+            self.radius - (0..4).map(|k| (rot * b[k]).z).sum::<f64>() / 4.0
+        };
+        self.x.fill(0.0);
+        self.x[2] = height;
+        for k in 0..4 {
+            let f = Vec3::new(0.0, 0.0, height) + rot * b[k];
+            self.x.fixed_rows_mut::<3>(6 + 3 * k).copy_from(&f);
+        }
+        self.p = SMatrix::identity() * 1e-4;
+        self.ready = true;
+        self.write_state(r, &rot);
+        Ok(())
+    }
+
+    fn contact_weights(&self, r: &ImuLegReadings<'_>) -> [f64; 4] {
+        let (lo, hi) = self.config.contact_force_range;
+        r.foot_forces
+            .map(|f| ((f - lo) / (hi - lo)).clamp(0.0, 1.0))
+    }
+
+    /// One filter step of `dt` seconds with this tick's readings; the estimate is in
+    /// [`Self::q`] and [`Self::v`].
+    pub fn update(&mut self, r: &ImuLegReadings<'_>, dt: f64) -> Result<(), EstimatorError> {
+        if !self.ready {
+            return Err(EstimatorError::NotReset);
+        }
+        if !(dt > 0.0 && dt < 0.1) {
+            return Err(EstimatorError::BadMeasurement {
+                reason: format!("dt = {dt} s"),
+            });
+        }
+        let (b, bdot, omega_f) = self.legs(r)?;
+        let rot = self.rotation(r);
+        let weights = self.contact_weights(r);
+        let c = self.config;
+        // Predict.
+        let acc = rot * Vec3::from(r.accelerometer_b) + self.model.gravity;
+        let mut a = SMatrix::<f64, NX, NX>::identity();
+        a.fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&(Mat3::identity() * dt));
+        let mut u = SVector::<f64, NX>::zeros();
+        u.fixed_rows_mut::<3>(0).copy_from(&(acc * (0.5 * dt * dt)));
+        u.fixed_rows_mut::<3>(3).copy_from(&(acc * dt));
+        self.x = a * self.x + u;
+        let mut q = SMatrix::<f64, NX, NX>::zeros();
+        for i in 0..3 {
+            q[(i, i)] = c.position_process.powi(2) * dt;
+            q[(3 + i, 3 + i)] = c.acceleration_process.powi(2) * dt;
+        }
+        for k in 0..4 {
+            // A swing foot may move anywhere: large process noise.
+            let s = c.foot_process.powi(2) * dt + (1.0 - weights[k]) * 1e2 * dt;
+            for i in 0..3 {
+                q[(6 + 3 * k + i, 6 + 3 * k + i)] = s;
+            }
+        }
+        self.p = a * self.p * a.transpose() + q;
+        // Correct.
+        let omega_b = Vec3::from(r.gyro_b);
+        let mut h = SMatrix::<f64, NZ, NX>::zeros();
+        let mut z = SVector::<f64, NZ>::zeros();
+        let mut rn = SMatrix::<f64, NZ, NZ>::zeros();
+        // Rows 0..12: relative positions; 12..24: velocities; 24..28: heights.
+        for k in 0..4 {
+            let w = weights[k].max(1e-3);
+            let rel = rot * b[k];
+            let v_meas = -(rot * (omega_b.cross(&b[k]) + bdot[k]))
+                + (rot * (omega_b + omega_f[k])).cross(&Vec3::z()) * self.radius;
+            for i in 0..3 {
+                let row = 3 * k + i;
+                h[(row, i)] = -1.0;
+                h[(row, 6 + 3 * k + i)] = 1.0;
+                z[row] = rel[i];
+                rn[(row, row)] = c.foot_position_measurement.powi(2);
+                let row = 12 + 3 * k + i;
+                h[(row, 3 + i)] = 1.0;
+                z[row] = v_meas[i];
+                rn[(row, row)] = c.foot_velocity_measurement.powi(2) / w;
+            }
+            let row = 24 + k;
+            h[(row, 6 + 3 * k + 2)] = 1.0;
+            z[row] = self.radius;
+            rn[(row, row)] = c.foot_height_measurement.powi(2) / w;
+        }
+        let s = h * self.p * h.transpose() + rn;
+        let Some(chol) = s.cholesky() else {
+            return Err(EstimatorError::BadMeasurement {
+                reason: "innovation covariance not positive definite".into(),
+            });
+        };
+        let innovation = z - h * self.x;
+        // K = P Hᵀ S⁻¹ without forming S⁻¹.
+        let pht = self.p * h.transpose();
+        let k_gain = chol.solve(&pht.transpose()).transpose();
+        self.x += k_gain * innovation;
+        let ikh = SMatrix::<f64, NX, NX>::identity() - k_gain * h;
+        // Joseph form keeps P symmetric positive definite.
+        self.p = ikh * self.p * ikh.transpose() + k_gain * rn * k_gain.transpose();
+        self.write_state(r, &rot);
+        Ok(())
+    }
+
+    fn write_state(&mut self, r: &ImuLegReadings<'_>, rot: &Mat3) {
+        self.q.copy_from_slice(&self.q_local);
+        self.q[..3].copy_from_slice(self.x.fixed_rows::<3>(0).as_slice());
+        self.q[3..7].copy_from_slice(&matrix_to_quat_xyzw(rot));
+        self.v.copy_from_slice(&self.v_local);
+        let vb = rot.transpose() * Vec3::new(self.x[3], self.x[4], self.x[5]);
+        self.v[..3].copy_from_slice(vb.as_slice());
+        self.v[3..6].copy_from_slice(&r.gyro_b);
+    }
+
+    /// Estimated foot-sphere centres, world frame.
+    pub fn feet(&self) -> [Vec3; 4] {
+        [0, 1, 2, 3].map(|k| Vec3::new(self.x[6 + 3 * k], self.x[7 + 3 * k], self.x[8 + 3 * k]))
+    }
+}
