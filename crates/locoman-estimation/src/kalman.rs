@@ -68,6 +68,9 @@ impl Default for KalmanConfig {
 
 const FEET: [&str; 4] = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"];
 
+/// Foot positions, velocities and angular velocities relative to the base (base frame).
+type LegKinematics = ([Vec3; 4], [Vec3; 4], [Vec3; 4]);
+
 /// The Kalman-filter estimator (see the module doc).
 pub struct KalmanEstimator {
     model: Model,
@@ -148,7 +151,7 @@ impl KalmanEstimator {
     fn legs(
         &mut self,
         r: &ImuLegReadings<'_>,
-    ) -> Result<([Vec3; 4], [Vec3; 4], [Vec3; 4]), EstimatorError> {
+    ) -> Result<LegKinematics, EstimatorError> {
         let n = self.model.actuated_joints().count();
         if r.joints_q.len() != n || r.joints_dq.len() != n {
             return Err(EstimatorError::BadMeasurement {
@@ -240,8 +243,8 @@ impl KalmanEstimator {
         };
         self.x.fill(0.0);
         self.x[2] = height;
-        for k in 0..4 {
-            let f = Vec3::new(0.0, 0.0, height) + rot * b[k];
+        for (k, bk) in b.iter().enumerate() {
+            let f = Vec3::new(0.0, 0.0, height) + rot * bk;
             self.x.fixed_rows_mut::<3>(6 + 3 * k).copy_from(&f);
         }
         self.p = SMatrix::identity() * 1e-4;
