@@ -2,9 +2,9 @@
 //! needs nothing but the Rust toolchain.
 //!
 //! * `demo`   — the main job: build the `locoman` binary (release), save the LocoMan model
-//!   summary, and simulate LocoMan standing in the `objects` scene for 5 s in MuJoCo, writing
-//!   `runs/demo/` (log.csv, scene.mjcf, summary.json). Until the whole-body controller lands the
-//!   robot holds a PD stand.
+//!   summary, and simulate LocoMan for 8 s in MuJoCo in the `objects` scene: the whole-body
+//!   controller, running on the kinematic state estimate, sways the torso in four-foot stance.
+//!   Writes `runs/demo/` (log.csv, scene.mjcf, summary.json).
 //! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`, and all
 //!   tests in release mode (one build, shared by the tests).
 //! * `oracle` — regenerate the Pinocchio reference data (installs PyPI `pin` if missing).
@@ -111,13 +111,16 @@ fn demo(extra: &[String]) -> Result<(), String> {
     let file = runs.join("model-summary.txt");
     std::fs::write(&file, &out.stdout).map_err(|e| format!("writing {}: {e}", file.display()))?;
     eprintln!("xtask: model summary saved to {}", file.display());
-    // Until the controller lands, the demo is the PD stand in the scene with objects, drawer
+    // The WBIC on the kinematic estimate swaying the torso in the scene with objects, drawer
     // and door; extra arguments go to `locoman sim` (e.g. --scene bed --duration 10).
     let mut sim = Command::new(&exe);
-    sim.args(["sim", "--scene", "objects", "--duration", "5", "--out"])
+    sim.args(["sim", "--scene", "objects", "--duration", "8", "--out"])
         .arg(runs.join("demo"))
         .args(extra);
-    run("locoman sim (PD stand in the `objects` scene)", sim)
+    run(
+        "locoman sim (whole-body controller in the `objects` scene)",
+        sim,
+    )
 }
 
 fn test() -> Result<(), String> {

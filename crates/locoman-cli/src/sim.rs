@@ -26,6 +26,136 @@ pub struct Args {
     /// Run folder (default: runs/sim-<unix time>).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Who drives the joints: `wbc` (the whole-body controller on the kinematic estimate,
+    /// swaying the torso in stance after 0.5 s of PD stand) or `stand` (PD stand only).
+    #[arg(long, value_enum, default_value = "wbc")]
+    controller: Controller,
+}
+
+/// Who drives the joints in `locoman sim`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Controller {
+    /// The whole-body controller on the kinematic estimate.
+    Wbc,
+    /// PD stand with weight feed-forward.
+    Stand,
+}
+
+/// The WBIC demo driver: settle on the PD stand, then sway the torso in stance under the
+/// whole-body controller running on the kinematic estimator.
+struct Driver {
+    wbc: locoman_control::wbic::WholeBodyController,
+    estimator: locoman_estimation::KinematicEstimator,
+    started: bool,
+    rejected: usize,
+    last: Option<locoman_robot::RobotCommand>,
+}
+
+const SETTLE_S: f64 = 0.5;
+const FOLDED: [[f64; 3]; 2] = [
+    [-std::f64::consts::PI, -0.05, 0.0],
+    [-std::f64::consts::PI, 0.05, 0.0],
+];
+
+impl Driver {
+    fn new(model: &locoman_model::Model) -> Result<Self> {
+        Ok(Self {
+            wbc: locoman_control::wbic::WholeBodyController::new(
+                model,
+                locoman_control::wbic::WbcConfig::default(),
+            )?,
+            estimator: locoman_estimation::KinematicEstimator::new(model)?,
+            started: false,
+            rejected: 0,
+            last: None,
+        })
+    }
+
+    /// The command for this tick.
+    fn command(
+        &mut self,
+        model: &locoman_model::Model,
+        robot: &SimRobot,
+        stand: &locoman_robot::RobotCommand,
+        time: f64,
+    ) -> Result<locoman_robot::RobotCommand> {
+        use locoman_control::wbic::{OrientationTarget, PointTarget, PoseTarget, WbcCommand};
+        use locoman_model::spatial::{exp_so3, Mat3, Vec3};
+        if time < SETTLE_S {
+            return Ok(stand.clone());
+        }
+        let s = robot.read().clone();
+        if !self.started {
+            let a = s.imu.accelerometer_b;
+            self.estimator
+                .reset(&s.q, [true; 4], Some(Vec3::new(a[0], a[1], a[2])))?;
+            self.started = true;
+        }
+        self.estimator.update(&s.q, &s.dq)?;
+        let (q, v) = (self.estimator.q.clone(), self.estimator.v.clone());
+        // Sway about the start pose (the estimator's world origin), faded in over 1 s.
+        let t = time - SETTLE_S;
+        let fade = (t / 1.0).clamp(0.0, 1.0);
+        let w = std::f64::consts::TAU / 4.0;
+        let (sn, cs) = (w * t).sin_cos();
+        let (ap, ar) = (
+            Vec3::new(0.02, 0.02, 0.025) * fade,
+            Vec3::new(0.08, 0.1, 0.15) * fade,
+        );
+        let torso = PoseTarget {
+            position: PointTarget {
+                position: ap * sn,
+                velocity: ap * (w * cs),
+                acceleration: ap * (-w * w * sn),
+            },
+            orientation: OrientationTarget {
+                rotation: exp_so3(&(ar * sn)),
+                angular_velocity: ar * (w * cs),
+                angular_acceleration: ar * (-w * w * sn),
+            },
+        };
+        let arm = |wbc: &mut locoman_control::wbic::WholeBodyController, k: usize| {
+            wbc.gripper_rotation_for_arm_angles(&q, k, FOLDED[k])
+                .map(OrientationTarget::hold)
+                .unwrap_or(OrientationTarget::hold(Mat3::identity()))
+        };
+        let arms = [arm(&mut self.wbc, 0), arm(&mut self.wbc, 1)];
+        match self.wbc.compute(&q, &v, &WbcCommand::stance(&torso, arms)) {
+            Ok(out) => {
+                let joints = model
+                    .actuated_joints()
+                    .enumerate()
+                    .map(|(i, j)| {
+                        let (kp, kd) = locoman_sim::stand::joint_gains(
+                            locoman_sim::stand::GainSet::Manipulation,
+                            &j.name,
+                        );
+                        locoman_robot::JointCommand {
+                            q_des: out.q_des[i],
+                            dq_des: out.dq_des[i],
+                            tau_ff: out.tau_ff[i],
+                            kp,
+                            kd,
+                        }
+                    })
+                    .collect();
+                let cmd = locoman_robot::RobotCommand {
+                    joints,
+                    gripper_jaws: [0.02, 0.02],
+                };
+                self.last = Some(cmd.clone());
+                Ok(cmd)
+            }
+            Err(e) => {
+                // The last safe command stands; say why once in a while.
+                self.rejected += 1;
+                if self.rejected % 400 == 1 {
+                    tracing::warn!("whole-body controller refused a tick at t = {time:.3} s: {e}");
+                }
+                Ok(self.last.clone().unwrap_or_else(|| stand.clone()))
+            }
+        }
+    }
 }
 
 /// Loads a scene by built-in name or path.
@@ -51,6 +181,8 @@ struct Summary {
     min_base_height_m: f64,
     max_base_drift_m: f64,
     body_contact: bool,
+    controller: String,
+    refused_ticks: usize,
 }
 
 /// Runs the subcommand.
@@ -73,6 +205,10 @@ pub fn run(args: Args) -> Result<()> {
     std::fs::write(out.join("scene.mjcf"), &robot.mujoco().mjcf)?;
     let target = assets::standing_configuration(&model, scene.sim.initial_height);
     let cmd = stand_command(&model, &target);
+    let mut driver = match args.controller {
+        Controller::Wbc => Some(Driver::new(&model)?),
+        Controller::Stand => None,
+    };
     let steps = (args.duration / robot.control_dt()).round() as usize;
 
     let names: Vec<String> = model.actuated_joints().map(|j| j.name.clone()).collect();
@@ -102,6 +238,9 @@ pub fn run(args: Args) -> Result<()> {
     header.push("jaw_right".into());
     header.push("jaw_left".into());
     header.push("body_contact".into());
+    for c in ["x", "y", "z", "qx", "qy", "qz", "qw"] {
+        header.push(format!("est_base_{c}"));
+    }
     writeln!(log, "{}", header.join(","))?;
 
     let bar = indicatif::ProgressBar::new(steps as u64).with_style(
@@ -113,7 +252,12 @@ pub fn run(args: Args) -> Result<()> {
     let (mut min_h, mut max_drift, mut touched) = (f64::INFINITY, 0.0f64, false);
     let mut row = String::new();
     for k in 0..steps {
-        robot.write(&cmd)?;
+        let time = k as f64 * robot.control_dt();
+        let tick_cmd = match driver.as_mut() {
+            Some(d) => d.command(&model, &robot, &cmd, time)?,
+            None => cmd.clone(),
+        };
+        robot.write(&tick_cmd)?;
         if let Err(e) = robot.step() {
             log.flush()?;
             return Err(e).context(format!(
@@ -162,6 +306,17 @@ pub fn run(args: Args) -> Result<()> {
             push(*x);
         }
         row.push_str(if t.body_contact { "1" } else { "0" });
+        {
+            use std::fmt::Write as _;
+            match driver.as_ref().filter(|d| d.started) {
+                Some(d) => {
+                    for x in &d.estimator.q[..7] {
+                        let _ = write!(row, ",{x}");
+                    }
+                }
+                None => row.push_str(",0,0,0,0,0,0,1"),
+            }
+        }
         writeln!(log, "{row}")?;
         if nq_base > 0 {
             min_h = min_h.min(t.q[2]);
@@ -191,14 +346,16 @@ pub fn run(args: Args) -> Result<()> {
         min_base_height_m: min_h,
         max_base_drift_m: max_drift,
         body_contact: touched,
+        controller: format!("{:?}", args.controller).to_lowercase(),
+        refused_ticks: driver.as_ref().map_or(0, |d| d.rejected),
     };
     std::fs::write(
         out.join("summary.json"),
         serde_json::to_string_pretty(&summary)? + "\n",
     )?;
     println!(
-        "simulated {:.2} s of `{}` in scene `{}` ({:.1}× real time): base height ≥ {:.4} m, drift ≤ {:.2e} m, body contact: {}",
-        simulated, model.name, args.scene, summary.real_time_factor, min_h, max_drift, touched
+        "simulated {:.2} s of `{}` in scene `{}` with the {} controller ({:.1}× real time): base height ≥ {:.4} m, drift ≤ {:.2e} m, body contact: {}, refused ticks: {}",
+        simulated, model.name, args.scene, summary.controller, summary.real_time_factor, min_h, max_drift, touched, summary.refused_ticks
     );
     println!(
         "run folder: {} (log.csv, scene.mjcf, summary.json)",

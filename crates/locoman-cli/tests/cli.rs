@@ -232,7 +232,11 @@ fn sim_writes_a_run_folder_and_refuses_bad_scenes() {
     );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    assert!(summary["min_base_height_m"].as_f64().unwrap() > 0.27);
+    // The default controller is the WBIC on the kinematic estimate, swaying the torso ±2.5 cm.
+    assert!(summary["min_base_height_m"].as_f64().unwrap() > 0.24);
+    assert_eq!(summary["controller"], "wbc");
+    assert_eq!(summary["refused_ticks"], 0);
+    assert!(lines[0].contains("est_base_qw"));
     assert!(std::fs::read_to_string(dir.join("scene.mjcf"))
         .unwrap()
         .contains("<mujoco"));

@@ -148,10 +148,7 @@ impl KalmanEstimator {
 
     /// Leg kinematics with the base at the identity: foot positions, velocities, angular
     /// velocities, base frame.
-    fn legs(
-        &mut self,
-        r: &ImuLegReadings<'_>,
-    ) -> Result<LegKinematics, EstimatorError> {
+    fn legs(&mut self, r: &ImuLegReadings<'_>) -> Result<LegKinematics, EstimatorError> {
         let n = self.model.actuated_joints().count();
         if r.joints_q.len() != n || r.joints_dq.len() != n {
             return Err(EstimatorError::BadMeasurement {
