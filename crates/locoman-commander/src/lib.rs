@@ -1,0 +1,11 @@
+//! # locoman-commander
+//!
+//! The commander stage of the data flow (model → dynamics → controller → **commander** →
+//! robot backends): it turns user commands into the whole-body controller's targets.
+//! This first part holds the locomotion planners (spec §7): the trot gait scheduler and the
+//! Raibert swing-leg planner.
+
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod planners;
