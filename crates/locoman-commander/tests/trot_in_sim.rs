@@ -1,10 +1,9 @@
-//! Trotting in MuJoCo with the gait scheduler, the Raibert swing planner and the WBIC in
-//! locomotion mode (ground-truth state).
+//! Trotting in MuJoCo: the locomotion commander (gait scheduler, Raibert swing planner) driving
+//! the WBIC in locomotion mode, on ground-truth state.
 
-use locoman_commander::planners::{GaitParams, RaibertParams, SwingPlanner, TrotGait};
-use locoman_control::wbic::{
-    OrientationTarget, PointTarget, PoseTarget, WbcCommand, WbcConfig, WholeBodyController,
-};
+use locoman_commander::planners::{GaitParams, RaibertParams};
+use locoman_commander::{LocomotionCommander, VelocityCommand};
+use locoman_control::wbic::{OrientationTarget, WbcConfig, WholeBodyController};
 use locoman_model::assets;
 use locoman_model::spatial::{log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3};
 use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand};
@@ -15,11 +14,9 @@ const FOLDED: [[f64; 3]; 2] = [
     [-std::f64::consts::PI, -0.05, 0.0],
     [-std::f64::consts::PI, 0.05, 0.0],
 ];
-const FEET: [&str; 4] = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"];
 
-/// Trots for `duration` s with body-frame velocity command `(vx, vy)` and yaw rate; returns the
-/// mean body-frame velocity and yaw rate over the last `duration − 2` s.
-fn trot(vx: f64, vy: f64, yaw_rate: f64, duration: f64) -> (Vec3, f64) {
+/// Trots for `duration` s; returns the mean body-frame velocity and yaw rate after 2 s.
+fn trot(command: VelocityCommand, duration: f64) -> (Vec3, f64) {
     let model = assets::locoman();
     let config = SimConfig::default();
     let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
@@ -32,77 +29,32 @@ fn trot(vx: f64, vy: f64, yaw_rate: f64, duration: f64) -> (Vec3, f64) {
         robot.step().unwrap();
     }
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
-    let mut gait = TrotGait::new(GaitParams::default());
-    let mut swing = SwingPlanner::new(RaibertParams::default());
-    let q0 = robot.ground_truth().q.clone();
-    let mut p_des = Vec3::new(q0[0], q0[1], q0[2]);
-    let mut yaw_des = matrix_to_rpy(&quat_xyzw_to_matrix(q0[3], q0[4], q0[5], q0[6])).z;
+    let mut commander =
+        LocomotionCommander::new(&model, GaitParams::default(), RaibertParams::default()).unwrap();
     let dt = robot.control_dt();
-    let steps = (duration / dt) as usize;
     let mut marks = None;
-    for k in 0..steps {
+    for k in 0..(duration / dt) as usize {
         let t = k as f64 * dt;
         let ramp = (t / 1.0).clamp(0.0, 1.0);
-        let r_des = rpy_to_matrix(0.0, 0.0, yaw_des);
-        let v_des = r_des * Vec3::new(vx * ramp, vy * ramp, 0.0);
-        let w_des = Vec3::new(0.0, 0.0, yaw_rate * ramp);
-        gait.advance(dt);
-        let legs = gait.legs();
         let truth = robot.ground_truth().clone();
-        let q = &truth.q;
-        let (tp, tr) = (
-            Vec3::new(q[0], q[1], q[2]),
-            quat_xyzw_to_matrix(q[3], q[4], q[5], q[6]),
-        );
-        let tv_w = tr * Vec3::new(truth.v[0], truth.v[1], truth.v[2]);
-        let tw_b = Vec3::new(truth.v[3], truth.v[4], truth.v[5]);
-        let mut contacts = [true; 4];
-        let mut feet = [None; 4];
-        for leg in 0..4 {
-            match legs[leg] {
-                locoman_commander::planners::LegPhase::Stance(_) => swing.land(leg),
-                locoman_commander::planners::LegPhase::Swing(s) => {
-                    contacts[leg] = false;
-                    let now = robot.frame_pose(FEET[leg]).unwrap().translation;
-                    feet[leg] = Some(swing.target(
-                        leg,
-                        s,
-                        gait.swing_duration(),
-                        gait.stance_duration(),
-                        tp,
-                        &tr,
-                        tv_w,
-                        tw_b,
-                        now,
-                    ));
-                }
-            }
-        }
         let arms = [
             OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(q, 0, FOLDED[0])
+                wbc.gripper_rotation_for_arm_angles(&truth.q, 0, FOLDED[0])
                     .unwrap(),
             ),
             OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(q, 1, FOLDED[1])
+                wbc.gripper_rotation_for_arm_angles(&truth.q, 1, FOLDED[1])
                     .unwrap(),
             ),
         ];
-        let torso = PoseTarget {
-            position: PointTarget {
-                position: p_des,
-                velocity: v_des,
-                acceleration: Vec3::zeros(),
-            },
-            orientation: OrientationTarget {
-                rotation: r_des,
-                angular_velocity: w_des,
-                angular_acceleration: Vec3::zeros(),
-            },
+        let scaled = VelocityCommand {
+            vx: command.vx * ramp,
+            vy: command.vy * ramp,
+            yaw_rate: command.yaw_rate * ramp,
         };
-        let cmd = WbcCommand::locomotion(&torso, contacts, feet, arms);
+        let cmd = commander.command(&truth.q, &truth.v, dt, scaled, arms);
         let out = wbc
-            .compute(q, &truth.v, &cmd)
+            .compute(&truth.q, &truth.v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
         let joints = model
@@ -126,8 +78,6 @@ fn trot(vx: f64, vy: f64, yaw_rate: f64, duration: f64) -> (Vec3, f64) {
             })
             .unwrap();
         robot.step().unwrap();
-        p_des += v_des * dt;
-        yaw_des += yaw_rate * ramp * dt;
         let g = robot.ground_truth();
         let (h, rot) = (g.q[2], quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]));
         let tilt =
@@ -143,20 +93,27 @@ fn trot(vx: f64, vy: f64, yaw_rate: f64, duration: f64) -> (Vec3, f64) {
     }
     let g = robot.ground_truth();
     let (p2, yaw2, t2) = marks.unwrap();
-    let rot = quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]);
-    let yaw_end = matrix_to_rpy(&rot).z;
+    let yaw_end = matrix_to_rpy(&quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6])).z;
     let elapsed = duration - t2;
-    let mean_w = (yaw_end - yaw2 + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
+    let turned = (yaw_end - yaw2 + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
         - std::f64::consts::PI;
-    // Mean velocity in the mean heading's frame.
     let heading = rpy_to_matrix(0.0, 0.0, 0.5 * (yaw2 + yaw_end));
-    let mean_v = heading.transpose() * (Vec3::new(g.q[0], g.q[1], 0.0) - p2) / elapsed;
-    (mean_v, mean_w / elapsed)
+    (
+        heading.transpose() * (Vec3::new(g.q[0], g.q[1], 0.0) - p2) / elapsed,
+        turned / elapsed,
+    )
 }
 
 #[test]
 fn trots_forward_and_sideways_at_the_commanded_speed() {
-    let (v, _) = trot(0.15, 0.05, 0.0, 10.0);
+    let (v, _) = trot(
+        VelocityCommand {
+            vx: 0.15,
+            vy: 0.05,
+            yaw_rate: 0.0,
+        },
+        10.0,
+    );
     let err = ((v.x - 0.15).powi(2) + (v.y - 0.05).powi(2)).sqrt()
         / (0.15f64.powi(2) + 0.05f64.powi(2)).sqrt();
     println!(
@@ -170,7 +127,14 @@ fn trots_forward_and_sideways_at_the_commanded_speed() {
 
 #[test]
 fn turns_in_place() {
-    let (v, w) = trot(0.0, 0.0, 0.5, 8.0);
+    let (v, w) = trot(
+        VelocityCommand {
+            vx: 0.0,
+            vy: 0.0,
+            yaw_rate: 0.5,
+        },
+        8.0,
+    );
     println!(
         "turning in place at 0.5 rad/s: mean yaw rate {w:.3} rad/s, drift ({:.3}, {:.3}) m/s",
         v.x, v.y

@@ -1,0 +1,127 @@
+//! The locomotion mode commander (spec §5.2): velocity commands in, whole-body controller
+//! commands out. The torso target moves at the commanded body-frame velocity and yaw rate
+//! (level, at a fixed height); the trot scheduler sets the contacts and the Raibert planner the
+//! swing feet. Works on any state (ground truth or estimated): foot positions come from forward
+//! kinematics of the given configuration.
+
+use crate::planners::{GaitParams, LegPhase, RaibertParams, SwingPlanner, TrotGait};
+use locoman_control::wbic::{OrientationTarget, PointTarget, PoseTarget, WbcCommand};
+use locoman_dynamics::algorithm::kinematics;
+use locoman_dynamics::Data;
+use locoman_model::spatial::{matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3};
+use locoman_model::{FrameIndex, Model};
+
+/// A velocity command, base heading frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct VelocityCommand {
+    /// Forward speed, m/s.
+    pub vx: f64,
+    /// Leftward speed, m/s.
+    pub vy: f64,
+    /// Yaw rate, rad/s.
+    pub yaw_rate: f64,
+}
+
+/// The locomotion commander.
+pub struct LocomotionCommander {
+    model: Model,
+    data: Data,
+    feet: [FrameIndex; 4],
+    gait: TrotGait,
+    swing: SwingPlanner,
+    position: Vec3,
+    yaw: f64,
+    started: bool,
+}
+
+const FEET: [&str; 4] = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"];
+
+impl LocomotionCommander {
+    /// A commander for a quadruped model with `*_foot` frames (`None` if it has none).
+    pub fn new(model: &Model, gait: GaitParams, raibert: RaibertParams) -> Option<Self> {
+        let feet = [
+            model.frame_id(FEET[0])?,
+            model.frame_id(FEET[1])?,
+            model.frame_id(FEET[2])?,
+            model.frame_id(FEET[3])?,
+        ];
+        Some(Self {
+            model: model.clone(),
+            data: Data::new(model),
+            feet,
+            gait: TrotGait::new(gait),
+            swing: SwingPlanner::new(raibert),
+            position: Vec3::zeros(),
+            yaw: 0.0,
+            started: false,
+        })
+    }
+
+    /// The next controller command for state `(q, v)` (model convention), `dt` after the last,
+    /// with the arms held by `arms`. The first call latches the torso target at the current pose.
+    pub fn command(
+        &mut self,
+        q: &[f64],
+        v: &[f64],
+        dt: f64,
+        cmd: VelocityCommand,
+        arms: [OrientationTarget; 2],
+    ) -> WbcCommand {
+        let (tp, tr) = (
+            Vec3::new(q[0], q[1], q[2]),
+            quat_xyzw_to_matrix(q[3], q[4], q[5], q[6]),
+        );
+        if !self.started {
+            self.position = tp;
+            self.yaw = matrix_to_rpy(&tr).z;
+            self.started = true;
+        }
+        let r_des = rpy_to_matrix(0.0, 0.0, self.yaw);
+        let v_des = r_des * Vec3::new(cmd.vx, cmd.vy, 0.0);
+        let w_des = Vec3::new(0.0, 0.0, cmd.yaw_rate);
+        self.gait.advance(dt);
+        let legs = self.gait.legs();
+        let tv_w = tr * Vec3::new(v[0], v[1], v[2]);
+        let tw_b = Vec3::new(v[3], v[4], v[5]);
+        let fk_ok = kinematics::forward_kinematics(&self.model, &mut self.data, q).is_ok();
+        let mut contacts = [true; 4];
+        let mut feet = [None; 4];
+        for leg in 0..4 {
+            match legs[leg] {
+                LegPhase::Stance(_) => self.swing.land(leg),
+                LegPhase::Swing(s) if fk_ok => {
+                    contacts[leg] = false;
+                    let f = &self.model.frames[self.feet[leg]];
+                    let now = self.data.o_m_i[f.parent_joint].act_point(&f.placement.translation);
+                    feet[leg] = Some(self.swing.target(
+                        leg,
+                        s,
+                        self.gait.swing_duration(),
+                        self.gait.stance_duration(),
+                        tp,
+                        &tr,
+                        tv_w,
+                        tw_b,
+                        now,
+                    ));
+                }
+                LegPhase::Swing(_) => {}
+            }
+        }
+        let torso = PoseTarget {
+            position: PointTarget {
+                position: self.position,
+                velocity: v_des,
+                acceleration: Vec3::zeros(),
+            },
+            orientation: OrientationTarget {
+                rotation: r_des,
+                angular_velocity: w_des,
+                angular_acceleration: Vec3::zeros(),
+            },
+        };
+        self.position += v_des * dt;
+        self.yaw += cmd.yaw_rate * dt;
+        WbcCommand::locomotion(&torso, contacts, feet, arms)
+    }
+}
