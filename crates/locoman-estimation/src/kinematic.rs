@@ -19,7 +19,7 @@
 
 use locoman_dynamics::algorithm::{frames, kinematics};
 use locoman_dynamics::{Data, ReferenceFrame};
-use locoman_model::spatial::{log_so3, matrix_to_quat_xyzw, skew, Mat3, Vec3};
+use locoman_model::spatial::{log_so3, matrix_to_quat_xyzw, quat_xyzw_to_matrix, skew, Mat3, Vec3};
 use locoman_model::{FrameIndex, JointKind, Model};
 use nalgebra::{Matrix3, SMatrix, SVector};
 
@@ -217,6 +217,33 @@ impl KinematicEstimator {
         self.ready = true;
         self.q.copy_from_slice(&self.q_local);
         self.v.fill(0.0);
+        Ok(())
+    }
+
+    /// Changes the stance set mid-episode (a foot lifted or put down). Feet that land are
+    /// recorded where the current estimate puts them; at least three must stay in stance.
+    pub fn set_stance(
+        &mut self,
+        joints_q: &[f64],
+        stance: [bool; 4],
+    ) -> Result<(), EstimatorError> {
+        if !self.ready {
+            return Err(EstimatorError::NotReset);
+        }
+        let count = stance.iter().filter(|s| **s).count();
+        if count < 3 {
+            return Err(EstimatorError::TooFewFeet { count });
+        }
+        let (b, _, rot_b, _) = self.feet_in_base(joints_q, &vec![0.0; joints_q.len()])?;
+        let r = quat_xyzw_to_matrix(self.q[3], self.q[4], self.q[5], self.q[6]);
+        let p = Vec3::new(self.q[0], self.q[1], self.q[2]);
+        for k in 0..4 {
+            if stance[k] && !self.stance[k] {
+                self.world_feet[k] = p + r * b[k];
+                self.world_feet_rot[k] = r * rot_b[k];
+            }
+        }
+        self.stance = stance;
         Ok(())
     }
 

@@ -190,3 +190,113 @@ fn controller_closes_the_loop_on_the_estimate_with_noisy_encoders() {
         "MAE {mae_p} m, {mae_r} rad"
     );
 }
+
+#[test]
+fn lifted_foot_tracks_its_path_with_the_controller_on_the_estimate() {
+    let noise = SensorNoise {
+        encoder_resolution: 2e-4,
+        joint_velocity_std: 0.02,
+        seed: 3,
+        ..SensorNoise::default()
+    };
+    let (model, mut robot) = standing(noise);
+    let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
+    let mut est = KinematicEstimator::new(&model).unwrap();
+    est.reset(&robot.read().q, [true; 4], Some(up(&robot)))
+        .unwrap();
+    let world_m_base0 = pose_of(&robot.ground_truth().q);
+    let dt = robot.control_dt();
+    let smooth = |t: f64, d: f64| {
+        let x = (t / d).clamp(0.0, 1.0);
+        let inside = (0.0..=d).contains(&t);
+        (
+            x * x * x * (10.0 - 15.0 * x + 6.0 * x * x),
+            if inside {
+                30.0 * x * x * (1.0 - x) * (1.0 - x) / d
+            } else {
+                0.0
+            },
+            if inside {
+                60.0 * x * (1.0 - x) * (1.0 - 2.0 * x) / (d * d)
+            } else {
+                0.0
+            },
+        )
+    };
+    let shift = Vec3::new(-0.04, 0.05, 0.0);
+    let mut foot0 = None;
+    let (mut sum, mut n) = (0.0, 0usize);
+    let (radius, w) = (0.03, std::f64::consts::TAU / 4.0);
+    for k in 0..(8.0 / dt) as usize {
+        let t = k as f64 * dt;
+        let r = robot.read().clone();
+        let lifted = t >= 2.5;
+        est.set_stance(&r.q, [!lifted, true, true, true]).unwrap();
+        est.update(&r.q, &r.dq).unwrap();
+        let arms = [
+            OrientationTarget::hold(
+                wbc.gripper_rotation_for_arm_angles(&est.q, 0, FOLDED[0])
+                    .unwrap(),
+            ),
+            OrientationTarget::hold(
+                wbc.gripper_rotation_for_arm_angles(&est.q, 1, FOLDED[1])
+                    .unwrap(),
+            ),
+        ];
+        let (s, ds, dds) = smooth(t, 2.0);
+        let torso = PoseTarget {
+            position: PointTarget {
+                position: shift * s,
+                velocity: shift * ds,
+                acceleration: shift * dds,
+            },
+            orientation: OrientationTarget::hold(Mat3::identity()),
+        };
+        let cmd = if !lifted {
+            WbcCommand::stance(&torso, arms)
+        } else {
+            // Foot path in the estimator's world: up 6 cm (1 s), then a 3 cm circle.
+            let f0 = *foot0.get_or_insert_with(|| {
+                let fr = &model.frames[model.frame_id("1_FR_foot").unwrap()];
+                let mut data = locoman_dynamics::Data::new(&model);
+                locoman_dynamics::algorithm::kinematics::forward_kinematics(
+                    &model, &mut data, &est.q,
+                )
+                .unwrap();
+                data.o_m_i[fr.parent_joint].act_point(&fr.placement.translation)
+            });
+            let tl = t - 2.5;
+            let (s, ds, dds) = smooth(tl, 1.0);
+            let up = Vec3::new(0.0, 0.0, 0.06);
+            let tc = (tl - 1.5).max(0.0);
+            let (sn, cs) = (w * tc).sin_cos();
+            let on = if tl >= 1.5 { 1.0 } else { 0.0 };
+            let foot = PointTarget {
+                position: f0 + up * s + Vec3::new(radius * sn, 0.0, radius * (1.0 - cs)) * on,
+                velocity: up * ds + Vec3::new(radius * w * cs, 0.0, radius * w * sn) * on,
+                acceleration: up * dds
+                    + Vec3::new(-radius * w * w * sn, 0.0, radius * w * w * cs) * on,
+            };
+            if tl >= 1.5 {
+                // Score the true foot against its target (both in the estimator's world).
+                let truth_foot = world_m_base0
+                    .inverse()
+                    .act_point(&robot.frame_pose("1_FR_foot").unwrap().translation);
+                sum += (truth_foot - foot.position).norm();
+                n += 1;
+            }
+            WbcCommand::single_foot(&torso, 0, foot, arms)
+        };
+        let out = wbc
+            .compute(&est.q, &est.v, &cmd)
+            .unwrap_or_else(|e| panic!("t = {t}: {e}"))
+            .clone();
+        send(&model, &mut robot, &out);
+    }
+    let mae = sum / n as f64;
+    println!(
+        "lifted foot on the kinematic estimate (noisy encoders): true foot MAE {:.3} mm",
+        mae * 1e3
+    );
+    assert!(mae <= 0.002, "foot MAE {mae} m");
+}
