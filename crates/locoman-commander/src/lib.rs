@@ -8,7 +8,9 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod fsm;
 pub mod locomotion;
 pub mod planners;
 
+pub use fsm::{Fsm, FsmState, Mode, Refusal, Side};
 pub use locomotion::{LocomotionCommander, VelocityCommand};

@@ -1,0 +1,148 @@
+//! The operation-mode state machine (paper §IV-C, spec §4): STANCE is the hub, and every change
+//! of mode passes through it.
+//!
+//! | from \ to | stance | locomotion | loco-manipulation | single foot (L/R) | single gripper (L/R) | bimanual |
+//! |---|---|---|---|---|---|---|
+//! | stance | – | ✓ | ✓ | ✓ | ✓ | ✓ |
+//! | any other mode | ✓ | – | – | – | – | – |
+//!
+//! A request is either accepted, which starts a transition that a mode switcher drives to its
+//! end (`finish_transition`), or refused with a [`Refusal`]. The refusal gives a reason and
+//! leaves the mode as it was. Requests are never queued: a request that arrives mid-transition
+//! is refused.
+
+/// Which front leg (and its gripper) a single-arm mode uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// FR leg, right gripper.
+    Right,
+    /// FL leg, left gripper.
+    Left,
+}
+
+/// An operation mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// Four feet down, torso 6D.
+    Stance,
+    /// Trotting.
+    Locomotion,
+    /// Trotting with the gripper orientations held in the world.
+    LocoManipulation,
+    /// One front foot lifted and moved.
+    SingleFoot(Side),
+    /// One front leg lifted, its gripper moved in 6D.
+    SingleGripper(Side),
+    /// Standing on the rear legs, both grippers in 6D.
+    Bimanual,
+}
+
+/// Why a request was refused.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Refusal {
+    /// The FSM is already in the requested mode.
+    AlreadyThere(Mode),
+    /// The change is not in the transition table (it must pass through stance).
+    NotAllowed {
+        /// Current mode.
+        from: Mode,
+        /// Requested mode.
+        to: Mode,
+    },
+    /// A transition is under way.
+    InTransition {
+        /// Where it comes from.
+        from: Mode,
+        /// Where it goes.
+        to: Mode,
+    },
+}
+
+/// Where the FSM is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FsmState {
+    /// Settled in a mode.
+    In(Mode),
+    /// Switching between two modes.
+    Switching {
+        /// The mode left.
+        from: Mode,
+        /// The mode entered.
+        to: Mode,
+    },
+}
+
+/// The state machine.
+#[derive(Debug, Clone)]
+pub struct Fsm {
+    state: FsmState,
+}
+
+impl Default for Fsm {
+    fn default() -> Self {
+        Self {
+            state: FsmState::In(Mode::Stance),
+        }
+    }
+}
+
+impl Fsm {
+    /// Starts in stance.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Where the FSM is.
+    pub fn state(&self) -> FsmState {
+        self.state
+    }
+
+    /// Whether `from → to` is in the transition table.
+    pub fn allowed(from: Mode, to: Mode) -> bool {
+        from != to && (from == Mode::Stance || to == Mode::Stance)
+    }
+
+    /// Asks for mode `to`. On success a transition starts (finish it with
+    /// [`Fsm::finish_transition`] when the switcher is done).
+    pub fn request(&mut self, to: Mode) -> Result<(), Refusal> {
+        match self.state {
+            FsmState::Switching { from, to: target } => {
+                Err(Refusal::InTransition { from, to: target })
+            }
+            FsmState::In(from) if from == to => Err(Refusal::AlreadyThere(to)),
+            FsmState::In(from) if !Self::allowed(from, to) => Err(Refusal::NotAllowed { from, to }),
+            FsmState::In(from) => {
+                self.state = FsmState::Switching { from, to };
+                Ok(())
+            }
+        }
+    }
+
+    /// Ends the transition under way (the switcher reached its end); returns the new mode.
+    pub fn finish_transition(&mut self) -> Mode {
+        let mode = match self.state {
+            FsmState::Switching { to, .. } => to,
+            FsmState::In(m) => m,
+        };
+        self.state = FsmState::In(mode);
+        mode
+    }
+}
+
+impl std::fmt::Display for Refusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Refusal::AlreadyThere(m) => write!(f, "already in {m:?}"),
+            Refusal::NotAllowed { from, to } => write!(
+                f,
+                "{from:?} → {to:?} is not allowed: every change passes through Stance"
+            ),
+            Refusal::InTransition { from, to } => write!(
+                f,
+                "a transition {from:?} → {to:?} is under way; requests are not queued"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for Refusal {}

@@ -1,0 +1,77 @@
+//! The mode FSM: the transition table (everything through stance), refusals with reasons, no
+//! queueing mid-transition.
+
+use locoman_commander::{Fsm, FsmState, Mode, Refusal, Side};
+
+const ALL: [Mode; 8] = [
+    Mode::Stance,
+    Mode::Locomotion,
+    Mode::LocoManipulation,
+    Mode::SingleFoot(Side::Right),
+    Mode::SingleFoot(Side::Left),
+    Mode::SingleGripper(Side::Right),
+    Mode::SingleGripper(Side::Left),
+    Mode::Bimanual,
+];
+
+#[test]
+fn every_mode_is_entered_from_stance_and_left_back_to_it() {
+    for mode in ALL.into_iter().skip(1) {
+        let mut fsm = Fsm::new();
+        fsm.request(mode).unwrap();
+        assert_eq!(
+            fsm.state(),
+            FsmState::Switching {
+                from: Mode::Stance,
+                to: mode
+            }
+        );
+        assert_eq!(fsm.finish_transition(), mode);
+        fsm.request(Mode::Stance).unwrap();
+        assert_eq!(fsm.finish_transition(), Mode::Stance);
+    }
+}
+
+#[test]
+fn the_table_only_allows_changes_through_stance() {
+    for from in ALL {
+        for to in ALL {
+            let expected = from != to && (from == Mode::Stance || to == Mode::Stance);
+            assert_eq!(Fsm::allowed(from, to), expected, "{from:?} → {to:?}");
+        }
+    }
+    let mut fsm = Fsm::new();
+    fsm.request(Mode::Locomotion).unwrap();
+    fsm.finish_transition();
+    let refusal = fsm.request(Mode::Bimanual).unwrap_err();
+    assert_eq!(
+        refusal,
+        Refusal::NotAllowed {
+            from: Mode::Locomotion,
+            to: Mode::Bimanual
+        }
+    );
+    assert!(refusal.to_string().contains("passes through Stance"));
+    assert_eq!(
+        fsm.state(),
+        FsmState::In(Mode::Locomotion),
+        "the mode is kept"
+    );
+    assert_eq!(
+        fsm.request(Mode::Locomotion),
+        Err(Refusal::AlreadyThere(Mode::Locomotion))
+    );
+}
+
+#[test]
+fn requests_mid_transition_are_refused_not_queued() {
+    let mut fsm = Fsm::new();
+    fsm.request(Mode::SingleGripper(Side::Left)).unwrap();
+    let r = fsm.request(Mode::Stance).unwrap_err();
+    assert!(matches!(r, Refusal::InTransition { .. }) && r.to_string().contains("not queued"));
+    assert_eq!(
+        fsm.finish_transition(),
+        Mode::SingleGripper(Side::Left),
+        "the first request wins, the second is gone"
+    );
+}
