@@ -2,9 +2,10 @@
 //! needs nothing but the Rust toolchain.
 //!
 //! * `demo`   — the main job: build the `locoman` binary (release), save the LocoMan model
-//!   summary, and simulate LocoMan for 8 s in MuJoCo in the `objects` scene: the whole-body
-//!   controller, running on the kinematic state estimate, sways the torso in four-foot stance.
-//!   Writes `runs/demo/` (log.csv, scene.mjcf, summary.json).
+//!   summary, and run the built-in `tour` mission for 14 s in MuJoCo: torso sway in stance, a
+//!   trot with a turn, stopping, a crouch; commander and whole-body controller on the
+//!   Kalman-filter estimate, Go1-like sensor noise. Writes `runs/demo/` (log.csv, scene.mjcf,
+//!   summary.json).
 //! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`, and all
 //!   tests in release mode (one build, shared by the tests).
 //! * `oracle` — regenerate the Pinocchio reference data (installs PyPI `pin` if missing).
@@ -111,10 +112,10 @@ fn demo(extra: &[String]) -> Result<(), String> {
     let file = runs.join("model-summary.txt");
     std::fs::write(&file, &out.stdout).map_err(|e| format!("writing {}: {e}", file.display()))?;
     eprintln!("xtask: model summary saved to {}", file.display());
-    // The WBIC on the kinematic estimate swaying the torso in the scene with objects, drawer
-    // and door; extra arguments go to `locoman sim` (e.g. --scene bed --duration 10).
+    // The built-in tour mission: stance sway, trot with a turn, stop, crouch; the commander and
+    // the WBIC run on the Kalman-filter estimate. Extra arguments go to `locoman sim`.
     let mut sim = Command::new(&exe);
-    sim.args(["sim", "--scene", "objects", "--duration", "8", "--out"])
+    sim.args(["sim", "--mission", "tour", "--duration", "14", "--out"])
         .arg(runs.join("demo"))
         .args(extra);
     run(

@@ -30,6 +30,151 @@ pub struct Args {
     /// swaying the torso in stance after 0.5 s of PD stand) or `stand` (PD stand only).
     #[arg(long, value_enum, default_value = "wbc")]
     controller: Controller,
+    /// Run a mission instead: a built-in one (`tour`) or a mission TOML file (timed FSM requests,
+    /// velocities and torso offsets; see `locoman_commander::mission`). The commander and the
+    /// WBIC run on the Kalman-filter estimate; the mission clock starts after 0.5 s of PD stand.
+    #[arg(long, value_name = "NAME|FILE")]
+    mission: Option<String>,
+}
+
+/// Built-in missions (`assets/missions/`).
+const BUILTIN_MISSIONS: [(&str, &str); 1] =
+    [("tour", include_str!("../../../assets/missions/tour.toml"))];
+
+/// Loads a mission by built-in name or path.
+fn load_mission(arg: &str) -> Result<locoman_commander::Mission> {
+    let text = match BUILTIN_MISSIONS.iter().find(|(n, _)| *n == arg) {
+        Some((_, t)) => t.to_string(),
+        None => std::fs::read_to_string(arg).with_context(|| format!("reading mission {arg}"))?,
+    };
+    locoman_commander::Mission::from_toml(&text).with_context(|| format!("mission {arg}"))
+}
+
+/// Drives a mission: commander + WBIC on the Kalman-filter estimate.
+struct MissionDriver {
+    mission: locoman_commander::Mission,
+    next: usize,
+    commander: locoman_commander::Commander,
+    wbc: locoman_control::wbic::WholeBodyController,
+    kf: locoman_estimation::KalmanEstimator,
+    started: bool,
+    refused: usize,
+    last: Option<locoman_robot::RobotCommand>,
+}
+
+impl MissionDriver {
+    fn new(model: &locoman_model::Model, mission: locoman_commander::Mission) -> Result<Self> {
+        Ok(Self {
+            mission,
+            next: 0,
+            commander: locoman_commander::Commander::new(model),
+            wbc: locoman_control::wbic::WholeBodyController::new(
+                model,
+                locoman_control::wbic::WbcConfig::default(),
+            )?,
+            kf: locoman_estimation::KalmanEstimator::new(
+                model,
+                locoman_estimation::KalmanConfig::default(),
+            )?,
+            started: false,
+            refused: 0,
+            last: None,
+        })
+    }
+
+    fn command(
+        &mut self,
+        model: &locoman_model::Model,
+        robot: &SimRobot,
+        stand: &locoman_robot::RobotCommand,
+        time: f64,
+    ) -> Result<locoman_robot::RobotCommand> {
+        use locoman_control::wbic::OrientationTarget;
+        use locoman_model::spatial::Mat3;
+        if time < SETTLE_S {
+            return Ok(stand.clone());
+        }
+        let s = robot.read().clone();
+        let readings = locoman_estimation::ImuLegReadings {
+            joints_q: &s.q,
+            joints_dq: &s.dq,
+            orientation_xyzw: s.imu.orientation_xyzw,
+            gyro_b: s.imu.gyro_b,
+            accelerometer_b: s.imu.accelerometer_b,
+            foot_forces: s.foot_forces,
+        };
+        if !self.started {
+            self.kf.reset(&readings)?;
+            self.started = true;
+        } else {
+            self.kf.update(&readings, robot.control_dt())?;
+        }
+        let t = time - SETTLE_S;
+        while self.next < self.mission.steps.len() && self.mission.steps[self.next].at <= t {
+            let step = self.mission.steps[self.next].clone();
+            self.next += 1;
+            if let Some(v) = step.velocity {
+                self.commander.set_velocity(v.into());
+            }
+            if let Some(o) = step.torso {
+                self.commander.set_torso_offset(o);
+            }
+            if let Some(mode) = step.request {
+                match self.commander.request(mode) {
+                    Ok(()) => tracing::info!("t = {t:.2} s: {mode:?} requested"),
+                    Err(e) => tracing::warn!("t = {t:.2} s: request {mode:?} refused: {e}"),
+                }
+            }
+        }
+        let (q, v) = (self.kf.q.clone(), self.kf.v.clone());
+        let arm = |wbc: &mut locoman_control::wbic::WholeBodyController, k: usize| {
+            wbc.gripper_rotation_for_arm_angles(&q, k, FOLDED[k])
+                .map(OrientationTarget::hold)
+                .unwrap_or(OrientationTarget::hold(Mat3::identity()))
+        };
+        let arms = [arm(&mut self.wbc, 0), arm(&mut self.wbc, 1)];
+        let cmd = self.commander.tick(&q, &v, robot.control_dt(), arms);
+        let locomotion = !matches!(
+            self.commander.state(),
+            locoman_commander::FsmState::In(locoman_commander::Mode::Stance)
+        );
+        let set = if locomotion {
+            locoman_sim::stand::GainSet::Locomotion
+        } else {
+            locoman_sim::stand::GainSet::Manipulation
+        };
+        match self.wbc.compute(&q, &v, &cmd) {
+            Ok(out) => {
+                let joints = model
+                    .actuated_joints()
+                    .enumerate()
+                    .map(|(i, j)| {
+                        let (kp, kd) = locoman_sim::stand::joint_gains(set, &j.name);
+                        locoman_robot::JointCommand {
+                            q_des: out.q_des[i],
+                            dq_des: out.dq_des[i],
+                            tau_ff: out.tau_ff[i],
+                            kp,
+                            kd,
+                        }
+                    })
+                    .collect();
+                let c = locoman_robot::RobotCommand {
+                    joints,
+                    gripper_jaws: [0.02, 0.02],
+                };
+                self.last = Some(c.clone());
+                Ok(c)
+            }
+            Err(e) => {
+                self.refused += 1;
+                if self.refused % 400 == 1 {
+                    tracing::warn!("whole-body controller refused a tick at t = {time:.3} s: {e}");
+                }
+                Ok(self.last.clone().unwrap_or_else(|| stand.clone()))
+            }
+        }
+    }
 }
 
 /// Who drives the joints in `locoman sim`.
@@ -205,9 +350,14 @@ pub fn run(args: Args) -> Result<()> {
     std::fs::write(out.join("scene.mjcf"), &robot.mujoco().mjcf)?;
     let target = assets::standing_configuration(&model, scene.sim.initial_height);
     let cmd = stand_command(&model, &target);
-    let mut driver = match args.controller {
-        Controller::Wbc => Some(Driver::new(&model)?),
-        Controller::Stand => None,
+    let mut mission_driver = match &args.mission {
+        Some(m) => Some(MissionDriver::new(&model, load_mission(m)?)?),
+        None => None,
+    };
+    let mut driver = match (args.controller, &mission_driver) {
+        (_, Some(_)) => None,
+        (Controller::Wbc, None) => Some(Driver::new(&model)?),
+        (Controller::Stand, None) => None,
     };
     let steps = (args.duration / robot.control_dt()).round() as usize;
 
@@ -253,9 +403,10 @@ pub fn run(args: Args) -> Result<()> {
     let mut row = String::new();
     for k in 0..steps {
         let time = k as f64 * robot.control_dt();
-        let tick_cmd = match driver.as_mut() {
-            Some(d) => d.command(&model, &robot, &cmd, time)?,
-            None => cmd.clone(),
+        let tick_cmd = match (driver.as_mut(), mission_driver.as_mut()) {
+            (_, Some(m)) => m.command(&model, &robot, &cmd, time)?,
+            (Some(d), None) => d.command(&model, &robot, &cmd, time)?,
+            (None, None) => cmd.clone(),
         };
         robot.write(&tick_cmd)?;
         if let Err(e) = robot.step() {
@@ -308,9 +459,17 @@ pub fn run(args: Args) -> Result<()> {
         row.push_str(if t.body_contact { "1" } else { "0" });
         {
             use std::fmt::Write as _;
-            match driver.as_ref().filter(|d| d.started) {
-                Some(d) => {
-                    for x in &d.estimator.q[..7] {
+            let est = match (
+                driver.as_ref().filter(|d| d.started),
+                mission_driver.as_ref().filter(|m| m.started),
+            ) {
+                (_, Some(m)) => Some(&m.kf.q),
+                (Some(d), None) => Some(&d.estimator.q),
+                _ => None,
+            };
+            match est {
+                Some(q) => {
+                    for x in &q[..7] {
                         let _ = write!(row, ",{x}");
                     }
                 }
@@ -346,8 +505,12 @@ pub fn run(args: Args) -> Result<()> {
         min_base_height_m: min_h,
         max_base_drift_m: max_drift,
         body_contact: touched,
-        controller: format!("{:?}", args.controller).to_lowercase(),
-        refused_ticks: driver.as_ref().map_or(0, |d| d.rejected),
+        controller: match &args.mission {
+            Some(m) => format!("mission {m}"),
+            None => format!("{:?}", args.controller).to_lowercase(),
+        },
+        refused_ticks: driver.as_ref().map_or(0, |d| d.rejected)
+            + mission_driver.as_ref().map_or(0, |m| m.refused),
     };
     std::fs::write(
         out.join("summary.json"),

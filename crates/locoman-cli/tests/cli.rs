@@ -255,3 +255,39 @@ fn sim_writes_a_run_folder_and_refuses_bad_scenes() {
     let (ok, _, err) = locoman(&["sim", "--duration", "NaN"], None);
     assert!(!ok && err.contains("duration"), "{err}");
 }
+
+#[test]
+fn sim_runs_a_mission_and_refuses_a_bad_one() {
+    let dir = std::env::temp_dir().join(format!("locoman-mission-{}", std::process::id()));
+    let (ok, out, err) = locoman(
+        &[
+            "sim",
+            "--mission",
+            "tour",
+            "--duration",
+            "6",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("mission tour")
+            && out.contains("body contact: false")
+            && out.contains("refused ticks: 0"),
+        "{out}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+    let bad = std::env::temp_dir().join(format!("locoman-bad-mission-{}.toml", std::process::id()));
+    std::fs::write(&bad, "[[step]]\nat = 1.0\nrequest = \"moonwalk\"\n").unwrap();
+    let (ok, _, err) = locoman(
+        &["sim", "--mission", bad.to_str().unwrap(), "--duration", "1"],
+        None,
+    );
+    std::fs::remove_file(&bad).ok();
+    assert!(
+        !ok && err.contains("moonwalk") && err.contains("line 3"),
+        "{err}"
+    );
+}

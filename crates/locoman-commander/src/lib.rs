@@ -8,9 +8,13 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod commander;
 pub mod fsm;
 pub mod locomotion;
+pub mod mission;
 pub mod planners;
 
+pub use commander::Commander;
 pub use fsm::{Fsm, FsmState, Mode, Refusal, Side};
 pub use locomotion::{LocomotionCommander, VelocityCommand};
+pub use mission::{Mission, MissionError, MissionMode, TorsoOffset};

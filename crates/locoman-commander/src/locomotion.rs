@@ -124,4 +124,14 @@ impl LocomotionCommander {
         self.yaw += cmd.yaw_rate * dt;
         WbcCommand::locomotion(&torso, contacts, feet, arms)
     }
+
+    /// Whether the gait has all four feet in stance now (a moment to stop).
+    pub fn all_feet_down(&self) -> bool {
+        self.gait.legs().iter().all(|l| l.in_contact())
+    }
+
+    /// The torso target position (world) and heading (rad) the commander is tracking.
+    pub fn torso_target(&self) -> (Vec3, f64) {
+        (self.position, self.yaw)
+    }
 }

@@ -142,3 +142,102 @@ fn turns_in_place() {
     assert!((w - 0.5).abs() <= 0.1, "yaw rate {w}");
     assert!(v.x.hypot(v.y) < 0.05, "stays in place");
 }
+
+#[test]
+fn commander_goes_from_stance_to_trotting_and_back() {
+    use locoman_commander::{Commander, FsmState, MissionMode, Mode};
+    let model = assets::locoman();
+    let config = SimConfig::default();
+    let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
+    let hold = stand_command(
+        &model,
+        &assets::standing_configuration(&model, config.initial_height),
+    );
+    for _ in 0..200 {
+        robot.write(&hold).unwrap();
+        robot.step().unwrap();
+    }
+    let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
+    let mut commander = Commander::new(&model);
+    let dt = robot.control_dt();
+    let mut back_in_stance_at = None;
+    for k in 0..(8.0 / dt) as usize {
+        let t = k as f64 * dt;
+        if k == (1.0 / dt) as usize {
+            commander.request(MissionMode::Locomotion).unwrap();
+            commander.set_velocity(VelocityCommand {
+                vx: 0.15,
+                vy: 0.0,
+                yaw_rate: 0.0,
+            });
+        }
+        if k == (5.0 / dt) as usize {
+            commander.request(MissionMode::Stance).unwrap();
+            assert!(
+                commander.request(MissionMode::Locomotion).is_err(),
+                "no request mid-transition"
+            );
+        }
+        if back_in_stance_at.is_none() && t > 5.0 && commander.state() == FsmState::In(Mode::Stance)
+        {
+            back_in_stance_at = Some(t);
+        }
+        let truth = robot.ground_truth().clone();
+        let arms = [
+            OrientationTarget::hold(
+                wbc.gripper_rotation_for_arm_angles(&truth.q, 0, FOLDED[0])
+                    .unwrap(),
+            ),
+            OrientationTarget::hold(
+                wbc.gripper_rotation_for_arm_angles(&truth.q, 1, FOLDED[1])
+                    .unwrap(),
+            ),
+        ];
+        let cmd = commander.tick(&truth.q, &truth.v, dt, arms);
+        let out = wbc
+            .compute(&truth.q, &truth.v, &cmd)
+            .unwrap_or_else(|e| panic!("t = {t}: {e}"))
+            .clone();
+        let set = if matches!(commander.state(), FsmState::In(Mode::Stance)) {
+            GainSet::Manipulation
+        } else {
+            GainSet::Locomotion
+        };
+        let joints = model
+            .actuated_joints()
+            .enumerate()
+            .map(|(i, j)| {
+                let (kp, kd) = joint_gains(set, &j.name);
+                JointCommand {
+                    q_des: out.q_des[i],
+                    dq_des: out.dq_des[i],
+                    tau_ff: out.tau_ff[i],
+                    kp,
+                    kd,
+                }
+            })
+            .collect();
+        robot
+            .write(&RobotCommand {
+                joints,
+                gripper_jaws: [0.02, 0.02],
+            })
+            .unwrap();
+        robot.step().unwrap();
+        let g = robot.ground_truth();
+        assert!(g.q[2] > 0.2 && !g.body_contact, "fell at t = {t}");
+    }
+    let stopped = back_in_stance_at.expect("back in stance");
+    println!(
+        "stance → trot → stance: back in stance {:.2} s after the request",
+        stopped - 5.0
+    );
+    assert!(stopped - 5.0 < 1.5, "stops within 1.5 s");
+    let g = robot.ground_truth();
+    assert!(
+        g.foot_forces.iter().all(|f| *f > 5.0),
+        "on four feet at the end: {:?}",
+        g.foot_forces
+    );
+    assert!(g.v[..3].iter().all(|x| x.abs() < 0.02), "at rest");
+}

@@ -1,0 +1,184 @@
+//! Missions: a timed list of FSM requests and mode commands in TOML, for `locoman sim --mission`.
+//!
+//! ```toml
+//! [[step]]
+//! at = 1.0                 # s since the start
+//! request = "locomotion"   # stance | locomotion
+//!
+//! [[step]]
+//! at = 1.5
+//! velocity = { vx = 0.15, vy = 0.0, yaw_rate = 0.0 }   # m/s, m/s, rad/s (locomotion)
+//!
+//! [[step]]
+//! at = 6.0
+//! velocity = { vx = 0.0, vy = 0.0, yaw_rate = 0.0 }
+//!
+//! [[step]]
+//! at = 7.0
+//! request = "stance"
+//!
+//! [[step]]
+//! at = 9.0
+//! torso = { z = -0.03, pitch = 0.1 }   # stance: offsets from the stance pose, m and rad
+//! ```
+//!
+//! Steps must come in time order. Unknown keys, unknown modes and out-of-range values are errors
+//! naming the step (TOML errors also give the line).
+
+use crate::VelocityCommand;
+use serde::Deserialize;
+
+/// Limits of mission commands (the commander clamps nothing silently: larger values are refused).
+pub const MAX_SPEED: (f64, f64, f64) = (0.5, 0.3, 1.0);
+/// Limits of the stance torso offsets: position (m) and angle (rad).
+pub const MAX_TORSO_OFFSET: (f64, f64) = (0.05, 0.3);
+
+/// A mode a mission can request.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissionMode {
+    /// Four feet down.
+    Stance,
+    /// Trotting.
+    Locomotion,
+}
+
+/// Stance torso offsets from the stance pose.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TorsoOffset {
+    /// Forward, m.
+    pub x: f64,
+    /// Left, m.
+    pub y: f64,
+    /// Up, m.
+    pub z: f64,
+    /// Roll, rad.
+    pub roll: f64,
+    /// Pitch, rad.
+    pub pitch: f64,
+    /// Yaw, rad.
+    pub yaw: f64,
+}
+
+/// A velocity in a mission file.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MissionVelocity {
+    /// Forward, m/s.
+    pub vx: f64,
+    /// Left, m/s.
+    pub vy: f64,
+    /// Yaw rate, rad/s.
+    pub yaw_rate: f64,
+}
+
+/// One step.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Step {
+    /// Time, s since the start.
+    pub at: f64,
+    /// A mode request.
+    #[serde(default)]
+    pub request: Option<MissionMode>,
+    /// A locomotion velocity.
+    #[serde(default)]
+    pub velocity: Option<MissionVelocity>,
+    /// A stance torso offset.
+    #[serde(default)]
+    pub torso: Option<TorsoOffset>,
+}
+
+/// A parsed, checked mission.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Mission {
+    /// The steps, in time order.
+    #[serde(rename = "step", default)]
+    pub steps: Vec<Step>,
+}
+
+/// Why a mission file was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MissionError {
+    /// Not valid TOML for a mission (the message names the line and key).
+    #[error("mission file: {0}")]
+    Parse(String),
+    /// A step's values are invalid.
+    #[error("mission step {step} (at = {at} s): {reason}")]
+    Step {
+        /// Step number, from 1.
+        step: usize,
+        /// Its time.
+        at: f64,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+impl Mission {
+    /// Parses and checks a mission.
+    pub fn from_toml(text: &str) -> Result<Self, MissionError> {
+        let mission: Mission =
+            toml::from_str(text).map_err(|e| MissionError::Parse(e.to_string()))?;
+        let mut last = 0.0;
+        for (k, s) in mission.steps.iter().enumerate() {
+            let bad = |reason: String| {
+                Err(MissionError::Step {
+                    step: k + 1,
+                    at: s.at,
+                    reason,
+                })
+            };
+            if !(s.at.is_finite() && s.at >= 0.0) {
+                return bad("`at` must be a non-negative number of seconds".into());
+            }
+            if s.at < last {
+                return bad(format!(
+                    "steps must be in time order (the previous one is at {last} s)"
+                ));
+            }
+            last = s.at;
+            if s.request.is_none() && s.velocity.is_none() && s.torso.is_none() {
+                return bad("a step needs `request`, `velocity` or `torso`".into());
+            }
+            if let Some(v) = s.velocity {
+                for (name, x, max) in [
+                    ("vx", v.vx, MAX_SPEED.0),
+                    ("vy", v.vy, MAX_SPEED.1),
+                    ("yaw_rate", v.yaw_rate, MAX_SPEED.2),
+                ] {
+                    if !(x.is_finite() && x.abs() <= max) {
+                        return bad(format!("velocity.{name} = {x} is outside ±{max}"));
+                    }
+                }
+            }
+            if let Some(t) = s.torso {
+                for (name, x, max) in [
+                    ("x", t.x, MAX_TORSO_OFFSET.0),
+                    ("y", t.y, MAX_TORSO_OFFSET.0),
+                    ("z", t.z, MAX_TORSO_OFFSET.0),
+                    ("roll", t.roll, MAX_TORSO_OFFSET.1),
+                    ("pitch", t.pitch, MAX_TORSO_OFFSET.1),
+                    ("yaw", t.yaw, MAX_TORSO_OFFSET.1),
+                ] {
+                    if !(x.is_finite() && x.abs() <= max) {
+                        return bad(format!("torso.{name} = {x} is outside ±{max}"));
+                    }
+                }
+            }
+        }
+        Ok(mission)
+    }
+}
+
+impl From<MissionVelocity> for VelocityCommand {
+    fn from(v: MissionVelocity) -> Self {
+        VelocityCommand {
+            vx: v.vx,
+            vy: v.vy,
+            yaw_rate: v.yaw_rate,
+        }
+    }
+}
