@@ -118,10 +118,7 @@ fn demo(extra: &[String]) -> Result<(), String> {
     sim.args(["sim", "--mission", "tour", "--duration", "14", "--out"])
         .arg(runs.join("demo"))
         .args(extra);
-    run(
-        "locoman sim (whole-body controller in the `objects` scene)",
-        sim,
-    )
+    run("locoman sim --mission tour", sim)
 }
 
 fn test() -> Result<(), String> {

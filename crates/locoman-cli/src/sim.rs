@@ -37,6 +37,32 @@ pub struct Args {
     mission: Option<String>,
 }
 
+/// The joint-level command for a controller output, with a gain set of spec §3.2.
+fn robot_command(
+    model: &locoman_model::Model,
+    out: &locoman_control::wbic::WbcOutput,
+    set: locoman_sim::stand::GainSet,
+) -> locoman_robot::RobotCommand {
+    let joints = model
+        .actuated_joints()
+        .enumerate()
+        .map(|(i, j)| {
+            let (kp, kd) = locoman_sim::stand::joint_gains(set, &j.name);
+            locoman_robot::JointCommand {
+                q_des: out.q_des[i],
+                dq_des: out.dq_des[i],
+                tau_ff: out.tau_ff[i],
+                kp,
+                kd,
+            }
+        })
+        .collect();
+    locoman_robot::RobotCommand {
+        joints,
+        gripper_jaws: [0.02, 0.02],
+    }
+}
+
 /// Built-in missions (`assets/missions/`).
 const BUILTIN_MISSIONS: [(&str, &str); 1] =
     [("tour", include_str!("../../../assets/missions/tour.toml"))];
@@ -145,24 +171,7 @@ impl MissionDriver {
         };
         match self.wbc.compute(&q, &v, &cmd) {
             Ok(out) => {
-                let joints = model
-                    .actuated_joints()
-                    .enumerate()
-                    .map(|(i, j)| {
-                        let (kp, kd) = locoman_sim::stand::joint_gains(set, &j.name);
-                        locoman_robot::JointCommand {
-                            q_des: out.q_des[i],
-                            dq_des: out.dq_des[i],
-                            tau_ff: out.tau_ff[i],
-                            kp,
-                            kd,
-                        }
-                    })
-                    .collect();
-                let c = locoman_robot::RobotCommand {
-                    joints,
-                    gripper_jaws: [0.02, 0.02],
-                };
+                let c = robot_command(model, out, set);
                 self.last = Some(c.clone());
                 Ok(c)
             }
@@ -267,27 +276,7 @@ impl Driver {
         let arms = [arm(&mut self.wbc, 0), arm(&mut self.wbc, 1)];
         match self.wbc.compute(&q, &v, &WbcCommand::stance(&torso, arms)) {
             Ok(out) => {
-                let joints = model
-                    .actuated_joints()
-                    .enumerate()
-                    .map(|(i, j)| {
-                        let (kp, kd) = locoman_sim::stand::joint_gains(
-                            locoman_sim::stand::GainSet::Manipulation,
-                            &j.name,
-                        );
-                        locoman_robot::JointCommand {
-                            q_des: out.q_des[i],
-                            dq_des: out.dq_des[i],
-                            tau_ff: out.tau_ff[i],
-                            kp,
-                            kd,
-                        }
-                    })
-                    .collect();
-                let cmd = locoman_robot::RobotCommand {
-                    joints,
-                    gripper_jaws: [0.02, 0.02],
-                };
+                let cmd = robot_command(model, out, locoman_sim::stand::GainSet::Manipulation);
                 self.last = Some(cmd.clone());
                 Ok(cmd)
             }
@@ -338,6 +327,11 @@ pub fn run(args: Args) -> Result<()> {
     );
     let model = args.robot.load()?;
     let scene = load_scene(&args.scene)?;
+    // Validate every input before anything is written: a bad mission leaves no run folder.
+    let mut mission_driver = match &args.mission {
+        Some(m) => Some(MissionDriver::new(&model, load_mission(m)?)?),
+        None => None,
+    };
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
     let out = args.out.unwrap_or_else(|| {
         let secs = std::time::SystemTime::now()
@@ -350,10 +344,6 @@ pub fn run(args: Args) -> Result<()> {
     std::fs::write(out.join("scene.mjcf"), &robot.mujoco().mjcf)?;
     let target = assets::standing_configuration(&model, scene.sim.initial_height);
     let cmd = stand_command(&model, &target);
-    let mut mission_driver = match &args.mission {
-        Some(m) => Some(MissionDriver::new(&model, load_mission(m)?)?),
-        None => None,
-    };
     let mut driver = match (args.controller, &mission_driver) {
         (_, Some(_)) => None,
         (Controller::Wbc, None) => Some(Driver::new(&model)?),

@@ -281,13 +281,26 @@ fn sim_runs_a_mission_and_refuses_a_bad_one() {
     std::fs::remove_dir_all(&dir).ok();
     let bad = std::env::temp_dir().join(format!("locoman-bad-mission-{}.toml", std::process::id()));
     std::fs::write(&bad, "[[step]]\nat = 1.0\nrequest = \"moonwalk\"\n").unwrap();
+    let bad_out = std::env::temp_dir().join(format!("locoman-bad-run-{}", std::process::id()));
     let (ok, _, err) = locoman(
-        &["sim", "--mission", bad.to_str().unwrap(), "--duration", "1"],
+        &[
+            "sim",
+            "--mission",
+            bad.to_str().unwrap(),
+            "--duration",
+            "1",
+            "--out",
+            bad_out.to_str().unwrap(),
+        ],
         None,
     );
     std::fs::remove_file(&bad).ok();
     assert!(
         !ok && err.contains("moonwalk") && err.contains("line 3"),
         "{err}"
+    );
+    assert!(
+        !bad_out.exists(),
+        "a refused mission must not write a run folder"
     );
 }

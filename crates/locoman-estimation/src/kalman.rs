@@ -20,14 +20,13 @@
 //! x, y position were never updated in locomotion: here both come out every tick.
 //! Everything is fixed-size (stack) storage: an update allocates nothing.
 
-use locoman_dynamics::algorithm::{frames, kinematics};
-use locoman_dynamics::{Data, ReferenceFrame};
 use locoman_model::spatial::{
     matrix_to_quat_xyzw, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3,
 };
-use locoman_model::{FrameIndex, JointKind, Model};
+use locoman_model::Model;
 use nalgebra::{SMatrix, SVector};
 
+use crate::legs::Legs;
 use crate::EstimatorError;
 
 const NX: usize = 18;
@@ -66,24 +65,17 @@ impl Default for KalmanConfig {
     }
 }
 
-const FEET: [&str; 4] = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"];
-
 /// Foot positions, velocities and angular velocities relative to the base (base frame).
 type LegKinematics = ([Vec3; 4], [Vec3; 4], [Vec3; 4]);
 
 /// The Kalman-filter estimator (see the module doc).
 pub struct KalmanEstimator {
-    model: Model,
-    data: Data,
-    feet: [FrameIndex; 4],
+    legs: Legs,
     config: KalmanConfig,
-    radius: f64,
     x: SVector<f64, NX>,
     p: SMatrix<f64, NX, NX>,
     yaw0: Mat3,
     ready: bool,
-    q_local: Vec<f64>,
-    v_local: Vec<f64>,
     /// Estimated configuration (model convention, zero-yaw world).
     pub q: Vec<f64>,
     /// Estimated velocity (model convention: base twist in the base frame).
@@ -110,107 +102,33 @@ pub struct ImuLegReadings<'a> {
 impl KalmanEstimator {
     /// A filter for a floating-base quadruped model with `*_foot` frames.
     pub fn new(model: &Model, config: KalmanConfig) -> Result<Self, EstimatorError> {
-        if model.free_flyers.first() != Some(&1) {
-            return Err(EstimatorError::Model {
-                reason: "needs a floating base".into(),
-            });
-        }
-        let mut feet = [0; 4];
-        for (k, name) in FEET.iter().enumerate() {
-            feet[k] = model.frame_id(name).ok_or_else(|| EstimatorError::Model {
-                reason: format!("no frame {name}"),
-            })?;
-        }
-        let radius = model
-            .collisions
-            .iter()
-            .find_map(|c| match (&c.shape, c.link.ends_with("_foot")) {
-                (locoman_model::Shape::Sphere { radius }, true) => Some(*radius),
-                _ => None,
-            })
-            .unwrap_or(0.02);
         Ok(Self {
-            model: model.clone(),
-            data: Data::new(model),
-            feet,
+            legs: Legs::new(model)?,
             config,
-            radius,
             x: SVector::zeros(),
             p: SMatrix::identity(),
             yaw0: Mat3::identity(),
             ready: false,
-            q_local: model.neutral_configuration(),
-            v_local: vec![0.0; model.nv],
             q: model.neutral_configuration(),
             v: vec![0.0; model.nv],
         })
     }
 
-    /// Leg kinematics with the base at the identity: foot positions, velocities, angular
-    /// velocities, base frame.
+    /// Leg kinematics (base frame), after checking every reading of the tick.
     fn legs(&mut self, r: &ImuLegReadings<'_>) -> Result<LegKinematics, EstimatorError> {
-        let n = self.model.actuated_joints().count();
-        if r.joints_q.len() != n || r.joints_dq.len() != n {
-            return Err(EstimatorError::BadMeasurement {
-                reason: format!(
-                    "{} / {} joint values for {n} joints",
-                    r.joints_q.len(),
-                    r.joints_dq.len()
-                ),
-            });
-        }
-        let finite = r
-            .joints_q
+        let imu = r
+            .orientation_xyzw
             .iter()
-            .chain(r.joints_dq)
-            .chain(&r.orientation_xyzw)
             .chain(&r.gyro_b)
             .chain(&r.accelerometer_b)
             .chain(&r.foot_forces);
-        if finite.into_iter().any(|x| !x.is_finite()) {
+        if imu.into_iter().any(|x| !x.is_finite()) {
             return Err(EstimatorError::BadMeasurement {
-                reason: "a reading is not finite".into(),
+                reason: "an IMU or foot-force reading is not finite".into(),
             });
         }
-        for (k, j) in self
-            .model
-            .joints
-            .iter()
-            .filter(|j| j.kind != JointKind::FreeFlyer)
-            .enumerate()
-        {
-            self.q_local[j.idx_q] = r.joints_q[k];
-            self.v_local[j.idx_v] = r.joints_dq[k];
-        }
-        self.q_local[..7].copy_from_slice(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
-        self.v_local[..6].fill(0.0);
-        kinematics::forward_kinematics_velocity(
-            &self.model,
-            &mut self.data,
-            &self.q_local,
-            &self.v_local,
-        )
-        .map_err(|e| EstimatorError::BadMeasurement {
-            reason: e.to_string(),
-        })?;
-        let (mut pos, mut vel, mut omega) =
-            ([Vec3::zeros(); 4], [Vec3::zeros(); 4], [Vec3::zeros(); 4]);
-        for (k, &f) in self.feet.iter().enumerate() {
-            let fr = &self.model.frames[f];
-            pos[k] = self.data.o_m_i[fr.parent_joint].act_point(&fr.placement.translation);
-            let tw = frames::frame_velocity(
-                &self.model,
-                &self.data,
-                f,
-                ReferenceFrame::LocalWorldAligned,
-            )
-            .map_err(|e| EstimatorError::BadMeasurement {
-                reason: e.to_string(),
-            })?;
-            vel[k] = tw.linear;
-            omega[k] = tw.angular;
-        }
-        Ok((pos, vel, omega))
+        let f = self.legs.measure(r.joints_q, r.joints_dq)?;
+        Ok((f.pos, f.vel, f.omega))
     }
 
     fn rotation(&self, r: &ImuLegReadings<'_>) -> Mat3 {
@@ -232,11 +150,11 @@ impl KalmanEstimator {
         // Height: the weighted feet rest on the ground (centres one radius up).
         let height = if total > 0.0 {
             (0..4)
-                .map(|k| weights[k] * (self.radius - (rot * b[k]).z))
+                .map(|k| weights[k] * (self.legs.radius - (rot * b[k]).z))
                 .sum::<f64>()
                 / total
         } else {
-            self.radius - (0..4).map(|k| (rot * b[k]).z).sum::<f64>() / 4.0
+            self.legs.radius - (0..4).map(|k| (rot * b[k]).z).sum::<f64>() / 4.0
         };
         self.x.fill(0.0);
         self.x[2] = height;
@@ -272,7 +190,7 @@ impl KalmanEstimator {
         let weights = self.contact_weights(r);
         let c = self.config;
         // Predict.
-        let acc = rot * Vec3::from(r.accelerometer_b) + self.model.gravity;
+        let acc = rot * Vec3::from(r.accelerometer_b) + self.legs.model.gravity;
         let mut a = SMatrix::<f64, NX, NX>::identity();
         a.fixed_view_mut::<3, 3>(0, 3)
             .copy_from(&(Mat3::identity() * dt));
@@ -303,7 +221,7 @@ impl KalmanEstimator {
             let w = weights[k].max(1e-3);
             let rel = rot * b[k];
             let v_meas = -(rot * (omega_b.cross(&b[k]) + bdot[k]))
-                + (rot * (omega_b + omega_f[k])).cross(&Vec3::z()) * self.radius;
+                + (rot * (omega_b + omega_f[k])).cross(&Vec3::z()) * self.legs.radius;
             for i in 0..3 {
                 let row = 3 * k + i;
                 h[(row, i)] = -1.0;
@@ -317,7 +235,7 @@ impl KalmanEstimator {
             }
             let row = 24 + k;
             h[(row, 6 + 3 * k + 2)] = 1.0;
-            z[row] = self.radius;
+            z[row] = self.legs.radius;
             rn[(row, row)] = c.foot_height_measurement.powi(2) / w;
         }
         let s = h * self.p * h.transpose() + rn;
@@ -339,10 +257,10 @@ impl KalmanEstimator {
     }
 
     fn write_state(&mut self, r: &ImuLegReadings<'_>, rot: &Mat3) {
-        self.q.copy_from_slice(&self.q_local);
+        self.q.copy_from_slice(&self.legs.q);
         self.q[..3].copy_from_slice(self.x.fixed_rows::<3>(0).as_slice());
         self.q[3..7].copy_from_slice(&matrix_to_quat_xyzw(rot));
-        self.v.copy_from_slice(&self.v_local);
+        self.v.copy_from_slice(&self.legs.v);
         let vb = rot.transpose() * Vec3::new(self.x[3], self.x[4], self.x[5]);
         self.v[..3].copy_from_slice(vb.as_slice());
         self.v[3..6].copy_from_slice(&r.gyro_b);

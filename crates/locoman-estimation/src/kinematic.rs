@@ -17,10 +17,9 @@
 //! Degenerate cases are errors, never a silent bad pose: fewer than three stance feet, or feet
 //! on a line (the rotation about that line is not observable).
 
-use locoman_dynamics::algorithm::{frames, kinematics};
-use locoman_dynamics::{Data, ReferenceFrame};
+use crate::legs::Legs;
 use locoman_model::spatial::{log_so3, matrix_to_quat_xyzw, quat_xyzw_to_matrix, skew, Mat3, Vec3};
-use locoman_model::{FrameIndex, JointKind, Model};
+use locoman_model::Model;
 use nalgebra::{Matrix3, SMatrix, SVector};
 
 /// Why no estimate was produced.
@@ -55,25 +54,17 @@ pub enum EstimatorError {
     },
 }
 
-const FEET: [&str; 4] = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"];
-
 /// The kinematics-based estimator (see the module doc).
 pub struct KinematicEstimator {
-    model: Model,
-    data: Data,
-    feet: [FrameIndex; 4],
+    legs: Legs,
     /// Recorded world positions of the feet at reset (world = base frame then).
     world_feet: [Vec3; 4],
     /// Foot orientations in the world at reset.
     world_feet_rot: [Mat3; 4],
     /// Ground normal in the estimator's world.
     normal: Vec3,
-    /// Foot sphere radius, m.
-    radius: f64,
     stance: [bool; 4],
     ready: bool,
-    q_local: Vec<f64>,
-    v_local: Vec<f64>,
     /// Estimated configuration (model convention, in the estimator's world).
     pub q: Vec<f64>,
     /// Estimated velocity (model convention: base twist in the base frame).
@@ -83,107 +74,16 @@ pub struct KinematicEstimator {
 impl KinematicEstimator {
     /// An estimator for a floating-base quadruped model with `*_foot` frames.
     pub fn new(model: &Model) -> Result<Self, EstimatorError> {
-        if model.free_flyers.first() != Some(&1) {
-            return Err(EstimatorError::Model {
-                reason: "needs a floating base".into(),
-            });
-        }
-        let mut feet = [0; 4];
-        for (k, name) in FEET.iter().enumerate() {
-            feet[k] = model.frame_id(name).ok_or_else(|| EstimatorError::Model {
-                reason: format!("no frame {name}"),
-            })?;
-        }
         Ok(Self {
-            model: model.clone(),
-            data: Data::new(model),
-            feet,
+            legs: Legs::new(model)?,
             world_feet: [Vec3::zeros(); 4],
             world_feet_rot: [Mat3::identity(); 4],
             normal: Vec3::z(),
-            radius: model
-                .collisions
-                .iter()
-                .find_map(|c| match (&c.shape, c.link.ends_with("_foot")) {
-                    (locoman_model::Shape::Sphere { radius }, true) => Some(*radius),
-                    _ => None,
-                })
-                .unwrap_or(0.02),
             stance: [false; 4],
             ready: false,
-            q_local: model.neutral_configuration(),
-            v_local: vec![0.0; model.nv],
             q: model.neutral_configuration(),
             v: vec![0.0; model.nv],
         })
-    }
-
-    /// Foot positions (base frame) and velocities (base frame, from joint rates alone).
-    #[allow(clippy::type_complexity)]
-    fn feet_in_base(
-        &mut self,
-        joints_q: &[f64],
-        joints_dq: &[f64],
-    ) -> Result<([Vec3; 4], [Vec3; 4], [Mat3; 4], [Vec3; 4]), EstimatorError> {
-        let n = self.model.actuated_joints().count();
-        if joints_q.len() != n || joints_dq.len() != n {
-            return Err(EstimatorError::BadMeasurement {
-                reason: format!(
-                    "{} / {} joint values for {n} joints",
-                    joints_q.len(),
-                    joints_dq.len()
-                ),
-            });
-        }
-        if joints_q.iter().chain(joints_dq).any(|x| !x.is_finite()) {
-            return Err(EstimatorError::BadMeasurement {
-                reason: "a joint reading is not finite".into(),
-            });
-        }
-        for (k, j) in self
-            .model
-            .joints
-            .iter()
-            .filter(|j| j.kind != JointKind::FreeFlyer)
-            .enumerate()
-        {
-            self.q_local[j.idx_q] = joints_q[k];
-            self.v_local[j.idx_v] = joints_dq[k];
-        }
-        // Base at the identity, at rest: frame quantities are relative to the base.
-        self.q_local[..7].copy_from_slice(&[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
-        self.v_local[..6].fill(0.0);
-        kinematics::forward_kinematics_velocity(
-            &self.model,
-            &mut self.data,
-            &self.q_local,
-            &self.v_local,
-        )
-        .map_err(|e| EstimatorError::BadMeasurement {
-            reason: e.to_string(),
-        })?;
-        let mut pos = [Vec3::zeros(); 4];
-        let mut vel = [Vec3::zeros(); 4];
-        let mut rot = [Mat3::identity(); 4];
-        let mut omega = [Vec3::zeros(); 4];
-        for (k, &f) in self.feet.iter().enumerate() {
-            let fr = &self.model.frames[f];
-            let m = self.data.o_m_i[fr.parent_joint] * fr.placement;
-            pos[k] = m.translation;
-            rot[k] = m.rotation;
-            let tw = frames::frame_velocity(
-                &self.model,
-                &self.data,
-                f,
-                ReferenceFrame::LocalWorldAligned,
-            )
-            .map_err(|e| EstimatorError::BadMeasurement {
-                reason: e.to_string(),
-            })?;
-            vel[k] = tw.linear;
-            omega[k] = tw.angular;
-        }
-        Ok((pos, vel, rot, omega))
     }
 
     /// Starts a manipulation episode: the world frame becomes the current base frame and the
@@ -209,13 +109,13 @@ impl KinematicEstimator {
             }
             None => Vec3::z(),
         };
-        let (pos, _, rot, _) = self.feet_in_base(joints_q, &vec![0.0; joints_q.len()])?;
-        self.world_feet = pos;
-        self.world_feet_rot = rot;
+        let feet = self.legs.measure(joints_q, &vec![0.0; joints_q.len()])?;
+        self.world_feet = feet.pos;
+        self.world_feet_rot = feet.rot;
         self.normal = normal;
         self.stance = stance;
         self.ready = true;
-        self.q.copy_from_slice(&self.q_local);
+        self.q.copy_from_slice(&self.legs.q);
         self.v.fill(0.0);
         Ok(())
     }
@@ -234,7 +134,8 @@ impl KinematicEstimator {
         if count < 3 {
             return Err(EstimatorError::TooFewFeet { count });
         }
-        let (b, _, rot_b, _) = self.feet_in_base(joints_q, &vec![0.0; joints_q.len()])?;
+        let feet = self.legs.measure(joints_q, &vec![0.0; joints_q.len()])?;
+        let (b, rot_b) = (feet.pos, feet.rot);
         let r = quat_xyzw_to_matrix(self.q[3], self.q[4], self.q[5], self.q[6]);
         let p = Vec3::new(self.q[0], self.q[1], self.q[2]);
         for k in 0..4 {
@@ -253,10 +154,11 @@ impl KinematicEstimator {
         if !self.ready {
             return Err(EstimatorError::NotReset);
         }
-        let (b, bdot, rot_b, omega_b) = self.feet_in_base(joints_q, joints_dq)?;
+        let feet = self.legs.measure(joints_q, joints_dq)?;
+        let (b, bdot, rot_b, omega_b) = (feet.pos, feet.vel, feet.rot, feet.omega);
         let idx: Vec<usize> = (0..4).filter(|&k| self.stance[k]).collect();
         let n = idx.len() as f64;
-        let (rad, normal) = (self.radius, self.normal);
+        let (rad, normal) = (self.legs.radius, self.normal);
         // Fit, correct the targets for rolling with the fitted rotation, fit again.
         let mut r = Mat3::identity();
         let mut p = Vec3::zeros();
@@ -308,10 +210,10 @@ impl KinematicEstimator {
             .map(|c| c.solve(&atb))
             .ok_or(EstimatorError::Degenerate { spread })?;
         let quat = matrix_to_quat_xyzw(&r);
-        self.q.copy_from_slice(&self.q_local);
+        self.q.copy_from_slice(&self.legs.q);
         self.q[..3].copy_from_slice(p.as_slice());
         self.q[3..7].copy_from_slice(&quat);
-        self.v.copy_from_slice(&self.v_local);
+        self.v.copy_from_slice(&self.legs.v);
         self.v[..6].copy_from_slice(twist.as_slice());
         Ok(())
     }

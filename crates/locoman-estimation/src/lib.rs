@@ -17,6 +17,7 @@
 
 pub mod kalman;
 pub mod kinematic;
+mod legs;
 
 pub use kalman::{ImuLegReadings, KalmanConfig, KalmanEstimator};
 pub use kinematic::{EstimatorError, KinematicEstimator};
