@@ -112,10 +112,10 @@ fn demo(extra: &[String]) -> Result<(), String> {
     let file = runs.join("model-summary.txt");
     std::fs::write(&file, &out.stdout).map_err(|e| format!("writing {}: {e}", file.display()))?;
     eprintln!("xtask: model summary saved to {}", file.display());
-    // The built-in tour mission: stance sway, trot with a turn, stop, crouch; the commander and
-    // the WBIC run on the Kalman-filter estimate. Extra arguments go to `locoman sim`.
+    // The built-in tour mission: stance sway, trot with a turn, stop, crouch, single-gripper
+    // manipulation; the commander and the WBIC run on the Kalman-filter estimate. Extra arguments go to `locoman sim`.
     let mut sim = Command::new(&exe);
-    sim.args(["sim", "--mission", "tour", "--duration", "14", "--out"])
+    sim.args(["sim", "--mission", "tour", "--duration", "27.5", "--out"])
         .arg(runs.join("demo"))
         .args(extra);
     run("locoman sim --mission tour", sim)

@@ -145,6 +145,9 @@ impl MissionDriver {
             if let Some(o) = step.torso {
                 self.commander.set_torso_offset(o);
             }
+            if let Some(o) = step.manipulation {
+                self.commander.set_manipulation_offset(o);
+            }
             if let Some(mode) = step.request {
                 match self.commander.request(mode) {
                     Ok(()) => tracing::info!("t = {t:.2} s: {mode:?} requested"),
@@ -160,10 +163,11 @@ impl MissionDriver {
         };
         let arms = [arm(&mut self.wbc, 0), arm(&mut self.wbc, 1)];
         let cmd = self.commander.tick(&q, &v, robot.control_dt(), arms);
-        let locomotion = !matches!(
-            self.commander.state(),
-            locoman_commander::FsmState::In(locoman_commander::Mode::Stance)
-        );
+        use locoman_commander::{FsmState, Mode};
+        let locomotion = match self.commander.state() {
+            FsmState::In(m) => m == Mode::Locomotion,
+            FsmState::Switching { from, to } => from == Mode::Locomotion || to == Mode::Locomotion,
+        };
         let set = if locomotion {
             locoman_sim::stand::GainSet::Locomotion
         } else {
@@ -206,10 +210,7 @@ struct Driver {
 }
 
 const SETTLE_S: f64 = 0.5;
-const FOLDED: [[f64; 3]; 2] = [
-    [-std::f64::consts::PI, -0.05, 0.0],
-    [-std::f64::consts::PI, 0.05, 0.0],
-];
+const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 
 impl Driver {
     fn new(model: &locoman_model::Model) -> Result<Self> {

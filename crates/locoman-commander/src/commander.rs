@@ -1,28 +1,69 @@
-//! The robot commander: the FSM with the mode commanders it has so far (stance and
-//! locomotion), turning requests, velocities and torso offsets into whole-body controller
-//! commands every tick.
+//! The robot commander: the FSM with the mode commanders it has so far (stance, locomotion,
+//! single foot and single gripper), turning requests, velocities and offsets into whole-body
+//! controller commands every tick.
 //!
 //! Switchers: stance → locomotion starts the gait at once; locomotion → stance commands zero
 //! velocity, waits at least `STOP_SETTLE_S`, and ends at the first instant the gait has all four
-//! feet down, anchoring the stance pose at the locomotion torso target (no jump). Other modes are
-//! refused as not yet available.
+//! feet down, anchoring the stance pose at the locomotion torso target (no jump). Stance ↔
+//! single foot / single gripper run the switch tables of [`crate::switchers`]. In the single-arm
+//! modes the foot (or gripper) target is its pose at mode entry plus the commanded offset
+//! (world frame; approached at [`OFFSET_RATES`]), and torso offsets apply around the mode's
+//! torso pose. Loco-manipulation and bimanual are not requestable yet.
 
-use crate::fsm::{Fsm, FsmState, Mode, Refusal};
+use crate::fsm::{Fsm, FsmState, Mode, Refusal, Side};
 use crate::mission::{MissionMode, TorsoOffset};
-use crate::planners::{GaitParams, RaibertParams};
+use crate::planners::{GaitParams, RaibertParams, SwitchPlanner, SwitchSample, SwitchStart};
+use crate::switchers::{self, leg_of, Manipulated};
 use crate::{LocomotionCommander, VelocityCommand};
 use locoman_control::wbic::{OrientationTarget, PointTarget, PoseTarget, WbcCommand};
+use locoman_dynamics::algorithm::kinematics;
+use locoman_dynamics::Data;
 use locoman_model::spatial::{matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3};
-use locoman_model::Model;
+use locoman_model::{FrameIndex, Model};
 
 /// Shortest time the robot trots on the spot before stopping, s.
 pub const STOP_SETTLE_S: f64 = 0.5;
 /// Rates at which stance torso offsets are approached, m/s and rad/s.
 pub const OFFSET_RATES: (f64, f64) = (0.05, 0.2);
 
+/// Largest foot offset in single-foot mode (m, per axis) and gripper offsets in single-gripper
+/// mode (m, rad); larger requests are clamped to these.
+pub const MAX_MANIPULATION_OFFSET: (f64, f64) = (0.1, 0.6);
+
+/// Frames and joint slots the single-arm modes need.
+struct Limbs {
+    feet: [FrameIndex; 4],
+    eefs: [FrameIndex; 2],
+    /// `q` index of each arm's joints 1..3.
+    arm_q: [[usize; 3]; 2],
+}
+
+/// Measured feet (FR, FL, RR, RL; world, m), gripper poses (right, left; world) and arm
+/// joints (rad).
+type LimbState = ([Vec3; 4], [(Vec3, Mat3); 2], [[f64; 3]; 2]);
+
+/// State of a single-arm mode (and of its switches).
+struct Manipulation {
+    what: Manipulated,
+    side: Side,
+    planner: Option<SwitchPlanner>,
+    /// Torso pose of the mode (x y z roll pitch yaw, world).
+    torso: [f64; 6],
+    stance_height: f64,
+    foot_home: Vec3,
+    gripper_home: (Vec3, Mat3),
+}
+
 /// The commander (see the module doc).
 pub struct Commander {
     model: Model,
+    data: Data,
+    q_scratch: Vec<f64>,
+    limbs: Option<Limbs>,
+    manipulation: Option<Manipulation>,
+    manip_target: TorsoOffset,
+    manip_offset: TorsoOffset,
+    manip_rate: TorsoOffset,
     fsm: Fsm,
     locomotion: Option<LocomotionCommander>,
     anchor: Option<(Vec3, f64)>,
@@ -36,8 +77,35 @@ pub struct Commander {
 impl Commander {
     /// A commander in stance.
     pub fn new(model: &Model) -> Self {
+        let frame = |n: &str| model.frame_id(n);
+        let limbs = (|| {
+            let feet = [
+                frame("1_FR_foot")?,
+                frame("2_FL_foot")?,
+                frame("3_RR_foot")?,
+                frame("4_RL_foot")?,
+            ];
+            let eefs = [frame("1_FR_eef")?, frame("2_FL_eef")?];
+            let mut arm_q = [[0; 3]; 2];
+            for (k, e) in eefs.iter().enumerate() {
+                let mut j = model.frames[*e].parent_joint;
+                for slot in arm_q[k].iter_mut().rev() {
+                    let joint = model.joint(j);
+                    *slot = joint.idx_q;
+                    j = joint.parent;
+                }
+            }
+            Some(Limbs { feet, eefs, arm_q })
+        })();
         Self {
             model: model.clone(),
+            data: Data::new(model),
+            q_scratch: vec![0.0; model.nq],
+            limbs,
+            manipulation: None,
+            manip_target: TorsoOffset::default(),
+            manip_offset: TorsoOffset::default(),
+            manip_rate: TorsoOffset::default(),
             fsm: Fsm::new(),
             locomotion: None,
             anchor: None,
@@ -54,15 +122,43 @@ impl Commander {
         self.fsm.state()
     }
 
-    /// Requests a mode.
+    /// Requests a mode. Single-arm modes need a model with feet, grippers and arms
+    /// ([`Refusal::Unavailable`] otherwise).
     pub fn request(&mut self, mode: MissionMode) -> Result<(), Refusal> {
         let to = match mode {
             MissionMode::Stance => Mode::Stance,
             MissionMode::Locomotion => Mode::Locomotion,
+            MissionMode::SingleFootRight => Mode::SingleFoot(Side::Right),
+            MissionMode::SingleFootLeft => Mode::SingleFoot(Side::Left),
+            MissionMode::SingleGripperRight => Mode::SingleGripper(Side::Right),
+            MissionMode::SingleGripperLeft => Mode::SingleGripper(Side::Left),
         };
+        if matches!(to, Mode::SingleFoot(_) | Mode::SingleGripper(_)) && self.limbs.is_none() {
+            return Err(Refusal::Unavailable {
+                mode: to,
+                reason: "the model lacks *_foot / *_eef frames".into(),
+            });
+        }
         self.fsm.request(to)?;
         self.stopping_for = 0.0;
         Ok(())
+    }
+
+    /// Sets the manipulation offset: in single-foot mode `x, y, z` move the foot, in
+    /// single-gripper mode `x, y, z` move the gripper and `roll, pitch, yaw` turn it (applied in
+    /// the world frame), from their poses at mode entry. Clamped to
+    /// [`MAX_MANIPULATION_OFFSET`]; reset to zero at each mode entry.
+    pub fn set_manipulation_offset(&mut self, o: TorsoOffset) {
+        let (lin, ang) = MAX_MANIPULATION_OFFSET;
+        let c = |x: f64, m: f64| if x.is_finite() { x.clamp(-m, m) } else { 0.0 };
+        self.manip_target = TorsoOffset {
+            x: c(o.x, lin),
+            y: c(o.y, lin),
+            z: c(o.z, lin),
+            roll: c(o.roll, ang),
+            pitch: c(o.pitch, ang),
+            yaw: c(o.yaw, ang),
+        };
     }
 
     /// Sets the locomotion velocity (used in locomotion).
@@ -76,22 +172,40 @@ impl Commander {
     }
 
     fn approach(&mut self, dt: f64) {
-        let step = |cur: &mut f64, rate: &mut f64, target: f64, max: f64| {
-            let d = (target - *cur).clamp(-max * dt, max * dt);
-            *cur += d;
-            *rate = d / dt;
-        };
-        let (lin, ang) = OFFSET_RATES;
-        let (o, r, t) = (&mut self.offset, &mut self.offset_rate, self.offset_target);
-        step(&mut o.x, &mut r.x, t.x, lin);
-        step(&mut o.y, &mut r.y, t.y, lin);
-        step(&mut o.z, &mut r.z, t.z, lin);
-        step(&mut o.roll, &mut r.roll, t.roll, ang);
-        step(&mut o.pitch, &mut r.pitch, t.pitch, ang);
-        step(&mut o.yaw, &mut r.yaw, t.yaw, ang);
+        approach(
+            &mut self.offset,
+            &mut self.offset_rate,
+            self.offset_target,
+            dt,
+        );
+        approach(
+            &mut self.manip_offset,
+            &mut self.manip_rate,
+            self.manip_target,
+            dt,
+        );
     }
 
     fn stance_command(&mut self, q: &[f64], dt: f64, arms: [OrientationTarget; 2]) -> WbcCommand {
+        let torso = self.torso_target(q, dt);
+        WbcCommand::stance(&torso, arms)
+    }
+
+    /// The torso target (anchor + offset) as x y z roll pitch yaw, without advancing.
+    fn torso_pose6(&self, q: &[f64]) -> [f64; 6] {
+        let (p0, yaw0) = self.anchor.unwrap_or_else(|| {
+            (
+                Vec3::new(q[0], q[1], q[2]),
+                matrix_to_rpy(&quat_xyzw_to_matrix(q[3], q[4], q[5], q[6])).z,
+            )
+        });
+        let o = self.offset;
+        let p = p0 + rpy_to_matrix(0.0, 0.0, yaw0) * Vec3::new(o.x, o.y, o.z);
+        [p.x, p.y, p.z, o.roll, o.pitch, yaw0 + o.yaw]
+    }
+
+    /// The stance-style torso target: anchor plus the approached offset.
+    fn torso_target(&mut self, q: &[f64], dt: f64) -> PoseTarget {
         let (p0, yaw0) = *self.anchor.get_or_insert_with(|| {
             (
                 Vec3::new(q[0], q[1], q[2]),
@@ -102,7 +216,7 @@ impl Commander {
         let heading = rpy_to_matrix(0.0, 0.0, yaw0);
         let (o, r) = (self.offset, self.offset_rate);
         let rotation: Mat3 = heading * rpy_to_matrix(o.roll, o.pitch, o.yaw);
-        let torso = PoseTarget {
+        PoseTarget {
             position: PointTarget {
                 position: p0 + heading * Vec3::new(o.x, o.y, o.z),
                 velocity: heading * Vec3::new(r.x, r.y, r.z),
@@ -114,8 +228,242 @@ impl Commander {
                 angular_velocity: heading * Vec3::new(r.roll, r.pitch, r.yaw),
                 angular_acceleration: Vec3::zeros(),
             },
+        }
+    }
+
+    /// Forward kinematics of `q` with the arms at `arm_q` (`None`: as in `q`).
+    fn fk(&mut self, q: &[f64], arm_q: Option<[[f64; 3]; 2]>) -> bool {
+        self.q_scratch.copy_from_slice(q);
+        if let (Some(l), Some(a)) = (&self.limbs, arm_q) {
+            for (slots, values) in l.arm_q.iter().zip(a.iter()) {
+                for (slot, value) in slots.iter().zip(values.iter()) {
+                    self.q_scratch[*slot] = *value;
+                }
+            }
+        }
+        kinematics::forward_kinematics(&self.model, &mut self.data, &self.q_scratch).is_ok()
+    }
+
+    /// World pose of a frame after [`Self::fk`].
+    fn frame_pose(&self, frame: FrameIndex) -> (Vec3, Mat3) {
+        let f = &self.model.frames[frame];
+        let m = &self.data.o_m_i[f.parent_joint];
+        (
+            m.act_point(&f.placement.translation),
+            m.rotation * f.placement.rotation,
+        )
+    }
+
+    /// Orientation targets that hold both arms at joint angles `arm_q` (their legs as in `q`).
+    fn arms_at(
+        &mut self,
+        q: &[f64],
+        arm_q: [[f64; 3]; 2],
+        fallback: [OrientationTarget; 2],
+    ) -> [OrientationTarget; 2] {
+        let Some(eefs) = self.limbs.as_ref().map(|l| l.eefs) else {
+            return fallback;
         };
-        WbcCommand::stance(&torso, arms)
+        if !self.fk(q, Some(arm_q)) {
+            return fallback;
+        }
+        [
+            OrientationTarget::hold(self.frame_pose(eefs[0]).1),
+            OrientationTarget::hold(self.frame_pose(eefs[1]).1),
+        ]
+    }
+
+    /// Measured feet (FR, FL, RR, RL), grippers and arm joints at `q`.
+    fn limbs_at(&mut self, q: &[f64]) -> Option<LimbState> {
+        let (feet, eefs, idx) = {
+            let l = self.limbs.as_ref()?;
+            (l.feet, l.eefs, l.arm_q)
+        };
+        if !self.fk(q, None) {
+            return None;
+        }
+        let f = feet.map(|f| self.frame_pose(f).0);
+        let e = eefs.map(|e| self.frame_pose(e));
+        let a = idx.map(|j| j.map(|i| q[i]));
+        Some((f, e, a))
+    }
+
+    /// The command for a switch-table sample.
+    fn switch_command(
+        &mut self,
+        q: &[f64],
+        side: Side,
+        s: &SwitchSample,
+        arms: [OrientationTarget; 2],
+    ) -> WbcCommand {
+        let t = s.torso;
+        let torso = PoseTarget {
+            position: PointTarget {
+                position: Vec3::new(t[0][0], t[0][1], t[0][2]),
+                velocity: Vec3::new(t[1][0], t[1][1], t[1][2]),
+                acceleration: Vec3::new(t[2][0], t[2][1], t[2][2]),
+            },
+            orientation: OrientationTarget {
+                rotation: rpy_to_matrix(t[0][3], t[0][4], t[0][5]),
+                angular_velocity: Vec3::new(t[1][3], t[1][4], t[1][5]),
+                angular_acceleration: Vec3::new(t[2][3], t[2][4], t[2][5]),
+            },
+        };
+        let held = self.arms_at(q, s.arm_q, arms);
+        if s.foot_lifted {
+            let foot = PointTarget {
+                position: s.foot[0],
+                velocity: s.foot[1],
+                acceleration: s.foot[2],
+            };
+            WbcCommand::single_foot(&torso, leg_of(side), foot, held)
+        } else {
+            WbcCommand::stance(&torso, held)
+        }
+    }
+
+    /// Stance → single foot / gripper: runs the entry table, then settles in the mode.
+    fn enter_manipulation(
+        &mut self,
+        q: &[f64],
+        dt: f64,
+        what: Manipulated,
+        side: Side,
+        arms: [OrientationTarget; 2],
+    ) -> WbcCommand {
+        if self.manipulation.is_none() {
+            let torso = self.torso_pose6(q);
+            let Some((feet, _, arm_q)) = self.limbs_at(q) else {
+                self.fsm.finish_transition();
+                return self.stance_command(q, dt, arms);
+            };
+            let foot = feet[leg_of(side)];
+            let start = SwitchStart { torso, foot, arm_q };
+            self.manipulation = Some(Manipulation {
+                what,
+                side,
+                planner: Some(SwitchPlanner::new(
+                    start,
+                    switchers::enter(what, side, torso, foot),
+                )),
+                torso,
+                stance_height: torso[2],
+                foot_home: foot,
+                gripper_home: (Vec3::zeros(), Mat3::identity()),
+            });
+        }
+        let sample = match self.manipulation.as_mut().and_then(|m| m.planner.as_mut()) {
+            Some(p) => p.step(dt),
+            None => return self.stance_command(q, dt, arms),
+        };
+        let cmd = self.switch_command(q, side, &sample, arms);
+        if sample.finished {
+            let gripper = self.limbs_at(q).map(|(_, e, _)| e[leg_of(side)]);
+            let t = sample.torso[0];
+            if let Some(m) = self.manipulation.as_mut() {
+                m.planner = None;
+                m.torso = t;
+                m.foot_home = sample.foot[0];
+                if let Some(g) = gripper {
+                    m.gripper_home = g;
+                }
+            }
+            self.anchor = Some((Vec3::new(t[0], t[1], t[2]), t[5]));
+            self.offset = TorsoOffset::default();
+            self.offset_target = TorsoOffset::default();
+            self.manip_offset = TorsoOffset::default();
+            self.manip_target = TorsoOffset::default();
+            self.fsm.finish_transition();
+        }
+        cmd
+    }
+
+    /// In a single-arm mode: torso as in stance around the mode's pose, foot or gripper at its
+    /// entry pose plus the manipulation offset.
+    fn manipulation_command(
+        &mut self,
+        q: &[f64],
+        dt: f64,
+        arms: [OrientationTarget; 2],
+    ) -> WbcCommand {
+        let torso = self.torso_target(q, dt);
+        let Some(m) = self.manipulation.as_ref() else {
+            return WbcCommand::stance(&torso, arms);
+        };
+        let (o, r) = (self.manip_offset, self.manip_rate);
+        let leg = leg_of(m.side);
+        match m.what {
+            Manipulated::Foot => {
+                let foot = PointTarget {
+                    position: m.foot_home + Vec3::new(o.x, o.y, o.z),
+                    velocity: Vec3::new(r.x, r.y, r.z),
+                    acceleration: Vec3::zeros(),
+                };
+                WbcCommand::single_foot(&torso, leg, foot, arms)
+            }
+            Manipulated::Gripper => {
+                let (p, rot) = m.gripper_home;
+                let gripper = PoseTarget {
+                    position: PointTarget {
+                        position: p + Vec3::new(o.x, o.y, o.z),
+                        velocity: Vec3::new(r.x, r.y, r.z),
+                        acceleration: Vec3::zeros(),
+                    },
+                    orientation: OrientationTarget {
+                        rotation: rpy_to_matrix(o.roll, o.pitch, o.yaw) * rot,
+                        angular_velocity: Vec3::new(r.roll, r.pitch, r.yaw),
+                        angular_acceleration: Vec3::zeros(),
+                    },
+                };
+                WbcCommand::single_gripper(&torso, leg, &gripper, arms[1 - leg])
+            }
+        }
+    }
+
+    /// Single foot / gripper → stance: runs the exit table, then anchors stance where it ends.
+    fn leave_manipulation(
+        &mut self,
+        q: &[f64],
+        dt: f64,
+        arms: [OrientationTarget; 2],
+    ) -> WbcCommand {
+        let needs_plan = self
+            .manipulation
+            .as_ref()
+            .is_some_and(|m| m.planner.is_none());
+        if needs_plan {
+            let torso_now = self.torso_pose6(q);
+            let limbs = self.limbs_at(q);
+            if let (Some(m), Some((feet, _, arm_q))) = (self.manipulation.as_mut(), limbs) {
+                let start = SwitchStart {
+                    torso: torso_now,
+                    foot: feet[leg_of(m.side)],
+                    arm_q,
+                };
+                let table =
+                    switchers::leave(m.what, m.side, torso_now, m.torso, m.stance_height, feet);
+                m.planner = Some(SwitchPlanner::new(start, table));
+            }
+        }
+        let Some((side, sample)) = self
+            .manipulation
+            .as_mut()
+            .and_then(|m| Some((m.side, m.planner.as_mut()?.step(dt))))
+        else {
+            self.manipulation = None;
+            self.fsm.finish_transition();
+            return self.stance_command(q, dt, arms);
+        };
+        let cmd = self.switch_command(q, side, &sample, arms);
+        if sample.finished {
+            let t = sample.torso[0];
+            self.anchor = Some((Vec3::new(t[0], t[1], t[2]), t[5]));
+            self.offset = TorsoOffset::default();
+            self.offset_target = TorsoOffset::default();
+            self.manipulation = None;
+            self.fsm.finish_transition();
+        }
+        cmd
     }
 
     /// The controller command for this tick at state `(q, v)`, `dt` after the last; `arms` hold
@@ -167,6 +515,21 @@ impl Commander {
                 }
                 cmd
             }
+            FsmState::Switching {
+                from: Mode::Stance,
+                to: Mode::SingleFoot(side),
+            } => self.enter_manipulation(q, dt, Manipulated::Foot, side, arms),
+            FsmState::Switching {
+                from: Mode::Stance,
+                to: Mode::SingleGripper(side),
+            } => self.enter_manipulation(q, dt, Manipulated::Gripper, side, arms),
+            FsmState::In(Mode::SingleFoot(_) | Mode::SingleGripper(_)) => {
+                self.manipulation_command(q, dt, arms)
+            }
+            FsmState::Switching {
+                from: Mode::SingleFoot(_) | Mode::SingleGripper(_),
+                to: Mode::Stance,
+            } => self.leave_manipulation(q, dt, arms),
             // Modes without a commander yet are refused at request time; nothing reaches here.
             _ => {
                 self.fsm.finish_transition();
@@ -174,4 +537,20 @@ impl Commander {
             }
         }
     }
+}
+
+/// Moves `cur` towards `target` at most [`OFFSET_RATES`] (m/s, rad/s) and records the rate.
+fn approach(cur: &mut TorsoOffset, rate: &mut TorsoOffset, target: TorsoOffset, dt: f64) {
+    let step = |cur: &mut f64, rate: &mut f64, target: f64, max: f64| {
+        let d = (target - *cur).clamp(-max * dt, max * dt);
+        *cur += d;
+        *rate = if dt > 0.0 { d / dt } else { 0.0 };
+    };
+    let (lin, ang) = OFFSET_RATES;
+    step(&mut cur.x, &mut rate.x, target.x, lin);
+    step(&mut cur.y, &mut rate.y, target.y, lin);
+    step(&mut cur.z, &mut rate.z, target.z, lin);
+    step(&mut cur.roll, &mut rate.roll, target.roll, ang);
+    step(&mut cur.pitch, &mut rate.pitch, target.pitch, ang);
+    step(&mut cur.yaw, &mut rate.yaw, target.yaw, ang);
 }

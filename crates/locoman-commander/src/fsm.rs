@@ -49,6 +49,13 @@ pub enum Refusal {
         /// Requested mode.
         to: Mode,
     },
+    /// The mode cannot run on this robot (e.g. no grippers in the model).
+    Unavailable {
+        /// Requested mode.
+        mode: Mode,
+        /// Why.
+        reason: String,
+    },
     /// A transition is under way.
     InTransition {
         /// Where it comes from.
@@ -137,6 +144,7 @@ impl std::fmt::Display for Refusal {
                 f,
                 "{from:?} → {to:?} is not allowed: every change passes through Stance"
             ),
+            Refusal::Unavailable { mode, reason } => write!(f, "{mode:?} is unavailable: {reason}"),
             Refusal::InTransition { from, to } => write!(
                 f,
                 "a transition {from:?} → {to:?} is under way; requests are not queued"

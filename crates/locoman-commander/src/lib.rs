@@ -13,6 +13,7 @@ pub mod fsm;
 pub mod locomotion;
 pub mod mission;
 pub mod planners;
+pub mod switchers;
 
 pub use commander::Commander;
 pub use fsm::{Fsm, FsmState, Mode, Refusal, Side};

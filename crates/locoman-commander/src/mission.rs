@@ -3,7 +3,8 @@
 //! ```toml
 //! [[step]]
 //! at = 1.0                 # s since the start
-//! request = "locomotion"   # stance | locomotion
+//! request = "locomotion"   # stance | locomotion | single_foot_right | single_foot_left
+//!                          # | single_gripper_right | single_gripper_left
 //!
 //! [[step]]
 //! at = 1.5
@@ -20,6 +21,14 @@
 //! [[step]]
 //! at = 9.0
 //! torso = { z = -0.03, pitch = 0.1 }   # stance: offsets from the stance pose, m and rad
+//!
+//! [[step]]
+//! at = 11.0
+//! request = "single_gripper_right"
+//!
+//! [[step]]
+//! at = 15.0
+//! manipulation = { x = 0.03, z = 0.02, yaw = 0.2 }   # from the gripper's pose at entry
 //! ```
 //!
 //! Steps must come in time order. Unknown keys, unknown modes and out-of-range values are errors
@@ -41,6 +50,14 @@ pub enum MissionMode {
     Stance,
     /// Trotting.
     Locomotion,
+    /// Front-right foot lifted and moved (`foot` offsets).
+    SingleFootRight,
+    /// Front-left foot lifted and moved.
+    SingleFootLeft,
+    /// Front-right leg lifted, right gripper in 6D (`gripper` offsets).
+    SingleGripperRight,
+    /// Front-left leg lifted, left gripper in 6D.
+    SingleGripperLeft,
 }
 
 /// Stance torso offsets from the stance pose.
@@ -88,6 +105,10 @@ pub struct Step {
     /// A stance torso offset.
     #[serde(default)]
     pub torso: Option<TorsoOffset>,
+    /// A manipulation offset from the foot's / gripper's pose at mode entry (single-foot:
+    /// x, y, z; single-gripper: x, y, z, roll, pitch, yaw; world frame, m and rad).
+    #[serde(default)]
+    pub manipulation: Option<TorsoOffset>,
 }
 
 /// A parsed, checked mission.
@@ -140,8 +161,27 @@ impl Mission {
                 ));
             }
             last = s.at;
-            if s.request.is_none() && s.velocity.is_none() && s.torso.is_none() {
-                return bad("a step needs `request`, `velocity` or `torso`".into());
+            if s.request.is_none()
+                && s.velocity.is_none()
+                && s.torso.is_none()
+                && s.manipulation.is_none()
+            {
+                return bad("a step needs `request`, `velocity`, `torso` or `manipulation`".into());
+            }
+            if let Some(t) = s.manipulation {
+                let (lin, ang) = crate::commander::MAX_MANIPULATION_OFFSET;
+                for (name, x, max) in [
+                    ("x", t.x, lin),
+                    ("y", t.y, lin),
+                    ("z", t.z, lin),
+                    ("roll", t.roll, ang),
+                    ("pitch", t.pitch, ang),
+                    ("yaw", t.yaw, ang),
+                ] {
+                    if !(x.is_finite() && x.abs() <= max) {
+                        return bad(format!("manipulation.{name} = {x} is outside ±{max}"));
+                    }
+                }
             }
             if let Some(v) = s.velocity {
                 for (name, x, max) in [

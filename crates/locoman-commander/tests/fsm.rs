@@ -75,3 +75,18 @@ fn requests_mid_transition_are_refused_not_queued() {
         "the first request wins, the second is gone"
     );
 }
+
+#[test]
+fn single_arm_modes_are_refused_on_a_robot_without_grippers() {
+    use locoman_commander::{Commander, FsmState, MissionMode, Mode, Refusal};
+    let mut c = Commander::new(&locoman_model::assets::go1());
+    let e = c.request(MissionMode::SingleGripperLeft).unwrap_err();
+    assert!(matches!(e, Refusal::Unavailable { .. }), "{e}");
+    assert_eq!(c.state(), FsmState::In(Mode::Stance), "kept its mode");
+    let mut c = Commander::new(&locoman_model::assets::locoman());
+    c.request(MissionMode::SingleFootRight).unwrap();
+    assert!(matches!(
+        c.request(MissionMode::SingleFootRight),
+        Err(Refusal::InTransition { .. })
+    ));
+}

@@ -9,6 +9,11 @@ fn the_tour_parses() {
         .steps
         .iter()
         .any(|s| s.request == Some(MissionMode::Locomotion)));
+    assert!(m
+        .steps
+        .iter()
+        .any(|s| s.request == Some(MissionMode::SingleGripperRight)));
+    assert!(m.steps.iter().any(|s| s.manipulation.is_some()));
     assert!(m.steps.windows(2).all(|w| w[0].at <= w[1].at));
 }
 
@@ -36,6 +41,8 @@ fn bad_missions_name_the_step_or_line() {
     assert!(e.to_string().contains("needs"), "{e}");
     let e = Mission::from_toml("[[step]]\nat = 1.0\ntorso = { z = 0.5 }\n").unwrap_err();
     assert!(e.to_string().contains("torso.z"), "{e}");
+    let e = Mission::from_toml("[[step]]\nat = 1.0\nmanipulation = { yaw = inf }\n").unwrap_err();
+    assert!(e.to_string().contains("manipulation.yaw"), "{e}");
     let e =
         Mission::from_toml("[[step]]\nat = 1.0\nrequest = \"stance\"\nspeed = 2\n").unwrap_err();
     assert!(e.to_string().contains("speed"), "{e}");

@@ -10,10 +10,7 @@ use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand};
 use locoman_sim::stand::{joint_gains, stand_command, GainSet};
 use locoman_sim::{Scene, SimConfig, SimRobot};
 
-const FOLDED: [[f64; 3]; 2] = [
-    [-std::f64::consts::PI, -0.05, 0.0],
-    [-std::f64::consts::PI, 0.05, 0.0],
-];
+const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 
 /// Trots for `duration` s; returns the mean body-frame velocity and yaw rate after 2 s.
 fn trot(command: VelocityCommand, duration: f64) -> (Vec3, f64) {

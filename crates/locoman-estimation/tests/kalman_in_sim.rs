@@ -13,10 +13,7 @@ use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand, Sensor
 use locoman_sim::stand::{joint_gains, stand_command, GainSet};
 use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
 
-const FOLDED: [[f64; 3]; 2] = [
-    [-std::f64::consts::PI, -0.05, 0.0],
-    [-std::f64::consts::PI, 0.05, 0.0],
-];
+const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 
 fn readings(s: &SensorReadings) -> ImuLegReadings<'_> {
     ImuLegReadings {

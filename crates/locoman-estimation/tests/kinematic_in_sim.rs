@@ -11,10 +11,7 @@ use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand};
 use locoman_sim::stand::{joint_gains, stand_command, GainSet};
 use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
 
-const FOLDED: [[f64; 3]; 2] = [
-    [-std::f64::consts::PI, -0.05, 0.0],
-    [-std::f64::consts::PI, 0.05, 0.0],
-];
+const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 
 /// The ground normal in the base frame from the accelerometer at rest.
 fn up(robot: &SimRobot) -> Vec3 {

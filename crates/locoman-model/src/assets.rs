@@ -47,6 +47,13 @@ pub fn go1() -> Model {
         .expect("the embedded Go1 URDF is valid")
 }
 
+/// The manipulators' reset (folded) joint angles `[joint_1, joint_2, joint_3]`, rad, right arm
+/// then left (spec §5.1): folded back along the calves.
+pub const ARM_RESET_Q: [[f64; 3]; 2] = [
+    [-std::f64::consts::PI, -0.05, 0.0],
+    [-std::f64::consts::PI, 0.05, 0.0],
+];
+
 /// The reference standing pose of LocoMan / Go1 (spec §2.9): legs `(0, 0.9, −1.8)` rad, arms
 /// folded along the calves (`joint_1 = −π`, `joint_2 = ∓0.05`, `joint_3 = 0`), base upright at
 /// `base_height` metres. Joints are recognised by name suffix; others stay at zero.

@@ -14,10 +14,7 @@ use locoman_sim::stand::stand_command;
 use locoman_sim::{Scene, SimConfig, SimRobot};
 
 /// Folded arm angles (spec §2.9), right and left.
-pub const FOLDED: [[f64; 3]; 2] = [
-    [-std::f64::consts::PI, -0.05, 0.0],
-    [-std::f64::consts::PI, 0.05, 0.0],
-];
+pub const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 
 /// Joint PD gains of the manipulation modes (spec §3.2, `*_stance_mani`).
 pub fn joint_gains(name: &str) -> (f64, f64) {

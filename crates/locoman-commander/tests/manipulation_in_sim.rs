@@ -1,0 +1,232 @@
+//! The single-foot and single-gripper modes in MuJoCo through the commander (ground-truth
+//! state): enter from stance with the switch tables, move the foot / gripper by an offset, go
+//! back to stance — no fall, no torso contact, the targets reached, four feet down at the end.
+
+use locoman_commander::{Commander, FsmState, MissionMode, Mode, TorsoOffset};
+use locoman_control::wbic::{OrientationTarget, WbcConfig, WholeBodyController};
+use locoman_model::assets;
+use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3};
+use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand};
+use locoman_sim::stand::{joint_gains, stand_command, GainSet};
+use locoman_sim::{Scene, SimConfig, SimRobot};
+
+const FOLDED: [[f64; 3]; 2] = assets::ARM_RESET_Q;
+
+/// What a run saw.
+struct Run {
+    /// When the mode was entered and left (s).
+    entered: Option<f64>,
+    left: Option<f64>,
+    /// Largest tilt (rad) and lowest base height (m) over the run.
+    worst_tilt: f64,
+    lowest: f64,
+    /// Mean position / orientation error of the manipulated frame over the last second before
+    /// the stance request (m, rad).
+    error: (f64, f64),
+    final_forces: [f64; 4],
+    final_height: f64,
+}
+
+/// Stance for 0.5 s, request `mode`, once in it set `offset` and hold it for 3 s, then request
+/// stance and run until `duration`. `frame` is the manipulated frame.
+fn run(mode: MissionMode, frame: &str, offset: TorsoOffset, duration: f64) -> Run {
+    let model = assets::locoman();
+    let config = SimConfig::default();
+    let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
+    let hold = stand_command(
+        &model,
+        &assets::standing_configuration(&model, config.initial_height),
+    );
+    for _ in 0..200 {
+        robot.write(&hold).unwrap();
+        robot.step().unwrap();
+    }
+    let h0 = robot.ground_truth().q[2];
+    let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
+    let mut commander = Commander::new(&model);
+    let dt = robot.control_dt();
+    let mut r = Run {
+        entered: None,
+        left: None,
+        worst_tilt: 0.0,
+        lowest: f64::INFINITY,
+        error: (0.0, 0.0),
+        final_forces: [0.0; 4],
+        final_height: 0.0,
+    };
+    let mut home: Option<(Vec3, Mat3)> = None;
+    let (mut sum, mut count) = ((0.0, 0.0), 0usize);
+    let mut stance_requested = false;
+    for k in 0..(duration / dt) as usize {
+        let t = k as f64 * dt;
+        if k == (0.5 / dt) as usize {
+            commander.request(mode).unwrap();
+            assert!(commander.request(MissionMode::Locomotion).is_err());
+        }
+        if r.entered.is_none()
+            && !matches!(
+                commander.state(),
+                FsmState::In(Mode::Stance) | FsmState::Switching { .. }
+            )
+        {
+            r.entered = Some(t);
+            let p = robot.frame_pose(frame).unwrap();
+            home = Some((p.translation, p.rotation));
+            commander.set_manipulation_offset(offset);
+        }
+        if let (Some(te), Some((p0, r0))) = (r.entered, home) {
+            if !stance_requested && t >= te + 2.0 && t < te + 3.0 {
+                let p = robot.frame_pose(frame).unwrap();
+                let want_p = p0 + Vec3::new(offset.x, offset.y, offset.z);
+                let want_r = rpy_to_matrix(offset.roll, offset.pitch, offset.yaw) * r0;
+                sum.0 += (p.translation - want_p).norm();
+                sum.1 += log_so3(&(want_r * p.rotation.transpose())).norm();
+                count += 1;
+            }
+            if !stance_requested && t >= te + 3.0 {
+                commander.request(MissionMode::Stance).unwrap();
+                stance_requested = true;
+            }
+        }
+        if stance_requested && r.left.is_none() && commander.state() == FsmState::In(Mode::Stance) {
+            r.left = Some(t);
+        }
+        let truth = robot.ground_truth().clone();
+        let arm = |wbc: &mut WholeBodyController, k: usize| {
+            OrientationTarget::hold(
+                wbc.gripper_rotation_for_arm_angles(&truth.q, k, FOLDED[k])
+                    .unwrap(),
+            )
+        };
+        let arms = [arm(&mut wbc, 0), arm(&mut wbc, 1)];
+        let cmd = commander.tick(&truth.q, &truth.v, dt, arms);
+        let out = wbc
+            .compute(&truth.q, &truth.v, &cmd)
+            .unwrap_or_else(|e| panic!("t = {t}: {e}"))
+            .clone();
+        let joints = model
+            .actuated_joints()
+            .enumerate()
+            .map(|(i, j)| {
+                let (kp, kd) = joint_gains(GainSet::Manipulation, &j.name);
+                JointCommand {
+                    q_des: out.q_des[i],
+                    dq_des: out.dq_des[i],
+                    tau_ff: out.tau_ff[i],
+                    kp,
+                    kd,
+                }
+            })
+            .collect();
+        robot
+            .write(&RobotCommand {
+                joints,
+                gripper_jaws: [0.02, 0.02],
+            })
+            .unwrap();
+        robot.step().unwrap();
+        let g = robot.ground_truth();
+        let rot = quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]);
+        r.worst_tilt = r.worst_tilt.max(rot[(2, 2)].clamp(-1.0, 1.0).acos());
+        r.lowest = r.lowest.min(g.q[2]);
+        assert!(!g.body_contact, "torso contact at t = {t}");
+    }
+    let g = robot.ground_truth();
+    r.error = (sum.0 / count.max(1) as f64, sum.1 / count.max(1) as f64);
+    r.final_forces = g.foot_forces;
+    r.final_height = g.q[2] - h0;
+    r
+}
+
+fn check(name: &str, r: &Run, enter_s: f64, leave_s: f64, max_error: (f64, f64)) {
+    let entered = r.entered.expect("entered the mode");
+    let left = r.left.expect("back in stance");
+    let back_after = left - (entered + 3.0);
+    println!(
+        "{name}: entered {:.2} s after the request, back in stance {back_after:.2} s after it; \
+         offset tracking {:.2} mm{}; worst tilt {:.3} rad, lowest base {:.3} m, \
+         final height change {:+.1} mm, foot forces {:?}",
+        entered - 0.5,
+        r.error.0 * 1e3,
+        if max_error.1.is_finite() {
+            format!(" / {:.4} rad", r.error.1)
+        } else {
+            String::new()
+        },
+        r.worst_tilt,
+        r.lowest,
+        r.final_height * 1e3,
+        r.final_forces.map(|f| f.round())
+    );
+    assert!(
+        (entered - 0.5 - enter_s).abs() < 0.05,
+        "entry took the table's time"
+    );
+    assert!(
+        (back_after - leave_s).abs() < 0.05,
+        "exit took the table's time"
+    );
+    assert!(
+        r.error.0 <= max_error.0 && r.error.1 <= max_error.1,
+        "tracked the offset"
+    );
+    assert!(r.worst_tilt < 0.15 && r.lowest > 0.2, "did not fall");
+    assert!(r.final_forces.iter().all(|f| *f > 5.0), "four feet down");
+    assert!(r.final_height.abs() < 0.01, "back at the stance height");
+}
+
+#[test]
+fn single_gripper_enters_moves_the_gripper_in_6d_and_returns_to_stance_on_both_sides() {
+    for (mode, frame, y, name) in [
+        (
+            MissionMode::SingleGripperRight,
+            "1_FR_eef",
+            -0.02,
+            "single gripper (right)",
+        ),
+        (
+            MissionMode::SingleGripperLeft,
+            "2_FL_eef",
+            0.02,
+            "single gripper (left)",
+        ),
+    ] {
+        let offset = TorsoOffset {
+            x: 0.03,
+            y,
+            z: 0.03,
+            roll: 0.0,
+            pitch: 0.0,
+            yaw: 0.2 * y.signum(),
+        };
+        let r = run(mode, frame, offset, 13.0);
+        check(name, &r, 3.2, 4.8, (0.002, 0.01));
+    }
+}
+
+#[test]
+fn single_foot_enters_moves_the_foot_and_returns_to_stance_on_both_sides() {
+    for (mode, frame, y, name) in [
+        (
+            MissionMode::SingleFootRight,
+            "1_FR_foot",
+            -0.02,
+            "single foot (right)",
+        ),
+        (
+            MissionMode::SingleFootLeft,
+            "2_FL_foot",
+            0.02,
+            "single foot (left)",
+        ),
+    ] {
+        let offset = TorsoOffset {
+            x: 0.04,
+            y,
+            z: 0.03,
+            ..TorsoOffset::default()
+        };
+        let r = run(mode, frame, offset, 10.0);
+        check(name, &r, 2.2, 2.9, (0.001, f64::INFINITY));
+    }
+}
