@@ -113,9 +113,10 @@ fn demo(extra: &[String]) -> Result<(), String> {
     std::fs::write(&file, &out.stdout).map_err(|e| format!("writing {}: {e}", file.display()))?;
     eprintln!("xtask: model summary saved to {}", file.display());
     // The built-in tour mission: stance sway, trot with a turn, stop, crouch, single-gripper
-    // manipulation; the commander and the WBIC run on the Kalman-filter estimate. Extra arguments go to `locoman sim`.
+    // manipulation, loco-manipulation; the commander and the WBIC run on the Kalman-filter
+    // estimate. Extra arguments go to `locoman sim`.
     let mut sim = Command::new(&exe);
-    sim.args(["sim", "--mission", "tour", "--duration", "27.5", "--out"])
+    sim.args(["sim", "--mission", "tour", "--duration", "37", "--out"])
         .arg(runs.join("demo"))
         .args(extra);
     run("locoman sim --mission tour", sim)

@@ -164,9 +164,10 @@ impl MissionDriver {
         let arms = [arm(&mut self.wbc, 0), arm(&mut self.wbc, 1)];
         let cmd = self.commander.tick(&q, &v, robot.control_dt(), arms);
         use locoman_commander::{FsmState, Mode};
+        let trotting = |m: Mode| matches!(m, Mode::Locomotion | Mode::LocoManipulation);
         let locomotion = match self.commander.state() {
-            FsmState::In(m) => m == Mode::Locomotion,
-            FsmState::Switching { from, to } => from == Mode::Locomotion || to == Mode::Locomotion,
+            FsmState::In(m) => trotting(m),
+            FsmState::Switching { from, to } => trotting(from) || trotting(to),
         };
         let set = if locomotion {
             locoman_sim::stand::GainSet::Locomotion

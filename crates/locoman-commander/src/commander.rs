@@ -8,7 +8,11 @@
 //! single foot / single gripper run the switch tables of [`crate::switchers`]. In the single-arm
 //! modes the foot (or gripper) target is its pose at mode entry plus the commanded offset
 //! (world frame; approached at [`OFFSET_RATES`]), and torso offsets apply around the mode's
-//! torso pose. Loco-manipulation and bimanual are not requestable yet.
+//! torso pose. Loco-manipulation (spec §4.7): on entry the right gripper's world orientation is
+//! slerped to [`LOCO_MANIPULATION_GRIPPER_RPY`] (relative to the heading) in 1.5 s on four feet,
+//! held 0.2 s, then the robot trots with the gripper orientation held in the heading frame;
+//! going back to stance stops as locomotion does while the arm's joints blend to their reset
+//! angles in [`LOCO_MANIPULATION_ARM_BLEND_S`]. Bimanual is not requestable yet.
 
 use crate::fsm::{Fsm, FsmState, Mode, Refusal, Side};
 use crate::mission::{MissionMode, TorsoOffset};
@@ -18,7 +22,10 @@ use crate::{LocomotionCommander, VelocityCommand};
 use locoman_control::wbic::{OrientationTarget, PointTarget, PoseTarget, WbcCommand};
 use locoman_dynamics::algorithm::kinematics;
 use locoman_dynamics::Data;
-use locoman_model::spatial::{matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3};
+use locoman_model::assets::ARM_RESET_Q;
+use locoman_model::spatial::{
+    exp_so3, log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3,
+};
 use locoman_model::{FrameIndex, Model};
 
 /// Shortest time the robot trots on the spot before stopping, s.
@@ -29,6 +36,27 @@ pub const OFFSET_RATES: (f64, f64) = (0.05, 0.2);
 /// Largest foot offset in single-foot mode (m, per axis) and gripper offsets in single-gripper
 /// mode (m, rad); larger requests are clamped to these.
 pub const MAX_MANIPULATION_OFFSET: (f64, f64) = (0.1, 0.6);
+
+/// Loco-manipulation: the right gripper's orientation target, rpy in the heading frame (rad).
+/// The reference's `[0, −π, 0]` (jaws straight down) puts the jaws against the thigh when the
+/// knee flexes in swing, in our collision model; 0.5 rad further unfolded (`joint_1` ≈ −1.8 rad
+/// while standing) keeps them clear.
+pub const LOCO_MANIPULATION_GRIPPER_RPY: [f64; 3] = [0.0, -std::f64::consts::PI + 0.5, 0.0];
+/// Loco-manipulation entry: slerp time and hold, s.
+pub const LOCO_MANIPULATION_ENTRY_S: (f64, f64) = (1.5, 0.2);
+/// Loco-manipulation exit: time to blend the arm joints to their reset angles, s. The reference
+/// blends linearly in 0.5 s; that asks more arm acceleration than the controller's safety limit
+/// (60 rad/s²) allows, so we blend with the smooth Bézier profile in 1.0 s.
+pub const LOCO_MANIPULATION_ARM_BLEND_S: f64 = 1.0;
+
+/// Loco-manipulation state: the gripper's start rotation and its target in the heading frame.
+struct LocoManipulation {
+    elapsed: f64,
+    start_w: Mat3,
+    heading_yaw: f64,
+    target_h: Mat3,
+    exit_arm_q: Option<[[f64; 3]; 2]>,
+}
 
 /// Frames and joint slots the single-arm modes need.
 struct Limbs {
@@ -61,6 +89,7 @@ pub struct Commander {
     q_scratch: Vec<f64>,
     limbs: Option<Limbs>,
     manipulation: Option<Manipulation>,
+    loco_manipulation: Option<LocoManipulation>,
     manip_target: TorsoOffset,
     manip_offset: TorsoOffset,
     manip_rate: TorsoOffset,
@@ -103,6 +132,7 @@ impl Commander {
             q_scratch: vec![0.0; model.nq],
             limbs,
             manipulation: None,
+            loco_manipulation: None,
             manip_target: TorsoOffset::default(),
             manip_offset: TorsoOffset::default(),
             manip_rate: TorsoOffset::default(),
@@ -132,8 +162,13 @@ impl Commander {
             MissionMode::SingleFootLeft => Mode::SingleFoot(Side::Left),
             MissionMode::SingleGripperRight => Mode::SingleGripper(Side::Right),
             MissionMode::SingleGripperLeft => Mode::SingleGripper(Side::Left),
+            MissionMode::LocoManipulation => Mode::LocoManipulation,
         };
-        if matches!(to, Mode::SingleFoot(_) | Mode::SingleGripper(_)) && self.limbs.is_none() {
+        if matches!(
+            to,
+            Mode::SingleFoot(_) | Mode::SingleGripper(_) | Mode::LocoManipulation
+        ) && self.limbs.is_none()
+        {
             return Err(Refusal::Unavailable {
                 mode: to,
                 reason: "the model lacks *_foot / *_eef frames".into(),
@@ -146,7 +181,8 @@ impl Commander {
 
     /// Sets the manipulation offset: in single-foot mode `x, y, z` move the foot, in
     /// single-gripper mode `x, y, z` move the gripper and `roll, pitch, yaw` turn it (applied in
-    /// the world frame), from their poses at mode entry. Clamped to
+    /// the world frame), from their poses at mode entry; in loco-manipulation `roll, pitch, yaw`
+    /// turn the gripper's orientation target (applied in the heading frame). Clamped to
     /// [`MAX_MANIPULATION_OFFSET`]; reset to zero at each mode entry.
     pub fn set_manipulation_offset(&mut self, o: TorsoOffset) {
         let (lin, ang) = MAX_MANIPULATION_OFFSET;
@@ -320,6 +356,138 @@ impl Commander {
         } else {
             WbcCommand::stance(&torso, held)
         }
+    }
+
+    /// The right gripper's loco-manipulation target now (world), with the left arm as given.
+    fn loco_manipulation_arms(
+        &mut self,
+        dt: f64,
+        arms: [OrientationTarget; 2],
+    ) -> [OrientationTarget; 2] {
+        approach(
+            &mut self.manip_offset,
+            &mut self.manip_rate,
+            self.manip_target,
+            dt,
+        );
+        let (Some(lm), Some(l)) = (self.loco_manipulation.as_ref(), self.locomotion.as_ref())
+        else {
+            return arms;
+        };
+        let (_, yaw) = l.torso_target();
+        let heading = rpy_to_matrix(0.0, 0.0, yaw);
+        let o = self.manip_offset;
+        let r = self.manip_rate;
+        [
+            OrientationTarget {
+                rotation: heading * rpy_to_matrix(o.roll, o.pitch, o.yaw) * lm.target_h,
+                angular_velocity: Vec3::new(0.0, 0.0, self.velocity.yaw_rate)
+                    + heading * Vec3::new(r.roll, r.pitch, r.yaw),
+                angular_acceleration: Vec3::zeros(),
+            },
+            arms[1],
+        ]
+    }
+
+    /// Stance → loco-manipulation: slerp the right gripper to its target on four feet, then
+    /// start the gait.
+    fn enter_loco_manipulation(
+        &mut self,
+        q: &[f64],
+        v: &[f64],
+        dt: f64,
+        arms: [OrientationTarget; 2],
+    ) -> WbcCommand {
+        if self.loco_manipulation.is_none() {
+            let Some((_, eefs, _)) = self.limbs_at(q) else {
+                self.fsm.finish_transition();
+                return self.stance_command(q, dt, arms);
+            };
+            let yaw = self.torso_pose6(q)[5];
+            let [r, p, y] = LOCO_MANIPULATION_GRIPPER_RPY;
+            self.loco_manipulation = Some(LocoManipulation {
+                elapsed: 0.0,
+                start_w: eefs[0].1,
+                heading_yaw: yaw,
+                target_h: rpy_to_matrix(r, p, y),
+                exit_arm_q: None,
+            });
+        }
+        let (move_s, hold_s) = LOCO_MANIPULATION_ENTRY_S;
+        let lm = self.loco_manipulation.as_mut().expect("set above");
+        lm.elapsed += dt;
+        let phi = (lm.elapsed / move_s).min(1.0);
+        let target_w = rpy_to_matrix(0.0, 0.0, lm.heading_yaw) * lm.target_h;
+        let delta = log_so3(&(target_w * lm.start_w.transpose()));
+        let rate = if phi < 1.0 {
+            delta / move_s
+        } else {
+            Vec3::zeros()
+        };
+        let gripper = OrientationTarget {
+            rotation: exp_so3(&(delta * phi)) * lm.start_w,
+            angular_velocity: rate,
+            angular_acceleration: Vec3::zeros(),
+        };
+        let done = lm.elapsed >= move_s + hold_s;
+        let cmd = self.stance_command(q, dt, [gripper, arms[1]]);
+        if done {
+            self.manip_offset = TorsoOffset::default();
+            self.manip_target = TorsoOffset::default();
+            self.locomotion = LocomotionCommander::new(
+                &self.model,
+                GaitParams::default(),
+                RaibertParams::default(),
+            );
+            self.fsm.finish_transition();
+            self.anchor = None;
+            let arms = self.loco_manipulation_arms(dt, arms);
+            if let Some(l) = self.locomotion.as_mut() {
+                return l.command(q, v, dt, self.velocity, arms);
+            }
+        }
+        cmd
+    }
+
+    /// Loco-manipulation → stance: stop as locomotion does, blending the right arm's joints to
+    /// their reset angles.
+    fn leave_loco_manipulation(
+        &mut self,
+        q: &[f64],
+        v: &[f64],
+        dt: f64,
+        arms: [OrientationTarget; 2],
+    ) -> WbcCommand {
+        self.stopping_for += dt;
+        let measured = self.limbs_at(q).map(|(_, _, a)| a);
+        let start = match self.loco_manipulation.as_mut() {
+            Some(lm) => *lm.exit_arm_q.get_or_insert(measured.unwrap_or(ARM_RESET_Q)),
+            None => ARM_RESET_Q,
+        };
+        let ratio = (self.stopping_for / LOCO_MANIPULATION_ARM_BLEND_S).min(1.0);
+        let smooth = 3.0 * ratio * ratio - 2.0 * ratio * ratio * ratio;
+        let mut blended = ARM_RESET_Q;
+        for (b, s) in blended[0].iter_mut().zip(start[0].iter()) {
+            *b = s + smooth * (*b - s);
+        }
+        let held = self.arms_at(q, blended, arms);
+        let Some(l) = self.locomotion.as_mut() else {
+            self.loco_manipulation = None;
+            self.fsm.finish_transition();
+            return self.stance_command(q, dt, arms);
+        };
+        let cmd = l.command(q, v, dt, VelocityCommand::default(), held);
+        if ratio >= 1.0 && self.stopping_for >= STOP_SETTLE_S && l.all_feet_down() {
+            let (p, yaw) = l.torso_target();
+            self.anchor = Some((p, yaw));
+            self.offset = TorsoOffset::default();
+            self.offset_target = TorsoOffset::default();
+            self.locomotion = None;
+            self.loco_manipulation = None;
+            self.fsm.finish_transition();
+            return self.stance_command(q, dt, arms);
+        }
+        cmd
     }
 
     /// Stance → single foot / gripper: runs the entry table, then settles in the mode.
@@ -523,6 +691,21 @@ impl Commander {
                 from: Mode::Stance,
                 to: Mode::SingleGripper(side),
             } => self.enter_manipulation(q, dt, Manipulated::Gripper, side, arms),
+            FsmState::Switching {
+                from: Mode::Stance,
+                to: Mode::LocoManipulation,
+            } => self.enter_loco_manipulation(q, v, dt, arms),
+            FsmState::In(Mode::LocoManipulation) => {
+                let arms = self.loco_manipulation_arms(dt, arms);
+                match self.locomotion.as_mut() {
+                    Some(l) => l.command(q, v, dt, self.velocity, arms),
+                    None => self.stance_command(q, dt, arms),
+                }
+            }
+            FsmState::Switching {
+                from: Mode::LocoManipulation,
+                to: Mode::Stance,
+            } => self.leave_loco_manipulation(q, v, dt, arms),
             FsmState::In(Mode::SingleFoot(_) | Mode::SingleGripper(_)) => {
                 self.manipulation_command(q, dt, arms)
             }

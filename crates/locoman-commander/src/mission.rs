@@ -3,7 +3,7 @@
 //! ```toml
 //! [[step]]
 //! at = 1.0                 # s since the start
-//! request = "locomotion"   # stance | locomotion | single_foot_right | single_foot_left
+//! request = "locomotion"   # stance | locomotion | loco_manipulation | single_foot_right | single_foot_left
 //!                          # | single_gripper_right | single_gripper_left
 //!
 //! [[step]]
@@ -50,7 +50,9 @@ pub enum MissionMode {
     Stance,
     /// Trotting.
     Locomotion,
-    /// Front-right foot lifted and moved (`foot` offsets).
+    /// Trotting with the right gripper's orientation held (`manipulation` roll/pitch/yaw turn it).
+    LocoManipulation,
+    /// Front-right foot lifted and moved (`manipulation` offsets).
     SingleFootRight,
     /// Front-left foot lifted and moved.
     SingleFootLeft,

@@ -238,3 +238,119 @@ fn commander_goes_from_stance_to_trotting_and_back() {
     );
     assert!(g.v[..3].iter().all(|x| x.abs() < 0.02), "at rest");
 }
+
+/// Trots at 0.15 m/s in `mode` (locomotion or loco-manipulation) through the commander for 6 s,
+/// then back to stance. Returns the mean angle (rad) between the right gripper's world rotation
+/// and `target` (`None`: its rotation when trotting began) over the last 4 s of trotting, and
+/// whether it ended in stance on four feet.
+fn trot_holding_the_gripper(
+    mode: locoman_commander::MissionMode,
+    target: Option<locoman_model::spatial::Mat3>,
+) -> (f64, bool) {
+    use locoman_commander::{Commander, FsmState, MissionMode, Mode};
+    let model = assets::locoman();
+    let config = SimConfig::default();
+    let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
+    let hold = stand_command(
+        &model,
+        &assets::standing_configuration(&model, config.initial_height),
+    );
+    for _ in 0..200 {
+        robot.write(&hold).unwrap();
+        robot.step().unwrap();
+    }
+    let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
+    let mut commander = Commander::new(&model);
+    let dt = robot.control_dt();
+    commander.request(mode).unwrap();
+    let (mut trot_start, mut stance_requested) = (None, false);
+    let mut reference = target;
+    let (mut sum, mut count) = (0.0, 0usize);
+    for k in 0..(12.0 / dt) as usize {
+        let t = k as f64 * dt;
+        let state = commander.state();
+        if trot_start.is_none() && matches!(state, FsmState::In(m) if m != Mode::Stance) {
+            trot_start = Some(t);
+            commander.set_velocity(VelocityCommand {
+                vx: 0.15,
+                vy: 0.0,
+                yaw_rate: 0.0,
+            });
+            reference.get_or_insert(robot.frame_pose("1_FR_eef").unwrap().rotation);
+        }
+        if let Some(t0) = trot_start {
+            if t > t0 + 2.0 && t < t0 + 6.0 {
+                let r = robot.frame_pose("1_FR_eef").unwrap().rotation;
+                sum += log_so3(&(reference.unwrap() * r.transpose())).norm();
+                count += 1;
+            }
+            if !stance_requested && t >= t0 + 6.0 {
+                commander.request(MissionMode::Stance).unwrap();
+                stance_requested = true;
+            }
+        }
+        let truth = robot.ground_truth().clone();
+        let arm = |wbc: &mut WholeBodyController, k: usize| {
+            OrientationTarget::hold(
+                wbc.gripper_rotation_for_arm_angles(&truth.q, k, FOLDED[k])
+                    .unwrap(),
+            )
+        };
+        let arms = [arm(&mut wbc, 0), arm(&mut wbc, 1)];
+        let cmd = commander.tick(&truth.q, &truth.v, dt, arms);
+        let out = wbc
+            .compute(&truth.q, &truth.v, &cmd)
+            .unwrap_or_else(|e| panic!("t = {t}: {e}"))
+            .clone();
+        let set = if matches!(commander.state(), FsmState::In(Mode::Stance)) {
+            GainSet::Manipulation
+        } else {
+            GainSet::Locomotion
+        };
+        let joints = model
+            .actuated_joints()
+            .enumerate()
+            .map(|(i, j)| {
+                let (kp, kd) = joint_gains(set, &j.name);
+                JointCommand {
+                    q_des: out.q_des[i],
+                    dq_des: out.dq_des[i],
+                    tau_ff: out.tau_ff[i],
+                    kp,
+                    kd,
+                }
+            })
+            .collect();
+        robot
+            .write(&RobotCommand {
+                joints,
+                gripper_jaws: [0.02, 0.02],
+            })
+            .unwrap();
+        robot.step().unwrap();
+        let g = robot.ground_truth();
+        assert!(g.q[2] > 0.2 && !g.body_contact, "fell at t = {t}");
+    }
+    let g = robot.ground_truth();
+    let settled =
+        commander.state() == FsmState::In(Mode::Stance) && g.foot_forces.iter().all(|f| *f > 5.0);
+    (sum / count.max(1) as f64, settled)
+}
+
+#[test]
+fn loco_manipulation_holds_the_gripper_orientation_while_trotting() {
+    use locoman_commander::commander::LOCO_MANIPULATION_GRIPPER_RPY;
+    use locoman_commander::MissionMode;
+    let [r, p, y] = LOCO_MANIPULATION_GRIPPER_RPY;
+    // The robot starts facing +x (yaw 0), so the heading-frame target is the world target.
+    let (held, settled) =
+        trot_holding_the_gripper(MissionMode::LocoManipulation, Some(rpy_to_matrix(r, p, y)));
+    let (plain, plain_settled) = trot_holding_the_gripper(MissionMode::Locomotion, None);
+    println!(
+        "gripper orientation error while trotting at 0.15 m/s: loco-manipulation {held:.4} rad, \
+         plain locomotion (vs its start) {plain:.4} rad"
+    );
+    assert!(settled && plain_settled, "both back in stance on four feet");
+    assert!(held <= 0.1, "held within 0.1 rad: {held}");
+    assert!(held <= 0.5 * plain, "clearly better than plain locomotion");
+}
