@@ -64,8 +64,13 @@ fn robot_command(
 }
 
 /// Built-in missions (`assets/missions/`).
-const BUILTIN_MISSIONS: [(&str, &str); 1] =
-    [("tour", include_str!("../../../assets/missions/tour.toml"))];
+const BUILTIN_MISSIONS: [(&str, &str); 2] = [
+    ("tour", include_str!("../../../assets/missions/tour.toml")),
+    (
+        "under_bed",
+        include_str!("../../../assets/missions/under_bed.toml"),
+    ),
+];
 
 /// Loads a mission by built-in name or path.
 fn load_mission(arg: &str) -> Result<locoman_commander::Mission> {
@@ -144,6 +149,9 @@ impl MissionDriver {
             }
             if let Some(o) = step.torso {
                 self.commander.set_torso_offset(o);
+            }
+            if let Some(h) = step.height {
+                self.commander.set_locomotion_height(Some(h));
             }
             if let Some(o) = step.manipulation {
                 self.commander.set_manipulation_offset(o);

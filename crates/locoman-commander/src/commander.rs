@@ -100,6 +100,7 @@ pub struct Commander {
     offset: TorsoOffset,
     offset_rate: TorsoOffset,
     velocity: VelocityCommand,
+    height: Option<f64>,
     stopping_for: f64,
 }
 
@@ -143,6 +144,7 @@ impl Commander {
             offset: TorsoOffset::default(),
             offset_rate: TorsoOffset::default(),
             velocity: VelocityCommand::default(),
+            height: None,
             stopping_for: 0.0,
         }
     }
@@ -200,6 +202,16 @@ impl Commander {
     /// Sets the locomotion velocity (used in locomotion).
     pub fn set_velocity(&mut self, v: VelocityCommand) {
         self.velocity = v;
+    }
+
+    /// Sets the torso height for locomotion and loco-manipulation, m above the ground (clamped
+    /// to [`crate::locomotion::HEIGHT_RANGE`]; `None`: the height trotting begins at). Going
+    /// back to stance keeps the height reached.
+    pub fn set_locomotion_height(&mut self, height: Option<f64>) {
+        self.height = height;
+        if let Some(l) = self.locomotion.as_mut() {
+            l.set_height(height);
+        }
     }
 
     /// Sets the stance torso offset target (approached at [`OFFSET_RATES`]).
@@ -654,6 +666,9 @@ impl Commander {
                     GaitParams::default(),
                     RaibertParams::default(),
                 );
+                if let Some(l) = self.locomotion.as_mut() {
+                    l.set_height(self.height);
+                }
                 self.fsm.finish_transition();
                 self.anchor = None;
                 self.tick(q, v, dt, arms)

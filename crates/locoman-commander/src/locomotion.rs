@@ -32,7 +32,17 @@ pub struct LocomotionCommander {
     position: Vec3,
     yaw: f64,
     started: bool,
+    height_target: Option<f64>,
+    nominal_foot_height: f64,
 }
+
+/// Range of the commanded torso height in locomotion, m above the ground (spec §5.2).
+pub const HEIGHT_RANGE: (f64, f64) = (0.15, 0.40);
+/// Rate at which a new torso height is approached, m/s.
+pub const HEIGHT_RATE: f64 = 0.05;
+/// Torso height at which the swing apex is the planner's nominal one, m; the apex scales with
+/// the height (spec §5.2: apex = h / 0.28 · 0.08).
+pub const NOMINAL_HEIGHT: f64 = 0.28;
 
 const FEET: [&str; 4] = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"];
 
@@ -54,7 +64,17 @@ impl LocomotionCommander {
             position: Vec3::zeros(),
             yaw: 0.0,
             started: false,
+            height_target: None,
+            nominal_foot_height: raibert.foot_height,
         })
+    }
+
+    /// Sets the torso height target, m above the ground (world z = 0), clamped to
+    /// [`HEIGHT_RANGE`]; approached at [`HEIGHT_RATE`]. `None` keeps the height trotting began at.
+    pub fn set_height(&mut self, height: Option<f64>) {
+        self.height_target = height
+            .filter(|h| h.is_finite())
+            .map(|h| h.clamp(HEIGHT_RANGE.0, HEIGHT_RANGE.1));
     }
 
     /// The next controller command for state `(q, v)` (model convention), `dt` after the last,
@@ -77,7 +97,14 @@ impl LocomotionCommander {
             self.started = true;
         }
         let r_des = rpy_to_matrix(0.0, 0.0, self.yaw);
-        let v_des = r_des * Vec3::new(cmd.vx, cmd.vy, 0.0);
+        let vz = match self.height_target {
+            Some(h) => ((h - self.position.z) / dt.max(1e-6)).clamp(-HEIGHT_RATE, HEIGHT_RATE),
+            None => 0.0,
+        };
+        self.swing.set_foot_height(
+            self.nominal_foot_height * (self.position.z / NOMINAL_HEIGHT).min(1.0),
+        );
+        let v_des = r_des * Vec3::new(cmd.vx, cmd.vy, 0.0) + Vec3::new(0.0, 0.0, vz);
         let w_des = Vec3::new(0.0, 0.0, cmd.yaw_rate);
         self.gait.advance(dt);
         let legs = self.gait.legs();

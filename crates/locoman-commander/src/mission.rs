@@ -9,6 +9,7 @@
 //! [[step]]
 //! at = 1.5
 //! velocity = { vx = 0.15, vy = 0.0, yaw_rate = 0.0 }   # m/s, m/s, rad/s (locomotion)
+//! height = 0.25                                        # m above the ground (locomotion)
 //!
 //! [[step]]
 //! at = 6.0
@@ -107,6 +108,10 @@ pub struct Step {
     /// A stance torso offset.
     #[serde(default)]
     pub torso: Option<TorsoOffset>,
+    /// Torso height in locomotion, m above the ground (within
+    /// [`crate::locomotion::HEIGHT_RANGE`]).
+    #[serde(default)]
+    pub height: Option<f64>,
     /// A manipulation offset from the foot's / gripper's pose at mode entry (single-foot:
     /// x, y, z; single-gripper: x, y, z, roll, pitch, yaw; world frame, m and rad).
     #[serde(default)]
@@ -167,8 +172,18 @@ impl Mission {
                 && s.velocity.is_none()
                 && s.torso.is_none()
                 && s.manipulation.is_none()
+                && s.height.is_none()
             {
-                return bad("a step needs `request`, `velocity`, `torso` or `manipulation`".into());
+                return bad(
+                    "a step needs `request`, `velocity`, `torso`, `height` or `manipulation`"
+                        .into(),
+                );
+            }
+            if let Some(h) = s.height {
+                let (lo, hi) = crate::locomotion::HEIGHT_RANGE;
+                if !(h.is_finite() && (lo..=hi).contains(&h)) {
+                    return bad(format!("height = {h} is outside [{lo}, {hi}] m"));
+                }
             }
             if let Some(t) = s.manipulation {
                 let (lin, ang) = crate::commander::MAX_MANIPULATION_OFFSET;

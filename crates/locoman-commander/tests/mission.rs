@@ -43,6 +43,8 @@ fn bad_missions_name_the_step_or_line() {
     assert!(e.to_string().contains("torso.z"), "{e}");
     let e = Mission::from_toml("[[step]]\nat = 1.0\nmanipulation = { yaw = inf }\n").unwrap_err();
     assert!(e.to_string().contains("manipulation.yaw"), "{e}");
+    let e = Mission::from_toml("[[step]]\nat = 1.0\nheight = 0.05\n").unwrap_err();
+    assert!(e.to_string().contains("height"), "{e}");
     let e =
         Mission::from_toml("[[step]]\nat = 1.0\nrequest = \"stance\"\nspeed = 2\n").unwrap_err();
     assert!(e.to_string().contains("speed"), "{e}");

@@ -70,6 +70,13 @@ impl SwingPlanner {
         }
     }
 
+    /// Sets the swing apex above the ground, m (non-finite or negative values are ignored).
+    pub fn set_foot_height(&mut self, height: f64) {
+        if height.is_finite() && height >= 0.0 {
+            self.params.foot_height = height;
+        }
+    }
+
     /// Ends leg `leg`'s swing (on touchdown), so the next swing latches a new start.
     pub fn land(&mut self, leg: usize) {
         self.start[leg] = None;

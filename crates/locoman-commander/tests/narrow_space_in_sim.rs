@@ -1,0 +1,131 @@
+//! The paper's narrow-space task in MuJoCo: trot under a "bed" whose underside is 0.25 m above
+//! the floor (lower than the standing torso) by lowering the locomotion height, without touching
+//! it, on ground-truth state.
+
+use locoman_commander::{Commander, FsmState, MissionMode, Mode, VelocityCommand};
+use locoman_control::wbic::{OrientationTarget, WbcConfig, WholeBodyController};
+use locoman_model::assets;
+use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand};
+use locoman_sim::stand::{joint_gains, stand_command, GainSet};
+use locoman_sim::{Scene, SimRobot};
+
+#[test]
+fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
+    let model = assets::locoman();
+    let scene = Scene::builtin("bed").unwrap();
+    let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
+    let hold = stand_command(
+        &model,
+        &assets::standing_configuration(&model, scene.sim.initial_height),
+    );
+    for _ in 0..200 {
+        robot.write(&hold).unwrap();
+        robot.step().unwrap();
+    }
+    let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
+    let mut commander = Commander::new(&model);
+    let dt = robot.control_dt();
+    let (mut lowest_top, mut touched): (f64, Vec<(f64, [String; 2])>) = (f64::INFINITY, Vec::new());
+    let (mut passed_at, mut stance_requested) = (None, false);
+    let mut refused = 0usize;
+    let bed_end = 1.3 + 0.19 + 0.19; // bed's far edge + trunk half-length + margin
+    for k in 0..(22.0 / dt) as usize {
+        let t = k as f64 * dt;
+        if k == (0.5 / dt) as usize {
+            commander.request(MissionMode::Locomotion).unwrap();
+            commander.set_locomotion_height(Some(0.18));
+        }
+        if k == (3.0 / dt) as usize {
+            commander.set_velocity(VelocityCommand {
+                vx: 0.15,
+                vy: 0.0,
+                yaw_rate: 0.0,
+            });
+        }
+        let x = robot.ground_truth().q[0];
+        if passed_at.is_none() && x > bed_end {
+            passed_at = Some(t);
+            commander.set_velocity(VelocityCommand::default());
+        }
+        if let Some(tp) = passed_at {
+            if !stance_requested && t > tp + 1.0 {
+                commander.request(MissionMode::Stance).unwrap();
+                stance_requested = true;
+            }
+        }
+        let truth = robot.ground_truth().clone();
+        let arm = |wbc: &mut WholeBodyController, k: usize| {
+            OrientationTarget::hold(
+                wbc.gripper_rotation_for_arm_angles(&truth.q, k, assets::ARM_RESET_Q[k])
+                    .unwrap(),
+            )
+        };
+        let arms = [arm(&mut wbc, 0), arm(&mut wbc, 1)];
+        let cmd = commander.tick(&truth.q, &truth.v, dt, arms);
+        // As `locoman sim` does: a tick the controller refuses (a safety limit) repeats the last
+        // safe output, and is counted.
+        let out = match wbc.compute(&truth.q, &truth.v, &cmd) {
+            Ok(out) => out.clone(),
+            Err(e) => {
+                refused += 1;
+                wbc.last_safe()
+                    .unwrap_or_else(|| panic!("t = {t}: {e} with no safe output"))
+                    .clone()
+            }
+        };
+        let set = if matches!(commander.state(), FsmState::In(Mode::Stance)) {
+            GainSet::Manipulation
+        } else {
+            GainSet::Locomotion
+        };
+        let joints = model
+            .actuated_joints()
+            .enumerate()
+            .map(|(i, j)| {
+                let (kp, kd) = joint_gains(set, &j.name);
+                JointCommand {
+                    q_des: out.q_des[i],
+                    dq_des: out.dq_des[i],
+                    tau_ff: out.tau_ff[i],
+                    kp,
+                    kd,
+                }
+            })
+            .collect();
+        robot
+            .write(&RobotCommand {
+                joints,
+                gripper_jaws: [0.02, 0.02],
+            })
+            .unwrap();
+        robot.step().unwrap();
+        let g = robot.ground_truth();
+        for c in &g.contacts {
+            if c.shapes.iter().any(|s| s.starts_with("bed")) {
+                touched.push((t, c.shapes.clone()));
+            }
+        }
+        let under = (0.5..1.3).contains(&g.q[0]);
+        if under {
+            lowest_top = lowest_top.min(0.25 - (g.q[2] + 0.057));
+        }
+        assert!(g.q[2] > 0.12, "fell at t = {t}");
+    }
+    let passed = passed_at.expect("came out the far side of the bed");
+    let ticks = (22.0 / dt) as usize;
+    println!(
+        "under the bed: out the far side at t = {passed:.1} s, smallest gap between the trunk's top \
+         and the bed {:.1} mm, bed contacts: {}, refused ticks {refused} of {ticks}",
+        lowest_top * 1e3,
+        touched.len()
+    );
+    assert!(refused * 100 < ticks, "at most 1 % of the ticks refused");
+    assert!(
+        touched.is_empty(),
+        "touched the bed: {:?}",
+        &touched[..touched.len().min(3)]
+    );
+    assert_eq!(commander.state(), FsmState::In(Mode::Stance), "stopped");
+    let g = robot.ground_truth();
+    assert!(g.foot_forces.iter().all(|f| *f > 5.0), "on four feet");
+}
