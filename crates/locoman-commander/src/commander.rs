@@ -16,7 +16,9 @@
 
 use crate::fsm::{Fsm, FsmState, Mode, Refusal, Side};
 use crate::mission::{MissionMode, TorsoOffset};
-use crate::planners::{GaitParams, RaibertParams, SwitchPlanner, SwitchSample, SwitchStart};
+use crate::planners::{
+    GaitParams, PoseSpline, RaibertParams, SwitchPlanner, SwitchSample, SwitchStart,
+};
 use crate::switchers::{self, leg_of, Manipulated};
 use crate::{LocomotionCommander, VelocityCommand};
 use locoman_control::wbic::{OrientationTarget, PointTarget, PoseTarget, WbcCommand};
@@ -93,6 +95,7 @@ pub struct Commander {
     manip_target: TorsoOffset,
     manip_offset: TorsoOffset,
     manip_rate: TorsoOffset,
+    gripper_path: Option<(PoseSpline, f64)>,
     fsm: Fsm,
     locomotion: Option<LocomotionCommander>,
     anchor: Option<(Vec3, f64)>,
@@ -137,6 +140,7 @@ impl Commander {
             manip_target: TorsoOffset::default(),
             manip_offset: TorsoOffset::default(),
             manip_rate: TorsoOffset::default(),
+            gripper_path: None,
             fsm: Fsm::new(),
             locomotion: None,
             anchor: None,
@@ -178,6 +182,7 @@ impl Commander {
         }
         self.fsm.request(to)?;
         self.stopping_for = 0.0;
+        self.gripper_path = None;
         Ok(())
     }
 
@@ -202,6 +207,13 @@ impl Commander {
     /// Sets the locomotion velocity (used in locomotion).
     pub fn set_velocity(&mut self, v: VelocityCommand) {
         self.velocity = v;
+    }
+
+    /// Makes the manipulated gripper follow `path` (world frame, times from now) in
+    /// single-gripper mode, instead of its entry pose plus offset; it holds the path's last pose
+    /// afterwards. `None` returns to the offset target. Cleared at every mode change.
+    pub fn set_gripper_path(&mut self, path: Option<PoseSpline>) {
+        self.gripper_path = path.map(|p| (p, 0.0));
     }
 
     /// Sets the torso height for locomotion and loco-manipulation, m above the ground (clamped
@@ -580,6 +592,12 @@ impl Commander {
                     acceleration: Vec3::zeros(),
                 };
                 WbcCommand::single_foot(&torso, leg, foot, arms)
+            }
+            Manipulated::Gripper if self.gripper_path.is_some() => {
+                let (path, t) = self.gripper_path.as_mut().expect("checked");
+                *t += dt;
+                let gripper = path.sample(*t + path.span().0);
+                WbcCommand::single_gripper(&torso, leg, &gripper, arms[1 - leg])
             }
             Manipulated::Gripper => {
                 let (p, rot) = m.gripper_home;

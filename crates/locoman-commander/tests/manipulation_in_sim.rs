@@ -2,6 +2,7 @@
 //! state): enter from stance with the switch tables, move the foot / gripper by an offset, go
 //! back to stance — no fall, no torso contact, the targets reached, four feet down at the end.
 
+use locoman_commander::planners::PoseSpline;
 use locoman_commander::{Commander, FsmState, MissionMode, Mode, TorsoOffset};
 use locoman_control::wbic::{OrientationTarget, WbcConfig, WholeBodyController};
 use locoman_model::assets;
@@ -27,9 +28,27 @@ struct Run {
     final_height: f64,
 }
 
-/// Stance for 0.5 s, request `mode`, once in it set `offset` and hold it for 3 s, then request
-/// stance and run until `duration`. `frame` is the manipulated frame.
-fn run(mode: MissionMode, frame: &str, offset: TorsoOffset, duration: f64) -> Run {
+/// What the manipulated frame is asked to do once the mode is entered.
+#[derive(Clone, Copy)]
+enum Target {
+    /// Go to the entry pose plus this offset and hold it for 3 s.
+    Offset(TorsoOffset),
+    /// Follow an 8 s cubic B-spline through four intermediate poses and back (paper Table IV).
+    Path,
+}
+
+/// The intermediate poses of the B-spline task: offsets (m) and rpy turns (rad) from the entry pose.
+const PATH_POSES: [([f64; 3], [f64; 3]); 4] = [
+    ([0.02, 0.0, 0.02], [0.1, 0.0, 0.0]),
+    ([0.0, -0.02, 0.03], [0.0, 0.15, 0.0]),
+    ([-0.02, 0.0, 0.01], [0.0, 0.0, -0.15]),
+    ([0.01, 0.02, 0.0], [-0.1, 0.0, 0.1]),
+];
+
+/// Stance for 0.5 s, request `mode`, once in it follow `target`, then request stance and run
+/// until `duration`. `frame` is the manipulated frame. Tracking errors are averaged over the
+/// last second of the hold (offset) or the whole path.
+fn run(mode: MissionMode, frame: &str, target: Target, duration: f64) -> Run {
     let model = assets::locoman();
     let config = SimConfig::default();
     let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
@@ -55,6 +74,15 @@ fn run(mode: MissionMode, frame: &str, offset: TorsoOffset, duration: f64) -> Ru
         final_height: 0.0,
     };
     let mut home: Option<(Vec3, Mat3)> = None;
+    let mut path: Option<PoseSpline> = None;
+    let (hold_s, measure_from) = match target {
+        Target::Offset(_) => (3.0, 2.0),
+        Target::Path => (8.5, 0.0),
+    };
+    let offset = match target {
+        Target::Offset(o) => o,
+        Target::Path => TorsoOffset::default(),
+    };
     let (mut sum, mut count) = ((0.0, 0.0), 0usize);
     let mut stance_requested = false;
     for k in 0..(duration / dt) as usize {
@@ -72,18 +100,44 @@ fn run(mode: MissionMode, frame: &str, offset: TorsoOffset, duration: f64) -> Ru
             r.entered = Some(t);
             let p = robot.frame_pose(frame).unwrap();
             home = Some((p.translation, p.rotation));
-            commander.set_manipulation_offset(offset);
+            match target {
+                Target::Offset(o) => commander.set_manipulation_offset(o),
+                Target::Path => {
+                    let mut poses = vec![(p.translation, p.rotation)];
+                    for (dp, rpy) in PATH_POSES {
+                        poses.push((
+                            p.translation + Vec3::from(dp),
+                            rpy_to_matrix(rpy[0], rpy[1], rpy[2]) * p.rotation,
+                        ));
+                    }
+                    poses.push((p.translation, p.rotation));
+                    let times = [0.0, 1.6, 3.2, 4.8, 6.4, 8.0];
+                    let spline = PoseSpline::new(&times, &poses).unwrap();
+                    path = Some(spline.clone());
+                    commander.set_gripper_path(Some(spline));
+                }
+            }
         }
         if let (Some(te), Some((p0, r0))) = (r.entered, home) {
-            if !stance_requested && t >= te + 2.0 && t < te + 3.0 {
+            if !stance_requested && t >= te + measure_from && t < te + hold_s {
                 let p = robot.frame_pose(frame).unwrap();
-                let want_p = p0 + Vec3::new(offset.x, offset.y, offset.z);
-                let want_r = rpy_to_matrix(offset.roll, offset.pitch, offset.yaw) * r0;
+                let (want_p, want_r) = match &path {
+                    // The commander sampled the path at the start of this tick, one tick ahead
+                    // of the pose measured after the step.
+                    Some(s) => {
+                        let x = s.sample(t - te + dt);
+                        (x.position.position, x.orientation.rotation)
+                    }
+                    None => (
+                        p0 + Vec3::new(offset.x, offset.y, offset.z),
+                        rpy_to_matrix(offset.roll, offset.pitch, offset.yaw) * r0,
+                    ),
+                };
                 sum.0 += (p.translation - want_p).norm();
                 sum.1 += log_so3(&(want_r * p.rotation.transpose())).norm();
                 count += 1;
             }
-            if !stance_requested && t >= te + 3.0 {
+            if !stance_requested && t >= te + hold_s {
                 commander.request(MissionMode::Stance).unwrap();
                 stance_requested = true;
             }
@@ -138,13 +192,13 @@ fn run(mode: MissionMode, frame: &str, offset: TorsoOffset, duration: f64) -> Ru
     r
 }
 
-fn check(name: &str, r: &Run, enter_s: f64, leave_s: f64, max_error: (f64, f64)) {
+fn check(name: &str, r: &Run, hold_s: f64, enter_s: f64, leave_s: f64, max_error: (f64, f64)) {
     let entered = r.entered.expect("entered the mode");
     let left = r.left.expect("back in stance");
-    let back_after = left - (entered + 3.0);
+    let back_after = left - (entered + hold_s);
     println!(
         "{name}: entered {:.2} s after the request, back in stance {back_after:.2} s after it; \
-         offset tracking {:.2} mm{}; worst tilt {:.3} rad, lowest base {:.3} m, \
+         tracking {:.2} mm{}; worst tilt {:.3} rad, lowest base {:.3} m, \
          final height change {:+.1} mm, foot forces {:?}",
         entered - 0.5,
         r.error.0 * 1e3,
@@ -199,8 +253,8 @@ fn single_gripper_enters_moves_the_gripper_in_6d_and_returns_to_stance_on_both_s
             pitch: 0.0,
             yaw: 0.2 * y.signum(),
         };
-        let r = run(mode, frame, offset, 13.0);
-        check(name, &r, 3.2, 4.8, (0.002, 0.01));
+        let r = run(mode, frame, Target::Offset(offset), 13.0);
+        check(name, &r, 3.0, 3.2, 4.8, (0.002, 0.01));
     }
 }
 
@@ -226,7 +280,26 @@ fn single_foot_enters_moves_the_foot_and_returns_to_stance_on_both_sides() {
             z: 0.03,
             ..TorsoOffset::default()
         };
-        let r = run(mode, frame, offset, 10.0);
-        check(name, &r, 2.2, 2.9, (0.001, f64::INFINITY));
+        let r = run(mode, frame, Target::Offset(offset), 10.0);
+        check(name, &r, 3.0, 2.2, 2.9, (0.001, f64::INFINITY));
     }
+}
+
+#[test]
+fn single_gripper_follows_an_8_s_cubic_b_spline_through_four_poses() {
+    let r = run(
+        MissionMode::SingleGripperRight,
+        "1_FR_eef",
+        Target::Path,
+        18.5,
+    );
+    // Paper Table IV (real robot, with torso movement): 1.89 mm and 0.047 rad.
+    check(
+        "B-spline path (right gripper)",
+        &r,
+        8.5,
+        3.2,
+        4.8,
+        (0.002, 0.02),
+    );
 }
