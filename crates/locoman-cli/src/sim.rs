@@ -43,24 +43,7 @@ fn robot_command(
     out: &locoman_control::wbic::WbcOutput,
     set: locoman_sim::stand::GainSet,
 ) -> locoman_robot::RobotCommand {
-    let joints = model
-        .actuated_joints()
-        .enumerate()
-        .map(|(i, j)| {
-            let (kp, kd) = locoman_sim::stand::joint_gains(set, &j.name);
-            locoman_robot::JointCommand {
-                q_des: out.q_des[i],
-                dq_des: out.dq_des[i],
-                tau_ff: out.tau_ff[i],
-                kp,
-                kd,
-            }
-        })
-        .collect();
-    locoman_robot::RobotCommand {
-        joints,
-        gripper_jaws: [0.02, 0.02],
-    }
+    locoman_sim::stand::pd_command(model, &out.q_des, &out.dq_des, &out.tau_ff, set)
 }
 
 /// Built-in missions (`assets/missions/`).

@@ -2,16 +2,15 @@
 //! state): enter from stance with the switch tables, move the foot / gripper by an offset, go
 //! back to stance — no fall, no torso contact, the targets reached, four feet down at the end.
 
+mod common;
+
 use locoman_commander::planners::PoseSpline;
 use locoman_commander::{Commander, FsmState, MissionMode, Mode, TorsoOffset};
-use locoman_control::wbic::{OrientationTarget, WbcConfig, WholeBodyController};
-use locoman_model::assets;
+use locoman_control::wbic::{WbcConfig, WholeBodyController};
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3};
-use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand};
-use locoman_sim::stand::{joint_gains, stand_command, GainSet};
-use locoman_sim::{Scene, SimConfig, SimRobot};
-
-const FOLDED: [[f64; 3]; 2] = assets::ARM_RESET_Q;
+use locoman_robot::{GroundTruthSource, Robot};
+use locoman_sim::stand::{pd_command, GainSet};
+use locoman_sim::Scene;
 
 /// What a run saw.
 struct Run {
@@ -49,17 +48,7 @@ const PATH_POSES: [([f64; 3], [f64; 3]); 4] = [
 /// until `duration`. `frame` is the manipulated frame. Tracking errors are averaged over the
 /// last second of the hold (offset) or the whole path.
 fn run(mode: MissionMode, frame: &str, target: Target, duration: f64) -> Run {
-    let model = assets::locoman();
-    let config = SimConfig::default();
-    let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-    let hold = stand_command(
-        &model,
-        &assets::standing_configuration(&model, config.initial_height),
-    );
-    for _ in 0..200 {
-        robot.write(&hold).unwrap();
-        robot.step().unwrap();
-    }
+    let (model, mut robot) = common::standing_robot(&Scene::default());
     let h0 = robot.ground_truth().q[2];
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
     let mut commander = Commander::new(&model);
@@ -146,37 +135,20 @@ fn run(mode: MissionMode, frame: &str, target: Target, duration: f64) -> Run {
             r.left = Some(t);
         }
         let truth = robot.ground_truth().clone();
-        let arm = |wbc: &mut WholeBodyController, k: usize| {
-            OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&truth.q, k, FOLDED[k])
-                    .unwrap(),
-            )
-        };
-        let arms = [arm(&mut wbc, 0), arm(&mut wbc, 1)];
+        let arms = common::folded_arms(&mut wbc, &truth.q);
         let cmd = commander.tick(&truth.q, &truth.v, dt, arms);
         let out = wbc
             .compute(&truth.q, &truth.v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
-        let joints = model
-            .actuated_joints()
-            .enumerate()
-            .map(|(i, j)| {
-                let (kp, kd) = joint_gains(GainSet::Manipulation, &j.name);
-                JointCommand {
-                    q_des: out.q_des[i],
-                    dq_des: out.dq_des[i],
-                    tau_ff: out.tau_ff[i],
-                    kp,
-                    kd,
-                }
-            })
-            .collect();
         robot
-            .write(&RobotCommand {
-                joints,
-                gripper_jaws: [0.02, 0.02],
-            })
+            .write(&pd_command(
+                &model,
+                &out.q_des,
+                &out.dq_des,
+                &out.tau_ff,
+                GainSet::Manipulation,
+            ))
             .unwrap();
         robot.step().unwrap();
         let g = robot.ground_truth();

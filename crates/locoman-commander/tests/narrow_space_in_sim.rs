@@ -2,26 +2,18 @@
 //! the floor (lower than the standing torso) by lowering the locomotion height, without touching
 //! it, on ground-truth state.
 
+mod common;
+
 use locoman_commander::{Commander, FsmState, MissionMode, Mode, VelocityCommand};
-use locoman_control::wbic::{OrientationTarget, WbcConfig, WholeBodyController};
-use locoman_model::assets;
-use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand};
-use locoman_sim::stand::{joint_gains, stand_command, GainSet};
-use locoman_sim::{Scene, SimRobot};
+use locoman_control::wbic::{WbcConfig, WholeBodyController};
+use locoman_robot::{GroundTruthSource, Robot};
+use locoman_sim::stand::pd_command;
+use locoman_sim::Scene;
 
 #[test]
 fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
-    let model = assets::locoman();
     let scene = Scene::builtin("bed").unwrap();
-    let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
-    let hold = stand_command(
-        &model,
-        &assets::standing_configuration(&model, scene.sim.initial_height),
-    );
-    for _ in 0..200 {
-        robot.write(&hold).unwrap();
-        robot.step().unwrap();
-    }
+    let (model, mut robot) = common::standing_robot(&scene);
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
     let mut commander = Commander::new(&model);
     let dt = robot.control_dt();
@@ -54,13 +46,7 @@ fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
             }
         }
         let truth = robot.ground_truth().clone();
-        let arm = |wbc: &mut WholeBodyController, k: usize| {
-            OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&truth.q, k, assets::ARM_RESET_Q[k])
-                    .unwrap(),
-            )
-        };
-        let arms = [arm(&mut wbc, 0), arm(&mut wbc, 1)];
+        let arms = common::folded_arms(&mut wbc, &truth.q);
         let cmd = commander.tick(&truth.q, &truth.v, dt, arms);
         // As `locoman sim` does: a tick the controller refuses (a safety limit) repeats the last
         // safe output, and is counted.
@@ -73,30 +59,15 @@ fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
                     .clone()
             }
         };
-        let set = if matches!(commander.state(), FsmState::In(Mode::Stance)) {
-            GainSet::Manipulation
-        } else {
-            GainSet::Locomotion
-        };
-        let joints = model
-            .actuated_joints()
-            .enumerate()
-            .map(|(i, j)| {
-                let (kp, kd) = joint_gains(set, &j.name);
-                JointCommand {
-                    q_des: out.q_des[i],
-                    dq_des: out.dq_des[i],
-                    tau_ff: out.tau_ff[i],
-                    kp,
-                    kd,
-                }
-            })
-            .collect();
+        let set = common::gains_for(commander.state());
         robot
-            .write(&RobotCommand {
-                joints,
-                gripper_jaws: [0.02, 0.02],
-            })
+            .write(&pd_command(
+                &model,
+                &out.q_des,
+                &out.dq_des,
+                &out.tau_ff,
+                set,
+            ))
             .unwrap();
         robot.step().unwrap();
         let g = robot.ground_truth();

@@ -1,30 +1,19 @@
 //! Trotting in MuJoCo: the locomotion commander (gait scheduler, Raibert swing planner) driving
 //! the WBIC in locomotion mode, on ground-truth state.
 
+mod common;
+
 use locoman_commander::planners::{GaitParams, RaibertParams};
 use locoman_commander::{LocomotionCommander, VelocityCommand};
-use locoman_control::wbic::{OrientationTarget, WbcConfig, WholeBodyController};
-use locoman_model::assets;
+use locoman_control::wbic::{WbcConfig, WholeBodyController};
 use locoman_model::spatial::{log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3};
-use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand};
-use locoman_sim::stand::{joint_gains, stand_command, GainSet};
-use locoman_sim::{Scene, SimConfig, SimRobot};
-
-const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
+use locoman_robot::{GroundTruthSource, Robot};
+use locoman_sim::stand::{pd_command, GainSet};
+use locoman_sim::Scene;
 
 /// Trots for `duration` s; returns the mean body-frame velocity and yaw rate after 2 s.
 fn trot(command: VelocityCommand, duration: f64) -> (Vec3, f64) {
-    let model = assets::locoman();
-    let config = SimConfig::default();
-    let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-    let hold = stand_command(
-        &model,
-        &assets::standing_configuration(&model, config.initial_height),
-    );
-    for _ in 0..200 {
-        robot.write(&hold).unwrap();
-        robot.step().unwrap();
-    }
+    let (model, mut robot) = common::standing_robot(&Scene::default());
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
     let mut commander =
         LocomotionCommander::new(&model, GaitParams::default(), RaibertParams::default()).unwrap();
@@ -34,16 +23,7 @@ fn trot(command: VelocityCommand, duration: f64) -> (Vec3, f64) {
         let t = k as f64 * dt;
         let ramp = (t / 1.0).clamp(0.0, 1.0);
         let truth = robot.ground_truth().clone();
-        let arms = [
-            OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&truth.q, 0, FOLDED[0])
-                    .unwrap(),
-            ),
-            OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&truth.q, 1, FOLDED[1])
-                    .unwrap(),
-            ),
-        ];
+        let arms = common::folded_arms(&mut wbc, &truth.q);
         let scaled = VelocityCommand {
             vx: command.vx * ramp,
             vy: command.vy * ramp,
@@ -54,25 +34,14 @@ fn trot(command: VelocityCommand, duration: f64) -> (Vec3, f64) {
             .compute(&truth.q, &truth.v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
-        let joints = model
-            .actuated_joints()
-            .enumerate()
-            .map(|(i, j)| {
-                let (kp, kd) = joint_gains(GainSet::Locomotion, &j.name);
-                JointCommand {
-                    q_des: out.q_des[i],
-                    dq_des: out.dq_des[i],
-                    tau_ff: out.tau_ff[i],
-                    kp,
-                    kd,
-                }
-            })
-            .collect();
         robot
-            .write(&RobotCommand {
-                joints,
-                gripper_jaws: [0.02, 0.02],
-            })
+            .write(&pd_command(
+                &model,
+                &out.q_des,
+                &out.dq_des,
+                &out.tau_ff,
+                GainSet::Locomotion,
+            ))
             .unwrap();
         robot.step().unwrap();
         let g = robot.ground_truth();
@@ -143,17 +112,7 @@ fn turns_in_place() {
 #[test]
 fn commander_goes_from_stance_to_trotting_and_back() {
     use locoman_commander::{Commander, FsmState, MissionMode, Mode};
-    let model = assets::locoman();
-    let config = SimConfig::default();
-    let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-    let hold = stand_command(
-        &model,
-        &assets::standing_configuration(&model, config.initial_height),
-    );
-    for _ in 0..200 {
-        robot.write(&hold).unwrap();
-        robot.step().unwrap();
-    }
+    let (model, mut robot) = common::standing_robot(&Scene::default());
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
     let mut commander = Commander::new(&model);
     let dt = robot.control_dt();
@@ -180,45 +139,21 @@ fn commander_goes_from_stance_to_trotting_and_back() {
             back_in_stance_at = Some(t);
         }
         let truth = robot.ground_truth().clone();
-        let arms = [
-            OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&truth.q, 0, FOLDED[0])
-                    .unwrap(),
-            ),
-            OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&truth.q, 1, FOLDED[1])
-                    .unwrap(),
-            ),
-        ];
+        let arms = common::folded_arms(&mut wbc, &truth.q);
         let cmd = commander.tick(&truth.q, &truth.v, dt, arms);
         let out = wbc
             .compute(&truth.q, &truth.v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
-        let set = if matches!(commander.state(), FsmState::In(Mode::Stance)) {
-            GainSet::Manipulation
-        } else {
-            GainSet::Locomotion
-        };
-        let joints = model
-            .actuated_joints()
-            .enumerate()
-            .map(|(i, j)| {
-                let (kp, kd) = joint_gains(set, &j.name);
-                JointCommand {
-                    q_des: out.q_des[i],
-                    dq_des: out.dq_des[i],
-                    tau_ff: out.tau_ff[i],
-                    kp,
-                    kd,
-                }
-            })
-            .collect();
+        let set = common::gains_for(commander.state());
         robot
-            .write(&RobotCommand {
-                joints,
-                gripper_jaws: [0.02, 0.02],
-            })
+            .write(&pd_command(
+                &model,
+                &out.q_des,
+                &out.dq_des,
+                &out.tau_ff,
+                set,
+            ))
             .unwrap();
         robot.step().unwrap();
         let g = robot.ground_truth();
@@ -248,17 +183,7 @@ fn trot_holding_the_gripper(
     target: Option<locoman_model::spatial::Mat3>,
 ) -> (f64, bool) {
     use locoman_commander::{Commander, FsmState, MissionMode, Mode};
-    let model = assets::locoman();
-    let config = SimConfig::default();
-    let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-    let hold = stand_command(
-        &model,
-        &assets::standing_configuration(&model, config.initial_height),
-    );
-    for _ in 0..200 {
-        robot.write(&hold).unwrap();
-        robot.step().unwrap();
-    }
+    let (model, mut robot) = common::standing_robot(&Scene::default());
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
     let mut commander = Commander::new(&model);
     let dt = robot.control_dt();
@@ -290,42 +215,21 @@ fn trot_holding_the_gripper(
             }
         }
         let truth = robot.ground_truth().clone();
-        let arm = |wbc: &mut WholeBodyController, k: usize| {
-            OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&truth.q, k, FOLDED[k])
-                    .unwrap(),
-            )
-        };
-        let arms = [arm(&mut wbc, 0), arm(&mut wbc, 1)];
+        let arms = common::folded_arms(&mut wbc, &truth.q);
         let cmd = commander.tick(&truth.q, &truth.v, dt, arms);
         let out = wbc
             .compute(&truth.q, &truth.v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
-        let set = if matches!(commander.state(), FsmState::In(Mode::Stance)) {
-            GainSet::Manipulation
-        } else {
-            GainSet::Locomotion
-        };
-        let joints = model
-            .actuated_joints()
-            .enumerate()
-            .map(|(i, j)| {
-                let (kp, kd) = joint_gains(set, &j.name);
-                JointCommand {
-                    q_des: out.q_des[i],
-                    dq_des: out.dq_des[i],
-                    tau_ff: out.tau_ff[i],
-                    kp,
-                    kd,
-                }
-            })
-            .collect();
+        let set = common::gains_for(commander.state());
         robot
-            .write(&RobotCommand {
-                joints,
-                gripper_jaws: [0.02, 0.02],
-            })
+            .write(&pd_command(
+                &model,
+                &out.q_des,
+                &out.dq_des,
+                &out.tau_ff,
+                set,
+            ))
             .unwrap();
         robot.step().unwrap();
         let g = robot.ground_truth();

@@ -7,8 +7,8 @@ use locoman_control::wbic::{OrientationTarget, WbcConfig, WholeBodyController};
 use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator};
 use locoman_model::assets;
 use locoman_model::spatial::{log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3};
-use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand, SensorReadings};
-use locoman_sim::stand::{joint_gains, stand_command, GainSet};
+use locoman_robot::{GroundTruthSource, Robot, SensorReadings};
+use locoman_sim::stand::{pd_command, stand_command, GainSet};
 use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
 
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
@@ -101,25 +101,14 @@ fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
             .compute(&q, &v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
-        let joints = model
-            .actuated_joints()
-            .enumerate()
-            .map(|(i, j)| {
-                let (kp, kd) = joint_gains(GainSet::Locomotion, &j.name);
-                JointCommand {
-                    q_des: out.q_des[i],
-                    dq_des: out.dq_des[i],
-                    tau_ff: out.tau_ff[i],
-                    kp,
-                    kd,
-                }
-            })
-            .collect();
         robot
-            .write(&RobotCommand {
-                joints,
-                gripper_jaws: [0.02, 0.02],
-            })
+            .write(&pd_command(
+                &model,
+                &out.q_des,
+                &out.dq_des,
+                &out.tau_ff,
+                GainSet::Locomotion,
+            ))
             .unwrap();
         robot.step().unwrap();
         kf.update(&readings(&robot.read().clone()), dt).unwrap();

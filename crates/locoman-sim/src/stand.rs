@@ -93,3 +93,33 @@ pub fn stand_command(model: &Model, q: &[f64]) -> RobotCommand {
         gripper_jaws: [0.02, 0.02],
     }
 }
+
+/// Joint-level PD command for desired joint positions (rad), velocities (rad/s) and
+/// feed-forward torques (N·m), each in actuated-joint order (e.g. a whole-body controller's
+/// output), with the gains of `set`; gripper jaws at their closed reset angle.
+pub fn pd_command(
+    model: &Model,
+    q_des: &[f64],
+    dq_des: &[f64],
+    tau_ff: &[f64],
+    set: GainSet,
+) -> RobotCommand {
+    let joints = model
+        .actuated_joints()
+        .enumerate()
+        .map(|(i, j)| {
+            let (kp, kd) = joint_gains(set, &j.name);
+            JointCommand {
+                q_des: q_des.get(i).copied().unwrap_or(f64::NAN),
+                dq_des: dq_des.get(i).copied().unwrap_or(f64::NAN),
+                tau_ff: tau_ff.get(i).copied().unwrap_or(f64::NAN),
+                kp,
+                kd,
+            }
+        })
+        .collect();
+    RobotCommand {
+        joints,
+        gripper_jaws: [0.02, 0.02],
+    }
+}

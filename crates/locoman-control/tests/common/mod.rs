@@ -9,7 +9,7 @@ use locoman_control::wbic::{
 use locoman_model::assets;
 use locoman_model::spatial::{quat_xyzw_to_matrix, Mat3, Vec3};
 use locoman_model::Model;
-use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand};
+use locoman_robot::{GroundTruthSource, Robot};
 use locoman_sim::stand::stand_command;
 use locoman_sim::{Scene, SimConfig, SimRobot};
 
@@ -124,26 +124,14 @@ impl Rig {
     pub fn tick(&mut self, cmd: &WbcCommand) -> Result<WbcOutput, WbcError> {
         let truth = self.robot.ground_truth().clone();
         let out = self.wbc.compute(&truth.q, &truth.v, cmd)?.clone();
-        let joints = self
-            .names
-            .iter()
-            .enumerate()
-            .map(|(i, n)| {
-                let (kp, kd) = joint_gains(n);
-                JointCommand {
-                    q_des: out.q_des[i],
-                    dq_des: out.dq_des[i],
-                    tau_ff: out.tau_ff[i],
-                    kp,
-                    kd,
-                }
-            })
-            .collect();
         self.robot
-            .write(&RobotCommand {
-                joints,
-                gripper_jaws: [0.02, 0.02],
-            })
+            .write(&locoman_sim::stand::pd_command(
+                &self.model,
+                &out.q_des,
+                &out.dq_des,
+                &out.tau_ff,
+                locoman_sim::stand::GainSet::Manipulation,
+            ))
             .unwrap();
         self.robot.step().unwrap();
         assert!(

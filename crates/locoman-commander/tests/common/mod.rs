@@ -1,0 +1,46 @@
+//! Shared scaffolding of the commander's closed-loop tests: a LocoMan standing in MuJoCo, the
+//! folded-arm targets and the gain set per mode.
+
+#![allow(dead_code)]
+
+use locoman_commander::{FsmState, Mode};
+use locoman_control::wbic::{OrientationTarget, WholeBodyController};
+use locoman_model::{assets, Model};
+use locoman_robot::Robot;
+use locoman_sim::stand::{stand_command, GainSet};
+use locoman_sim::{Scene, SimRobot};
+
+/// LocoMan in `scene`, after 0.1 s (200 physics steps) of the PD stand.
+pub fn standing_robot(scene: &Scene) -> (Model, SimRobot) {
+    let model = assets::locoman();
+    let mut robot = SimRobot::new(&model, scene.sim.clone(), scene).unwrap();
+    let hold = stand_command(
+        &model,
+        &assets::standing_configuration(&model, scene.sim.initial_height),
+    );
+    for _ in 0..200 {
+        robot.write(&hold).unwrap();
+        robot.step().unwrap();
+    }
+    (model, robot)
+}
+
+/// Orientation targets holding both arms folded (reset angles) at configuration `q`.
+pub fn folded_arms(wbc: &mut WholeBodyController, q: &[f64]) -> [OrientationTarget; 2] {
+    [0, 1].map(|k| {
+        OrientationTarget::hold(
+            wbc.gripper_rotation_for_arm_angles(q, k, assets::ARM_RESET_Q[k])
+                .unwrap(),
+        )
+    })
+}
+
+/// The joint gains for the commander's state: stance gains in stance, locomotion gains
+/// otherwise (as the tests of the trot have always run).
+pub fn gains_for(state: FsmState) -> GainSet {
+    if matches!(state, FsmState::In(Mode::Stance)) {
+        GainSet::Manipulation
+    } else {
+        GainSet::Locomotion
+    }
+}
