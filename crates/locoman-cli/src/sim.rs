@@ -128,16 +128,24 @@ impl MissionDriver {
             let step = self.mission.steps[self.next].clone();
             self.next += 1;
             if let Some(v) = step.velocity {
-                self.commander.set_velocity(v.into());
+                if let Err(e) = self.commander.set_velocity(v.into()) {
+                    tracing::warn!("t = {t:.2} s: {e}");
+                }
             }
             if let Some(o) = step.torso {
-                self.commander.set_torso_offset(o);
+                if let Err(e) = self.commander.set_torso_offset(o) {
+                    tracing::warn!("t = {t:.2} s: {e}");
+                }
             }
             if let Some(h) = step.height {
-                self.commander.set_locomotion_height(Some(h));
+                if let Err(e) = self.commander.set_locomotion_height(Some(h)) {
+                    tracing::warn!("t = {t:.2} s: {e}");
+                }
             }
             if let Some(o) = step.manipulation {
-                self.commander.set_manipulation_offset(o);
+                if let Err(e) = self.commander.set_manipulation_offset(o) {
+                    tracing::warn!("t = {t:.2} s: {e}");
+                }
             }
             if let Some(mode) = step.request {
                 match self.commander.request(mode) {

@@ -15,7 +15,7 @@
 //! angles in [`LOCO_MANIPULATION_ARM_BLEND_S`]. Bimanual is not requestable yet.
 
 use crate::fsm::{Fsm, FsmState, Mode, Refusal, Side};
-use crate::mission::{MissionMode, TorsoOffset};
+use crate::mission::{MissionMode, TorsoOffset, MAX_SPEED, MAX_TORSO_OFFSET};
 use crate::planners::{
     GaitParams, PoseSpline, RaibertParams, SwitchPlanner, SwitchSample, SwitchStart,
 };
@@ -82,6 +82,50 @@ struct Manipulation {
     stance_height: f64,
     foot_home: Vec3,
     gripper_home: (Vec3, Mat3),
+}
+
+/// A mode command the commander cannot take (nothing changes).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CommandError {
+    /// A field is NaN or infinite.
+    #[error("{field} = {value} is not a finite number; the command is ignored")]
+    NotFinite {
+        /// Which field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
+}
+
+fn finite6(name: &'static str, o: &TorsoOffset) -> Result<(), CommandError> {
+    for value in [o.x, o.y, o.z, o.roll, o.pitch, o.yaw] {
+        if !value.is_finite() {
+            return Err(CommandError::NotFinite { field: name, value });
+        }
+    }
+    Ok(())
+}
+
+fn clamp6(o: &TorsoOffset, lin: f64, ang: f64) -> TorsoOffset {
+    TorsoOffset {
+        x: o.x.clamp(-lin, lin),
+        y: o.y.clamp(-lin, lin),
+        z: o.z.clamp(-lin, lin),
+        roll: o.roll.clamp(-ang, ang),
+        pitch: o.pitch.clamp(-ang, ang),
+        yaw: o.yaw.clamp(-ang, ang),
+    }
+}
+
+fn add6(a: &TorsoOffset, b: &TorsoOffset) -> TorsoOffset {
+    TorsoOffset {
+        x: a.x + b.x,
+        y: a.y + b.y,
+        z: a.z + b.z,
+        roll: a.roll + b.roll,
+        pitch: a.pitch + b.pitch,
+        yaw: a.yaw + b.yaw,
+    }
 }
 
 /// The commander (see the module doc).
@@ -190,23 +234,58 @@ impl Commander {
     /// single-gripper mode `x, y, z` move the gripper and `roll, pitch, yaw` turn it (applied in
     /// the world frame), from their poses at mode entry; in loco-manipulation `roll, pitch, yaw`
     /// turn the gripper's orientation target (applied in the heading frame). Clamped to
-    /// [`MAX_MANIPULATION_OFFSET`]; reset to zero at each mode entry.
-    pub fn set_manipulation_offset(&mut self, o: TorsoOffset) {
+    /// [`MAX_MANIPULATION_OFFSET`]; reset to zero at each mode entry. A non-finite value is an
+    /// error and changes nothing.
+    pub fn set_manipulation_offset(&mut self, o: TorsoOffset) -> Result<(), CommandError> {
+        finite6("manipulation", &o)?;
         let (lin, ang) = MAX_MANIPULATION_OFFSET;
-        let c = |x: f64, m: f64| if x.is_finite() { x.clamp(-m, m) } else { 0.0 };
-        self.manip_target = TorsoOffset {
-            x: c(o.x, lin),
-            y: c(o.y, lin),
-            z: c(o.z, lin),
-            roll: c(o.roll, ang),
-            pitch: c(o.pitch, ang),
-            yaw: c(o.yaw, ang),
-        };
+        self.manip_target = clamp6(&o, lin, ang);
+        Ok(())
     }
 
-    /// Sets the locomotion velocity (used in locomotion).
-    pub fn set_velocity(&mut self, v: VelocityCommand) {
-        self.velocity = v;
+    /// Adds `d` to the manipulation offset target (a teleop increment), then clamps as
+    /// [`Self::set_manipulation_offset`].
+    pub fn nudge_manipulation_offset(&mut self, d: TorsoOffset) -> Result<(), CommandError> {
+        finite6("manipulation", &d)?;
+        self.set_manipulation_offset(add6(&self.manip_target, &d))
+    }
+
+    /// The manipulation offset target now.
+    pub fn manipulation_offset(&self) -> TorsoOffset {
+        self.manip_target
+    }
+
+    /// Sets the locomotion velocity (used in locomotion), clamped to
+    /// [`crate::mission::MAX_SPEED`]. A non-finite value is an error and changes nothing.
+    pub fn set_velocity(&mut self, v: VelocityCommand) -> Result<(), CommandError> {
+        for (field, value) in [("vx", v.vx), ("vy", v.vy), ("yaw_rate", v.yaw_rate)] {
+            if !value.is_finite() {
+                return Err(CommandError::NotFinite { field, value });
+            }
+        }
+        let (mx, my, mw) = MAX_SPEED;
+        self.velocity = VelocityCommand {
+            vx: v.vx.clamp(-mx, mx),
+            vy: v.vy.clamp(-my, my),
+            yaw_rate: v.yaw_rate.clamp(-mw, mw),
+        };
+        Ok(())
+    }
+
+    /// Adds `dv` to the velocity command (a teleop increment), then clamps as
+    /// [`Self::set_velocity`].
+    pub fn nudge_velocity(&mut self, dv: VelocityCommand) -> Result<(), CommandError> {
+        let v = self.velocity;
+        self.set_velocity(VelocityCommand {
+            vx: v.vx + dv.vx,
+            vy: v.vy + dv.vy,
+            yaw_rate: v.yaw_rate + dv.yaw_rate,
+        })
+    }
+
+    /// The velocity command now.
+    pub fn velocity(&self) -> VelocityCommand {
+        self.velocity
     }
 
     /// Makes the manipulated gripper follow `path` (world frame, times from now) in
@@ -219,16 +298,40 @@ impl Commander {
     /// Sets the torso height for locomotion and loco-manipulation, m above the ground (clamped
     /// to [`crate::locomotion::HEIGHT_RANGE`]; `None`: the height trotting begins at). Going
     /// back to stance keeps the height reached.
-    pub fn set_locomotion_height(&mut self, height: Option<f64>) {
+    pub fn set_locomotion_height(&mut self, height: Option<f64>) -> Result<(), CommandError> {
+        if let Some(h) = height.filter(|h| !h.is_finite()) {
+            return Err(CommandError::NotFinite {
+                field: "height",
+                value: h,
+            });
+        }
         self.height = height;
         if let Some(l) = self.locomotion.as_mut() {
             l.set_height(height);
         }
+        Ok(())
     }
 
-    /// Sets the stance torso offset target (approached at [`OFFSET_RATES`]).
-    pub fn set_torso_offset(&mut self, o: TorsoOffset) {
-        self.offset_target = o;
+    /// Sets the torso offset target (stance and the single-arm modes; approached at
+    /// [`OFFSET_RATES`]), clamped to [`crate::mission::MAX_TORSO_OFFSET`]. A non-finite value
+    /// is an error and changes nothing.
+    pub fn set_torso_offset(&mut self, o: TorsoOffset) -> Result<(), CommandError> {
+        finite6("torso", &o)?;
+        let (lin, ang) = MAX_TORSO_OFFSET;
+        self.offset_target = clamp6(&o, lin, ang);
+        Ok(())
+    }
+
+    /// Adds `d` to the torso offset target (a teleop increment), then clamps as
+    /// [`Self::set_torso_offset`].
+    pub fn nudge_torso_offset(&mut self, d: TorsoOffset) -> Result<(), CommandError> {
+        finite6("torso", &d)?;
+        self.set_torso_offset(add6(&self.offset_target, &d))
+    }
+
+    /// The torso offset target now.
+    pub fn torso_offset(&self) -> TorsoOffset {
+        self.offset_target
     }
 
     fn approach(&mut self, dt: f64) {

@@ -15,7 +15,7 @@ pub mod mission;
 pub mod planners;
 pub mod switchers;
 
-pub use commander::Commander;
+pub use commander::{CommandError, Commander};
 pub use fsm::{Fsm, FsmState, Mode, Refusal, Side};
 pub use locomotion::{LocomotionCommander, VelocityCommand};
 pub use mission::{Mission, MissionError, MissionMode, TorsoOffset};

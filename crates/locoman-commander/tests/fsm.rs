@@ -90,3 +90,74 @@ fn single_arm_modes_are_refused_on_a_robot_without_grippers() {
         Err(Refusal::InTransition { .. })
     ));
 }
+
+#[test]
+fn commands_take_absolute_targets_and_deltas_clamp_them_and_refuse_nan() {
+    use locoman_commander::mission::{MAX_SPEED, MAX_TORSO_OFFSET};
+    use locoman_commander::{CommandError, Commander, TorsoOffset, VelocityCommand};
+    let mut c = Commander::new(&locoman_model::assets::locoman());
+    c.set_velocity(VelocityCommand {
+        vx: 0.1,
+        vy: 0.0,
+        yaw_rate: 0.0,
+    })
+    .unwrap();
+    for _ in 0..100 {
+        c.nudge_velocity(VelocityCommand {
+            vx: 0.02,
+            vy: -0.01,
+            yaw_rate: 0.1,
+        })
+        .unwrap();
+    }
+    let v = c.velocity();
+    assert_eq!(
+        (v.vx, v.vy, v.yaw_rate),
+        (MAX_SPEED.0, -MAX_SPEED.1, MAX_SPEED.2)
+    );
+    let e = c
+        .set_velocity(VelocityCommand {
+            vx: f64::NAN,
+            vy: 0.0,
+            yaw_rate: 0.0,
+        })
+        .unwrap_err();
+    assert!(
+        matches!(e, CommandError::NotFinite { field: "vx", .. }),
+        "{e}"
+    );
+    assert_eq!(c.velocity(), v, "a refused command changes nothing");
+    c.nudge_torso_offset(TorsoOffset {
+        z: -0.01,
+        ..TorsoOffset::default()
+    })
+    .unwrap();
+    c.nudge_torso_offset(TorsoOffset {
+        z: -0.01,
+        pitch: 1.0,
+        ..TorsoOffset::default()
+    })
+    .unwrap();
+    let o = c.torso_offset();
+    assert!(
+        (o.z + 0.02).abs() < 1e-15 && o.pitch == MAX_TORSO_OFFSET.1,
+        "{o:?}"
+    );
+    assert!(c
+        .nudge_torso_offset(TorsoOffset {
+            yaw: f64::INFINITY,
+            ..TorsoOffset::default()
+        })
+        .is_err());
+    assert_eq!(c.torso_offset(), o);
+    assert!(c.set_locomotion_height(Some(f64::NAN)).is_err());
+    c.nudge_manipulation_offset(TorsoOffset {
+        x: 0.5,
+        ..TorsoOffset::default()
+    })
+    .unwrap();
+    assert_eq!(
+        c.manipulation_offset().x,
+        locoman_commander::commander::MAX_MANIPULATION_OFFSET.0
+    );
+}

@@ -90,7 +90,9 @@ fn run(mode: MissionMode, frame: &str, target: Target, duration: f64) -> Run {
             let p = robot.frame_pose(frame).unwrap();
             home = Some((p.translation, p.rotation));
             match target {
-                Target::Offset(o) => commander.set_manipulation_offset(o),
+                Target::Offset(o) => {
+                    commander.set_manipulation_offset(o).unwrap();
+                }
                 Target::Path => {
                     let mut poses = vec![(p.translation, p.rotation)];
                     for (dp, rpy) in PATH_POSES {

@@ -25,19 +25,21 @@ fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
         let t = k as f64 * dt;
         if k == (0.5 / dt) as usize {
             commander.request(MissionMode::Locomotion).unwrap();
-            commander.set_locomotion_height(Some(0.18));
+            commander.set_locomotion_height(Some(0.18)).unwrap();
         }
         if k == (3.0 / dt) as usize {
-            commander.set_velocity(VelocityCommand {
-                vx: 0.15,
-                vy: 0.0,
-                yaw_rate: 0.0,
-            });
+            commander
+                .set_velocity(VelocityCommand {
+                    vx: 0.15,
+                    vy: 0.0,
+                    yaw_rate: 0.0,
+                })
+                .unwrap();
         }
         let x = robot.ground_truth().q[0];
         if passed_at.is_none() && x > bed_end {
             passed_at = Some(t);
-            commander.set_velocity(VelocityCommand::default());
+            commander.set_velocity(VelocityCommand::default()).unwrap();
         }
         if let Some(tp) = passed_at {
             if !stance_requested && t > tp + 1.0 {

@@ -121,11 +121,13 @@ fn commander_goes_from_stance_to_trotting_and_back() {
         let t = k as f64 * dt;
         if k == (1.0 / dt) as usize {
             commander.request(MissionMode::Locomotion).unwrap();
-            commander.set_velocity(VelocityCommand {
-                vx: 0.15,
-                vy: 0.0,
-                yaw_rate: 0.0,
-            });
+            commander
+                .set_velocity(VelocityCommand {
+                    vx: 0.15,
+                    vy: 0.0,
+                    yaw_rate: 0.0,
+                })
+                .unwrap();
         }
         if k == (5.0 / dt) as usize {
             commander.request(MissionMode::Stance).unwrap();
@@ -196,11 +198,13 @@ fn trot_holding_the_gripper(
         let state = commander.state();
         if trot_start.is_none() && matches!(state, FsmState::In(m) if m != Mode::Stance) {
             trot_start = Some(t);
-            commander.set_velocity(VelocityCommand {
-                vx: 0.15,
-                vy: 0.0,
-                yaw_rate: 0.0,
-            });
+            commander
+                .set_velocity(VelocityCommand {
+                    vx: 0.15,
+                    vy: 0.0,
+                    yaw_rate: 0.0,
+                })
+                .unwrap();
             reference.get_or_insert(robot.frame_pose("1_FR_eef").unwrap().rotation);
         }
         if let Some(t0) = trot_start {
