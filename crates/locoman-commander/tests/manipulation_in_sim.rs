@@ -7,10 +7,23 @@ mod common;
 use locoman_commander::planners::PoseSpline;
 use locoman_commander::{Commander, FsmState, MissionMode, Mode, TorsoOffset};
 use locoman_control::wbic::{WbcConfig, WholeBodyController};
+use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator};
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3};
+use locoman_robot::SensorReadings;
 use locoman_robot::{GroundTruthSource, Robot};
 use locoman_sim::stand::{pd_command, GainSet};
 use locoman_sim::Scene;
+
+fn readings(s: &SensorReadings) -> ImuLegReadings<'_> {
+    ImuLegReadings {
+        joints_q: &s.q,
+        joints_dq: &s.dq,
+        orientation_xyzw: s.imu.orientation_xyzw,
+        gyro_b: s.imu.gyro_b,
+        accelerometer_b: s.imu.accelerometer_b,
+        foot_forces: s.foot_forces,
+    }
+}
 
 /// What a run saw.
 struct Run {
@@ -48,7 +61,24 @@ const PATH_POSES: [([f64; 3], [f64; 3]); 4] = [
 /// until `duration`. `frame` is the manipulated frame. Tracking errors are averaged over the
 /// last second of the hold (offset) or the whole path.
 fn run(mode: MissionMode, frame: &str, target: Target, duration: f64) -> Run {
-    let (model, mut robot) = common::standing_robot(&Scene::default());
+    run_on(mode, frame, target, duration, false)
+}
+
+/// As [`run`]; with `estimated`, the commander and the controller run on the Kalman-filter
+/// estimate from the `flat` scene's noisy sensors (Go1-like), and errors are still measured
+/// against ground truth.
+fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimated: bool) -> Run {
+    let scene = if estimated {
+        Scene::builtin("flat").unwrap()
+    } else {
+        Scene::default()
+    };
+    let (model, mut robot) = common::standing_robot(&scene);
+    let mut kf = KalmanEstimator::new(&model, KalmanConfig::default()).unwrap();
+    {
+        let s = robot.read().clone();
+        kf.reset(&readings(&s)).unwrap();
+    }
     let h0 = robot.ground_truth().q[2];
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
     let mut commander = Commander::new(&model);
@@ -137,10 +167,17 @@ fn run(mode: MissionMode, frame: &str, target: Target, duration: f64) -> Run {
             r.left = Some(t);
         }
         let truth = robot.ground_truth().clone();
-        let arms = common::folded_arms(&mut wbc, &truth.q);
-        let cmd = commander.tick(&truth.q, &truth.v, dt, arms);
+        let (q, v) = if estimated {
+            let s = robot.read().clone();
+            kf.update(&readings(&s), dt).unwrap();
+            (kf.q.clone(), kf.v.clone())
+        } else {
+            (truth.q.clone(), truth.v.clone())
+        };
+        let arms = common::folded_arms(&mut wbc, &q);
+        let cmd = commander.tick(&q, &v, dt, arms);
         let out = wbc
-            .compute(&truth.q, &truth.v, &cmd)
+            .compute(&q, &v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
         robot
@@ -275,5 +312,32 @@ fn single_gripper_follows_an_8_s_cubic_b_spline_through_four_poses() {
         3.2,
         4.8,
         (0.002, 0.02),
+    );
+}
+
+#[test]
+fn single_gripper_on_the_kalman_filter_estimate_with_noisy_sensors() {
+    let offset = TorsoOffset {
+        x: 0.03,
+        y: -0.02,
+        z: 0.03,
+        roll: 0.0,
+        pitch: 0.0,
+        yaw: 0.2,
+    };
+    let r = run_on(
+        MissionMode::SingleGripperRight,
+        "1_FR_eef",
+        Target::Offset(offset),
+        13.0,
+        true,
+    );
+    check(
+        "single gripper (right) on the KF estimate",
+        &r,
+        3.0,
+        3.2,
+        4.8,
+        (0.005, 0.02),
     );
 }
