@@ -108,15 +108,7 @@ impl MissionDriver {
         if time < SETTLE_S {
             return Ok(stand.clone());
         }
-        let s = robot.read().clone();
-        let readings = locoman_estimation::ImuLegReadings {
-            joints_q: &s.q,
-            joints_dq: &s.dq,
-            orientation_xyzw: s.imu.orientation_xyzw,
-            gyro_b: s.imu.gyro_b,
-            accelerometer_b: s.imu.accelerometer_b,
-            foot_forces: s.foot_forces,
-        };
+        let readings = locoman_estimation::ImuLegReadings::from(robot.read());
         if !self.started {
             self.kf.reset(&readings)?;
             self.started = true;
@@ -239,7 +231,7 @@ impl Driver {
         if time < SETTLE_S {
             return Ok(stand.clone());
         }
-        let s = robot.read().clone();
+        let s = robot.read();
         if !self.started {
             let a = s.imu.accelerometer_b;
             self.estimator

@@ -9,21 +9,9 @@ use locoman_commander::{Commander, FsmState, MissionMode, Mode, TorsoOffset};
 use locoman_control::wbic::{WbcConfig, WholeBodyController};
 use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator};
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3};
-use locoman_robot::SensorReadings;
 use locoman_robot::{GroundTruthSource, Robot};
 use locoman_sim::stand::{pd_command, GainSet};
 use locoman_sim::Scene;
-
-fn readings(s: &SensorReadings) -> ImuLegReadings<'_> {
-    ImuLegReadings {
-        joints_q: &s.q,
-        joints_dq: &s.dq,
-        orientation_xyzw: s.imu.orientation_xyzw,
-        gyro_b: s.imu.gyro_b,
-        accelerometer_b: s.imu.accelerometer_b,
-        foot_forces: s.foot_forces,
-    }
-}
 
 /// What a run saw.
 struct Run {
@@ -77,7 +65,7 @@ fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimat
     let mut kf = KalmanEstimator::new(&model, KalmanConfig::default()).unwrap();
     {
         let s = robot.read().clone();
-        kf.reset(&readings(&s)).unwrap();
+        kf.reset(&ImuLegReadings::from(&s)).unwrap();
     }
     let h0 = robot.ground_truth().q[2];
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
@@ -169,7 +157,7 @@ fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimat
         let truth = robot.ground_truth().clone();
         let (q, v) = if estimated {
             let s = robot.read().clone();
-            kf.update(&readings(&s), dt).unwrap();
+            kf.update(&ImuLegReadings::from(&s), dt).unwrap();
             (kf.q.clone(), kf.v.clone())
         } else {
             (truth.q.clone(), truth.v.clone())

@@ -99,6 +99,20 @@ pub struct ImuLegReadings<'a> {
     pub foot_forces: [f64; 4],
 }
 
+impl<'a> From<&'a locoman_robot::SensorReadings> for ImuLegReadings<'a> {
+    /// The filter's view of a robot backend's sensor readings.
+    fn from(s: &'a locoman_robot::SensorReadings) -> Self {
+        Self {
+            joints_q: &s.q,
+            joints_dq: &s.dq,
+            orientation_xyzw: s.imu.orientation_xyzw,
+            gyro_b: s.imu.gyro_b,
+            accelerometer_b: s.imu.accelerometer_b,
+            foot_forces: s.foot_forces,
+        }
+    }
+}
+
 impl KalmanEstimator {
     /// A filter for a floating-base quadruped model with `*_foot` frames.
     pub fn new(model: &Model, config: KalmanConfig) -> Result<Self, EstimatorError> {

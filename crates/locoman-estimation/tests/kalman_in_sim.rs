@@ -9,22 +9,11 @@ use locoman_model::spatial::{
     exp_so3, log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3,
 };
 use locoman_model::{assets, Model};
-use locoman_robot::{GroundTruthSource, Robot, SensorReadings};
+use locoman_robot::{GroundTruthSource, Robot};
 use locoman_sim::stand::{pd_command, stand_command, GainSet};
 use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
 
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
-
-fn readings(s: &SensorReadings) -> ImuLegReadings<'_> {
-    ImuLegReadings {
-        joints_q: &s.q,
-        joints_dq: &s.dq,
-        orientation_xyzw: s.imu.orientation_xyzw,
-        gyro_b: s.imu.gyro_b,
-        accelerometer_b: s.imu.accelerometer_b,
-        foot_forces: s.foot_forces,
-    }
-}
 
 fn send(model: &Model, robot: &mut SimRobot, out: &locoman_control::wbic::WbcOutput) {
     robot
@@ -84,7 +73,7 @@ fn kalman_filter_tracks_ground_truth_in_stance_and_with_a_lifted_foot() {
     }
     let mut kf = KalmanEstimator::new(&model, KalmanConfig::default()).unwrap();
     let s = robot.read().clone();
-    kf.reset(&readings(&s)).unwrap();
+    kf.reset(&ImuLegReadings::from(&s)).unwrap();
     // Ground truth in the filter's zero-yaw world.
     let q0 = robot.ground_truth().q.clone();
     let yaw0 = rpy_to_matrix(
@@ -188,7 +177,7 @@ fn kalman_filter_tracks_ground_truth_in_stance_and_with_a_lifted_foot() {
             .clone();
         send(&model, &mut robot, &out);
         let s = robot.read().clone();
-        kf.update(&readings(&s), dt).unwrap();
+        kf.update(&ImuLegReadings::from(&s), dt).unwrap();
         if t < 0.5 {
             continue; // let the filter settle
         }

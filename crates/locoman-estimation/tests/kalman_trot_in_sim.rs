@@ -7,22 +7,11 @@ use locoman_control::wbic::{OrientationTarget, WbcConfig, WholeBodyController};
 use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator};
 use locoman_model::assets;
 use locoman_model::spatial::{log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3};
-use locoman_robot::{GroundTruthSource, Robot, SensorReadings};
+use locoman_robot::{GroundTruthSource, Robot};
 use locoman_sim::stand::{pd_command, stand_command, GainSet};
 use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
 
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
-
-fn readings(s: &SensorReadings) -> ImuLegReadings<'_> {
-    ImuLegReadings {
-        joints_q: &s.q,
-        joints_dq: &s.dq,
-        orientation_xyzw: s.imu.orientation_xyzw,
-        gyro_b: s.imu.gyro_b,
-        accelerometer_b: s.imu.accelerometer_b,
-        foot_forces: s.foot_forces,
-    }
-}
 
 /// 10 s of trotting at 0.15 / 0.05 m/s; the controller uses the filter's estimate when
 /// `on_estimate`. Returns (velocity RMSE, worst height error, worst orientation error, mean
@@ -53,7 +42,7 @@ fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
         robot.step().unwrap();
     }
     let mut kf = KalmanEstimator::new(&model, KalmanConfig::default()).unwrap();
-    kf.reset(&readings(&robot.read().clone())).unwrap();
+    kf.reset(&ImuLegReadings::from(robot.read())).unwrap();
     let q0 = robot.ground_truth().q.clone();
     let yaw0 = rpy_to_matrix(
         0.0,
@@ -111,7 +100,7 @@ fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
             ))
             .unwrap();
         robot.step().unwrap();
-        kf.update(&readings(&robot.read().clone()), dt).unwrap();
+        kf.update(&ImuLegReadings::from(robot.read()), dt).unwrap();
         let g = robot.ground_truth();
         assert!(g.q[2] > 0.2 && !g.body_contact, "fell at t = {t}");
         if t < 0.5 {
