@@ -103,8 +103,6 @@ impl MissionDriver {
         stand: &locoman_robot::RobotCommand,
         time: f64,
     ) -> Result<locoman_robot::RobotCommand> {
-        use locoman_control::wbic::OrientationTarget;
-        use locoman_model::spatial::Mat3;
         if time < SETTLE_S {
             return Ok(stand.clone());
         }
@@ -146,14 +144,8 @@ impl MissionDriver {
                 }
             }
         }
-        let (q, v) = (self.kf.q.clone(), self.kf.v.clone());
-        let arm = |wbc: &mut locoman_control::wbic::WholeBodyController, k: usize| {
-            wbc.gripper_rotation_for_arm_angles(&q, k, FOLDED[k])
-                .map(OrientationTarget::hold)
-                .unwrap_or(OrientationTarget::hold(Mat3::identity()))
-        };
-        let arms = [arm(&mut self.wbc, 0), arm(&mut self.wbc, 1)];
-        let cmd = self.commander.tick(&q, &v, robot.control_dt(), arms);
+        let (q, v) = (&self.kf.q, &self.kf.v);
+        let cmd = self.commander.tick(q, v, robot.control_dt());
         use locoman_commander::{FsmState, Mode};
         let trotting = |m: Mode| matches!(m, Mode::Locomotion | Mode::LocoManipulation);
         let locomotion = match self.commander.state() {
@@ -165,7 +157,7 @@ impl MissionDriver {
         } else {
             locoman_sim::stand::GainSet::Manipulation
         };
-        match self.wbc.compute(&q, &v, &cmd) {
+        match self.wbc.compute(q, v, &cmd) {
             Ok(out) => {
                 let c = robot_command(model, out, set);
                 self.last = Some(c.clone());

@@ -767,9 +767,20 @@ impl Commander {
         cmd
     }
 
-    /// The controller command for this tick at state `(q, v)`, `dt` after the last; `arms` hold
-    /// the grippers.
-    pub fn tick(
+    /// The controller command for this tick at state `(q, v)` (model convention), `dt` after the
+    /// last. Arms that no mode moves are held folded at
+    /// [`ARM_RESET_Q`](locoman_model::assets::ARM_RESET_Q).
+    pub fn tick(&mut self, q: &[f64], v: &[f64], dt: f64) -> WbcCommand {
+        let folded = self.arms_at(
+            q,
+            ARM_RESET_Q,
+            [OrientationTarget::hold(Mat3::identity()); 2],
+        );
+        self.tick_with(q, v, dt, folded)
+    }
+
+    /// [`Self::tick`] with `arms` holding the arms no mode moves.
+    fn tick_with(
         &mut self,
         q: &[f64],
         v: &[f64],
@@ -792,7 +803,7 @@ impl Commander {
                 }
                 self.fsm.finish_transition();
                 self.anchor = None;
-                self.tick(q, v, dt, arms)
+                self.tick_with(q, v, dt, arms)
             }
             FsmState::In(Mode::Locomotion) => match self.locomotion.as_mut() {
                 Some(l) => l.command(q, v, dt, self.velocity, arms),

@@ -162,8 +162,7 @@ fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimat
         } else {
             (truth.q.clone(), truth.v.clone())
         };
-        let arms = common::folded_arms(&mut wbc, &q);
-        let cmd = commander.tick(&q, &v, dt, arms);
+        let cmd = commander.tick(&q, &v, dt);
         let out = wbc
             .compute(&q, &v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))

@@ -48,8 +48,7 @@ fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
             }
         }
         let truth = robot.ground_truth().clone();
-        let arms = common::folded_arms(&mut wbc, &truth.q);
-        let cmd = commander.tick(&truth.q, &truth.v, dt, arms);
+        let cmd = commander.tick(&truth.q, &truth.v, dt);
         // As `locoman sim` does: a tick the controller refuses (a safety limit) repeats the last
         // safe output, and is counted.
         let out = match wbc.compute(&truth.q, &truth.v, &cmd) {

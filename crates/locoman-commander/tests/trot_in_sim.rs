@@ -23,12 +23,12 @@ fn trot(command: VelocityCommand, duration: f64) -> (Vec3, f64) {
         let t = k as f64 * dt;
         let ramp = (t / 1.0).clamp(0.0, 1.0);
         let truth = robot.ground_truth().clone();
-        let arms = common::folded_arms(&mut wbc, &truth.q);
         let scaled = VelocityCommand {
             vx: command.vx * ramp,
             vy: command.vy * ramp,
             yaw_rate: command.yaw_rate * ramp,
         };
+        let arms = common::folded_arms(&mut wbc, &truth.q);
         let cmd = commander.command(&truth.q, &truth.v, dt, scaled, arms);
         let out = wbc
             .compute(&truth.q, &truth.v, &cmd)
@@ -141,8 +141,7 @@ fn commander_goes_from_stance_to_trotting_and_back() {
             back_in_stance_at = Some(t);
         }
         let truth = robot.ground_truth().clone();
-        let arms = common::folded_arms(&mut wbc, &truth.q);
-        let cmd = commander.tick(&truth.q, &truth.v, dt, arms);
+        let cmd = commander.tick(&truth.q, &truth.v, dt);
         let out = wbc
             .compute(&truth.q, &truth.v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
@@ -219,8 +218,7 @@ fn trot_holding_the_gripper(
             }
         }
         let truth = robot.ground_truth().clone();
-        let arms = common::folded_arms(&mut wbc, &truth.q);
-        let cmd = commander.tick(&truth.q, &truth.v, dt, arms);
+        let cmd = commander.tick(&truth.q, &truth.v, dt);
         let out = wbc
             .compute(&truth.q, &truth.v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
