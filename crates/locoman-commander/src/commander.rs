@@ -566,6 +566,9 @@ impl Commander {
                 GaitParams::default(),
                 RaibertParams::default(),
             );
+            if let Some(l) = self.locomotion.as_mut() {
+                l.set_height(self.height);
+            }
             self.fsm.finish_transition();
             self.anchor = None;
             let arms = self.loco_manipulation_arms(dt, arms);

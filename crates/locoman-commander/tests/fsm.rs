@@ -161,3 +161,29 @@ fn commands_take_absolute_targets_and_deltas_clamp_them_and_refuse_nan() {
         locoman_commander::commander::MAX_MANIPULATION_OFFSET.0
     );
 }
+
+#[test]
+fn loco_manipulation_takes_the_commanded_height() {
+    use locoman_commander::{Commander, FsmState, MissionMode, Mode};
+    let model = locoman_model::assets::locoman();
+    let q = locoman_model::assets::standing_configuration(&model, 0.28);
+    let v = vec![0.0; model.nv];
+    let mut c = Commander::new(&model);
+    c.set_locomotion_height(Some(0.2)).unwrap();
+    c.request(MissionMode::LocoManipulation).unwrap();
+    let dt = 0.0025;
+    let mut last = None;
+    for _ in 0..2000 {
+        let cmd = c.tick(&q, &v, dt);
+        if c.state() == FsmState::In(Mode::LocoManipulation) {
+            last = Some(cmd);
+        }
+    }
+    // Trotting 3 s after the 1.7 s entry: the torso target has come down at 0.05 m/s.
+    let cmd = last.expect("in loco-manipulation");
+    assert!(
+        (cmd.torso_position.position.z - 0.2).abs() < 1e-6,
+        "{}",
+        cmd.torso_position.position.z
+    );
+}
