@@ -561,14 +561,7 @@ impl Commander {
         if done {
             self.manip_offset = TorsoOffset::default();
             self.manip_target = TorsoOffset::default();
-            self.locomotion = LocomotionCommander::new(
-                &self.model,
-                GaitParams::default(),
-                RaibertParams::default(),
-            );
-            if let Some(l) = self.locomotion.as_mut() {
-                l.set_height(self.height);
-            }
+            self.start_gait();
             self.fsm.finish_transition();
             self.anchor = None;
             let arms = self.loco_manipulation_arms(dt, arms);
@@ -601,23 +594,53 @@ impl Commander {
             *b = s + smooth * (*b - s);
         }
         let held = self.arms_at(q, blended, arms);
+        self.stop_trotting(q, v, dt, held, ratio >= 1.0, arms)
+    }
+
+    /// Locomotion or loco-manipulation → stance, after `stopping_for` was advanced: trots on the
+    /// spot at zero velocity with the arms at `held`; once `ready`, at least [`STOP_SETTLE_S`]
+    /// in and at an instant with four feet down, anchors stance at the gait's torso target (no
+    /// jump) and returns the stance command with `arms`.
+    fn stop_trotting(
+        &mut self,
+        q: &[f64],
+        v: &[f64],
+        dt: f64,
+        held: [OrientationTarget; 2],
+        ready: bool,
+        arms: [OrientationTarget; 2],
+    ) -> WbcCommand {
         let Some(l) = self.locomotion.as_mut() else {
             self.loco_manipulation = None;
             self.fsm.finish_transition();
             return self.stance_command(q, dt, arms);
         };
         let cmd = l.command(q, v, dt, VelocityCommand::default(), held);
-        if ratio >= 1.0 && self.stopping_for >= STOP_SETTLE_S && l.all_feet_down() {
+        if ready && self.stopping_for >= STOP_SETTLE_S && l.all_feet_down() {
             let (p, yaw) = l.torso_target();
-            self.anchor = Some((p, yaw));
-            self.offset = TorsoOffset::default();
-            self.offset_target = TorsoOffset::default();
+            self.anchor_stance(p, yaw);
             self.locomotion = None;
             self.loco_manipulation = None;
             self.fsm.finish_transition();
             return self.stance_command(q, dt, arms);
         }
         cmd
+    }
+
+    /// Anchors stance at torso position `p` (world, m) and heading `yaw` (rad), offsets cleared.
+    fn anchor_stance(&mut self, p: Vec3, yaw: f64) {
+        self.anchor = Some((p, yaw));
+        self.offset = TorsoOffset::default();
+        self.offset_target = TorsoOffset::default();
+    }
+
+    /// Starts the gait: a fresh locomotion commander at the commanded height.
+    fn start_gait(&mut self) {
+        self.locomotion =
+            LocomotionCommander::new(&self.model, GaitParams::default(), RaibertParams::default());
+        if let Some(l) = self.locomotion.as_mut() {
+            l.set_height(self.height);
+        }
     }
 
     /// Stance → single foot / gripper: runs the entry table, then settles in the mode.
@@ -666,9 +689,7 @@ impl Commander {
                     m.gripper_home = g;
                 }
             }
-            self.anchor = Some((Vec3::new(t[0], t[1], t[2]), t[5]));
-            self.offset = TorsoOffset::default();
-            self.offset_target = TorsoOffset::default();
+            self.anchor_stance(Vec3::new(t[0], t[1], t[2]), t[5]);
             self.manip_offset = TorsoOffset::default();
             self.manip_target = TorsoOffset::default();
             self.fsm.finish_transition();
@@ -761,9 +782,7 @@ impl Commander {
         let cmd = self.switch_command(q, side, &sample, arms);
         if sample.finished {
             let t = sample.torso[0];
-            self.anchor = Some((Vec3::new(t[0], t[1], t[2]), t[5]));
-            self.offset = TorsoOffset::default();
-            self.offset_target = TorsoOffset::default();
+            self.anchor_stance(Vec3::new(t[0], t[1], t[2]), t[5]);
             self.manipulation = None;
             self.fsm.finish_transition();
         }
@@ -796,14 +815,7 @@ impl Commander {
                 from: Mode::Stance,
                 to: Mode::Locomotion,
             } => {
-                self.locomotion = LocomotionCommander::new(
-                    &self.model,
-                    GaitParams::default(),
-                    RaibertParams::default(),
-                );
-                if let Some(l) = self.locomotion.as_mut() {
-                    l.set_height(self.height);
-                }
+                self.start_gait();
                 self.fsm.finish_transition();
                 self.anchor = None;
                 self.tick_with(q, v, dt, arms)
@@ -817,21 +829,7 @@ impl Commander {
                 to: Mode::Stance,
             } => {
                 self.stopping_for += dt;
-                let Some(l) = self.locomotion.as_mut() else {
-                    self.fsm.finish_transition();
-                    return self.stance_command(q, dt, arms);
-                };
-                let cmd = l.command(q, v, dt, VelocityCommand::default(), arms);
-                if self.stopping_for >= STOP_SETTLE_S && l.all_feet_down() {
-                    let (p, yaw) = l.torso_target();
-                    self.anchor = Some((p, yaw));
-                    self.offset = TorsoOffset::default();
-                    self.offset_target = TorsoOffset::default();
-                    self.locomotion = None;
-                    self.fsm.finish_transition();
-                    return self.stance_command(q, dt, arms);
-                }
-                cmd
+                self.stop_trotting(q, v, dt, arms, true, arms)
             }
             FsmState::Switching {
                 from: Mode::Stance,
