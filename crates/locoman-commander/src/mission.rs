@@ -35,6 +35,7 @@
 //! Steps must come in time order. Unknown keys, unknown modes and out-of-range values are errors
 //! naming the step (TOML errors also give the line).
 
+use crate::commander::MAX_MANIPULATION_OFFSET;
 use crate::VelocityCommand;
 use serde::Deserialize;
 
@@ -185,20 +186,11 @@ impl Mission {
                     return bad(format!("height = {h} is outside [{lo}, {hi}] m"));
                 }
             }
-            if let Some(t) = s.manipulation {
-                let (lin, ang) = crate::commander::MAX_MANIPULATION_OFFSET;
-                for (name, x, max) in [
-                    ("x", t.x, lin),
-                    ("y", t.y, lin),
-                    ("z", t.z, lin),
-                    ("roll", t.roll, ang),
-                    ("pitch", t.pitch, ang),
-                    ("yaw", t.yaw, ang),
-                ] {
-                    if !(x.is_finite() && x.abs() <= max) {
-                        return bad(format!("manipulation.{name} = {x} is outside ±{max}"));
-                    }
-                }
+            if let Some(reason) = s
+                .manipulation
+                .and_then(|o| out_of_range("manipulation", &o, MAX_MANIPULATION_OFFSET))
+            {
+                return bad(reason);
             }
             if let Some(v) = s.velocity {
                 for (name, x, max) in [
@@ -211,23 +203,30 @@ impl Mission {
                     }
                 }
             }
-            if let Some(t) = s.torso {
-                for (name, x, max) in [
-                    ("x", t.x, MAX_TORSO_OFFSET.0),
-                    ("y", t.y, MAX_TORSO_OFFSET.0),
-                    ("z", t.z, MAX_TORSO_OFFSET.0),
-                    ("roll", t.roll, MAX_TORSO_OFFSET.1),
-                    ("pitch", t.pitch, MAX_TORSO_OFFSET.1),
-                    ("yaw", t.yaw, MAX_TORSO_OFFSET.1),
-                ] {
-                    if !(x.is_finite() && x.abs() <= max) {
-                        return bad(format!("torso.{name} = {x} is outside ±{max}"));
-                    }
-                }
+            if let Some(reason) = s
+                .torso
+                .and_then(|o| out_of_range("torso", &o, MAX_TORSO_OFFSET))
+            {
+                return bad(reason);
             }
         }
         Ok(mission)
     }
+}
+
+/// Why a 6D offset under `key` is out of its `(linear m, angular rad)` limits, if it is.
+fn out_of_range(key: &str, o: &TorsoOffset, (lin, ang): (f64, f64)) -> Option<String> {
+    [
+        ("x", o.x, lin),
+        ("y", o.y, lin),
+        ("z", o.z, lin),
+        ("roll", o.roll, ang),
+        ("pitch", o.pitch, ang),
+        ("yaw", o.yaw, ang),
+    ]
+    .into_iter()
+    .find(|(_, x, max)| !(x.is_finite() && x.abs() <= *max))
+    .map(|(name, x, max)| format!("{key}.{name} = {x} is outside ±{max}"))
 }
 
 impl From<MissionVelocity> for VelocityCommand {
