@@ -37,13 +37,47 @@ pub struct Args {
     mission: Option<String>,
 }
 
-/// The joint-level command for a controller output, with a gain set of spec §3.2.
-fn robot_command(
-    model: &locoman_model::Model,
-    out: &locoman_control::wbic::WbcOutput,
-    set: locoman_sim::stand::GainSet,
-) -> locoman_robot::RobotCommand {
-    locoman_sim::stand::pd_command(model, &out.q_des, &out.dq_des, &out.tau_ff, set)
+/// The joint commands sent from controller outputs, with the policy for refused ticks: the
+/// last safe command stands (the PD stand before any), and the refusal is logged once in a
+/// while.
+#[derive(Default)]
+struct SafeCommands {
+    last: Option<locoman_robot::RobotCommand>,
+    refused: usize,
+}
+
+impl SafeCommands {
+    /// The command for this tick's controller result at `time` (s), with a gain set of spec
+    /// §3.2.
+    fn next(
+        &mut self,
+        model: &locoman_model::Model,
+        result: Result<&locoman_control::wbic::WbcOutput, locoman_control::wbic::WbcError>,
+        set: locoman_sim::stand::GainSet,
+        stand: &locoman_robot::RobotCommand,
+        time: f64,
+    ) -> locoman_robot::RobotCommand {
+        match result {
+            Ok(out) => {
+                let c = locoman_sim::stand::pd_command(
+                    model,
+                    &out.q_des,
+                    &out.dq_des,
+                    &out.tau_ff,
+                    set,
+                );
+                self.last = Some(c.clone());
+                c
+            }
+            Err(e) => {
+                self.refused += 1;
+                if self.refused % 400 == 1 {
+                    tracing::warn!("whole-body controller refused a tick at t = {time:.3} s: {e}");
+                }
+                self.last.clone().unwrap_or_else(|| stand.clone())
+            }
+        }
+    }
 }
 
 /// Built-in missions (`assets/missions/`).
@@ -72,8 +106,7 @@ struct MissionDriver {
     wbc: locoman_control::wbic::WholeBodyController,
     kf: locoman_estimation::KalmanEstimator,
     started: bool,
-    refused: usize,
-    last: Option<locoman_robot::RobotCommand>,
+    sent: SafeCommands,
 }
 
 impl MissionDriver {
@@ -91,8 +124,7 @@ impl MissionDriver {
                 locoman_estimation::KalmanConfig::default(),
             )?,
             started: false,
-            refused: 0,
-            last: None,
+            sent: SafeCommands::default(),
         })
     }
 
@@ -157,20 +189,8 @@ impl MissionDriver {
         } else {
             locoman_sim::stand::GainSet::Manipulation
         };
-        match self.wbc.compute(q, v, &cmd) {
-            Ok(out) => {
-                let c = robot_command(model, out, set);
-                self.last = Some(c.clone());
-                Ok(c)
-            }
-            Err(e) => {
-                self.refused += 1;
-                if self.refused % 400 == 1 {
-                    tracing::warn!("whole-body controller refused a tick at t = {time:.3} s: {e}");
-                }
-                Ok(self.last.clone().unwrap_or_else(|| stand.clone()))
-            }
-        }
+        let result = self.wbc.compute(q, v, &cmd);
+        Ok(self.sent.next(model, result, set, stand, time))
     }
 }
 
@@ -189,8 +209,7 @@ struct Driver {
     wbc: locoman_control::wbic::WholeBodyController,
     estimator: locoman_estimation::KinematicEstimator,
     started: bool,
-    rejected: usize,
-    last: Option<locoman_robot::RobotCommand>,
+    sent: SafeCommands,
 }
 
 const SETTLE_S: f64 = 0.5;
@@ -205,8 +224,7 @@ impl Driver {
             )?,
             estimator: locoman_estimation::KinematicEstimator::new(model)?,
             started: false,
-            rejected: 0,
-            last: None,
+            sent: SafeCommands::default(),
         })
     }
 
@@ -259,21 +277,9 @@ impl Driver {
                 .unwrap_or(OrientationTarget::hold(Mat3::identity()))
         };
         let arms = [arm(&mut self.wbc, 0), arm(&mut self.wbc, 1)];
-        match self.wbc.compute(&q, &v, &WbcCommand::stance(&torso, arms)) {
-            Ok(out) => {
-                let cmd = robot_command(model, out, locoman_sim::stand::GainSet::Manipulation);
-                self.last = Some(cmd.clone());
-                Ok(cmd)
-            }
-            Err(e) => {
-                // The last safe command stands; say why once in a while.
-                self.rejected += 1;
-                if self.rejected % 400 == 1 {
-                    tracing::warn!("whole-body controller refused a tick at t = {time:.3} s: {e}");
-                }
-                Ok(self.last.clone().unwrap_or_else(|| stand.clone()))
-            }
-        }
+        let result = self.wbc.compute(&q, &v, &WbcCommand::stance(&torso, arms));
+        let set = locoman_sim::stand::GainSet::Manipulation;
+        Ok(self.sent.next(model, result, set, stand, time))
     }
 }
 
@@ -484,8 +490,8 @@ pub fn run(args: Args) -> Result<()> {
             Some(m) => format!("mission {m}"),
             None => format!("{:?}", args.controller).to_lowercase(),
         },
-        refused_ticks: driver.as_ref().map_or(0, |d| d.rejected)
-            + mission_driver.as_ref().map_or(0, |m| m.refused),
+        refused_ticks: driver.as_ref().map_or(0, |d| d.sent.refused)
+            + mission_driver.as_ref().map_or(0, |m| m.sent.refused),
     };
     std::fs::write(
         out.join("summary.json"),
