@@ -10,7 +10,7 @@ use locoman_control::wbic::{WbcConfig, WholeBodyController};
 use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator};
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::{pd_command, GainSet};
+use locoman_sim::stand::GainSet;
 use locoman_sim::Scene;
 
 /// What a run saw.
@@ -167,16 +167,7 @@ fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimat
             .compute(&q, &v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
-        robot
-            .write(&pd_command(
-                &model,
-                &out.q_des,
-                &out.dq_des,
-                &out.tau_ff,
-                GainSet::Manipulation,
-            ))
-            .unwrap();
-        robot.step().unwrap();
+        common::send(&model, &mut robot, &out, GainSet::Manipulation);
         let g = robot.ground_truth();
         let rot = quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]);
         r.worst_tilt = r.worst_tilt.max(rot[(2, 2)].clamp(-1.0, 1.0).acos());

@@ -7,7 +7,6 @@ mod common;
 use locoman_commander::{Commander, FsmState, MissionMode, Mode, VelocityCommand};
 use locoman_control::wbic::{WbcConfig, WholeBodyController};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::pd_command;
 use locoman_sim::Scene;
 
 #[test]
@@ -61,16 +60,7 @@ fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
             }
         };
         let set = common::gains_for(commander.state());
-        robot
-            .write(&pd_command(
-                &model,
-                &out.q_des,
-                &out.dq_des,
-                &out.tau_ff,
-                set,
-            ))
-            .unwrap();
-        robot.step().unwrap();
+        common::send(&model, &mut robot, &out, set);
         let g = robot.ground_truth();
         for c in &g.contacts {
             if c.shapes.iter().any(|s| s.starts_with("bed")) {

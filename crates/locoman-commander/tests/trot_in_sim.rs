@@ -8,7 +8,7 @@ use locoman_commander::{LocomotionCommander, VelocityCommand};
 use locoman_control::wbic::{WbcConfig, WholeBodyController};
 use locoman_model::spatial::{log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::{pd_command, GainSet};
+use locoman_sim::stand::GainSet;
 use locoman_sim::Scene;
 
 /// Trots for `duration` s; returns the mean body-frame velocity and yaw rate after 2 s.
@@ -34,16 +34,7 @@ fn trot(command: VelocityCommand, duration: f64) -> (Vec3, f64) {
             .compute(&truth.q, &truth.v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
-        robot
-            .write(&pd_command(
-                &model,
-                &out.q_des,
-                &out.dq_des,
-                &out.tau_ff,
-                GainSet::Locomotion,
-            ))
-            .unwrap();
-        robot.step().unwrap();
+        common::send(&model, &mut robot, &out, GainSet::Locomotion);
         let g = robot.ground_truth();
         let (h, rot) = (g.q[2], quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]));
         let tilt =
@@ -147,16 +138,7 @@ fn commander_goes_from_stance_to_trotting_and_back() {
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
         let set = common::gains_for(commander.state());
-        robot
-            .write(&pd_command(
-                &model,
-                &out.q_des,
-                &out.dq_des,
-                &out.tau_ff,
-                set,
-            ))
-            .unwrap();
-        robot.step().unwrap();
+        common::send(&model, &mut robot, &out, set);
         let g = robot.ground_truth();
         assert!(g.q[2] > 0.2 && !g.body_contact, "fell at t = {t}");
     }
@@ -224,16 +206,7 @@ fn trot_holding_the_gripper(
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
         let set = common::gains_for(commander.state());
-        robot
-            .write(&pd_command(
-                &model,
-                &out.q_des,
-                &out.dq_des,
-                &out.tau_ff,
-                set,
-            ))
-            .unwrap();
-        robot.step().unwrap();
+        common::send(&model, &mut robot, &out, set);
         let g = robot.ground_truth();
         assert!(g.q[2] > 0.2 && !g.body_contact, "fell at t = {t}");
     }

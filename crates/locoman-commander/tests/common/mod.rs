@@ -4,10 +4,10 @@
 #![allow(dead_code)]
 
 use locoman_commander::{FsmState, Mode};
-use locoman_control::wbic::{OrientationTarget, WholeBodyController};
+use locoman_control::wbic::{OrientationTarget, WbcOutput, WholeBodyController};
 use locoman_model::{assets, Model};
 use locoman_robot::Robot;
-use locoman_sim::stand::{stand_command, GainSet};
+use locoman_sim::stand::{pd_command, stand_command, GainSet};
 use locoman_sim::{Scene, SimRobot};
 
 /// LocoMan in `scene`, after 0.1 s (200 physics steps) of the PD stand.
@@ -33,6 +33,21 @@ pub fn folded_arms(wbc: &mut WholeBodyController, q: &[f64]) -> [OrientationTarg
                 .unwrap(),
         )
     })
+}
+
+/// Sends a controller output through the joint PD with gain set `set` and steps the physics
+/// one control tick.
+pub fn send(model: &Model, robot: &mut SimRobot, out: &WbcOutput, set: GainSet) {
+    robot
+        .write(&pd_command(
+            model,
+            &out.q_des,
+            &out.dq_des,
+            &out.tau_ff,
+            set,
+        ))
+        .unwrap();
+    robot.step().unwrap();
 }
 
 /// The joint gains for the commander's state: stance gains in stance, locomotion gains
