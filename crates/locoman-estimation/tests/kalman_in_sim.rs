@@ -10,7 +10,7 @@ use locoman_model::spatial::{
 };
 use locoman_model::{assets, Model};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::{pd_command, stand_command, GainSet};
+use locoman_sim::stand::{pd_command, GainSet};
 use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
 
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
@@ -63,14 +63,7 @@ fn kalman_filter_tracks_ground_truth_in_stance_and_with_a_lifted_foot() {
         ..SimConfig::default()
     };
     let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-    let hold = stand_command(
-        &model,
-        &assets::standing_configuration(&model, config.initial_height),
-    );
-    for _ in 0..200 {
-        robot.write(&hold).unwrap();
-        robot.step().unwrap();
-    }
+    locoman_sim::stand::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
     let mut kf = KalmanEstimator::new(&model, KalmanConfig::default()).unwrap();
     let s = robot.read().clone();
     kf.reset(&ImuLegReadings::from(&s)).unwrap();

@@ -8,7 +8,7 @@ use locoman_estimation::KinematicEstimator;
 use locoman_model::spatial::{exp_so3, log_so3, quat_xyzw_to_matrix, Mat3, Se3, Vec3};
 use locoman_model::{assets, Model};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::{pd_command, stand_command, GainSet};
+use locoman_sim::stand::{pd_command, GainSet};
 use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
 
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
@@ -33,14 +33,7 @@ fn standing(noise: SensorNoise) -> (Model, SimRobot) {
         ..SimConfig::default()
     };
     let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-    let hold = stand_command(
-        &model,
-        &assets::standing_configuration(&model, config.initial_height),
-    );
-    for _ in 0..200 {
-        robot.write(&hold).unwrap();
-        robot.step().unwrap();
-    }
+    locoman_sim::stand::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
     (model, robot)
 }
 

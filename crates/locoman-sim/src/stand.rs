@@ -5,7 +5,7 @@
 use locoman_dynamics::algorithm::{frames, kinematics, rnea};
 use locoman_dynamics::{Data, ReferenceFrame};
 use locoman_model::Model;
-use locoman_robot::{JointCommand, RobotCommand};
+use locoman_robot::{JointCommand, Robot, RobotCommand, RobotError};
 use nalgebra::{DMatrix, DVector};
 
 /// Feed-forward joint torques (actuated order) that hold the robot static at `q` with the four
@@ -92,6 +92,25 @@ pub fn stand_command(model: &Model, q: &[f64]) -> RobotCommand {
         joints,
         gripper_jaws: [0.02, 0.02],
     }
+}
+
+/// Holds the PD stand at the standing configuration for a base at `base_height` (m) during
+/// `ticks` control ticks: lets a freshly placed robot settle onto its feet.
+pub fn hold_stand(
+    robot: &mut impl Robot,
+    model: &Model,
+    base_height: f64,
+    ticks: usize,
+) -> Result<(), RobotError> {
+    let hold = stand_command(
+        model,
+        &locoman_model::assets::standing_configuration(model, base_height),
+    );
+    for _ in 0..ticks {
+        robot.write(&hold)?;
+        robot.step()?;
+    }
+    Ok(())
 }
 
 /// Joint-level PD command for desired joint positions (rad), velocities (rad/s) and

@@ -14,12 +14,13 @@ fn builtin_scenes_load_and_the_robot_stands_in_them() {
         let scene = Scene::builtin(name).unwrap();
         let mut robot = SimRobot::new(&model, SimConfig::default(), &scene)
             .unwrap_or_else(|e| panic!("{name}: {e}"));
-        let q = assets::standing_configuration(&model, SimConfig::default().initial_height);
-        let cmd = stand_command(&model, &q);
-        for _ in 0..200 {
-            robot.write(&cmd).unwrap();
-            robot.step().unwrap();
-        }
+        locoman_sim::stand::hold_stand(
+            &mut robot,
+            &model,
+            SimConfig::default().initial_height,
+            200,
+        )
+        .unwrap();
     }
     let bed = Scene::builtin("bed").unwrap();
     let top = bed.obstacles.iter().find(|o| o.name == "bed_top").unwrap();

@@ -7,21 +7,14 @@ use locoman_commander::{FsmState, Mode};
 use locoman_control::wbic::{OrientationTarget, WbcOutput, WholeBodyController};
 use locoman_model::{assets, Model};
 use locoman_robot::Robot;
-use locoman_sim::stand::{pd_command, stand_command, GainSet};
+use locoman_sim::stand::{pd_command, GainSet};
 use locoman_sim::{Scene, SimRobot};
 
-/// LocoMan in `scene`, after 0.1 s (200 physics steps) of the PD stand.
+/// LocoMan in `scene`, after 0.5 s (200 control ticks) of the PD stand.
 pub fn standing_robot(scene: &Scene) -> (Model, SimRobot) {
     let model = assets::locoman();
     let mut robot = SimRobot::new(&model, scene.sim.clone(), scene).unwrap();
-    let hold = stand_command(
-        &model,
-        &assets::standing_configuration(&model, scene.sim.initial_height),
-    );
-    for _ in 0..200 {
-        robot.write(&hold).unwrap();
-        robot.step().unwrap();
-    }
+    locoman_sim::stand::hold_stand(&mut robot, &model, scene.sim.initial_height, 200).unwrap();
     (model, robot)
 }
 

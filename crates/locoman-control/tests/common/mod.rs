@@ -10,7 +10,6 @@ use locoman_model::assets;
 use locoman_model::spatial::{quat_xyzw_to_matrix, Mat3, Vec3};
 use locoman_model::Model;
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::stand_command;
 use locoman_sim::{Scene, SimConfig, SimRobot};
 
 /// Folded arm angles (spec §2.9), right and left.
@@ -56,12 +55,7 @@ impl Rig {
         let model = assets::locoman();
         let config = SimConfig::default();
         let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-        let stand = assets::standing_configuration(&model, config.initial_height);
-        let hold = stand_command(&model, &stand);
-        for _ in 0..200 {
-            robot.write(&hold).unwrap();
-            robot.step().unwrap();
-        }
+        locoman_sim::stand::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
         let wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
         let names = model.actuated_joints().map(|j| j.name.clone()).collect();
         Self {
