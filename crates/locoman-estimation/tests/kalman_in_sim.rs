@@ -1,32 +1,20 @@
 //! The Kalman-filter estimator against MuJoCo's ground truth: four-foot stance with the torso
 //! moving, then a front foot lifted and moved (contact weighting), with IMU noise and bias.
 
+mod common;
+
 use locoman_control::wbic::{
     OrientationTarget, PointTarget, PoseTarget, WbcCommand, WbcConfig, WholeBodyController,
 };
 use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator};
+use locoman_model::assets;
 use locoman_model::spatial::{
     exp_so3, log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3,
 };
-use locoman_model::{assets, Model};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::{pd_command, GainSet};
-use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
+use locoman_sim::{Scene, SimConfig, SimRobot};
 
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
-
-fn send(model: &Model, robot: &mut SimRobot, out: &locoman_control::wbic::WbcOutput) {
-    robot
-        .write(&pd_command(
-            model,
-            &out.q_des,
-            &out.dq_des,
-            &out.tau_ff,
-            GainSet::Manipulation,
-        ))
-        .unwrap();
-    robot.step().unwrap();
-}
 
 fn smooth(t: f64, d: f64) -> (f64, f64, f64) {
     let x = (t / d).clamp(0.0, 1.0);
@@ -48,16 +36,7 @@ fn smooth(t: f64, d: f64) -> (f64, f64, f64) {
 #[test]
 fn kalman_filter_tracks_ground_truth_in_stance_and_with_a_lifted_foot() {
     let model = assets::locoman();
-    let noise = SensorNoise {
-        gyro_std: 0.005,
-        gyro_bias: [0.002, -0.002, 0.001],
-        accel_std: 0.05,
-        accel_bias: [0.02, -0.02, 0.03],
-        encoder_resolution: 2e-4,
-        joint_velocity_std: 0.02,
-        foot_force_std: 1.0,
-        seed: 4,
-    };
+    let noise = common::go1_noise(4);
     let config = SimConfig {
         noise,
         ..SimConfig::default()
@@ -168,7 +147,7 @@ fn kalman_filter_tracks_ground_truth_in_stance_and_with_a_lifted_foot() {
             .compute(&truth.q, &truth.v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
-        send(&model, &mut robot, &out);
+        common::send(&model, &mut robot, &out);
         let s = robot.read().clone();
         kf.update(&ImuLegReadings::from(&s), dt).unwrap();
         if t < 0.5 {

@@ -1,6 +1,8 @@
 //! The Kalman filter during a 10 s trot (issue #6's numbers), first watching a controller on
 //! ground truth, then with the controller running on the filter's own estimate.
 
+mod common;
+
 use locoman_commander::planners::{GaitParams, RaibertParams};
 use locoman_commander::{LocomotionCommander, VelocityCommand};
 use locoman_control::wbic::{OrientationTarget, WbcConfig, WholeBodyController};
@@ -9,7 +11,7 @@ use locoman_model::assets;
 use locoman_model::spatial::{log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
 use locoman_sim::stand::{pd_command, GainSet};
-use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
+use locoman_sim::{Scene, SimConfig, SimRobot};
 
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 
@@ -18,16 +20,7 @@ const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 /// true velocity).
 fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
     let model = assets::locoman();
-    let noise = SensorNoise {
-        gyro_std: 0.005,
-        gyro_bias: [0.002, -0.002, 0.001],
-        accel_std: 0.05,
-        accel_bias: [0.02, -0.02, 0.03],
-        encoder_resolution: 2e-4,
-        joint_velocity_std: 0.02,
-        foot_force_std: 1.0,
-        seed: 12,
-    };
+    let noise = common::go1_noise(12);
     let config = SimConfig {
         noise,
         ..SimConfig::default()

@@ -1,6 +1,8 @@
 //! The kinematic estimator against MuJoCo's ground truth while the WBIC moves the torso on four
 //! feet, then with the controller closing its loop on the estimate (and noisy encoders).
 
+mod common;
+
 use locoman_control::wbic::{
     OrientationTarget, PointTarget, PoseTarget, WbcCommand, WbcConfig, WholeBodyController,
 };
@@ -8,7 +10,6 @@ use locoman_estimation::KinematicEstimator;
 use locoman_model::spatial::{exp_so3, log_so3, quat_xyzw_to_matrix, Mat3, Se3, Vec3};
 use locoman_model::{assets, Model};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::{pd_command, GainSet};
 use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
 
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
@@ -35,19 +36,6 @@ fn standing(noise: SensorNoise) -> (Model, SimRobot) {
     let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
     locoman_sim::stand::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
     (model, robot)
-}
-
-fn send(model: &Model, robot: &mut SimRobot, out: &locoman_control::wbic::WbcOutput) {
-    robot
-        .write(&pd_command(
-            model,
-            &out.q_des,
-            &out.dq_des,
-            &out.tau_ff,
-            GainSet::Manipulation,
-        ))
-        .unwrap();
-    robot.step().unwrap();
 }
 
 /// Torso target at time t: sinusoids about (p0, r0), in whichever world p0, r0 are given.
@@ -95,7 +83,7 @@ fn estimate_matches_ground_truth_while_the_torso_moves() {
         ];
         let cmd = WbcCommand::stance(&torso_target(p0, r0, k as f64 * dt), arms);
         let out = wbc.compute(&truth.q, &truth.v, &cmd).unwrap().clone();
-        send(&model, &mut robot, &out);
+        common::send(&model, &mut robot, &out);
         let r = robot.read().clone();
         est.update(&r.q, &r.dq).unwrap();
         // Ground truth expressed in the estimator's world (the base frame at reset).
@@ -151,7 +139,7 @@ fn controller_closes_the_loop_on_the_estimate_with_noisy_encoders() {
             .compute(&est.q, &est.v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
-        send(&model, &mut robot, &out);
+        common::send(&model, &mut robot, &out);
         let rel = world_m_base0.inverse() * pose_of(&robot.ground_truth().q);
         let want = torso_target(p0, r0, t + dt);
         sum_p += (rel.translation - want.position.position).norm();
@@ -270,7 +258,7 @@ fn lifted_foot_tracks_its_path_with_the_controller_on_the_estimate() {
             .compute(&est.q, &est.v, &cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
-        send(&model, &mut robot, &out);
+        common::send(&model, &mut robot, &out);
     }
     let mae = sum / n as f64;
     println!(
