@@ -202,7 +202,7 @@ impl PoseSpline {
     }
 
     fn rotation_and_rate(&self, t: f64) -> (Mat3, Vec3) {
-        let e: Vec<(f64, f64, f64)> = self.rotation_vector.iter().map(|s| s.eval(t)).collect();
+        let e = self.rotation_vector.each_ref().map(|s| s.eval(t));
         let phi = Vec3::new(e[0].0, e[1].0, e[2].0);
         let dphi = Vec3::new(e[0].1, e[1].1, e[2].1);
         let r = self.start_rotation * exp_so3(&phi);
@@ -210,9 +210,10 @@ impl PoseSpline {
     }
 
     /// The target at `t`: position, velocity and acceleration; rotation, world angular velocity
-    /// (rad/s) and angular acceleration (rad/s², central difference over 1 ms).
+    /// (rad/s) and angular acceleration (rad/s², central difference over 1 ms). Allocation-free
+    /// (it runs in the control loop).
     pub fn sample(&self, t: f64) -> PoseTarget {
-        let p: Vec<(f64, f64, f64)> = self.position.iter().map(|s| s.eval(t)).collect();
+        let p = self.position.each_ref().map(|s| s.eval(t));
         let (rotation, angular_velocity) = self.rotation_and_rate(t);
         let h = 5e-4;
         let angular_acceleration =
