@@ -6,6 +6,7 @@ mod dynamics;
 mod model_summary;
 mod robot;
 mod sim;
+mod workspace;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -29,6 +30,8 @@ enum Command {
     Dynamics(dynamics::Args),
     /// Run the robot in the MuJoCo simulator (PD stand for now) and write a run folder with a log.
     Sim(sim::Args),
+    /// The paper's workspace analysis (Fig. 4): reachable volumes of LocoMan's grippers and Go1's feet.
+    Workspace(workspace::Args),
     /// Time the library's algorithms (median and p99) and compare with a baseline run.
     Bench(bench::Args),
 }
@@ -44,6 +47,7 @@ fn main() -> Result<()> {
         Command::Dynamics(args) => dynamics::run(args),
         Command::Sim(args) => sim::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Workspace(args) => workspace::run(args),
     };
     match result {
         // A closed pipe (`locoman model | head`) is the reader's choice, not a failure.

@@ -17,12 +17,14 @@
 #![warn(missing_docs)]
 
 pub mod backend;
+pub mod collision;
 pub mod mjcf;
 pub mod mujoco;
 pub mod scene;
 pub mod stand;
 
 pub use backend::{SensorNoise, SimConfig, SimRobot};
+pub use collision::CollisionQuery;
 pub use mjcf::{model_to_mjcf, Integrator, MjcfOptions};
 pub use mujoco::{MujocoModel, SimError};
 pub use scene::Scene;

@@ -1,0 +1,15 @@
+//! # locoman-experiments
+//!
+//! The LocoMan paper's experiments, reproduced on our model, controller and simulator:
+//!
+//! * [`workspace`]: reachable volumes of the grippers against Go1's feet (paper §V-B, Fig. 4);
+//! * [`plot`]: PNG pictures of the results (plotters, with DejaVu Sans embedded from the `dejavu`
+//!   crate so that no system font is needed).
+//!
+//! Conventions are those of `locoman-model`: world frame z up, metres, radians.
+
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod plot;
+pub mod workspace;

@@ -1,0 +1,138 @@
+//! Pictures of experiment results, drawn with plotters into PNG files.
+//!
+//! PNG text needs a font; plotters' bitmap backend would look for system fonts, which a fresh
+//! machine may not have, so DejaVu Sans (from the `dejavu` crate, bundled at build time) is
+//! registered as `sans-serif` before the first drawing.
+
+use crate::workspace::{Posture, RobotWorkspace};
+use locoman_model::spatial::Vec3;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::Once;
+
+/// Why a picture was not written.
+#[derive(Debug, thiserror::Error)]
+#[error("plot {path}: {reason}")]
+pub struct PlotError {
+    /// The file.
+    pub path: String,
+    /// What plotters reported.
+    pub reason: String,
+}
+
+/// Orange of Go1's (non-prehensile) workspace, as in Fig. 4.
+pub const GO1_COLOUR: RGBColor = RGBColor(235, 130, 30);
+/// Blue of LocoMan's (prehensile) workspace, as in Fig. 4.
+pub const LOCOMAN_COLOUR: RGBColor = RGBColor(40, 90, 200);
+
+/// Registers the embedded font (once per process).
+pub fn register_font() {
+    static FONT: Once = Once::new();
+    FONT.call_once(|| {
+        // The bundled TTF is valid; a failure would only lose the text, not the picture.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+    });
+}
+
+/// Every `k`-th point so that at most `max` remain.
+fn thin(points: &[Vec3], max: usize) -> impl Iterator<Item = &Vec3> {
+    let step = points.len().div_ceil(max.max(1)).max(1);
+    points.iter().step_by(step)
+}
+
+/// Draws Fig. 4: the end-effector clouds of Go1 (feet, orange) and LocoMan (gripper centres,
+/// blue), standing (one front limb) and upright (both front limbs), in 3D, into a PNG.
+pub fn workspace_png(
+    path: &Path,
+    go1: &RobotWorkspace,
+    locoman: &RobotWorkspace,
+) -> Result<(), PlotError> {
+    register_font();
+    let err = |e: &dyn std::fmt::Display| PlotError {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    };
+    let root = BitMapBackend::new(path, (1600, 820)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let panels = root.split_evenly((1, 2));
+    for (panel, (posture, limbs, title)) in panels.iter().zip([
+        (
+            Posture::Stance,
+            &["1_FR"][..],
+            "single-arm: standing, right front limb",
+        ),
+        (
+            Posture::Upright,
+            &["1_FR", "2_FL"][..],
+            "bimanual: upright, both front limbs",
+        ),
+    ]) {
+        let clouds = [
+            (go1, GO1_COLOUR, "Go1 foot"),
+            (locoman, LOCOMAN_COLOUR, "LocoMan gripper centre"),
+        ];
+        let mut min = Vec3::repeat(f64::INFINITY);
+        let mut max = Vec3::repeat(f64::NEG_INFINITY);
+        for (robot, _, _) in &clouds {
+            for l in robot
+                .limbs
+                .iter()
+                .filter(|l| l.posture == posture && limbs.contains(&l.limb.as_str()))
+            {
+                min = min.inf(&l.hull.min);
+                max = max.sup(&l.hull.max);
+            }
+        }
+        let mut chart = ChartBuilder::on(panel)
+            .caption(title, ("sans-serif", 26))
+            .margin(20)
+            .build_cartesian_3d(min.x..max.x, min.z..max.z, min.y..max.y)
+            .map_err(|e| err(&e))?;
+        chart.with_projection(|mut p| {
+            p.yaw = 0.6;
+            p.pitch = 0.35;
+            p.scale = 0.85;
+            p.into_matrix()
+        });
+        chart
+            .configure_axes()
+            .x_formatter(&|v| format!("x {v:.1}"))
+            .y_formatter(&|v| format!("z {v:.1}"))
+            .z_formatter(&|v| format!("y {v:.1}"))
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(|e| err(&e))?;
+        for (robot, colour, name) in clouds {
+            let style = colour.mix(0.35).filled();
+            let points: Vec<&Vec3> = robot
+                .limbs
+                .iter()
+                .filter(|l| l.posture == posture && limbs.contains(&l.limb.as_str()))
+                .flat_map(|l| thin(&l.points_w, 12_000))
+                .collect();
+            chart
+                .draw_series(
+                    points
+                        .into_iter()
+                        .map(|p| Circle::new((p.x, p.z, p.y), 1, style)),
+                )
+                .map_err(|e| err(&e))?
+                .label(name)
+                .legend(move |(x, y)| Circle::new((x, y), 5, colour.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 18))
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(|e| err(&e))?;
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
