@@ -6,6 +6,7 @@ mod dynamics;
 mod model_summary;
 mod robot;
 mod sim;
+mod track;
 mod workspace;
 
 use anyhow::Result;
@@ -32,6 +33,8 @@ enum Command {
     Sim(sim::Args),
     /// The paper's workspace analysis (Fig. 4): reachable volumes of LocoMan's grippers and Go1's feet.
     Workspace(workspace::Args),
+    /// The paper's trajectory tracking (Table IV, Fig. 5): 6D paths of the end effector and torso, MAEs and plots.
+    Track(track::Args),
     /// Time the library's algorithms (median and p99) and compare with a baseline run.
     Bench(bench::Args),
 }
@@ -48,6 +51,7 @@ fn main() -> Result<()> {
         Command::Sim(args) => sim::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Workspace(args) => workspace::run(args),
+        Command::Track(args) => track::run(args),
     };
     match result {
         // A closed pipe (`locoman model | head`) is the reader's choice, not a failure.

@@ -139,7 +139,8 @@ pub struct Commander {
     manip_target: TorsoOffset,
     manip_offset: TorsoOffset,
     manip_rate: TorsoOffset,
-    gripper_path: Option<(PoseSpline, f64)>,
+    manipulation_path: Option<(PoseSpline, f64)>,
+    torso_path: Option<(PoseSpline, f64)>,
     fsm: Fsm,
     locomotion: Option<LocomotionCommander>,
     anchor: Option<(Vec3, f64)>,
@@ -184,7 +185,8 @@ impl Commander {
             manip_target: TorsoOffset::default(),
             manip_offset: TorsoOffset::default(),
             manip_rate: TorsoOffset::default(),
-            gripper_path: None,
+            manipulation_path: None,
+            torso_path: None,
             fsm: Fsm::new(),
             locomotion: None,
             anchor: None,
@@ -205,15 +207,7 @@ impl Commander {
     /// Requests a mode. Single-arm modes need a model with feet, grippers and arms
     /// ([`Refusal::Unavailable`] otherwise).
     pub fn request(&mut self, mode: MissionMode) -> Result<(), Refusal> {
-        let to = match mode {
-            MissionMode::Stance => Mode::Stance,
-            MissionMode::Locomotion => Mode::Locomotion,
-            MissionMode::SingleFootRight => Mode::SingleFoot(Side::Right),
-            MissionMode::SingleFootLeft => Mode::SingleFoot(Side::Left),
-            MissionMode::SingleGripperRight => Mode::SingleGripper(Side::Right),
-            MissionMode::SingleGripperLeft => Mode::SingleGripper(Side::Left),
-            MissionMode::LocoManipulation => Mode::LocoManipulation,
-        };
+        let to = mode.mode();
         if matches!(
             to,
             Mode::SingleFoot(_) | Mode::SingleGripper(_) | Mode::LocoManipulation
@@ -226,7 +220,8 @@ impl Commander {
         }
         self.fsm.request(to)?;
         self.stopping_for = 0.0;
-        self.gripper_path = None;
+        self.manipulation_path = None;
+        self.end_torso_path();
         Ok(())
     }
 
@@ -288,11 +283,37 @@ impl Commander {
         self.velocity
     }
 
-    /// Makes the manipulated gripper follow `path` (world frame, times from now) in
-    /// single-gripper mode, instead of its entry pose plus offset; it holds the path's last pose
-    /// afterwards. `None` returns to the offset target. Cleared at every mode change.
-    pub fn set_gripper_path(&mut self, path: Option<PoseSpline>) {
-        self.gripper_path = path.map(|p| (p, 0.0));
+    /// Makes the manipulated limb follow `path` (world frame, times from now): the gripper's
+    /// pose in single-gripper mode, the foot's position (the path's orientation is ignored) in
+    /// single-foot mode, instead of the entry pose plus offset. The limb holds the path's last
+    /// pose afterwards; `None` returns to the offset target. Cleared at every mode request.
+    pub fn set_manipulation_path(&mut self, path: Option<PoseSpline>) {
+        self.manipulation_path = path.map(|p| (p, 0.0));
+    }
+
+    /// Makes the torso follow `path` (world frame, times from now) in stance and the
+    /// single-arm modes, instead of the anchor plus offset; it holds the path's last pose
+    /// afterwards. `None`, or any mode request, ends the path: the torso then holds the pose it
+    /// was last commanded (the anchor moves there and the offsets are cleared, so nothing jumps).
+    pub fn set_torso_path(&mut self, path: Option<PoseSpline>) {
+        self.end_torso_path();
+        self.torso_path = path.map(|p| (p, 0.0));
+    }
+
+    /// Ends a torso path, re-anchoring stance at the pose last sampled from it.
+    fn end_torso_path(&mut self) {
+        if let Some((path, t)) = self.torso_path.take() {
+            let pose = path.sample(t + path.span().0);
+            let rpy = matrix_to_rpy(&pose.orientation.rotation);
+            self.anchor_stance(pose.position.position, rpy.z);
+            let hold = TorsoOffset {
+                roll: rpy.x,
+                pitch: rpy.y,
+                ..TorsoOffset::default()
+            };
+            self.offset = hold;
+            self.offset_target = hold;
+        }
     }
 
     /// Sets the torso height for locomotion and loco-manipulation, m above the ground (clamped
@@ -367,8 +388,13 @@ impl Commander {
         [p.x, p.y, p.z, o.roll, o.pitch, yaw0 + o.yaw]
     }
 
-    /// The stance-style torso target: anchor plus the approached offset.
+    /// The stance-style torso target: the torso path if one is set, else anchor plus the
+    /// approached offset.
     fn torso_target(&mut self, q: &[f64], dt: f64) -> PoseTarget {
+        if let Some((path, t)) = self.torso_path.as_mut() {
+            *t += dt;
+            return path.sample(*t + path.span().0);
+        }
         let (p0, yaw0) = *self.anchor.get_or_insert_with(|| {
             (
                 Vec3::new(q[0], q[1], q[2]),
@@ -712,6 +738,12 @@ impl Commander {
         let (o, r) = (self.manip_offset, self.manip_rate);
         let leg = leg_of(m.side);
         match m.what {
+            Manipulated::Foot if self.manipulation_path.is_some() => {
+                let (path, t) = self.manipulation_path.as_mut().expect("checked");
+                *t += dt;
+                let foot = path.sample(*t + path.span().0).position;
+                WbcCommand::single_foot(&torso, leg, foot, arms)
+            }
             Manipulated::Foot => {
                 let foot = PointTarget {
                     position: m.foot_home + Vec3::new(o.x, o.y, o.z),
@@ -720,8 +752,8 @@ impl Commander {
                 };
                 WbcCommand::single_foot(&torso, leg, foot, arms)
             }
-            Manipulated::Gripper if self.gripper_path.is_some() => {
-                let (path, t) = self.gripper_path.as_mut().expect("checked");
+            Manipulated::Gripper if self.manipulation_path.is_some() => {
+                let (path, t) = self.manipulation_path.as_mut().expect("checked");
                 *t += dt;
                 let gripper = path.sample(*t + path.span().0);
                 WbcCommand::single_gripper(&torso, leg, &gripper, arms[1 - leg])

@@ -36,6 +36,7 @@
 //! naming the step (TOML errors also give the line).
 
 use crate::commander::MAX_MANIPULATION_OFFSET;
+use crate::fsm::{Mode, Side};
 use crate::VelocityCommand;
 use serde::Deserialize;
 
@@ -45,7 +46,7 @@ pub const MAX_SPEED: (f64, f64, f64) = (0.5, 0.3, 1.0);
 pub const MAX_TORSO_OFFSET: (f64, f64) = (0.05, 0.3);
 
 /// A mode a mission can request.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MissionMode {
     /// Four feet down.
@@ -62,6 +63,21 @@ pub enum MissionMode {
     SingleGripperRight,
     /// Front-left leg lifted, left gripper in 6D.
     SingleGripperLeft,
+}
+
+impl MissionMode {
+    /// The FSM mode this request asks for.
+    pub fn mode(self) -> Mode {
+        match self {
+            Self::Stance => Mode::Stance,
+            Self::Locomotion => Mode::Locomotion,
+            Self::SingleFootRight => Mode::SingleFoot(Side::Right),
+            Self::SingleFootLeft => Mode::SingleFoot(Side::Left),
+            Self::SingleGripperRight => Mode::SingleGripper(Side::Right),
+            Self::SingleGripperLeft => Mode::SingleGripper(Side::Left),
+            Self::LocoManipulation => Mode::LocoManipulation,
+        }
+    }
 }
 
 /// Stance torso offsets from the stance pose.

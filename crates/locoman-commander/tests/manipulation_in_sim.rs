@@ -123,7 +123,7 @@ fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimat
                     let times = [0.0, 1.6, 3.2, 4.8, 6.4, 8.0];
                     let spline = PoseSpline::new(&times, &poses).unwrap();
                     path = Some(spline.clone());
-                    commander.set_gripper_path(Some(spline));
+                    commander.set_manipulation_path(Some(spline));
                 }
             }
         }

@@ -3,6 +3,7 @@
 //! The LocoMan paper's experiments, reproduced on our model, controller and simulator:
 //!
 //! * [`workspace`]: reachable volumes of the grippers against Go1's feet (paper §V-B, Fig. 4);
+//! * [`tracking`]: 6D trajectory tracking of the end effector and torso (§V-C, Table IV, Fig. 5);
 //! * [`plot`]: PNG pictures of the results (plotters, with DejaVu Sans embedded from the `dejavu`
 //!   crate so that no system font is needed).
 //!
@@ -12,4 +13,5 @@
 #![warn(missing_docs)]
 
 pub mod plot;
+pub mod tracking;
 pub mod workspace;

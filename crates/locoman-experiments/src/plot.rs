@@ -4,6 +4,7 @@
 //! machine may not have, so DejaVu Sans (from the `dejavu` crate, bundled at build time) is
 //! registered as `sans-serif` before the first drawing.
 
+use crate::tracking::{TrackResult, TrackTask};
 use crate::workspace::{Posture, RobotWorkspace};
 use locoman_model::spatial::Vec3;
 use plotters::prelude::*;
@@ -131,6 +132,142 @@ pub fn workspace_png(
             .border_style(BLACK)
             .position(SeriesLabelPosition::UpperLeft)
             .draw()
+            .map_err(|e| err(&e))?;
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
+
+/// Draws Fig. 5 for one tracking task: commanded vs actual (ground truth) and estimated
+/// position per axis over time (left), and the commanded and actual paths in 3D (right), for
+/// the end effector (the torso in a stance task). Positions in mm relative to the start.
+pub fn tracking_png(path: &Path, task: &TrackTask, result: &TrackResult) -> Result<(), PlotError> {
+    register_font();
+    let err = |e: &dyn std::fmt::Display| PlotError {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    };
+    if result.samples.is_empty() {
+        return Err(err(&"no samples to plot"));
+    }
+    let (what, rows): (&str, Vec<(f64, [Vec3; 3])>) = match result.samples[0].end_effector {
+        Some(_) => (
+            "end effector",
+            result
+                .samples
+                .iter()
+                .filter_map(|s| s.end_effector.map(|e| (s.t, e.map(|x| x.0))))
+                .collect(),
+        ),
+        None => (
+            "torso",
+            result
+                .samples
+                .iter()
+                .map(|s| (s.t, s.torso.map(|x| x.0)))
+                .collect(),
+        ),
+    };
+    let origin = rows[0].1[0];
+    let mm = |p: &Vec3| (p - origin) * 1e3;
+    let root = BitMapBackend::new(path, (1500, 860)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let (title_area, body) = root.split_vertically(44);
+    title_area
+        .titled(
+            &format!("{} — {what}: commanded vs actual", task.name),
+            ("sans-serif", 26),
+        )
+        .map_err(|e| err(&e))?;
+    let (left, right) = body.split_horizontally(820);
+    let axes = left.split_evenly((3, 1));
+    let series = [
+        ("commanded", BLACK),
+        ("actual (ground truth)", LOCOMAN_COLOUR),
+        ("kinematic estimate", GO1_COLOUR),
+    ];
+    let t_end = rows.last().map_or(1.0, |r| r.0);
+    for (axis, area) in axes.iter().enumerate() {
+        let (lo, hi) = rows.iter().flat_map(|r| r.1.iter()).fold(
+            (f64::INFINITY, f64::NEG_INFINITY),
+            |(lo, hi), p| {
+                let v = mm(p)[axis];
+                (lo.min(v), hi.max(v))
+            },
+        );
+        let pad = ((hi - lo) * 0.1).max(1.0);
+        let mut chart = ChartBuilder::on(area)
+            .margin(8)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..t_end, (lo - pad)..(hi + pad))
+            .map_err(|e| err(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("t, s")
+            .y_desc(format!("{} , mm", ["x", "y", "z"][axis]))
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| err(&e))?;
+        for (k, (name, colour)) in series.iter().enumerate() {
+            let width = if k == 0 { 2 } else { 1 };
+            chart
+                .draw_series(LineSeries::new(
+                    rows.iter().map(|r| (r.0, mm(&r.1[k])[axis])),
+                    colour.stroke_width(width),
+                ))
+                .map_err(|e| err(&e))?
+                .label(*name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+        }
+        if axis == 0 {
+            chart
+                .configure_series_labels()
+                .label_font(("sans-serif", 14))
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(|e| err(&e))?;
+        }
+    }
+    let pts: Vec<[Vec3; 3]> = rows.iter().map(|r| r.1.map(|p| mm(&p))).collect();
+    let (mut min, mut max) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
+    for p in pts.iter().flat_map(|r| r.iter()) {
+        min = min.inf(p);
+        max = max.sup(p);
+    }
+    let mut chart = ChartBuilder::on(&right)
+        .margin(20)
+        .caption("3D path, mm", ("sans-serif", 20))
+        .build_cartesian_3d(
+            (min.x - 1.0)..(max.x + 1.0),
+            (min.z - 1.0)..(max.z + 1.0),
+            (min.y - 1.0)..(max.y + 1.0),
+        )
+        .map_err(|e| err(&e))?;
+    chart.with_projection(|mut p| {
+        p.yaw = 0.7;
+        p.pitch = 0.4;
+        p.scale = 0.8;
+        p.into_matrix()
+    });
+    chart
+        .configure_axes()
+        .x_formatter(&|v| format!("x {v:.0}"))
+        .y_formatter(&|v| format!("z {v:.0}"))
+        .z_formatter(&|v| format!("y {v:.0}"))
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|e| err(&e))?;
+    for (k, (_, colour)) in series.iter().take(2).enumerate() {
+        chart
+            .draw_series(LineSeries::new(
+                pts.iter().map(|r| (r[k].x, r[k].z, r[k].y)),
+                colour.stroke_width(if k == 0 { 2 } else { 1 }),
+            ))
             .map_err(|e| err(&e))?;
     }
     root.present().map_err(|e| err(&e))?;

@@ -1,0 +1,141 @@
+//! `locoman track`: the paper's trajectory-tracking experiment (§V-C, Table IV, Fig. 5). Runs
+//! the five Table IV tasks (or the tasks of a TOML file) in MuJoCo, prints the MAEs beside the
+//! paper's and writes `tracking.json` and one `<task>.png` per task (commanded vs actual per
+//! axis, and in 3D) into the output folder.
+
+use anyhow::{Context, Result};
+use locoman_experiments::plot::tracking_png;
+use locoman_experiments::tracking::{
+    parse_tasks, run_task, table_iv_tasks, StateSource, TrackConfig, TrackResult, PAPER_TABLE_IV,
+};
+use std::path::PathBuf;
+
+/// Arguments of `locoman track`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// A task file (TOML, format in the docs: docs/experiments.md); default: Table IV's tasks.
+    #[arg(long)]
+    file: Option<PathBuf>,
+    /// Scene name or file (default `flat`, with Go1-like sensor noise).
+    #[arg(long, default_value = "flat")]
+    scene: String,
+    /// The estimate the controller runs on while tracking: `kinematic` (the paper's) or `kalman`.
+    #[arg(long, default_value = "kinematic", value_parser = ["kinematic", "kalman"])]
+    estimator: String,
+    /// Output folder.
+    #[arg(long, default_value = "runs/track")]
+    out: PathBuf,
+    /// Print the results as JSON on stdout instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs the tasks.
+pub fn run(args: Args) -> Result<()> {
+    let (tasks, paper) = match &args.file {
+        Some(f) => {
+            let text =
+                std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
+            (
+                parse_tasks(&text).with_context(|| format!("in {}", f.display()))?,
+                false,
+            )
+        }
+        None => (table_iv_tasks(), true),
+    };
+    let config = TrackConfig {
+        scene: crate::sim::load_scene(&args.scene)?,
+        control_on: if args.estimator == "kalman" {
+            StateSource::Kalman
+        } else {
+            StateSource::Kinematic
+        },
+        ..TrackConfig::default()
+    };
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let bar = indicatif::ProgressBar::new((tasks.len() * 100) as u64).with_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {msg} ({eta})").expect("static template"),
+    );
+    let mut results: Vec<TrackResult> = Vec::new();
+    for (k, task) in tasks.iter().enumerate() {
+        bar.set_message(task.name.clone());
+        let result = run_task(task, &config, &mut |f| {
+            bar.set_position((k * 100) as u64 + (f * 100.0) as u64)
+        })?;
+        let png = args.out.join(format!("{}.png", file_name(&task.name)));
+        tracking_png(&png, task, &result)?;
+        results.push(result);
+    }
+    bar.finish_and_clear();
+    let report = serde_json::json!({ "tasks": tasks, "results": results });
+    std::fs::write(
+        args.out.join("tracking.json"),
+        serde_json::to_string_pretty(&report)?,
+    )?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+        return Ok(());
+    }
+    println!(
+        "{:<28} {:>22} | {:>22} | {:>22}",
+        "MAE (mm, rad)",
+        "end effector t / R",
+        "torso t / R",
+        if paper { "paper Table IV" } else { "" }
+    );
+    for (k, r) in results.iter().enumerate() {
+        let pair = |m: Option<locoman_experiments::tracking::Mae>| match m {
+            Some(m) if m.rotation_rad.is_finite() => {
+                format!("{:.2} / {:.4}", m.translation_m * 1e3, m.rotation_rad)
+            }
+            Some(m) => format!("{:.2} / -", m.translation_m * 1e3),
+            None => "- / -".into(),
+        };
+        let paper_cols = if paper {
+            let p = PAPER_TABLE_IV[k];
+            let f = |x: f64, d: usize| {
+                if x.is_finite() {
+                    format!("{x:.d$}")
+                } else {
+                    "-".into()
+                }
+            };
+            format!(
+                "{} / {}  {} / {}",
+                f(p[0], 2),
+                f(p[1], 3),
+                f(p[2], 2),
+                f(p[3], 4)
+            )
+        } else {
+            String::new()
+        };
+        println!(
+            "{:<28} truth    {:>13} | {:>22} | {paper_cols}",
+            r.task,
+            pair(r.end_effector_truth),
+            pair(Some(r.torso_truth))
+        );
+        println!(
+            "{:<28} estimate {:>13} | {:>22} |",
+            "",
+            pair(r.end_effector_estimate),
+            pair(Some(r.torso_estimate))
+        );
+    }
+    println!("\nplots and tracking.json in {}", args.out.display());
+    Ok(())
+}
+
+fn file_name(task: &str) -> String {
+    task.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,671 @@
+//! Trajectory tracking (paper §V-C, Table IV, Fig. 5): the end effector and the torso follow 6D
+//! paths while standing, and the mean absolute errors are measured.
+//!
+//! # Method
+//! Each task names a mode (stance, single gripper, single foot) and lists intermediate poses of
+//! the end effector and of the torso, as offsets from the poses they have when tracking starts:
+//! translation in the world frame (m) and a world-frame turn `R = R_rpy · R_start` (rad). The path
+//! runs from the start pose through the intermediate poses and back to the start, as a cubic
+//! B-spline ([`PoseSpline`], interpolating, clamped ends) with knots evenly spaced over the
+//! duration: the paper's 8 s and 3200 targets (one per 400 Hz control tick).
+//!
+//! The robot runs in MuJoCo with Go1-like sensor noise (the `flat` scene). The commander and the
+//! whole-body controller run on the Kalman-filter estimate until tracking starts, 0.5 s after the
+//! mode is entered. Then the kinematics-based estimator (appendix C) is reset on the stance feet
+//! (three in the single-arm modes) and, as in the paper's Table III, drives the controller while
+//! tracking ([`StateSource::Kinematic`]; its world is carried into the commander's through the
+//! Kalman estimate of that instant, so nothing jumps). Each tick the commanded pose is compared
+//! with
+//! * **ground truth**: the simulator's pose of the frame (and the true base), carried into the
+//!   commander's world by the frames' offset at the start of tracking;
+//! * **the kinematics-based estimate** (the paper's own measure).
+//!
+//! MAE: mean over the ticks of `|p_cmd − p|` (reported in mm) and of the rotation angle of
+//! `R_cmd Rᵀ` (rad, the norm of its log). Afterwards the robot returns to stance; a run in which
+//! the torso touches anything, tilts more than 0.3 rad or drops below 0.15 m is a failure.
+//!
+//! # Task files
+//! Users can write their own tasks in TOML (`locoman track --file F`):
+//! ```toml
+//! [[task]]
+//! name = "gripper square"          # free text
+//! mode = "single_gripper_right"    # stance | single_gripper_right|left | single_foot_right|left
+//! duration = 8.0                   # s (≥ 1)
+//! end_effector = [                 # intermediate poses from the start pose; not in stance
+//!   { offset = [0.02, 0.0, 0.02], rpy = [0.1, 0.0, 0.0] },
+//! ]
+//! torso = [ { offset = [0.0, 0.0, 0.01] } ]   # rpy defaults to 0; an empty list holds the torso
+//! ```
+//! Unknown keys are errors; offsets must be within 0.1 m (end effector) / 0.05 m (torso) and turns
+//! within 0.6 / 0.3 rad of the start pose, the commander's own clamps.
+
+use locoman_commander::planners::PoseSpline;
+use locoman_commander::{Commander, FsmState, MissionMode, Mode};
+use locoman_control::wbic::{WbcConfig, WholeBodyController};
+use locoman_dynamics::algorithm::kinematics::{forward_kinematics, update_frame_placements};
+use locoman_dynamics::Data;
+use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator, KinematicEstimator};
+use locoman_model::spatial::{
+    log_so3, matrix_to_quat_xyzw, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3,
+};
+use locoman_model::{assets, Model};
+use locoman_robot::{GroundTruthSource, Robot};
+use locoman_sim::stand::{hold_stand, pd_command, GainSet};
+use locoman_sim::{Scene, SimRobot};
+
+/// The paper's Table IV: `(e_eef_t mm, e_eef_R rad, e_torso_t mm, e_torso_R rad)`, `NaN` where
+/// the paper has no entry, in the order of [`table_iv_tasks`].
+pub const PAPER_TABLE_IV: [[f64; 4]; 5] = [
+    [1.67, 0.045, 1.92, 0.0075],
+    [1.89, 0.047, 2.38, 0.016],
+    [0.93, f64::NAN, 2.02, 0.0078],
+    [1.10, f64::NAN, 2.26, 0.017],
+    [f64::NAN, f64::NAN, 1.05, 0.014],
+];
+
+/// Largest end-effector offset (m) and turn (rad) of a task waypoint.
+pub const MAX_END_EFFECTOR_OFFSET: (f64, f64) = (0.1, 0.6);
+/// Largest torso offset (m) and turn (rad) of a task waypoint.
+pub const MAX_TORSO_OFFSET: (f64, f64) = (0.05, 0.3);
+
+/// Why a task did not run or failed.
+#[derive(Debug, thiserror::Error)]
+pub enum TrackError {
+    /// The task file is malformed (the message names the line or key).
+    #[error("task file: {0}")]
+    File(String),
+    /// A task is invalid.
+    #[error("task `{task}`: {reason}")]
+    Task {
+        /// The task's name.
+        task: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The simulation, controller or estimator refused (the robot did not complete the run).
+    #[error("task `{task}` at t = {time:.3} s: {reason}")]
+    Run {
+        /// The task's name.
+        task: String,
+        /// Simulated time, s.
+        time: f64,
+        /// What failed.
+        reason: String,
+    },
+}
+
+/// One intermediate pose of a path, relative to the start pose.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Waypoint {
+    /// Translation from the start position, world frame, m.
+    pub offset: [f64; 3],
+    /// World-frame turn from the start orientation, roll pitch yaw, rad.
+    #[serde(default)]
+    pub rpy: [f64; 3],
+}
+
+/// A tracking task (see the module docs).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackTask {
+    /// Name shown in the table.
+    pub name: String,
+    /// The mode tracked in: `stance`, `single_gripper_right|left`, `single_foot_right|left`.
+    pub mode: MissionMode,
+    /// Path duration, s.
+    #[serde(default = "default_duration")]
+    pub duration: f64,
+    /// Intermediate poses of the end effector (gripper 6D, foot position).
+    #[serde(default)]
+    pub end_effector: Vec<Waypoint>,
+    /// Intermediate poses of the torso (empty: held).
+    #[serde(default)]
+    pub torso: Vec<Waypoint>,
+}
+
+fn default_duration() -> f64 {
+    8.0
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TaskFile {
+    task: Vec<TrackTask>,
+}
+
+/// Parses a task file (TOML, see the module docs) and validates every task.
+pub fn parse_tasks(text: &str) -> Result<Vec<TrackTask>, TrackError> {
+    let file: TaskFile = toml::from_str(text).map_err(|e| TrackError::File(e.to_string()))?;
+    if file.task.is_empty() {
+        return Err(TrackError::File("no [[task]] in the file".into()));
+    }
+    for t in &file.task {
+        t.validate()?;
+    }
+    Ok(file.task)
+}
+
+impl TrackTask {
+    /// The end-effector frame of the task's mode, if it moves one.
+    pub fn end_effector_frame(&self) -> Option<&'static str> {
+        match self.mode {
+            MissionMode::SingleGripperRight => Some("1_FR_eef"),
+            MissionMode::SingleGripperLeft => Some("2_FL_eef"),
+            MissionMode::SingleFootRight => Some("1_FR_foot"),
+            MissionMode::SingleFootLeft => Some("2_FL_foot"),
+            _ => None,
+        }
+    }
+
+    /// True when the end effector is a foot (position only).
+    pub fn is_foot(&self) -> bool {
+        matches!(
+            self.mode,
+            MissionMode::SingleFootRight | MissionMode::SingleFootLeft
+        )
+    }
+
+    /// Checks mode, duration and waypoint ranges.
+    pub fn validate(&self) -> Result<(), TrackError> {
+        let bad = |reason: String| TrackError::Task {
+            task: self.name.clone(),
+            reason,
+        };
+        if !matches!(
+            self.mode,
+            MissionMode::Stance
+                | MissionMode::SingleGripperRight
+                | MissionMode::SingleGripperLeft
+                | MissionMode::SingleFootRight
+                | MissionMode::SingleFootLeft
+        ) {
+            return Err(bad(format!(
+                "mode {:?} is not a standing manipulation mode",
+                self.mode
+            )));
+        }
+        if !(self.duration.is_finite() && (1.0..=120.0).contains(&self.duration)) {
+            return Err(bad(format!(
+                "duration {} s is outside [1, 120]",
+                self.duration
+            )));
+        }
+        if self.end_effector_frame().is_none() && !self.end_effector.is_empty() {
+            return Err(bad("stance has no end effector to move".into()));
+        }
+        if self.end_effector.is_empty() && self.torso.is_empty() {
+            return Err(bad(
+                "nothing moves: give end_effector or torso waypoints".into()
+            ));
+        }
+        for (what, list, (lin, ang)) in [
+            ("end_effector", &self.end_effector, MAX_END_EFFECTOR_OFFSET),
+            ("torso", &self.torso, MAX_TORSO_OFFSET),
+        ] {
+            for (k, w) in list.iter().enumerate() {
+                let values = w.offset.iter().chain(w.rpy.iter());
+                if values.clone().any(|x| !x.is_finite()) {
+                    return Err(bad(format!("{what}[{k}] has a non-finite value")));
+                }
+                if w.offset.iter().any(|x| x.abs() > lin) || w.rpy.iter().any(|x| x.abs() > ang) {
+                    return Err(bad(format!(
+                        "{what}[{k}] is beyond ±{lin} m / ±{ang} rad from the start pose"
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The five tasks of Table IV, in its order: gripper without and with torso motion, foot
+/// without and with torso motion, standing with torso motion. Four intermediate poses each;
+/// with torso motion the body leans towards the end effector's side of the path.
+pub fn table_iv_tasks() -> Vec<TrackTask> {
+    let w = |offset: [f64; 3], rpy: [f64; 3]| Waypoint { offset, rpy };
+    let gripper = vec![
+        w([0.03, 0.0, 0.03], [0.15, 0.0, 0.0]),
+        w([0.0, -0.03, 0.05], [0.0, 0.2, 0.0]),
+        w([-0.03, 0.0, 0.02], [0.0, 0.0, -0.2]),
+        w([0.02, 0.03, 0.0], [-0.15, 0.0, 0.15]),
+    ];
+    let foot: Vec<Waypoint> = vec![
+        w([0.03, 0.0, 0.03], [0.0; 3]),
+        w([0.0, -0.03, 0.05], [0.0; 3]),
+        w([-0.03, 0.0, 0.02], [0.0; 3]),
+        w([0.02, 0.03, 0.0], [0.0; 3]),
+    ];
+    let torso = vec![
+        w([0.015, 0.0, 0.01], [0.0, 0.05, 0.0]),
+        w([0.0, -0.015, 0.02], [-0.05, 0.0, 0.05]),
+        w([-0.015, 0.0, 0.0], [0.0, -0.05, 0.0]),
+        w([0.01, 0.015, -0.01], [0.05, 0.0, -0.05]),
+    ];
+    let task = |name: &str, mode, ee: &Vec<Waypoint>, torso: &Vec<Waypoint>| TrackTask {
+        name: name.into(),
+        mode,
+        duration: 8.0,
+        end_effector: ee.clone(),
+        torso: torso.clone(),
+    };
+    let none = Vec::new();
+    vec![
+        task(
+            "Gripper-M w/o torso motion",
+            MissionMode::SingleGripperRight,
+            &gripper,
+            &none,
+        ),
+        task(
+            "Gripper-M w torso motion",
+            MissionMode::SingleGripperRight,
+            &gripper,
+            &torso,
+        ),
+        task(
+            "Foot-M w/o torso motion",
+            MissionMode::SingleFootRight,
+            &foot,
+            &none,
+        ),
+        task(
+            "Foot-M w torso motion",
+            MissionMode::SingleFootRight,
+            &foot,
+            &torso,
+        ),
+        task(
+            "Standing w torso motion",
+            MissionMode::Stance,
+            &none,
+            &torso,
+        ),
+    ]
+}
+
+/// Mean absolute errors: translation (m) and rotation (rad).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct Mae {
+    /// Mean `|Δp|`, m.
+    pub translation_m: f64,
+    /// Mean rotation angle, rad.
+    pub rotation_rad: f64,
+}
+
+/// One tick of a tracking run in the commander's world frame: commanded, true (carried over
+/// from the simulator's world by the frames' offset at the start of tracking) and estimated
+/// poses as position (m) and rotation.
+#[derive(Debug, Clone, Copy)]
+pub struct TrackSample {
+    /// Time since tracking started, s.
+    pub t: f64,
+    /// End effector: commanded, true, kinematic estimate (`None` without one).
+    pub end_effector: Option<[(Vec3, Mat3); 3]>,
+    /// Torso: commanded, true, kinematic estimate.
+    pub torso: [(Vec3, Mat3); 3],
+}
+
+/// The outcome of a task.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct TrackResult {
+    /// The task's name.
+    pub task: String,
+    /// Ticks tracked.
+    pub ticks: usize,
+    /// End-effector MAE against ground truth (`None` in stance).
+    pub end_effector_truth: Option<Mae>,
+    /// End-effector MAE against the kinematics-based estimate.
+    pub end_effector_estimate: Option<Mae>,
+    /// Torso MAE against ground truth.
+    pub torso_truth: Mae,
+    /// Torso MAE against the kinematics-based estimate.
+    pub torso_estimate: Mae,
+    /// Largest base tilt over the whole run, rad.
+    pub worst_tilt_rad: f64,
+    /// Back in stance at the end with no torso contact.
+    pub back_in_stance: bool,
+    /// The per-tick record (for plots).
+    #[serde(skip)]
+    pub samples: Vec<TrackSample>,
+}
+
+/// Which estimate the controller runs on while tracking.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StateSource {
+    /// The Kalman filter throughout.
+    Kalman,
+    /// The kinematics-based estimator while tracking (the paper's choice for the manipulation
+    /// modes, Table III), the Kalman filter before and after.
+    Kinematic,
+}
+
+/// Settings of a run.
+#[derive(Debug, Clone)]
+pub struct TrackConfig {
+    /// The scene (noise, floor); default the built-in `flat` with Go1-like sensor noise.
+    pub scene: Scene,
+    /// Settling time after the mode is entered, before tracking, s.
+    pub settle_s: f64,
+    /// The controller's state while tracking.
+    pub control_on: StateSource,
+}
+
+impl Default for TrackConfig {
+    fn default() -> Self {
+        Self {
+            scene: Scene::builtin("flat").expect("the built-in flat scene exists"),
+            settle_s: 0.5,
+            control_on: StateSource::Kinematic,
+        }
+    }
+}
+
+/// Forward kinematics for estimated configurations.
+struct Kinematics {
+    model: Model,
+    data: Data,
+}
+
+impl Kinematics {
+    fn frame(&mut self, q: &[f64], frame: usize) -> (Vec3, Mat3) {
+        if forward_kinematics(&self.model, &mut self.data, q).is_err() {
+            return (Vec3::repeat(f64::NAN), Mat3::identity());
+        }
+        update_frame_placements(&self.model, &mut self.data);
+        let m = &self.data.o_m_f[frame];
+        (m.translation, m.rotation)
+    }
+}
+
+fn base(q: &[f64]) -> (Vec3, Mat3) {
+    (
+        Vec3::new(q[0], q[1], q[2]),
+        quat_xyzw_to_matrix(q[3], q[4], q[5], q[6]),
+    )
+}
+
+fn path(start: (Vec3, Mat3), waypoints: &[Waypoint], duration: f64) -> PoseSpline {
+    let mut poses = vec![start];
+    for w in waypoints {
+        poses.push((
+            start.0 + Vec3::from(w.offset),
+            rpy_to_matrix(w.rpy[0], w.rpy[1], w.rpy[2]) * start.1,
+        ));
+    }
+    poses.push(start);
+    let n = poses.len() - 1;
+    let times: Vec<f64> = (0..=n).map(|k| duration * k as f64 / n as f64).collect();
+    PoseSpline::new(&times, &poses).expect("distinct increasing knots and finite poses")
+}
+
+fn error(a: &(Vec3, Mat3), b: &(Vec3, Mat3)) -> (f64, f64) {
+    ((a.0 - b.0).norm(), log_so3(&(a.1 * b.1.transpose())).norm())
+}
+
+fn mae(sum: (f64, f64), n: usize) -> Mae {
+    Mae {
+        translation_m: sum.0 / n.max(1) as f64,
+        rotation_rad: sum.1 / n.max(1) as f64,
+    }
+}
+
+/// A rigid transform `(p, R)`: `x ↦ p + R x`.
+type Frame = (Vec3, Mat3);
+
+fn apply(t: &Frame, x: Frame) -> Frame {
+    (t.0 + t.1 * x.0, t.1 * x.1)
+}
+
+fn inverse(t: &Frame) -> Frame {
+    (-(t.1.transpose() * t.0), t.1.transpose())
+}
+
+/// A tracking episode under way.
+struct Tracking {
+    /// Tick at which it started.
+    start: usize,
+    torso_path: PoseSpline,
+    ee_path: Option<PoseSpline>,
+    /// The kinematic estimator's world in the commander's world (the Kalman base pose at reset).
+    ke_world: Frame,
+    /// The simulator's world in the commander's world.
+    truth_world: Frame,
+}
+
+/// Runs one task on LocoMan in MuJoCo (see the module docs); `progress` gets the fraction done.
+pub fn run_task(
+    task: &TrackTask,
+    config: &TrackConfig,
+    progress: &mut dyn FnMut(f64),
+) -> Result<TrackResult, TrackError> {
+    task.validate()?;
+    let fail = |time: f64, reason: String| TrackError::Run {
+        task: task.name.clone(),
+        time,
+        reason,
+    };
+    let model = assets::locoman();
+    let scene = &config.scene;
+    let mut robot =
+        SimRobot::new(&model, scene.sim.clone(), scene).map_err(|e| fail(0.0, e.to_string()))?;
+    hold_stand(&mut robot, &model, scene.sim.initial_height, 200)
+        .map_err(|e| fail(0.0, e.to_string()))?;
+    let mut kf = KalmanEstimator::new(&model, KalmanConfig::default())
+        .map_err(|e| fail(0.0, e.to_string()))?;
+    kf.reset(&ImuLegReadings::from(&robot.read().clone()))
+        .map_err(|e| fail(0.0, e.to_string()))?;
+    let mut ke = KinematicEstimator::new(&model).map_err(|e| fail(0.0, e.to_string()))?;
+    let mut wbc = WholeBodyController::new(&model, WbcConfig::default())
+        .map_err(|e| fail(0.0, e.to_string()))?;
+    let mut commander = Commander::new(&model);
+    let mut fk = Kinematics {
+        model: model.clone(),
+        data: Data::new(&model),
+    };
+    let ee_name = task.end_effector_frame();
+    let ee_frame = match ee_name {
+        Some(name) => Some(
+            model
+                .frame_id(name)
+                .ok_or_else(|| fail(0.0, format!("no frame {name}")))?,
+        ),
+        None => None,
+    };
+    // The manipulated front leg (0 right, 1 left) leaves the stance set.
+    let lifted_leg = match task.mode {
+        MissionMode::SingleGripperRight | MissionMode::SingleFootRight => Some(0),
+        MissionMode::SingleGripperLeft | MissionMode::SingleFootLeft => Some(1),
+        _ => None,
+    };
+    let dt = robot.control_dt();
+    let ticks = (task.duration / dt).round() as usize;
+    // Phases: request → in the mode → settle → track `ticks` → back to stance → 0.5 s.
+    let request_at = (0.25 / dt) as usize;
+    let budget = request_at + ((16.0 + config.settle_s + task.duration) / dt) as usize;
+    let mut tracking: Option<Tracking> = None;
+    let (mut entered_at, mut done_at) = (None, None);
+    let mut samples = Vec::with_capacity(ticks);
+    let mut sums = [(0.0, 0.0); 4];
+    let mut worst_tilt: f64 = 0.0;
+    let mut back_in_stance = false;
+    let mut q_ctrl = kf.q.clone();
+    let mut v_ctrl = kf.v.clone();
+    for k in 0..budget {
+        let t = k as f64 * dt;
+        let s = robot.read().clone();
+        kf.update(&ImuLegReadings::from(&s), dt)
+            .map_err(|e| fail(t, e.to_string()))?;
+        q_ctrl.copy_from_slice(&kf.q);
+        v_ctrl.copy_from_slice(&kf.v);
+        let truth = robot.ground_truth().clone();
+        if let (Some(tr), None) = (&tracking, done_at) {
+            // The state after the last tick's step answers the targets sampled then.
+            ke.update(&s.q, &s.dq).map_err(|e| fail(t, e.to_string()))?;
+            let i = k - tr.start;
+            if i >= 1 {
+                let tp = i as f64 * dt;
+                let torso_cmd = tr.torso_path.sample(tp);
+                let torso = [
+                    (torso_cmd.position.position, torso_cmd.orientation.rotation),
+                    apply(&tr.truth_world, base(&truth.q)),
+                    apply(&tr.ke_world, base(&ke.q)),
+                ];
+                let end_effector = match (&tr.ee_path, ee_frame, ee_name) {
+                    (Some(p), Some(f), Some(name)) => {
+                        let c = p.sample(tp);
+                        let real = robot
+                            .frame_pose(name)
+                            .ok_or_else(|| fail(t, format!("no frame {name}")))?;
+                        Some([
+                            (c.position.position, c.orientation.rotation),
+                            apply(&tr.truth_world, (real.translation, real.rotation)),
+                            apply(&tr.ke_world, fk.frame(&ke.q, f)),
+                        ])
+                    }
+                    _ => None,
+                };
+                let rows = [(torso, 0usize)]
+                    .into_iter()
+                    .chain(end_effector.map(|e| (e, 2usize)));
+                for (r, slot) in rows {
+                    for (j, measured) in [&r[1], &r[2]].into_iter().enumerate() {
+                        let e = error(&r[0], measured);
+                        sums[slot + j].0 += e.0;
+                        sums[slot + j].1 += e.1;
+                    }
+                }
+                samples.push(TrackSample {
+                    t: tp,
+                    end_effector,
+                    torso,
+                });
+                if i == ticks {
+                    done_at = Some(k);
+                    commander.set_torso_path(None);
+                    if task.mode != MissionMode::Stance {
+                        commander
+                            .request(MissionMode::Stance)
+                            .map_err(|e| fail(t, e.to_string()))?;
+                    }
+                }
+            }
+            if done_at.is_none() && config.control_on == StateSource::Kinematic {
+                // The paper's manipulation-mode estimator drives the controller while tracking,
+                // expressed in the commander's world.
+                let (p, r) = apply(&tr.ke_world, base(&ke.q));
+                q_ctrl[..3].copy_from_slice(p.as_slice());
+                let quat = matrix_to_quat_xyzw(&r);
+                q_ctrl[3..7].copy_from_slice(&quat);
+                q_ctrl[7..].copy_from_slice(&ke.q[7..]);
+                v_ctrl.copy_from_slice(&ke.v);
+            }
+        }
+        if k == request_at && task.mode != MissionMode::Stance {
+            commander
+                .request(task.mode)
+                .map_err(|e| fail(t, e.to_string()))?;
+        }
+        if entered_at.is_none()
+            && k >= request_at
+            && commander.state() == FsmState::In(task.mode.mode())
+        {
+            entered_at = Some(k);
+        }
+        if let (Some(e), None, None) = (entered_at, &tracking, done_at) {
+            if k >= e + (config.settle_s / dt) as usize {
+                let torso0 = base(&kf.q);
+                let mut stance = [true; 4];
+                if let Some(leg) = lifted_leg {
+                    stance[leg] = false;
+                }
+                let up_b = torso0.1.transpose() * Vec3::z();
+                ke.reset(&s.q, stance, Some(up_b))
+                    .map_err(|e| fail(t, e.to_string()))?;
+                let torso_path = path(torso0, &task.torso, task.duration);
+                let ee_path =
+                    ee_frame.map(|f| path(fk.frame(&kf.q, f), &task.end_effector, task.duration));
+                commander.set_torso_path(Some(torso_path.clone()));
+                commander.set_manipulation_path(ee_path.clone());
+                // The simulator's world differs from the commander's by the Kalman filter's
+                // error at this instant; true poses are carried over through it, so that the
+                // truth columns measure tracking (plus the estimate's drift from here on).
+                let true0 = base(&truth.q);
+                tracking = Some(Tracking {
+                    start: k,
+                    torso_path,
+                    ee_path,
+                    ke_world: torso0,
+                    truth_world: apply(&torso0, inverse(&true0)),
+                });
+            }
+        }
+        let cmd = commander.tick(&q_ctrl, &v_ctrl, dt);
+        let out = wbc
+            .compute(&q_ctrl, &v_ctrl, &cmd)
+            .map_err(|e| fail(t, e.to_string()))?
+            .clone();
+        robot
+            .write(&pd_command(
+                &model,
+                &out.q_des,
+                &out.dq_des,
+                &out.tau_ff,
+                GainSet::Manipulation,
+            ))
+            .map_err(|e| fail(t, e.to_string()))?;
+        robot.step().map_err(|e| fail(t, e.to_string()))?;
+        let g = robot.ground_truth();
+        if g.body_contact {
+            return Err(fail(t, "the torso touched something".into()));
+        }
+        let (_, r_true) = base(&g.q);
+        worst_tilt = worst_tilt.max(r_true[(2, 2)].clamp(-1.0, 1.0).acos());
+        if worst_tilt > 0.3 || g.q[2] < 0.15 {
+            return Err(fail(
+                t,
+                format!("fell: tilt {worst_tilt:.2} rad, base at {:.3} m", g.q[2]),
+            ));
+        }
+        match (done_at, &tracking) {
+            (Some(d), _) => {
+                progress(1.0);
+                if commander.state() == FsmState::In(Mode::Stance) && k >= d + (0.5 / dt) as usize {
+                    back_in_stance = true;
+                    break;
+                }
+            }
+            (None, Some(tr)) => progress((k - tr.start) as f64 / ticks as f64),
+            _ => {}
+        }
+    }
+    if samples.len() < ticks {
+        return Err(fail(
+            budget as f64 * dt,
+            format!(
+                "tracked {} of {ticks} ticks (the mode was never entered?)",
+                samples.len()
+            ),
+        ));
+    }
+    let n = samples.len();
+    let foot = task.is_foot();
+    let ee = |sum: (f64, f64)| {
+        let mut m = mae(sum, n);
+        if foot {
+            m.rotation_rad = f64::NAN;
+        }
+        m
+    };
+    Ok(TrackResult {
+        task: task.name.clone(),
+        ticks: n,
+        end_effector_truth: ee_frame.map(|_| ee(sums[2])),
+        end_effector_estimate: ee_frame.map(|_| ee(sums[3])),
+        torso_truth: mae(sums[0], n),
+        torso_estimate: mae(sums[1], n),
+        worst_tilt_rad: worst_tilt,
+        back_in_stance,
+        samples,
+    })
+}
