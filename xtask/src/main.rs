@@ -2,16 +2,17 @@
 //! needs nothing but the Rust toolchain.
 //!
 //! * `demo`   — the main job: build the `locoman` binary (release), save the LocoMan model
-//!   summary, and run the built-in `tour` mission for 14 s in MuJoCo: torso sway in stance, a
-//!   trot with a turn, stopping, a crouch; commander and whole-body controller on the
-//!   Kalman-filter estimate, Go1-like sensor noise. Writes `runs/demo/` (log.csv, scene.mjcf,
-//!   summary.json).
+//!   summary, and run `locoman demo`: the 45 s tour mission in MuJoCo (torso sway, trot with a
+//!   turn, stop, crouch, single gripper 6D, loco-manipulation, single foot), commander and
+//!   whole-body controller on the Kalman-filter estimate with Go1-like sensor noise. Writes
+//!   `runs/demo/` (report.html, log.csv, scene.mjcf, summary.json).
 //! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`, and all
-//!   tests in release mode (one build, shared by the tests).
+//!   tests in release mode (one build, shared by the tests). Installs Debian's `chromium` first
+//!   if it is missing (the report's browser test needs it).
 //! * `oracle` — regenerate the Pinocchio reference data (installs PyPI `pin` if missing).
 //! * `bench`  — `locoman bench dynamics`, beside Pinocchio's C++ when it can be built here.
-//! * `setup`  — only the set-up every task does first: libmujoco from PyPI's `mujoco` wheel into
-//!   `target/mujoco/lib` (idempotent).
+//! * `setup`  — only the set-up: libmujoco from PyPI's `mujoco` wheel into `target/mujoco/lib`
+//!   (every task does this first) and Debian's `chromium` (idempotent).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -112,17 +113,55 @@ fn demo(extra: &[String]) -> Result<(), String> {
     let file = runs.join("model-summary.txt");
     std::fs::write(&file, &out.stdout).map_err(|e| format!("writing {}: {e}", file.display()))?;
     eprintln!("xtask: model summary saved to {}", file.display());
-    // The built-in tour mission: stance sway, trot with a turn, stop, crouch, single-gripper
-    // manipulation, loco-manipulation; the commander and the WBIC run on the Kalman-filter
-    // estimate. Extra arguments go to `locoman sim`.
+    // `locoman demo`: the built-in tour (stance sway, trot with a turn, stop, crouch,
+    // single-gripper 6D, loco-manipulation, single foot) with the commander and the WBIC on the
+    // Kalman-filter estimate, and the HTML report. Extra arguments go to `locoman demo`.
     let mut sim = Command::new(&exe);
-    sim.args(["sim", "--mission", "tour", "--duration", "37", "--out"])
+    sim.args(["demo", "--out"])
         .arg(runs.join("demo"))
         .args(extra);
-    run("locoman sim --mission tour", sim)
+    run("locoman demo", sim)?;
+    eprintln!(
+        "xtask: open {} in a browser (3D replay and plots)",
+        runs.join("demo/report.html").display()
+    );
+    Ok(())
+}
+
+/// Makes headless Chromium available for the report's browser test: Debian's `chromium`
+/// package, installed with apt-get (as root, or through sudo) when it is missing. Idempotent.
+fn setup_chromium() -> Result<(), String> {
+    let found = ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
+        .iter()
+        .any(|p| Path::new(p).is_file())
+        || std::env::var("CHROMIUM").is_ok_and(|p| Path::new(&p).is_file());
+    if found {
+        return Ok(());
+    }
+    let root_user = Command::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0");
+    let apt = |args: &[&str]| {
+        let mut c = if root_user {
+            Command::new("apt-get")
+        } else {
+            let mut c = Command::new("sudo");
+            c.arg("apt-get");
+            c
+        };
+        c.args(args).env("DEBIAN_FRONTEND", "noninteractive");
+        c
+    };
+    run("apt-get update (for chromium)", apt(&["update", "-qq"]))?;
+    run(
+        "apt-get install chromium (the report's browser test)",
+        apt(&["install", "-y", "-qq", "chromium"]),
+    )
 }
 
 fn test() -> Result<(), String> {
+    setup_chromium()?;
     let mut fmt = cargo();
     fmt.args(["fmt", "--all", "--", "--check"]);
     run("cargo fmt --check", fmt)?;
@@ -271,7 +310,7 @@ fn main() -> ExitCode {
         return ExitCode::FAILURE;
     }
     let result = match args.first().map(String::as_str) {
-        Some("setup") => Ok(()),
+        Some("setup") => setup_chromium(),
         Some("demo") => demo(&args[1..]),
         Some("test") => test(),
         Some("oracle") => oracle(),

@@ -2,6 +2,7 @@
 //! layer over the library crates.
 
 mod bench;
+mod demo;
 mod dynamics;
 mod model_summary;
 mod robot;
@@ -29,6 +30,8 @@ enum Command {
     Model(model_summary::Args),
     /// Evaluate the rigid-body dynamics at given or random states and print JSON (one line per state).
     Dynamics(dynamics::Args),
+    /// The main demo: LocoMan's tour through the modes in MuJoCo, with an HTML report (3D replay, plots).
+    Demo(demo::Args),
     /// Run the robot in the MuJoCo simulator (PD stand for now) and write a run folder with a log.
     Sim(sim::Args),
     /// The paper's workspace analysis (Fig. 4): reachable volumes of LocoMan's grippers and Go1's feet.
@@ -49,6 +52,7 @@ fn main() -> Result<()> {
         Command::Model(args) => model_summary::run(args),
         Command::Dynamics(args) => dynamics::run(args),
         Command::Sim(args) => sim::run(args),
+        Command::Demo(args) => demo::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Workspace(args) => workspace::run(args),
         Command::Track(args) => track::run(args),

@@ -16,25 +16,29 @@ use std::path::PathBuf;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     #[command(flatten)]
-    robot: RobotArgs,
+    pub robot: RobotArgs,
     /// A built-in scene (flat, bed, cabinet, objects) or a scene TOML file.
     #[arg(long, default_value = "flat")]
-    scene: String,
+    pub scene: String,
     /// Simulated time, s.
     #[arg(long, default_value_t = 5.0)]
-    duration: f64,
+    pub duration: f64,
     /// Run folder (default: runs/sim-<unix time>).
     #[arg(long, value_name = "DIR")]
-    out: Option<PathBuf>,
+    pub out: Option<PathBuf>,
     /// Who drives the joints: `wbc` (the whole-body controller on the kinematic estimate,
     /// swaying the torso in stance after 0.5 s of PD stand) or `stand` (PD stand only).
     #[arg(long, value_enum, default_value = "wbc")]
-    controller: Controller,
+    pub controller: Controller,
     /// Run a mission instead: a built-in one (`tour`) or a mission TOML file (timed FSM requests,
     /// velocities and torso offsets; see `locoman_commander::mission`). The commander and the
     /// WBIC run on the Kalman-filter estimate; the mission clock starts after 0.5 s of PD stand.
     #[arg(long, value_name = "NAME|FILE")]
-    mission: Option<String>,
+    pub mission: Option<String>,
+    /// Also write `report.html`: a 3D replay of the run and its plots, self-contained, for a
+    /// browser.
+    #[arg(long)]
+    pub report: bool,
 }
 
 /// The joint commands sent from controller outputs, with the policy for refused ticks: the
@@ -107,6 +111,8 @@ struct MissionDriver {
     kf: locoman_estimation::KalmanEstimator,
     started: bool,
     sent: SafeCommands,
+    /// The controller command of the last tick (for the report's targets).
+    last: Option<locoman_control::wbic::WbcCommand>,
 }
 
 impl MissionDriver {
@@ -125,6 +131,7 @@ impl MissionDriver {
             )?,
             started: false,
             sent: SafeCommands::default(),
+            last: None,
         })
     }
 
@@ -190,14 +197,42 @@ impl MissionDriver {
             locoman_sim::stand::GainSet::Manipulation
         };
         let result = self.wbc.compute(q, v, &cmd);
-        Ok(self.sent.next(model, result, set, stand, time))
+        let out = self.sent.next(model, result, set, stand, time);
+        self.last = Some(cmd);
+        Ok(out)
+    }
+}
+
+/// A short label of the commander's state for logs and the report: `stance`,
+/// `single_gripper_right`, `stance → locomotion`…
+pub fn mode_label(state: locoman_commander::FsmState) -> String {
+    use locoman_commander::{FsmState, Mode, Side};
+    let name = |m: Mode| match m {
+        Mode::Stance => "stance".to_string(),
+        Mode::Locomotion => "locomotion".into(),
+        Mode::LocoManipulation => "loco_manipulation".into(),
+        Mode::Bimanual => "bimanual".into(),
+        Mode::SingleFoot(s) | Mode::SingleGripper(s) => format!(
+            "single_{}_{}",
+            if matches!(m, Mode::SingleFoot(_)) {
+                "foot"
+            } else {
+                "gripper"
+            },
+            if s == Side::Right { "right" } else { "left" }
+        ),
+    };
+    match state {
+        FsmState::In(m) => name(m),
+        FsmState::Switching { from, to } => format!("{} → {}", name(from), name(to)),
     }
 }
 
 /// Who drives the joints in `locoman sim`.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Controller {
     /// The whole-body controller on the kinematic estimate.
+    #[default]
     Wbc,
     /// PD stand with weight feed-forward.
     Stand,
@@ -379,6 +414,9 @@ pub fn run(args: Args) -> Result<()> {
             .expect("static template"),
     );
     let start = std::time::Instant::now();
+    let mut recorder = args
+        .report
+        .then(|| locoman_experiments::report::ReportRecorder::new(&model));
     let p0 = robot.ground_truth().q[..3].to_vec();
     let (mut min_h, mut max_drift, mut touched) = (f64::INFINITY, 0.0f64, false);
     let mut row = String::new();
@@ -466,6 +504,37 @@ pub fn run(args: Args) -> Result<()> {
             max_drift = max_drift.max(d);
         }
         touched |= t.body_contact;
+        if let Some(rec) = recorder.as_mut() {
+            let (mode, velocity_command, targets, gripper_targets) = match &mission_driver {
+                Some(m) => {
+                    let v = m.commander.velocity();
+                    let (targets, grippers) =
+                        m.last.as_ref().map_or((Vec::new(), [None; 2]), |c| {
+                            let mut points = vec![c.torso_position.position];
+                            points.extend(c.swing_feet.iter().flatten().map(|f| f.position));
+                            points.extend(c.gripper_positions.iter().flatten().map(|g| g.position));
+                            (points, c.gripper_positions.map(|g| g.map(|g| g.position)))
+                        });
+                    (
+                        mode_label(m.commander.state()),
+                        [v.vx, v.vy, v.yaw_rate],
+                        targets,
+                        grippers,
+                    )
+                }
+                None => ("stance".to_string(), [0.0; 3], Vec::new(), [None; 2]),
+            };
+            rec.record(&locoman_experiments::report::ReportSample {
+                time: t.time,
+                q: &t.q,
+                v: &t.v,
+                foot_forces: t.foot_forces,
+                mode: &mode,
+                velocity_command,
+                targets,
+                gripper_targets,
+            })?;
+        }
         if k % 400 == 0 {
             log.flush()?;
             bar.set_position(k as u64);
@@ -497,6 +566,14 @@ pub fn run(args: Args) -> Result<()> {
         out.join("summary.json"),
         serde_json::to_string_pretty(&summary)? + "\n",
     )?;
+    if let Some(rec) = &recorder {
+        let title = format!(
+            "{} in `{}` — {}",
+            model.name, args.scene, summary.controller
+        );
+        let page = rec.write_report(&out, &title, &serde_json::to_value(&summary)?)?;
+        println!("report: {} ({} frames)", page.display(), rec.frames());
+    }
     println!(
         "simulated {:.2} s of `{}` in scene `{}` with the {} controller ({:.1}× real time): base height ≥ {:.4} m, drift ≤ {:.2e} m, body contact: {}, refused ticks: {}",
         simulated, model.name, args.scene, summary.controller, summary.real_time_factor, min_h, max_drift, touched, summary.refused_ticks
