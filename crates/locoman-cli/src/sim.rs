@@ -533,6 +533,7 @@ pub fn run(args: Args) -> Result<()> {
                 velocity_command,
                 targets,
                 gripper_targets,
+                estimate_q: mission_driver.as_ref().map(|m| m.kf.q.as_slice()),
             })?;
         }
         if k % 400 == 0 {

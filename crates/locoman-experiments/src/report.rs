@@ -74,10 +74,15 @@ pub struct ReportSample<'a> {
     pub mode: &'a str,
     /// Commanded velocity `(vx, vy, yaw rate)` in the heading frame, m/s and rad/s.
     pub velocity_command: [f64; 3],
-    /// Controller targets as world points: torso, swing feet, gripper positions.
+    /// Controller targets as points in the controller's world: torso, swing feet, gripper
+    /// positions.
     pub targets: Vec<Vec3>,
-    /// Gripper position targets (right, left) if manipulating, world, m.
+    /// Gripper position targets (right, left) if manipulating, controller's world, m.
     pub gripper_targets: [Option<Vec3>; 2],
+    /// The configuration the controller ran on (its estimate), if not the true one: targets are
+    /// carried into the true world by the base's offset between the two, so that they sit where
+    /// the controller wanted them relative to the robot.
+    pub estimate_q: Option<&'a [f64]>,
 }
 
 /// Per-frame series kept for the plots.
@@ -153,6 +158,19 @@ impl ReportRecorder {
                 self.modes.len() - 1
             }
         };
+        // Controller world → true world: T_true · T_est⁻¹ of the base.
+        let (r_true, p_true) = (
+            quat_xyzw_to_matrix(sample.q[3], sample.q[4], sample.q[5], sample.q[6]),
+            Vec3::new(sample.q[0], sample.q[1], sample.q[2]),
+        );
+        let to_true = |x: Vec3| match sample.estimate_q {
+            Some(e) if e.len() >= 7 && e.iter().take(7).all(|v| v.is_finite()) => {
+                let r_est = quat_xyzw_to_matrix(e[3], e[4], e[5], e[6]);
+                let p_est = Vec3::new(e[0], e[1], e[2]);
+                p_true + r_true * (r_est.transpose() * (x - p_est))
+            }
+            _ => x,
+        };
         let frame_point = |data: &Data, f: usize| {
             let fr = &self.model.frames[f];
             data.o_m_i[fr.parent_joint].act_point(&fr.placement.translation)
@@ -177,7 +195,7 @@ impl ReportRecorder {
         for f in sample.foot_forces {
             let _ = write!(rec, ",{}", r(f));
         }
-        for p in &sample.targets {
+        for p in sample.targets.iter().map(|p| to_true(*p)) {
             let _ = write!(rec, ",{},{},{}", r(p.x), r(p.y), r(p.z));
         }
         rec.push(']');
@@ -189,7 +207,7 @@ impl ReportRecorder {
         // Plot series.
         let s = &mut self.series;
         s.t.push(sample.time);
-        let base_r = quat_xyzw_to_matrix(sample.q[3], sample.q[4], sample.q[5], sample.q[6]);
+        let base_r = r_true;
         // Velocity in the heading frame (yaw only), comparable with the command.
         let yaw = base_r[(1, 0)].atan2(base_r[(0, 0)]);
         let v_w = base_r * Vec3::new(sample.v[0], sample.v[1], sample.v[2]);
@@ -207,7 +225,7 @@ impl ReportRecorder {
             .zip(sample.gripper_targets.iter().zip(&self.gripper_frames))
         {
             if let (Some(target), Some(f)) = (target, frame) {
-                *error = Some((frame_point(&self.data, *f) - target).norm() * 1e3);
+                *error = Some((frame_point(&self.data, *f) - to_true(*target)).norm() * 1e3);
             }
         }
         s.gripper_error_mm.push(errors);
@@ -328,7 +346,19 @@ impl ReportRecorder {
         register_font();
         let s = &self.series;
         let t_end = s.t.last().copied().unwrap_or(1.0).max(1e-3);
-        let mut out = String::new();
+        let mut out = String::from("<div class=\"legend\">");
+        for (k, m) in self.modes.iter().enumerate() {
+            let c = Palette99::pick(k).to_rgba();
+            let _ = write!(
+                out,
+                "<span><b style=\"color:rgb({},{},{})\">■</b> {}</span>",
+                c.0,
+                c.1,
+                c.2,
+                html_escape(m)
+            );
+        }
+        out.push_str("</div>\n");
         // Mode timeline.
         out.push_str(&svg("mode timeline", 1100, 150, |root| {
             let mut chart = ChartBuilder::on(&root)
