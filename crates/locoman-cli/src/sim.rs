@@ -41,48 +41,7 @@ pub struct Args {
     pub report: bool,
 }
 
-/// The joint commands sent from controller outputs, with the policy for refused ticks: the
-/// last safe command stands (the PD stand before any), and the refusal is logged once in a
-/// while.
-#[derive(Default)]
-struct SafeCommands {
-    last: Option<locoman_robot::RobotCommand>,
-    refused: usize,
-}
-
-impl SafeCommands {
-    /// The command for this tick's controller result at `time` (s), with a gain set of spec
-    /// §3.2.
-    fn next(
-        &mut self,
-        model: &locoman_model::Model,
-        result: Result<&locoman_control::wbic::WbcOutput, locoman_control::wbic::WbcError>,
-        set: locoman_sim::stand::GainSet,
-        stand: &locoman_robot::RobotCommand,
-        time: f64,
-    ) -> locoman_robot::RobotCommand {
-        match result {
-            Ok(out) => {
-                let c = locoman_sim::stand::pd_command(
-                    model,
-                    &out.q_des,
-                    &out.dq_des,
-                    &out.tau_ff,
-                    set,
-                );
-                self.last = Some(c.clone());
-                c
-            }
-            Err(e) => {
-                self.refused += 1;
-                if self.refused % 400 == 1 {
-                    tracing::warn!("whole-body controller refused a tick at t = {time:.3} s: {e}");
-                }
-                self.last.clone().unwrap_or_else(|| stand.clone())
-            }
-        }
-    }
-}
+use locoman_experiments::mission_run::{mode_label, MissionRunner, SafeCommands, SETTLE_S};
 
 /// Built-in missions (`assets/missions/`).
 const BUILTIN_MISSIONS: [(&str, &str); 2] = [
@@ -100,132 +59,6 @@ fn load_mission(arg: &str) -> Result<locoman_commander::Mission> {
         None => std::fs::read_to_string(arg).with_context(|| format!("reading mission {arg}"))?,
     };
     locoman_commander::Mission::from_toml(&text).with_context(|| format!("mission {arg}"))
-}
-
-/// Drives a mission: commander + WBIC on the Kalman-filter estimate.
-struct MissionDriver {
-    mission: locoman_commander::Mission,
-    next: usize,
-    commander: locoman_commander::Commander,
-    wbc: locoman_control::wbic::WholeBodyController,
-    kf: locoman_estimation::KalmanEstimator,
-    started: bool,
-    sent: SafeCommands,
-    /// The controller command of the last tick (for the report's targets).
-    last: Option<locoman_control::wbic::WbcCommand>,
-}
-
-impl MissionDriver {
-    fn new(model: &locoman_model::Model, mission: locoman_commander::Mission) -> Result<Self> {
-        Ok(Self {
-            mission,
-            next: 0,
-            commander: locoman_commander::Commander::new(model),
-            wbc: locoman_control::wbic::WholeBodyController::new(
-                model,
-                locoman_control::wbic::WbcConfig::default(),
-            )?,
-            kf: locoman_estimation::KalmanEstimator::new(
-                model,
-                locoman_estimation::KalmanConfig::default(),
-            )?,
-            started: false,
-            sent: SafeCommands::default(),
-            last: None,
-        })
-    }
-
-    fn command(
-        &mut self,
-        model: &locoman_model::Model,
-        robot: &SimRobot,
-        stand: &locoman_robot::RobotCommand,
-        time: f64,
-    ) -> Result<locoman_robot::RobotCommand> {
-        if time < SETTLE_S {
-            return Ok(stand.clone());
-        }
-        let readings = locoman_estimation::ImuLegReadings::from(robot.read());
-        if !self.started {
-            self.kf.reset(&readings)?;
-            self.started = true;
-        } else {
-            self.kf.update(&readings, robot.control_dt())?;
-        }
-        let t = time - SETTLE_S;
-        while self.next < self.mission.steps.len() && self.mission.steps[self.next].at <= t {
-            let step = self.mission.steps[self.next].clone();
-            self.next += 1;
-            if let Some(v) = step.velocity {
-                if let Err(e) = self.commander.set_velocity(v.into()) {
-                    tracing::warn!("t = {t:.2} s: {e}");
-                }
-            }
-            if let Some(o) = step.torso {
-                if let Err(e) = self.commander.set_torso_offset(o) {
-                    tracing::warn!("t = {t:.2} s: {e}");
-                }
-            }
-            if let Some(h) = step.height {
-                if let Err(e) = self.commander.set_locomotion_height(Some(h)) {
-                    tracing::warn!("t = {t:.2} s: {e}");
-                }
-            }
-            if let Some(o) = step.manipulation {
-                if let Err(e) = self.commander.set_manipulation_offset(o) {
-                    tracing::warn!("t = {t:.2} s: {e}");
-                }
-            }
-            if let Some(mode) = step.request {
-                match self.commander.request(mode) {
-                    Ok(()) => tracing::info!("t = {t:.2} s: {mode:?} requested"),
-                    Err(e) => tracing::warn!("t = {t:.2} s: request {mode:?} refused: {e}"),
-                }
-            }
-        }
-        let (q, v) = (&self.kf.q, &self.kf.v);
-        let cmd = self.commander.tick(q, v, robot.control_dt());
-        use locoman_commander::{FsmState, Mode};
-        let trotting = |m: Mode| matches!(m, Mode::Locomotion | Mode::LocoManipulation);
-        let locomotion = match self.commander.state() {
-            FsmState::In(m) => trotting(m),
-            FsmState::Switching { from, to } => trotting(from) || trotting(to),
-        };
-        let set = if locomotion {
-            locoman_sim::stand::GainSet::Locomotion
-        } else {
-            locoman_sim::stand::GainSet::Manipulation
-        };
-        let result = self.wbc.compute(q, v, &cmd);
-        let out = self.sent.next(model, result, set, stand, time);
-        self.last = Some(cmd);
-        Ok(out)
-    }
-}
-
-/// A short label of the commander's state for logs and the report: `stance`,
-/// `single_gripper_right`, `stance → locomotion`…
-pub fn mode_label(state: locoman_commander::FsmState) -> String {
-    use locoman_commander::{FsmState, Mode, Side};
-    let name = |m: Mode| match m {
-        Mode::Stance => "stance".to_string(),
-        Mode::Locomotion => "locomotion".into(),
-        Mode::LocoManipulation => "loco_manipulation".into(),
-        Mode::Bimanual => "bimanual".into(),
-        Mode::SingleFoot(s) | Mode::SingleGripper(s) => format!(
-            "single_{}_{}",
-            if matches!(m, Mode::SingleFoot(_)) {
-                "foot"
-            } else {
-                "gripper"
-            },
-            if s == Side::Right { "right" } else { "left" }
-        ),
-    };
-    match state {
-        FsmState::In(m) => name(m),
-        FsmState::Switching { from, to } => format!("{} → {}", name(from), name(to)),
-    }
 }
 
 /// Who drives the joints in `locoman sim`.
@@ -247,7 +80,6 @@ struct Driver {
     sent: SafeCommands,
 }
 
-const SETTLE_S: f64 = 0.5;
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 
 impl Driver {
@@ -314,7 +146,8 @@ impl Driver {
         let arms = [arm(&mut self.wbc, 0), arm(&mut self.wbc, 1)];
         let result = self.wbc.compute(&q, &v, &WbcCommand::stance(&torso, arms));
         let set = locoman_sim::stand::GainSet::Manipulation;
-        Ok(self.sent.next(model, result, set, stand, time))
+        let jaws = [locoman_commander::mission::JAW_RESET; 2];
+        Ok(self.sent.next(model, result, set, jaws, stand, time))
     }
 }
 
@@ -355,7 +188,7 @@ pub fn run(args: Args) -> Result<()> {
     let scene = load_scene(&args.scene)?;
     // Validate every input before anything is written: a bad mission leaves no run folder.
     let mut mission_driver = match &args.mission {
-        Some(m) => Some(MissionDriver::new(&model, load_mission(m)?)?),
+        Some(m) => Some(MissionRunner::new(&model, load_mission(m)?)?),
         None => None,
     };
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
@@ -480,10 +313,10 @@ pub fn run(args: Args) -> Result<()> {
             use std::fmt::Write as _;
             let est = match (
                 driver.as_ref().filter(|d| d.started),
-                mission_driver.as_ref().filter(|m| m.started),
+                mission_driver.as_ref().and_then(|m| m.estimate()),
             ) {
-                (_, Some(m)) => Some(&m.kf.q),
-                (Some(d), None) => Some(&d.estimator.q),
+                (_, Some(q)) => Some(q),
+                (Some(d), None) => Some(d.estimator.q.as_slice()),
                 _ => None,
             };
             match est {
@@ -507,16 +340,16 @@ pub fn run(args: Args) -> Result<()> {
         if let Some(rec) = recorder.as_mut() {
             let (mode, velocity_command, targets, gripper_targets) = match &mission_driver {
                 Some(m) => {
-                    let v = m.commander.velocity();
+                    let v = m.commander().velocity();
                     let (targets, grippers) =
-                        m.last.as_ref().map_or((Vec::new(), [None; 2]), |c| {
+                        m.last_command().map_or((Vec::new(), [None; 2]), |c| {
                             let mut points = vec![c.torso_position.position];
                             points.extend(c.swing_feet.iter().flatten().map(|f| f.position));
                             points.extend(c.gripper_positions.iter().flatten().map(|g| g.position));
                             (points, c.gripper_positions.map(|g| g.map(|g| g.position)))
                         });
                     (
-                        mode_label(m.commander.state()),
+                        mode_label(m.commander().state()),
                         [v.vx, v.vy, v.yaw_rate],
                         targets,
                         grippers,
@@ -533,7 +366,7 @@ pub fn run(args: Args) -> Result<()> {
                 velocity_command,
                 targets,
                 gripper_targets,
-                estimate_q: mission_driver.as_ref().map(|m| m.kf.q.as_slice()),
+                estimate_q: mission_driver.as_ref().and_then(|m| m.estimate()),
             })?;
         }
         if k % 400 == 0 {
@@ -561,7 +394,7 @@ pub fn run(args: Args) -> Result<()> {
             None => format!("{:?}", args.controller).to_lowercase(),
         },
         refused_ticks: driver.as_ref().map_or(0, |d| d.sent.refused)
-            + mission_driver.as_ref().map_or(0, |m| m.sent.refused),
+            + mission_driver.as_ref().map_or(0, |m| m.refused()),
     };
     std::fs::write(
         out.join("summary.json"),

@@ -15,7 +15,7 @@
 //! angles in [`LOCO_MANIPULATION_ARM_BLEND_S`]. Bimanual is not requestable yet.
 
 use crate::fsm::{Fsm, FsmState, Mode, Refusal, Side};
-use crate::mission::{MissionMode, TorsoOffset, MAX_SPEED, MAX_TORSO_OFFSET};
+use crate::mission::{MissionMode, TorsoOffset, JAW_RANGE, JAW_RESET, MAX_SPEED, MAX_TORSO_OFFSET};
 use crate::planners::{
     GaitParams, PoseSpline, RaibertParams, SwitchPlanner, SwitchSample, SwitchStart,
 };
@@ -140,6 +140,7 @@ pub struct Commander {
     manip_offset: TorsoOffset,
     manip_rate: TorsoOffset,
     manipulation_path: Option<(PoseSpline, f64)>,
+    jaws: [f64; 2],
     torso_path: Option<(PoseSpline, f64)>,
     fsm: Fsm,
     locomotion: Option<LocomotionCommander>,
@@ -186,6 +187,7 @@ impl Commander {
             manip_offset: TorsoOffset::default(),
             manip_rate: TorsoOffset::default(),
             manipulation_path: None,
+            jaws: [JAW_RESET; 2],
             torso_path: None,
             fsm: Fsm::new(),
             locomotion: None,
@@ -314,6 +316,24 @@ impl Commander {
             self.offset = hold;
             self.offset_target = hold;
         }
+    }
+
+    /// Sets the jaw servo targets `[right, left]`, rad (larger = more open), clamped to
+    /// [`JAW_RANGE`]; they hold in every mode until changed. A non-finite value is an error and
+    /// changes nothing.
+    pub fn set_jaws(&mut self, jaws: [f64; 2]) -> Result<(), CommandError> {
+        for (field, value) in [("jaws.right", jaws[0]), ("jaws.left", jaws[1])] {
+            if !value.is_finite() {
+                return Err(CommandError::NotFinite { field, value });
+            }
+        }
+        self.jaws = jaws.map(|j| j.clamp(JAW_RANGE.0, JAW_RANGE.1));
+        Ok(())
+    }
+
+    /// The jaw servo targets `[right, left]`, rad.
+    pub fn jaws(&self) -> [f64; 2] {
+        self.jaws
     }
 
     /// Sets the torso height for locomotion and loco-manipulation, m above the ground (clamped

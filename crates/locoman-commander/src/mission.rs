@@ -42,6 +42,11 @@ use serde::Deserialize;
 
 /// Limits of mission commands (the commander clamps nothing silently: larger values are refused).
 pub const MAX_SPEED: (f64, f64, f64) = (0.5, 0.3, 1.0);
+/// Range of the jaw servo targets, rad: closed to fully open (the reference's gripper range).
+pub const JAW_RANGE: (f64, f64) = (0.0, 0.7);
+/// Jaw target at rest: the reference's reset angle, rad.
+pub const JAW_RESET: f64 = 0.02;
+
 /// Limits of the stance torso offsets: position (m) and angle (rad).
 pub const MAX_TORSO_OFFSET: (f64, f64) = (0.05, 0.3);
 
@@ -133,6 +138,9 @@ pub struct Step {
     /// x, y, z; single-gripper: x, y, z, roll, pitch, yaw; world frame, m and rad).
     #[serde(default)]
     pub manipulation: Option<TorsoOffset>,
+    /// Jaw servo targets `[right, left]`, rad, within [`JAW_RANGE`] (larger = more open).
+    #[serde(default)]
+    pub jaws: Option<[f64; 2]>,
 }
 
 /// A parsed, checked mission.
@@ -190,11 +198,21 @@ impl Mission {
                 && s.torso.is_none()
                 && s.manipulation.is_none()
                 && s.height.is_none()
+                && s.jaws.is_none()
             {
                 return bad(
-                    "a step needs `request`, `velocity`, `torso`, `height` or `manipulation`"
+                    "a step needs `request`, `velocity`, `torso`, `height`, `manipulation` or `jaws`"
                         .into(),
                 );
+            }
+            if let Some(j) = s.jaws {
+                let (lo, hi) = JAW_RANGE;
+                if let Some(x) = j
+                    .iter()
+                    .find(|x| !(x.is_finite() && (lo..=hi).contains(*x)))
+                {
+                    return bad(format!("jaws = {x} is outside [{lo}, {hi}] rad"));
+                }
             }
             if let Some(h) = s.height {
                 let (lo, hi) = crate::locomotion::HEIGHT_RANGE;

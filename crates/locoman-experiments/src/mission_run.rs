@@ -1,0 +1,209 @@
+//! Running a mission in simulation: the commander and the whole-body controller on the
+//! Kalman-filter estimate, the joint PD gains of the mode, and the policy for a refused tick (the
+//! last safe command stands). `locoman sim --mission`, `locoman demo` and the scenario tests all
+//! drive the robot through this one loop.
+
+use locoman_commander::{Commander, FsmState, Mission, Mode, Side};
+use locoman_control::wbic::{WbcCommand, WbcConfig, WbcError, WbcOutput, WholeBodyController};
+use locoman_estimation::{EstimatorError, ImuLegReadings, KalmanConfig, KalmanEstimator};
+use locoman_model::Model;
+use locoman_robot::{Robot, RobotCommand};
+use locoman_sim::stand::{pd_command, GainSet};
+use locoman_sim::SimRobot;
+
+/// Time on the PD stand before the mission clock starts, s.
+pub const SETTLE_S: f64 = 0.5;
+
+/// Why the run could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The controller could not be built.
+    #[error("whole-body controller: {0}")]
+    Controller(#[from] WbcError),
+    /// The estimator refused its readings.
+    #[error("estimator: {0}")]
+    Estimator(#[from] EstimatorError),
+}
+
+/// The joint commands sent from controller outputs, with the policy for refused ticks: the last
+/// safe command stands (the PD stand before any), and the refusal is logged once in a while.
+#[derive(Debug, Default)]
+pub struct SafeCommands {
+    last: Option<RobotCommand>,
+    /// Ticks on which the controller refused and the last safe command was repeated.
+    pub refused: usize,
+}
+
+impl SafeCommands {
+    /// The command for this tick's controller result at `time` (s), with the gain set `set`
+    /// (spec §3.2) and jaw targets `jaws` (rad).
+    pub fn next(
+        &mut self,
+        model: &Model,
+        result: Result<&WbcOutput, WbcError>,
+        set: GainSet,
+        jaws: [f64; 2],
+        stand: &RobotCommand,
+        time: f64,
+    ) -> RobotCommand {
+        match result {
+            Ok(out) => {
+                let mut c = pd_command(model, &out.q_des, &out.dq_des, &out.tau_ff, set);
+                c.gripper_jaws = jaws;
+                self.last = Some(c.clone());
+                c
+            }
+            Err(e) => {
+                self.refused += 1;
+                if self.refused % 400 == 1 {
+                    tracing::warn!("whole-body controller refused a tick at t = {time:.3} s: {e}");
+                }
+                self.last.clone().unwrap_or_else(|| stand.clone())
+            }
+        }
+    }
+}
+
+/// A mission being run: its steps fed to the commander on time, and the commander's output
+/// turned into joint commands every tick.
+pub struct MissionRunner {
+    mission: Mission,
+    next: usize,
+    commander: Commander,
+    wbc: WholeBodyController,
+    kf: KalmanEstimator,
+    started: bool,
+    sent: SafeCommands,
+    last: Option<WbcCommand>,
+}
+
+impl MissionRunner {
+    /// A runner for `mission` on `model`.
+    pub fn new(model: &Model, mission: Mission) -> Result<Self, RunError> {
+        Ok(Self {
+            mission,
+            next: 0,
+            commander: Commander::new(model),
+            wbc: WholeBodyController::new(model, WbcConfig::default())?,
+            kf: KalmanEstimator::new(model, KalmanConfig::default())?,
+            started: false,
+            sent: SafeCommands::default(),
+            last: None,
+        })
+    }
+
+    /// The commander (its mode, velocity, jaw targets…).
+    pub fn commander(&self) -> &Commander {
+        &self.commander
+    }
+
+    /// The estimated configuration the controller runs on, once the mission has started.
+    pub fn estimate(&self) -> Option<&[f64]> {
+        self.started.then_some(self.kf.q.as_slice())
+    }
+
+    /// The controller command of the last tick (targets), if any.
+    pub fn last_command(&self) -> Option<&WbcCommand> {
+        self.last.as_ref()
+    }
+
+    /// Ticks the controller refused so far.
+    pub fn refused(&self) -> usize {
+        self.sent.refused
+    }
+
+    /// True when every step has been handed to the commander.
+    pub fn finished(&self) -> bool {
+        self.next >= self.mission.steps.len()
+    }
+
+    /// Feeds the steps due at mission time `t` (s) to the commander; a refused step is logged
+    /// and skipped (the robot keeps what it was doing).
+    fn feed(&mut self, t: f64) {
+        while self.next < self.mission.steps.len() && self.mission.steps[self.next].at <= t {
+            let step = self.mission.steps[self.next].clone();
+            self.next += 1;
+            let c = &mut self.commander;
+            let results = [
+                step.velocity.map(|v| c.set_velocity(v.into())),
+                step.torso.map(|o| c.set_torso_offset(o)),
+                step.height.map(|h| c.set_locomotion_height(Some(h))),
+                step.manipulation.map(|o| c.set_manipulation_offset(o)),
+                step.jaws.map(|j| c.set_jaws(j)),
+            ];
+            for e in results.into_iter().flatten().filter_map(Result::err) {
+                tracing::warn!("t = {t:.2} s: {e}");
+            }
+            if let Some(mode) = step.request {
+                match self.commander.request(mode) {
+                    Ok(()) => tracing::info!("t = {t:.2} s: {mode:?} requested"),
+                    Err(e) => tracing::warn!("t = {t:.2} s: request {mode:?} refused: {e}"),
+                }
+            }
+        }
+    }
+
+    /// The joint command for the tick at simulated `time` (s): the PD `stand` while settling,
+    /// then the mission.
+    pub fn command(
+        &mut self,
+        model: &Model,
+        robot: &SimRobot,
+        stand: &RobotCommand,
+        time: f64,
+    ) -> Result<RobotCommand, RunError> {
+        if time < SETTLE_S {
+            return Ok(stand.clone());
+        }
+        let readings = ImuLegReadings::from(robot.read());
+        if !self.started {
+            self.kf.reset(&readings)?;
+            self.started = true;
+        } else {
+            self.kf.update(&readings, robot.control_dt())?;
+        }
+        self.feed(time - SETTLE_S);
+        let (q, v) = (&self.kf.q, &self.kf.v);
+        let cmd = self.commander.tick(q, v, robot.control_dt());
+        let trotting = |m: Mode| matches!(m, Mode::Locomotion | Mode::LocoManipulation);
+        let locomotion = match self.commander.state() {
+            FsmState::In(m) => trotting(m),
+            FsmState::Switching { from, to } => trotting(from) || trotting(to),
+        };
+        let set = if locomotion {
+            GainSet::Locomotion
+        } else {
+            GainSet::Manipulation
+        };
+        let result = self.wbc.compute(q, v, &cmd);
+        let out = self
+            .sent
+            .next(model, result, set, self.commander.jaws(), stand, time);
+        self.last = Some(cmd);
+        Ok(out)
+    }
+}
+
+/// A short label of the commander's state for logs and the report: `stance`,
+/// `single_gripper_right`, `stance → locomotion`…
+pub fn mode_label(state: FsmState) -> String {
+    let name = |m: Mode| match m {
+        Mode::Stance => "stance".to_string(),
+        Mode::Locomotion => "locomotion".into(),
+        Mode::LocoManipulation => "loco_manipulation".into(),
+        Mode::Bimanual => "bimanual".into(),
+        Mode::SingleFoot(s) | Mode::SingleGripper(s) => format!(
+            "single_{}_{}",
+            if matches!(m, Mode::SingleFoot(_)) {
+                "foot"
+            } else {
+                "gripper"
+            },
+            if s == Side::Right { "right" } else { "left" }
+        ),
+    };
+    match state {
+        FsmState::In(m) => name(m),
+        FsmState::Switching { from, to } => format!("{} → {}", name(from), name(to)),
+    }
+}
