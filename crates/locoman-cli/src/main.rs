@@ -6,6 +6,7 @@ mod demo;
 mod dynamics;
 mod model_summary;
 mod robot;
+mod scenario;
 mod sim;
 mod track;
 mod workspace;
@@ -38,6 +39,8 @@ enum Command {
     Workspace(workspace::Args),
     /// The paper's trajectory tracking (Table IV, Fig. 5): 6D paths of the end effector and torso, MAEs and plots.
     Track(track::Args),
+    /// The paper's real-world tasks in simulation (drawer, door, grasp under a cabinet, carrying), with reports.
+    Scenario(scenario::Args),
     /// Time the library's algorithms (median and p99) and compare with a baseline run.
     Bench(bench::Args),
 }
@@ -56,6 +59,7 @@ fn main() -> Result<()> {
         Command::Bench(args) => bench::run(args),
         Command::Workspace(args) => workspace::run(args),
         Command::Track(args) => track::run(args),
+        Command::Scenario(args) => scenario::run(args),
     };
     match result {
         // A closed pipe (`locoman model | head`) is the reader's choice, not a failure.

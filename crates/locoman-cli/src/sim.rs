@@ -41,7 +41,7 @@ pub struct Args {
     pub report: bool,
 }
 
-use locoman_experiments::mission_run::{mode_label, MissionRunner, SafeCommands, SETTLE_S};
+use locoman_experiments::mission_run::{MissionRunner, SafeCommands, SETTLE_S};
 
 /// Built-in missions (`assets/missions/`).
 const BUILTIN_MISSIONS: [(&str, &str); 2] = [
@@ -338,36 +338,7 @@ pub fn run(args: Args) -> Result<()> {
         }
         touched |= t.body_contact;
         if let Some(rec) = recorder.as_mut() {
-            let (mode, velocity_command, targets, gripper_targets) = match &mission_driver {
-                Some(m) => {
-                    let v = m.commander().velocity();
-                    let (targets, grippers) =
-                        m.last_command().map_or((Vec::new(), [None; 2]), |c| {
-                            let mut points = vec![c.torso_position.position];
-                            points.extend(c.swing_feet.iter().flatten().map(|f| f.position));
-                            points.extend(c.gripper_positions.iter().flatten().map(|g| g.position));
-                            (points, c.gripper_positions.map(|g| g.map(|g| g.position)))
-                        });
-                    (
-                        mode_label(m.commander().state()),
-                        [v.vx, v.vy, v.yaw_rate],
-                        targets,
-                        grippers,
-                    )
-                }
-                None => ("stance".to_string(), [0.0; 3], Vec::new(), [None; 2]),
-            };
-            rec.record(&locoman_experiments::report::ReportSample {
-                time: t.time,
-                q: &t.q,
-                v: &t.v,
-                foot_forces: t.foot_forces,
-                mode: &mode,
-                velocity_command,
-                targets,
-                gripper_targets,
-                estimate_q: mission_driver.as_ref().and_then(|m| m.estimate()),
-            })?;
+            rec.record_tick(&robot, mission_driver.as_ref())?;
         }
         if k % 400 == 0 {
             log.flush()?;
@@ -405,7 +376,12 @@ pub fn run(args: Args) -> Result<()> {
             "{} in `{}` — {}",
             model.name, args.scene, summary.controller
         );
-        let page = rec.write_report(&out, &title, &serde_json::to_value(&summary)?)?;
+        let page = rec.write_report(
+            &out,
+            &title,
+            &serde_json::to_value(&summary)?,
+            &["log.csv", "summary.json", "scene.mjcf"],
+        )?;
         println!("report: {} ({} frames)", page.display(), rec.frames());
     }
     println!(

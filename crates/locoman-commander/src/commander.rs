@@ -36,8 +36,9 @@ pub const STOP_SETTLE_S: f64 = 0.5;
 pub const OFFSET_RATES: (f64, f64) = (0.05, 0.2);
 
 /// Largest foot offset in single-foot mode (m, per axis) and gripper offsets in single-gripper
-/// mode (m, rad); larger requests are clamped to these.
-pub const MAX_MANIPULATION_OFFSET: (f64, f64) = (0.1, 0.6);
+/// mode (m, rad); larger requests are clamped to these. The turn allows a quarter turn of the
+/// jaws about their own axis (to grasp a vertical handle, say).
+pub const MAX_MANIPULATION_OFFSET: (f64, f64) = (0.15, 1.6);
 
 /// Loco-manipulation: the right gripper's orientation target, rpy in the heading frame (rad).
 /// The reference's `[0, −π, 0]` (jaws straight down) puts the jaws against the thigh when the

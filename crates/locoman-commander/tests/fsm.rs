@@ -163,6 +163,26 @@ fn commands_take_absolute_targets_and_deltas_clamp_them_and_refuse_nan() {
 }
 
 #[test]
+fn jaw_targets_are_clamped_to_their_range_and_nan_is_refused() {
+    use locoman_commander::mission::{JAW_RANGE, JAW_RESET};
+    let model = locoman_model::assets::locoman();
+    let mut c = locoman_commander::Commander::new(&model);
+    assert_eq!(c.jaws(), [JAW_RESET; 2]);
+    c.set_jaws([0.5, 9.0]).unwrap();
+    assert_eq!(c.jaws(), [0.5, JAW_RANGE.1]);
+    assert!(c.set_jaws([f64::NAN, 0.1]).is_err());
+    assert_eq!(
+        c.jaws(),
+        [0.5, JAW_RANGE.1],
+        "a refused command changes nothing"
+    );
+    let bad = locoman_commander::Mission::from_toml("[[step]]\nat = 1.0\njaws = [0.1, 2.0]\n");
+    assert!(bad.unwrap_err().to_string().contains("jaws"));
+    let ok = locoman_commander::Mission::from_toml("[[step]]\nat = 1.0\njaws = [0.7, 0.0]\n");
+    assert_eq!(ok.unwrap().steps[0].jaws, Some([0.7, 0.0]));
+}
+
+#[test]
 fn loco_manipulation_takes_the_commanded_height() {
     use locoman_commander::{Commander, FsmState, MissionMode, Mode};
     let model = locoman_model::assets::locoman();

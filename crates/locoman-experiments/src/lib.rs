@@ -5,6 +5,7 @@
 //! * [`workspace`]: reachable volumes of the grippers against Go1's feet (paper §V-B, Fig. 4);
 //! * [`tracking`]: 6D trajectory tracking of the end effector and torso (§V-C, Table IV, Fig. 5);
 //! * [`mission_run`]: the loop that runs a TOML mission (commander + WBIC on the Kalman filter);
+//! * [`scenarios`]: the paper's real-world tasks in simulation, each judged by a physical criterion;
 //! * [`report`]: the self-contained HTML run report (3D replay, plots) that `locoman demo` writes;
 //! * [`plot`]: PNG pictures of the results (plotters, with DejaVu Sans embedded from the `dejavu`
 //!   crate so that no system font is needed).
@@ -17,5 +18,6 @@
 pub mod mission_run;
 pub mod plot;
 pub mod report;
+pub mod scenarios;
 pub mod tracking;
 pub mod workspace;

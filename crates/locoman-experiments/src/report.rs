@@ -2,7 +2,8 @@
 //! replay of the robot and the plots of a run.
 //!
 //! * **3D replay** — the robot's URDF collision shapes drawn as wireframes (boxes as boxes,
-//!   cylinders as their axis, spheres as points) from the ground-truth body poses, the foot
+//!   cylinders as their axis, spheres as points) from the ground-truth body poses, the scene's
+//!   obstacles, objects and cabinet parts the same way, the foot
 //!   contact forces as arrows (1 mm per newton), the controller's targets (torso, swing feet,
 //!   grippers) as markers, a ground grid, a time slider, play/pause and an orbiting camera (drag
 //!   to turn, wheel to zoom). The page's JavaScript is ours, in this file; it draws on a 2D
@@ -14,12 +15,15 @@
 //! in the simulator's world (z up, m); targets are in the controller's (estimated) world, which
 //! differs from it by the estimator's error (millimetres).
 
+use crate::mission_run::{mode_label, MissionRunner};
 use crate::plot::register_font;
 use locoman_dynamics::algorithm::kinematics::forward_kinematics;
 use locoman_dynamics::Data;
 use locoman_model::multibody::Shape;
 use locoman_model::spatial::{matrix_to_quat_xyzw, quat_xyzw_to_matrix, Mat3, Vec3};
 use locoman_model::Model;
+use locoman_robot::GroundTruthSource;
+use locoman_sim::{SceneShape, SimRobot};
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -83,6 +87,8 @@ pub struct ReportSample<'a> {
     /// carried into the true world by the base's offset between the two, so that they sit where
     /// the controller wanted them relative to the robot.
     pub estimate_q: Option<&'a [f64]>,
+    /// Poses of the scene geoms of [`ReportRecorder::set_scene`], in its order (world, m).
+    pub scene_poses: &'a [(Vec3, Mat3)],
 }
 
 /// Per-frame series kept for the plots.
@@ -110,6 +116,9 @@ pub struct ReportRecorder {
     frame_count: usize,
     modes: Vec<String>,
     series: Series,
+    scene: Vec<SceneShape>,
+    scene_geoms: Vec<usize>,
+    scene_poses: Vec<(Vec3, Mat3)>,
 }
 
 impl ReportRecorder {
@@ -130,7 +139,16 @@ impl ReportRecorder {
             frame_count: 0,
             modes: Vec::new(),
             series: Series::default(),
+            scene: Vec::new(),
+            scene_geoms: Vec::new(),
+            scene_poses: Vec::new(),
         }
+    }
+
+    /// The scene's shapes drawn beside the robot (obstacles, objects, cabinet parts), in the
+    /// order of [`ReportSample::scene_poses`]. Set it before the first frame.
+    pub fn set_scene(&mut self, shapes: Vec<SceneShape>) {
+        self.scene = shapes;
     }
 
     /// Records `sample` if a replay frame is due (every `1 / REPLAY_HZ` s); cheap otherwise.
@@ -195,6 +213,17 @@ impl ReportRecorder {
         for f in sample.foot_forces {
             let _ = write!(rec, ",{}", r(f));
         }
+        for k in 0..self.scene.len() {
+            let (p, rot) = sample
+                .scene_poses
+                .get(k)
+                .copied()
+                .unwrap_or((Vec3::repeat(1e3), Mat3::identity()));
+            let quat = matrix_to_quat_xyzw(&rot);
+            for x in p.iter().chain(quat.iter()) {
+                let _ = write!(rec, ",{}", r(*x));
+            }
+        }
         for p in sample.targets.iter().map(|p| to_true(*p)) {
             let _ = write!(rec, ",{},{},{}", r(p.x), r(p.y), r(p.z));
         }
@@ -231,6 +260,64 @@ impl ReportRecorder {
         s.gripper_error_mm.push(errors);
         s.mode.push(mode);
         Ok(())
+    }
+
+    /// Records the simulator's state after a tick, with the mission's commander state, commanded
+    /// velocity and controller targets when a mission drives the robot (stance and no targets
+    /// otherwise).
+    pub fn record_tick(
+        &mut self,
+        robot: &SimRobot,
+        mission: Option<&MissionRunner>,
+    ) -> Result<(), ReportError> {
+        let truth = robot.ground_truth();
+        if truth.time + 1e-9 < self.next_time {
+            return Ok(());
+        }
+        if self.frame_count == 0 {
+            let geoms = robot.mujoco().scene_geoms();
+            self.scene = geoms.iter().map(|g| g.shape).collect();
+            self.scene_geoms = geoms.iter().map(|g| g.id).collect();
+        }
+        let mut poses = std::mem::take(&mut self.scene_poses);
+        poses.clear();
+        poses.extend(
+            self.scene_geoms
+                .iter()
+                .map(|&g| robot.mujoco().geom_pose(g)),
+        );
+        let (mode, velocity_command, targets, gripper_targets) = match mission {
+            Some(m) => {
+                let v = m.commander().velocity();
+                let (targets, grippers) = m.last_command().map_or((Vec::new(), [None; 2]), |c| {
+                    let mut points = vec![c.torso_position.position];
+                    points.extend(c.swing_feet.iter().flatten().map(|f| f.position));
+                    points.extend(c.gripper_positions.iter().flatten().map(|g| g.position));
+                    (points, c.gripper_positions.map(|g| g.map(|g| g.position)))
+                });
+                (
+                    mode_label(m.commander().state()),
+                    [v.vx, v.vy, v.yaw_rate],
+                    targets,
+                    grippers,
+                )
+            }
+            None => ("stance".to_string(), [0.0; 3], Vec::new(), [None; 2]),
+        };
+        let result = self.record(&ReportSample {
+            time: truth.time,
+            q: &truth.q,
+            v: &truth.v,
+            foot_forces: truth.foot_forces,
+            mode: &mode,
+            velocity_command,
+            targets,
+            gripper_targets,
+            estimate_q: mission.and_then(|m| m.estimate()),
+            scene_poses: &poses,
+        });
+        self.scene_poses = poses;
+        result
     }
 
     /// Frames recorded so far.
@@ -282,24 +369,36 @@ impl ReportRecorder {
         out
     }
 
-    /// Writes `report.html` into `dir` (which should also hold the run's `log.csv`), with
-    /// `title` and the run's `summary` (shown as a table). Returns the file's path.
+    /// Writes `report.html` into `dir`, with `title`, the run's `summary` (shown as a table)
+    /// and links to the run's other files in `dir` (`links`: file names, e.g. `log.csv`).
+    /// Returns the file's path.
     pub fn write_report(
         &self,
         dir: &Path,
         title: &str,
         summary: &serde_json::Value,
+        links: &[&str],
     ) -> Result<PathBuf, ReportError> {
         if self.frame_count == 0 {
             return Err(ReportError::Empty);
         }
         let plots = self.plots()?;
         let bodies = self.model.njoints() - 1;
+        let scene: Vec<String> = self
+            .scene
+            .iter()
+            .map(|s| match s {
+                SceneShape::Box(h) => format!("[\"box\",{},{},{}]", h[0], h[1], h[2]),
+                SceneShape::Sphere(r) => format!("[\"sph\",{r},0,0]"),
+                SceneShape::Cylinder(r, h) => format!("[\"cyl\",{r},{h},0]"),
+            })
+            .collect();
         let data = format!(
-            "{{\"title\":{},\"bodies\":{bodies},\"modes\":{},\"shapes\":{},\"frames\":[\n{}\n]}}",
+            "{{\"title\":{},\"bodies\":{bodies},\"modes\":{},\"shapes\":{},\"scene\":[{}],\"frames\":[\n{}\n]}}",
             serde_json::Value::String(title.to_string()),
             serde_json::to_string(&self.modes).unwrap_or_else(|_| "[]".into()),
             self.shapes_json(),
+            scene.join(","),
             self.frames
         );
         let mut rows = String::new();
@@ -327,7 +426,13 @@ impl ReportRecorder {
                 );
             }
         }
+        let links = links
+            .iter()
+            .map(|f| format!("<a href=\"{0}\">{0}</a>", html_escape(f)))
+            .collect::<Vec<_>>()
+            .join(" · ");
         let html = PAGE
+            .replace("{{LINKS}}", &links)
             .replace("{{TITLE}}", &html_escape(title))
             .replace("{{SUMMARY}}", &rows)
             .replace("{{PLOTS}}", &plots)
@@ -565,9 +670,9 @@ figure { margin: 10px 0; background: #fff; border: 1px solid #ddd; display: inli
    <input id="slider" type="range" min="0" max="0" value="0">
    <span id="clock"></span>
   </div>
-  <div class="legend"><span style="color:#1f4fbf">■ robot (collision shapes)</span><span style="color:#d0202a">↑ foot force (1 mm/N)</span><span style="color:#0a8a2a">● targets</span><span>drag: turn · wheel: zoom</span></div>
+  <div class="legend"><span style="color:#1f4fbf">■ robot (collision shapes)</span><span style="color:#d0202a">↑ foot force (1 mm/N)</span><span style="color:#0a8a2a">● targets</span><span style="color:#8a6a3a">■ scene</span><span>drag: turn · wheel: zoom</span></div>
  </div>
- <div><table>{{SUMMARY}}</table><p><a href="log.csv">raw log (log.csv)</a> · <a href="summary.json">summary.json</a></p></div>
+ <div><table>{{SUMMARY}}</table><p>{{LINKS}}</p></div>
 </div>
 <h2 style="font-size:18px">Plots</h2>
 {{PLOTS}}
@@ -646,8 +751,22 @@ function draw() {
     const foot = f.slice(o + 3 * k, o + 3 * k + 3), force = f[o + 12 + k];
     if (force > 1) line(project, foot, [foot[0], foot[1], foot[2] + 0.001 * force], "#d0202a", 3);
   }
+  const sceneAt = o + 16;
+  D.scene.forEach((g, k) => {
+    const b = sceneAt + 7 * k, pose = [f.slice(b, b + 3), f.slice(b + 3, b + 7)];
+    if (g[0] === "box") {
+      const corners = [];
+      for (let i = 0; i < 8; i++) corners.push(toWorld(pose, [i & 4 ? g[1] : -g[1], i & 2 ? g[2] : -g[2], i & 1 ? g[3] : -g[3]]));
+      for (const [a, c] of BOX_EDGES) line(project, corners[a], corners[c], "#8a6a3a", 1.2);
+    } else if (g[0] === "cyl") {
+      line(project, toWorld(pose, [0, 0, -g[2]]), toWorld(pose, [0, 0, g[2]]), "#8a6a3a", Math.max(2, 300 * g[1] / distance));
+    } else {
+      const c = project(pose[0]);
+      if (c) { ctx.fillStyle = "#8a6a3a"; ctx.beginPath(); ctx.arc(c[0], c[1], Math.max(2, 500 * g[1] / distance), 0, 7); ctx.fill(); }
+    }
+  });
   ctx.fillStyle = "#0a8a2a";
-  for (let i = o + 16; i + 2 < f.length; i += 3) {
+  for (let i = sceneAt + 7 * D.scene.length; i + 2 < f.length; i += 3) {
     const c = project(f.slice(i, i + 3));
     if (c) { ctx.beginPath(); ctx.arc(c[0], c[1], 4, 0, 7); ctx.fill(); }
   }

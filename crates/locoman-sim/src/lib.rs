@@ -26,5 +26,5 @@ pub mod stand;
 pub use backend::{SensorNoise, SimConfig, SimRobot};
 pub use collision::CollisionQuery;
 pub use mjcf::{model_to_mjcf, Integrator, MjcfOptions};
-pub use mujoco::{MujocoModel, SimError};
+pub use mujoco::{MujocoModel, SceneGeom, SceneShape, SimError};
 pub use scene::Scene;

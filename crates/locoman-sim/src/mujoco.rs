@@ -52,6 +52,26 @@ pub enum SimError {
     },
 }
 
+/// The shape of a scene geom (not the robot's), MuJoCo conventions: half sizes, m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SceneShape {
+    /// Box with half side lengths.
+    Box([f64; 3]),
+    /// Sphere of this radius.
+    Sphere(f64),
+    /// Cylinder (or capsule) along its z axis: radius and half length.
+    Cylinder(f64, f64),
+}
+
+/// A geom of the scene (obstacle, object, cabinet part), for drawing a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneGeom {
+    /// MuJoCo's geom id (for [`MujocoModel::geom_pose`]).
+    pub id: usize,
+    /// Its shape.
+    pub shape: SceneShape,
+}
+
 /// Where a model joint lives in MuJoCo's `qpos` and `qvel`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct JointAddress {
@@ -284,6 +304,52 @@ impl MujocoModel {
             Vec3::new(p[0], p[1], p[2]),
             Mat3::new(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]),
         ))
+    }
+
+    /// The scene's geoms: every box, sphere, cylinder or capsule not on the robot's tree (the
+    /// floor plane is left out).
+    pub fn scene_geoms(&self) -> Vec<SceneGeom> {
+        use mujoco_rs::wrappers::mj_model::MjtGeomBase as G;
+        let robot_root = self
+            .addresses
+            .first()
+            .and_then(|_| {
+                let joint = self
+                    .mj
+                    .name_to_id(MjtObjBase::mjOBJ_JOINT, &self.model.joints[0].name)?;
+                let body = self.mj.jnt_bodyid()[joint] as usize;
+                Some(self.mj.body_rootid()[body])
+            })
+            .unwrap_or(-1);
+        let (types, sizes, bodies, roots) = (
+            self.mj.geom_type(),
+            self.mj.geom_size(),
+            self.mj.geom_bodyid(),
+            self.mj.body_rootid(),
+        );
+        (0..types.len())
+            .filter(|&g| roots[bodies[g] as usize] != robot_root)
+            .filter_map(|g| {
+                let z = sizes[g];
+                let shape = match types[g] {
+                    G::mjGEOM_BOX => SceneShape::Box(z),
+                    G::mjGEOM_SPHERE => SceneShape::Sphere(z[0]),
+                    G::mjGEOM_CYLINDER | G::mjGEOM_CAPSULE => SceneShape::Cylinder(z[0], z[1]),
+                    _ => return None,
+                };
+                Some(SceneGeom { id: g, shape })
+            })
+            .collect()
+    }
+
+    /// World pose of geom `id` after `mj_forward`/`mj_step`: position (m) and rotation.
+    pub fn geom_pose(&self, id: usize) -> (Vec3, Mat3) {
+        let p = self.data.geom_xpos()[id];
+        let m = self.data.geom_xmat()[id];
+        (
+            Vec3::new(p[0], p[1], p[2]),
+            Mat3::new(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]),
+        )
     }
 
     /// Where a MuJoCo joint (robot, jaw or scene object) lives in `qpos` and `qvel`.

@@ -1,0 +1,94 @@
+//! `locoman scenario`: the paper's real-world tasks in simulation (drawer, door, grasp under a
+//! cabinet, carrying while trotting), each with its physical criterion. Writes one run folder
+//! per scenario with `report.html` (3D replay and plots) and `result.json`.
+
+use anyhow::{Context, Result};
+use locoman_experiments::report::ReportRecorder;
+use locoman_experiments::scenarios::{run_scenario, scenario, ScenarioResult, SCENARIOS};
+use std::path::PathBuf;
+
+/// Arguments of `locoman scenario`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Which: drawer, door, cabinet_grasp, carry, or all.
+    #[arg(default_value = "all")]
+    name: String,
+    /// Parent folder of the run folders.
+    #[arg(long, default_value = "runs/scenarios")]
+    out: PathBuf,
+    /// Print the results as JSON on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs the scenarios; fails when one misses its criterion.
+pub fn run(args: Args) -> Result<()> {
+    let list = if args.name == "all" {
+        SCENARIOS.to_vec()
+    } else {
+        vec![scenario(&args.name)?]
+    };
+    let model = locoman_model::assets::locoman();
+    let mut results: Vec<ScenarioResult> = Vec::new();
+    for s in &list {
+        let dir = args.out.join(s.name);
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let mut recorder = ReportRecorder::new(&model);
+        let mut record_error = None;
+        let bar = indicatif::ProgressBar::new((s.duration_s * 400.0) as u64).with_style(
+            indicatif::ProgressStyle::with_template("{msg:14} {bar:30} {pos}/{len} ticks")
+                .expect("static template"),
+        );
+        bar.set_message(s.name);
+        let result = run_scenario(s, &mut |robot, runner| {
+            bar.inc(1);
+            if let Err(e) = recorder.record_tick(robot, Some(runner)) {
+                record_error.get_or_insert(e);
+            }
+        })?;
+        bar.finish_and_clear();
+        if let Some(e) = record_error {
+            return Err(e.into());
+        }
+        let summary = serde_json::to_value(&result)?;
+        std::fs::write(
+            dir.join("result.json"),
+            serde_json::to_string_pretty(&summary)?,
+        )?;
+        recorder.write_report(
+            &dir,
+            &format!("scenario `{}`: {}", s.name, s.criterion),
+            &summary,
+            &["result.json"],
+        )?;
+        if !args.json {
+            println!(
+                "{:<14} {}  measure {:.4}  ({}){}  → {}",
+                s.name,
+                if result.passed { "PASS" } else { "FAIL" },
+                result.measure,
+                s.criterion,
+                if result.body_contact {
+                    ", torso contact"
+                } else {
+                    ""
+                },
+                dir.join("report.html").display()
+            );
+        }
+        results.push(result);
+    }
+    if args.json {
+        println!("{}", serde_json::to_string(&results)?);
+    }
+    let failed: Vec<&str> = results
+        .iter()
+        .filter(|r| !r.passed)
+        .map(|r| r.name.as_str())
+        .collect();
+    anyhow::ensure!(
+        failed.is_empty(),
+        "scenarios that missed their criterion: {failed:?}"
+    );
+    Ok(())
+}

@@ -1,0 +1,231 @@
+//! The paper's real-world tasks (§V-E, Fig. 7, 9, 11), in simulation, each judged by a physical
+//! criterion read off the simulator: a scene (`assets/scenarios/<name>.scene.toml`), a scripted
+//! mission for the commander (`<name>.mission.toml`, the same format as `locoman sim
+//! --mission`), and a measure.
+//!
+//! | scenario | what the robot does | criterion |
+//! |---|---|---|
+//! | `drawer` | right gripper: reach the handle, grasp, pull, let go, stance | drawer open ≥ 10 cm |
+//! | `door` | right gripper: grasp the vertical handle, follow its arc, stance | door open ≥ 30° |
+//! | `cabinet_grasp` | torso lowered, right gripper: reach under a 0.09 m cabinet gap, grasp the item, draw it out and lift it | item held, out of the gap, lifted |
+//! | `carry` | loco-manipulation: the gripper turns to its carrying pose, takes a cube handed over, trots 0.7 m | cube in the jaws and off the floor throughout |
+//!
+//! Every run must also keep the torso clear of everything (no body contact), stay upright and
+//! end with no refused controller tick beyond a small allowance.
+
+use crate::mission_run::{mode_label, MissionRunner, RunError, SETTLE_S};
+use locoman_commander::{Mission, MissionError};
+use locoman_model::assets;
+use locoman_model::spatial::{matrix_to_quat_xyzw, quat_xyzw_to_matrix, Mat3, Vec3};
+use locoman_robot::{GroundTruthSource, Robot};
+use locoman_sim::mjcf::JAW_CENTRE_Z;
+use locoman_sim::stand::stand_command;
+use locoman_sim::{Scene, SimError, SimRobot};
+
+/// Why a scenario did not run.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// No scenario of that name.
+    #[error("no scenario `{0}` (known: drawer, door, cabinet_grasp, carry)")]
+    Unknown(String),
+    /// The scene or the simulator refused.
+    #[error("scene: {0}")]
+    Sim(#[from] SimError),
+    /// The mission file is invalid.
+    #[error("mission: {0}")]
+    Mission(#[from] MissionError),
+    /// The control loop stopped.
+    #[error("run: {0}")]
+    Run(#[from] RunError),
+    /// The simulated robot refused a command or a step.
+    #[error("robot: {0}")]
+    Robot(#[from] locoman_robot::RobotError),
+}
+
+/// A scenario: scene and mission text, duration and what is measured.
+#[derive(Debug, Clone, Copy)]
+pub struct Scenario {
+    /// Name (`drawer`, …).
+    pub name: &'static str,
+    /// Scene TOML.
+    pub scene: &'static str,
+    /// Mission TOML.
+    pub mission: &'static str,
+    /// Simulated time, s (the mission clock starts after the 0.5 s settle).
+    pub duration_s: f64,
+    /// What is measured and the threshold it must reach, for people.
+    pub criterion: &'static str,
+    /// A hand-over: at this mission time (s) the named scene object is placed at the right
+    /// gripper's jaw centre, at rest (a person handing it over).
+    pub handover: Option<(f64, &'static str)>,
+}
+
+/// The built-in scenarios.
+pub const SCENARIOS: [Scenario; 4] = [
+    Scenario {
+        name: "drawer",
+        scene: include_str!("../../../assets/scenarios/drawer.scene.toml"),
+        mission: include_str!("../../../assets/scenarios/drawer.mission.toml"),
+        duration_s: 19.5,
+        criterion: "drawer opened ≥ 0.10 m",
+        handover: None,
+    },
+    Scenario {
+        name: "door",
+        scene: include_str!("../../../assets/scenarios/door.scene.toml"),
+        mission: include_str!("../../../assets/scenarios/door.mission.toml"),
+        duration_s: 31.0,
+        criterion: "door opened ≥ 30° (0.524 rad)",
+        handover: None,
+    },
+    Scenario {
+        name: "cabinet_grasp",
+        scene: include_str!("../../../assets/scenarios/cabinet_grasp.scene.toml"),
+        mission: include_str!("../../../assets/scenarios/cabinet_grasp.mission.toml"),
+        duration_s: 25.0,
+        criterion: "item held (≤ 2.5 cm from the jaw centre), out from under the cabinet (x ≤ 0.365 m) and lifted (z ≥ 0.05 m)",
+        handover: None,
+    },
+    Scenario {
+        name: "carry",
+        scene: include_str!("../../../assets/scenarios/carry.scene.toml"),
+        mission: include_str!("../../../assets/scenarios/carry.mission.toml"),
+        duration_s: 12.0,
+        criterion: "cube within 2.5 cm of the jaw centre and off the floor on every tick from 0.5 s after the hand-over, while the robot trots ≥ 0.5 m",
+        handover: Some((2.05, "cargo")),
+    },
+];
+
+/// Looks a scenario up by name.
+pub fn scenario(name: &str) -> Result<Scenario, ScenarioError> {
+    SCENARIOS
+        .iter()
+        .find(|s| s.name == name)
+        .copied()
+        .ok_or_else(|| ScenarioError::Unknown(name.into()))
+}
+
+/// What a scenario run measured.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ScenarioResult {
+    /// The scenario.
+    pub name: String,
+    /// The criterion's measure (m for the drawer, rad for the door, m of item-to-jaw distance…).
+    pub measure: f64,
+    /// The measure met the criterion and the robot behaved (no torso contact, upright).
+    pub passed: bool,
+    /// The criterion in words.
+    pub criterion: String,
+    /// The torso touched something.
+    pub body_contact: bool,
+    /// Largest base tilt, rad.
+    pub worst_tilt_rad: f64,
+    /// Ticks the controller refused (the last safe command was repeated).
+    pub refused_ticks: usize,
+    /// The commander's state at the end.
+    pub final_mode: String,
+}
+
+/// Position of a scene joint (slide: m, hinge: rad) in the simulator.
+pub fn scene_joint(robot: &SimRobot, name: &str) -> Option<f64> {
+    let a = robot.mujoco().joint_address(name).ok()?;
+    robot.mujoco().data.qpos().get(a.qpos).copied()
+}
+
+/// World position of the right gripper's jaw centre, m.
+pub fn jaw_centre(robot: &SimRobot) -> Option<Vec3> {
+    let eef = robot.frame_pose("1_FR_eef")?;
+    Some(eef.translation + eef.rotation * Vec3::new(0.0, 0.0, JAW_CENTRE_Z))
+}
+
+/// Runs scenario `s` in MuJoCo; `each_tick` sees the robot and the runner after every step
+/// (for logging or a report).
+pub fn run_scenario(
+    s: &Scenario,
+    each_tick: &mut dyn FnMut(&SimRobot, &MissionRunner),
+) -> Result<ScenarioResult, ScenarioError> {
+    let model = assets::locoman();
+    let scene = Scene::from_toml(s.scene)?;
+    let mission = Mission::from_toml(s.mission)?;
+    let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
+    let stand = stand_command(
+        &model,
+        &assets::standing_configuration(&model, scene.sim.initial_height),
+    );
+    let mut runner = MissionRunner::new(&model, mission)?;
+    let steps = (s.duration_s / robot.control_dt()).round() as usize;
+    let (mut touched, mut worst_tilt) = (false, 0.0f64);
+    // Carrying: the farthest the cargo got from the jaw centre, and whether it touched the floor.
+    let (mut farthest, mut dropped) = (0.0f64, false);
+    let start_xy = robot.ground_truth().q[..2].to_vec();
+    for k in 0..steps {
+        let time = k as f64 * robot.control_dt();
+        let mission_time = time - SETTLE_S;
+        if let Some((at, object)) = s.handover {
+            if mission_time >= at && mission_time < at + robot.control_dt() - 1e-9 {
+                let centre = jaw_centre(&robot).unwrap_or_else(Vec3::zeros);
+                let eef = robot.frame_pose("1_FR_eef").map(|m| m.rotation);
+                let quat = matrix_to_quat_xyzw(&eef.unwrap_or_else(Mat3::identity));
+                robot
+                    .mujoco_mut()
+                    .set_free_body_pose(object, centre.into(), quat)?;
+            }
+            if mission_time >= at + 0.5 {
+                let p = robot.mujoco().body_pose(object).map(|b| b.0);
+                let d = match (p, jaw_centre(&robot)) {
+                    (Some(p), Some(j)) => (p - j).norm(),
+                    _ => f64::INFINITY,
+                };
+                farthest = farthest.max(d);
+                dropped |= robot.ground_truth().contacts.iter().any(|c| {
+                    c.shapes.iter().any(|n| n == "floor")
+                        && c.shapes.iter().any(|n| n.starts_with(object))
+                });
+            }
+        }
+        let cmd = runner.command(&model, &robot, &stand, time)?;
+        robot.write(&cmd)?;
+        robot.step()?;
+        let g = robot.ground_truth();
+        touched |= g.body_contact;
+        let r = quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]);
+        worst_tilt = worst_tilt.max(r[(2, 2)].clamp(-1.0, 1.0).acos());
+        each_tick(&robot, &runner);
+    }
+    let (measure, met) = match s.name {
+        "drawer" => {
+            let open = scene_joint(&robot, "drawer_slide").unwrap_or(f64::NAN);
+            (open, open >= 0.10)
+        }
+        "door" => {
+            // The hinge opens towards negative angles.
+            let open = -scene_joint(&robot, "door_hinge").unwrap_or(f64::NAN);
+            (open, open >= 30f64.to_radians())
+        }
+        "cabinet_grasp" => {
+            let (p, _) = robot
+                .mujoco()
+                .body_pose("item")
+                .unwrap_or((Vec3::repeat(f64::NAN), Mat3::identity()));
+            let held = jaw_centre(&robot).map_or(f64::NAN, |j| (p - j).norm());
+            (held, held <= 0.025 && p.x <= 0.365 && p.z >= 0.05)
+        }
+        "carry" => {
+            let g = robot.ground_truth();
+            let travelled =
+                ((g.q[0] - start_xy[0]).powi(2) + (g.q[1] - start_xy[1]).powi(2)).sqrt();
+            (farthest, farthest <= 0.025 && !dropped && travelled >= 0.5)
+        }
+        _ => (f64::NAN, false),
+    };
+    Ok(ScenarioResult {
+        name: s.name.into(),
+        measure,
+        passed: met && !touched && worst_tilt < 0.3,
+        criterion: s.criterion.into(),
+        body_contact: touched,
+        worst_tilt_rad: worst_tilt,
+        refused_ticks: runner.refused(),
+        final_mode: mode_label(runner.commander().state()),
+    })
+}

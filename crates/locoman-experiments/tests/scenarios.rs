@@ -1,0 +1,53 @@
+//! The paper's real-world tasks in MuJoCo (§V-E), each judged by its physical criterion: the
+//! drawer opens ≥ 10 cm, the door ≥ 30°, the item comes out from under the 0.09 m cabinet gap in
+//! the jaws, the cube stays in the jaws while trotting ≥ 0.5 m. No torso contact, no refused
+//! controller tick, upright throughout.
+
+use locoman_experiments::scenarios::{run_scenario, scenario, SCENARIOS};
+
+fn check(name: &str, final_mode: &str) -> f64 {
+    let s = scenario(name).unwrap();
+    let r = run_scenario(&s, &mut |_, _| {}).unwrap();
+    println!("{name}: {r:?}");
+    assert!(r.passed, "{name}: {} not met: {r:?}", s.criterion);
+    assert!(!r.body_contact && r.worst_tilt_rad < 0.1, "{r:?}");
+    assert_eq!(r.refused_ticks, 0, "{r:?}");
+    assert_eq!(r.final_mode, final_mode);
+    r.measure
+}
+
+#[test]
+fn the_right_gripper_opens_the_sliding_drawer_by_10_cm() {
+    let open = check("drawer", "stance");
+    assert!(open >= 0.10, "{open}");
+}
+
+#[test]
+fn the_right_gripper_swings_the_door_open_by_30_degrees() {
+    let open = check("door", "stance");
+    assert!(open >= 30f64.to_radians(), "{open}");
+}
+
+#[test]
+fn the_gripper_brings_an_item_out_from_under_a_0_09_m_gap() {
+    let held = check("cabinet_grasp", "single_gripper_right");
+    assert!(held <= 0.025, "{held}");
+}
+
+#[test]
+fn loco_manipulation_carries_a_cube_while_trotting() {
+    let farthest = check("carry", "loco_manipulation");
+    assert!(farthest <= 0.025, "{farthest}");
+}
+
+#[test]
+fn every_scenario_has_a_valid_scene_and_mission_and_unknown_names_are_refused() {
+    for s in SCENARIOS {
+        locoman_sim::Scene::from_toml(s.scene).unwrap();
+        locoman_commander::Mission::from_toml(s.mission).unwrap();
+    }
+    assert!(scenario("moonwalk")
+        .unwrap_err()
+        .to_string()
+        .contains("drawer"));
+}
