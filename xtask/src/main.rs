@@ -7,12 +7,12 @@
 //!   whole-body controller on the Kalman-filter estimate with Go1-like sensor noise. Writes
 //!   `runs/demo/` (report.html, log.csv, scene.mjcf, summary.json).
 //! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`, and all
-//!   tests in release mode (one build, shared by the tests). Installs Debian's `chromium` first
-//!   if it is missing (the report's browser test needs it).
+//!   tests in release mode (one build, shared by the tests).
 //! * `oracle` — regenerate the Pinocchio reference data (installs PyPI `pin` if missing).
 //! * `bench`  — `locoman bench dynamics`, beside Pinocchio's C++ when it can be built here.
-//! * `setup`  — only the set-up: libmujoco from PyPI's `mujoco` wheel into `target/mujoco/lib`
-//!   (every task does this first) and Debian's `chromium` (idempotent).
+//! * `setup`  — only the set-up every task does first (idempotent): libmujoco from PyPI's
+//!   `mujoco` wheel into `target/mujoco/lib`, and the Debian packages `libudev-dev` (gamepad
+//!   support) and `chromium` (the report's browser test) when missing.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -128,14 +128,23 @@ fn demo(extra: &[String]) -> Result<(), String> {
     Ok(())
 }
 
-/// Makes headless Chromium available for the report's browser test: Debian's `chromium`
-/// package, installed with apt-get (as root, or through sudo) when it is missing. Idempotent.
-fn setup_chromium() -> Result<(), String> {
-    let found = ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
+/// Debian packages the build and the tests need, each with a file that shows it is there:
+/// `libudev-dev` (the gamepad crate, gilrs, links libudev) and `chromium` (the report's browser
+/// test).
+const DEBIAN_PACKAGES: [(&str, &str); 2] = [
+    ("libudev-dev", "/usr/include/libudev.h"),
+    ("chromium", "/usr/bin/chromium"),
+];
+
+/// Installs the missing [`DEBIAN_PACKAGES`] with apt-get (as root, or through sudo). Idempotent:
+/// nothing runs when they are all present.
+fn setup_debian_packages() -> Result<(), String> {
+    let missing: Vec<&str> = DEBIAN_PACKAGES
         .iter()
-        .any(|p| Path::new(p).is_file())
-        || std::env::var("CHROMIUM").is_ok_and(|p| Path::new(&p).is_file());
-    if found {
+        .filter(|(_, marker)| !Path::new(marker).exists())
+        .map(|(package, _)| *package)
+        .collect();
+    if missing.is_empty() {
         return Ok(());
     }
     let root_user = Command::new("id")
@@ -153,15 +162,16 @@ fn setup_chromium() -> Result<(), String> {
         c.args(args).env("DEBIAN_FRONTEND", "noninteractive");
         c
     };
-    run("apt-get update (for chromium)", apt(&["update", "-qq"]))?;
+    run("apt-get update", apt(&["update", "-qq"]))?;
+    let mut args = vec!["install", "-y", "-qq"];
+    args.extend(&missing);
     run(
-        "apt-get install chromium (the report's browser test)",
-        apt(&["install", "-y", "-qq", "chromium"]),
+        &format!("apt-get install {}", missing.join(" ")),
+        apt(&args),
     )
 }
 
 fn test() -> Result<(), String> {
-    setup_chromium()?;
     let mut fmt = cargo();
     fmt.args(["fmt", "--all", "--", "--check"]);
     run("cargo fmt --check", fmt)?;
@@ -305,12 +315,12 @@ fn bench_sim(exe: &Path, dir: &Path) -> Result<(), String> {
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    if let Err(e) = setup_mujoco() {
+    if let Err(e) = setup_mujoco().and_then(|()| setup_debian_packages()) {
         eprintln!("xtask: set-up failed: {e}");
         return ExitCode::FAILURE;
     }
     let result = match args.first().map(String::as_str) {
-        Some("setup") => setup_chromium(),
+        Some("setup") => Ok(()),
         Some("demo") => demo(&args[1..]),
         Some("test") => test(),
         Some("oracle") => oracle(),

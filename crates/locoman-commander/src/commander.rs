@@ -354,6 +354,11 @@ impl Commander {
         Ok(())
     }
 
+    /// The commanded locomotion height, m (`None`: the height trotting begins at).
+    pub fn locomotion_height(&self) -> Option<f64> {
+        self.height
+    }
+
     /// Sets the torso offset target (stance and the single-arm modes; approached at
     /// [`OFFSET_RATES`]), clamped to [`crate::mission::MAX_TORSO_OFFSET`]. A non-finite value
     /// is an error and changes nothing.

@@ -86,7 +86,7 @@ impl MissionMode {
 }
 
 /// Stance torso offsets from the stance pose.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TorsoOffset {
     /// Forward, m.

@@ -1,0 +1,426 @@
+//! The one command path every input goes through before it reaches the commander.
+//!
+//! Each command is checked, in order:
+//! 1. **e-stop**: while an e-stop is latched only `reset_estop` and `heartbeat` pass;
+//! 2. **rate**: a token bucket per path ([`TeleopConfig::max_rate_hz`], burst
+//!    [`TeleopConfig::burst`]) refuses floods;
+//! 3. **finite**: NaN or ±inf anywhere is refused;
+//! 4. **range**: absolute targets beyond the commander's limits are refused (not clamped, so that
+//!    an operator program learns of its mistake); increments are clamped by the commander;
+//! 5. **mode**: the command must mean something in the current mode (velocity in locomotion, a
+//!    manipulation offset in a single-arm mode…); a mode request must pass the FSM.
+//!
+//! A refused command changes nothing and returns a [`Refused`] with the reason.
+//!
+//! **Watchdog** ([`CommandPath::tick`], every control tick): once an operator has sent anything,
+//! if no command has been accepted for [`TeleopConfig::hold_after_s`] (100 ms) the robot holds
+//! its current targets (the locomotion velocity goes to zero); after
+//! [`TeleopConfig::settle_after_s`] (500 ms) it settles to a stance hold (a stance request,
+//! retried until the FSM takes it). A fresh command re-arms it.
+
+use crate::command::{OperatorCommand, Target};
+use locoman_commander::commander::MAX_MANIPULATION_OFFSET;
+use locoman_commander::locomotion::HEIGHT_RANGE;
+use locoman_commander::mission::{JAW_RANGE, MAX_SPEED, MAX_TORSO_OFFSET};
+use locoman_commander::{Commander, FsmState, MissionMode, Mode, TorsoOffset, VelocityCommand};
+
+/// Watchdog and rate settings of the command path.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TeleopConfig {
+    /// No fresh command for this long → hold the current targets (zero velocity), s.
+    pub hold_after_s: f64,
+    /// No fresh command for this long → settle to a stance hold, s.
+    pub settle_after_s: f64,
+    /// Sustained command rate accepted, Hz.
+    pub max_rate_hz: f64,
+    /// Commands accepted in a burst above the sustained rate.
+    pub burst: f64,
+}
+
+impl Default for TeleopConfig {
+    fn default() -> Self {
+        Self {
+            hold_after_s: 0.1,
+            settle_after_s: 0.5,
+            max_rate_hz: 200.0,
+            burst: 20.0,
+        }
+    }
+}
+
+impl TeleopConfig {
+    /// Checks the settings (positive, finite, hold before settle).
+    pub fn validate(&self) -> Result<(), String> {
+        let ok = |x: f64| x.is_finite() && x > 0.0;
+        if !(ok(self.hold_after_s)
+            && ok(self.settle_after_s)
+            && ok(self.max_rate_hz)
+            && ok(self.burst))
+        {
+            return Err("watchdog times, rate and burst must be positive numbers".into());
+        }
+        if self.settle_after_s < self.hold_after_s {
+            return Err(format!(
+                "settle_after_s ({}) must not be shorter than hold_after_s ({})",
+                self.settle_after_s, self.hold_after_s
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Why a command was refused (nothing changed).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Refused {
+    /// An e-stop is latched.
+    #[error("e-stopped: send reset_estop first")]
+    Estopped,
+    /// Commands arrive faster than the path accepts.
+    #[error("rate limit: more than {rate} commands/s")]
+    RateLimited {
+        /// The sustained rate, Hz.
+        rate: f64,
+    },
+    /// A value is NaN or infinite.
+    #[error("{value} is not a finite number")]
+    NotFinite {
+        /// The value.
+        value: f64,
+    },
+    /// An absolute target is out of range.
+    #[error("{field} = {value} is outside ±{limit}")]
+    OutOfRange {
+        /// Which field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// The limit (a symmetric bound, or the upper end of a range).
+        limit: f64,
+    },
+    /// The command means nothing in the current mode.
+    #[error("{command} is not taken in {mode}")]
+    NotInMode {
+        /// The command kind.
+        command: &'static str,
+        /// The mode now.
+        mode: String,
+    },
+    /// The FSM refused the mode request.
+    #[error("mode request refused: {0}")]
+    Fsm(String),
+}
+
+/// What the watchdog is doing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Watchdog {
+    /// No operator yet, or commands are fresh.
+    Fresh,
+    /// Commands are stale: targets held, velocity zero.
+    Holding,
+    /// Commands are stale for long: settling to (or holding) stance.
+    Settling,
+}
+
+/// The command path (see the module docs).
+#[derive(Debug, Clone)]
+pub struct CommandPath {
+    config: TeleopConfig,
+    last_fresh: Option<f64>,
+    tokens: f64,
+    tokens_at: f64,
+    estopped: bool,
+    watchdog: Watchdog,
+    /// Commands accepted and refused so far.
+    pub counts: (usize, usize),
+}
+
+fn mode_name(state: FsmState) -> String {
+    match state {
+        FsmState::In(m) => format!("{m:?}"),
+        FsmState::Switching { from, to } => format!("a switch {from:?} → {to:?}"),
+    }
+}
+
+fn check_range(field: &'static str, value: f64, limit: f64) -> Result<(), Refused> {
+    if value.abs() > limit + 1e-12 {
+        return Err(Refused::OutOfRange {
+            field,
+            value,
+            limit,
+        });
+    }
+    Ok(())
+}
+
+fn check_offset(
+    prefix: &'static [&'static str; 6],
+    o: &TorsoOffset,
+    (lin, ang): (f64, f64),
+) -> Result<(), Refused> {
+    for (k, (v, lim)) in [
+        (o.x, lin),
+        (o.y, lin),
+        (o.z, lin),
+        (o.roll, ang),
+        (o.pitch, ang),
+        (o.yaw, ang),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        check_range(prefix[k], v, lim)?;
+    }
+    Ok(())
+}
+
+const TORSO_FIELDS: [&str; 6] = [
+    "torso.x",
+    "torso.y",
+    "torso.z",
+    "torso.roll",
+    "torso.pitch",
+    "torso.yaw",
+];
+const MANIP_FIELDS: [&str; 6] = [
+    "manipulation.x",
+    "manipulation.y",
+    "manipulation.z",
+    "manipulation.roll",
+    "manipulation.pitch",
+    "manipulation.yaw",
+];
+
+impl CommandPath {
+    /// A path with `config` (see [`TeleopConfig::validate`]).
+    pub fn new(config: TeleopConfig) -> Result<Self, String> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            last_fresh: None,
+            tokens: config.burst,
+            tokens_at: 0.0,
+            estopped: false,
+            watchdog: Watchdog::Fresh,
+            counts: (0, 0),
+        })
+    }
+
+    /// True while an e-stop is latched: the robot backend must command damping.
+    pub fn estopped(&self) -> bool {
+        self.estopped
+    }
+
+    /// What the watchdog is doing.
+    pub fn watchdog(&self) -> Watchdog {
+        self.watchdog
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &TeleopConfig {
+        &self.config
+    }
+
+    /// Checks `cmd` at time `now` (s) and, if it passes, applies it to `commander`.
+    pub fn submit(
+        &mut self,
+        cmd: &OperatorCommand,
+        now: f64,
+        commander: &mut Commander,
+    ) -> Result<(), Refused> {
+        let result = self.check_and_apply(cmd, now, commander);
+        match &result {
+            Ok(()) => {
+                self.counts.0 += 1;
+                self.last_fresh = Some(now);
+                self.watchdog = Watchdog::Fresh;
+            }
+            Err(e) => {
+                self.counts.1 += 1;
+                tracing::debug!("operator command refused: {e}");
+            }
+        }
+        result
+    }
+
+    fn check_and_apply(
+        &mut self,
+        cmd: &OperatorCommand,
+        now: f64,
+        commander: &mut Commander,
+    ) -> Result<(), Refused> {
+        use OperatorCommand as C;
+        // 1. e-stop.
+        match cmd {
+            C::Estop => {
+                self.estopped = true;
+                return Ok(());
+            }
+            C::ResetEstop => {
+                self.estopped = false;
+                return Ok(());
+            }
+            C::Heartbeat => return Ok(()),
+            _ if self.estopped => return Err(Refused::Estopped),
+            _ => {}
+        }
+        // 2. rate.
+        let dt = (now - self.tokens_at).max(0.0);
+        self.tokens = (self.tokens + dt * self.config.max_rate_hz).min(self.config.burst);
+        self.tokens_at = now;
+        if self.tokens < 1.0 {
+            return Err(Refused::RateLimited {
+                rate: self.config.max_rate_hz,
+            });
+        }
+        self.tokens -= 1.0;
+        // 3. finite.
+        if let Some(&value) = cmd.numbers().iter().find(|x| !x.is_finite()) {
+            return Err(Refused::NotFinite { value });
+        }
+        // 4 and 5: range and mode, then apply.
+        let state = commander.state();
+        let mode = match state {
+            FsmState::In(m) => Some(m),
+            FsmState::Switching { .. } => None,
+        };
+        let not_in = |command: &'static str| Refused::NotInMode {
+            command,
+            mode: mode_name(state),
+        };
+        let trotting = matches!(mode, Some(Mode::Locomotion | Mode::LocoManipulation));
+        let single_arm = matches!(mode, Some(Mode::SingleFoot(_) | Mode::SingleGripper(_)));
+        let torso_modes = matches!(mode, Some(Mode::Stance)) || single_arm;
+        // The commander only refuses non-finite values, checked above.
+        let applied = |r: Result<(), locoman_commander::CommandError>| {
+            r.map_err(|e| Refused::Fsm(e.to_string()))
+        };
+        match cmd {
+            C::Request { mode: m } => commander
+                .request(*m)
+                .map_err(|e| Refused::Fsm(e.to_string())),
+            C::Velocity { vx, vy, yaw_rate } => {
+                check_range("vx", *vx, MAX_SPEED.0)?;
+                check_range("vy", *vy, MAX_SPEED.1)?;
+                check_range("yaw_rate", *yaw_rate, MAX_SPEED.2)?;
+                if !trotting {
+                    return Err(not_in("velocity"));
+                }
+                applied(commander.set_velocity(cmd.velocity().unwrap_or_default()))
+            }
+            C::Torso { offset } => {
+                check_offset(&TORSO_FIELDS, offset, MAX_TORSO_OFFSET)?;
+                if !torso_modes {
+                    return Err(not_in("torso"));
+                }
+                applied(commander.set_torso_offset(*offset))
+            }
+            C::Manipulation { offset } => {
+                check_offset(&MANIP_FIELDS, offset, MAX_MANIPULATION_OFFSET)?;
+                if !(single_arm || matches!(mode, Some(Mode::LocoManipulation))) {
+                    return Err(not_in("manipulation"));
+                }
+                applied(commander.set_manipulation_offset(*offset))
+            }
+            C::Height { height } => {
+                let (lo, hi) = HEIGHT_RANGE;
+                if !(lo..=hi).contains(height) {
+                    return Err(Refused::OutOfRange {
+                        field: "height",
+                        value: *height,
+                        limit: hi,
+                    });
+                }
+                applied(commander.set_locomotion_height(Some(*height)))
+            }
+            C::Jaws { jaws } => {
+                for (field, v) in [("jaws.right", jaws[0]), ("jaws.left", jaws[1])] {
+                    if !(JAW_RANGE.0..=JAW_RANGE.1).contains(&v) {
+                        return Err(Refused::OutOfRange {
+                            field,
+                            value: v,
+                            limit: JAW_RANGE.1,
+                        });
+                    }
+                }
+                applied(commander.set_jaws(*jaws))
+            }
+            C::NudgeJaws { delta } => {
+                let j = commander.jaws();
+                applied(commander.set_jaws([j[0] + delta[0], j[1] + delta[1]]))
+            }
+            C::Nudge { target, delta } => {
+                let d = TorsoOffset {
+                    x: delta[0],
+                    y: delta[1],
+                    z: delta[2],
+                    roll: delta[3],
+                    pitch: delta[4],
+                    yaw: delta[5],
+                };
+                match (mode, target) {
+                    (Some(Mode::Locomotion | Mode::LocoManipulation), Target::Torso) => {
+                        applied(commander.nudge_velocity(VelocityCommand {
+                            vx: d.x,
+                            vy: d.y,
+                            yaw_rate: d.yaw,
+                        }))?;
+                        if d.z != 0.0 {
+                            let h = commander.locomotion_height().unwrap_or(0.28) + d.z;
+                            let (lo, hi) = HEIGHT_RANGE;
+                            applied(commander.set_locomotion_height(Some(h.clamp(lo, hi))))?;
+                        }
+                        Ok(())
+                    }
+                    (Some(Mode::LocoManipulation), Target::EndEffector) => {
+                        // Only the carried gripper's orientation is taken.
+                        applied(commander.nudge_manipulation_offset(TorsoOffset {
+                            x: 0.0,
+                            y: 0.0,
+                            z: 0.0,
+                            ..d
+                        }))
+                    }
+                    (Some(Mode::Stance), Target::Torso) => applied(commander.nudge_torso_offset(d)),
+                    (Some(Mode::SingleFoot(_) | Mode::SingleGripper(_)), Target::Torso) => {
+                        applied(commander.nudge_torso_offset(d))
+                    }
+                    (Some(Mode::SingleFoot(_) | Mode::SingleGripper(_)), Target::EndEffector) => {
+                        applied(commander.nudge_manipulation_offset(d))
+                    }
+                    _ => Err(not_in(match target {
+                        Target::Torso => "a torso increment",
+                        Target::EndEffector => "an end-effector increment",
+                    })),
+                }
+            }
+            C::Estop | C::ResetEstop | C::Heartbeat => Ok(()),
+        }
+    }
+
+    /// The watchdog, once per control tick at time `now` (s).
+    pub fn tick(&mut self, now: f64, commander: &mut Commander) {
+        let Some(last) = self.last_fresh else {
+            return;
+        };
+        let age = now - last;
+        if age >= self.config.settle_after_s {
+            if self.watchdog != Watchdog::Settling {
+                tracing::warn!("no operator command for {age:.2} s: settling to stance");
+            }
+            self.watchdog = Watchdog::Settling;
+            let _ = commander.set_velocity(VelocityCommand::default());
+            if commander.state() != FsmState::In(Mode::Stance) {
+                // Refused mid-transition; retried next tick.
+                let _ = commander.request(MissionMode::Stance);
+            }
+        } else if age >= self.config.hold_after_s {
+            if self.watchdog == Watchdog::Fresh {
+                tracing::info!("no operator command for {age:.2} s: holding the targets");
+                self.watchdog = Watchdog::Holding;
+            }
+            let _ = commander.set_velocity(VelocityCommand::default());
+        }
+    }
+}
