@@ -8,6 +8,7 @@ mod model_summary;
 mod robot;
 mod scenario;
 mod sim;
+mod teleop;
 mod track;
 mod workspace;
 
@@ -41,6 +42,8 @@ enum Command {
     Track(track::Args),
     /// The paper's real-world tasks in simulation (drawer, door, grasp under a cabinet, carrying), with reports.
     Scenario(scenario::Args),
+    /// Drive LocoMan in the simulator from the keyboard, a gamepad or a network stream, with a live view.
+    Teleop(teleop::Args),
     /// Time the library's algorithms (median and p99) and compare with a baseline run.
     Bench(bench::Args),
 }
@@ -60,6 +63,7 @@ fn main() -> Result<()> {
         Command::Workspace(args) => workspace::run(args),
         Command::Track(args) => track::run(args),
         Command::Scenario(args) => scenario::run(args),
+        Command::Teleop(args) => teleop::run(args),
     };
     match result {
         // A closed pipe (`locoman model | head`) is the reader's choice, not a failure.

@@ -97,6 +97,11 @@ impl MissionRunner {
         &self.commander
     }
 
+    /// The commander, to command it directly (teleoperation).
+    pub fn commander_mut(&mut self) -> &mut Commander {
+        &mut self.commander
+    }
+
     /// The estimated configuration the controller runs on, once the mission has started.
     pub fn estimate(&self) -> Option<&[f64]> {
         self.started.then_some(self.kf.q.as_slice())

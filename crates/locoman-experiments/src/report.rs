@@ -111,8 +111,8 @@ pub struct ReportRecorder {
     gripper_frames: [Option<usize>; 2],
     foot_frames: Vec<usize>,
     next_time: f64,
-    /// Flat frame records (see `frame_json`).
-    frames: String,
+    /// Frame records, one JSON array each (layout in `record`).
+    frames: Vec<String>,
     frame_count: usize,
     modes: Vec<String>,
     series: Series,
@@ -135,7 +135,7 @@ impl ReportRecorder {
             gripper_frames,
             foot_frames,
             next_time: 0.0,
-            frames: String::new(),
+            frames: Vec::new(),
             frame_count: 0,
             modes: Vec::new(),
             series: Series::default(),
@@ -228,10 +228,7 @@ impl ReportRecorder {
             let _ = write!(rec, ",{},{},{}", r(p.x), r(p.y), r(p.z));
         }
         rec.push(']');
-        if self.frame_count > 0 {
-            self.frames.push_str(",\n");
-        }
-        self.frames.push_str(&rec);
+        self.frames.push(rec);
         self.frame_count += 1;
         // Plot series.
         let s = &mut self.series;
@@ -320,6 +317,53 @@ impl ReportRecorder {
         result
     }
 
+    /// The replay's data: title, robot and scene shapes, mode names and the given frame
+    /// records, as the page's JSON.
+    fn data_json(&self, title: &str, frames: &[String]) -> String {
+        let bodies = self.model.njoints() - 1;
+        let scene: Vec<String> = self
+            .scene
+            .iter()
+            .map(|s| match s {
+                SceneShape::Box(h) => format!("[\"box\",{},{},{}]", h[0], h[1], h[2]),
+                SceneShape::Sphere(r) => format!("[\"sph\",{r},0,0]"),
+                SceneShape::Cylinder(r, h) => format!("[\"cyl\",{r},{h},0]"),
+            })
+            .collect();
+        format!(
+            "{{\"title\":{},\"bodies\":{bodies},\"modes\":{},\"shapes\":{},\"scene\":[{}],\"frames\":[\n{}\n]}}",
+            serde_json::Value::String(title.to_string()),
+            serde_json::to_string(&self.modes).unwrap_or_else(|_| "[]".into()),
+            self.shapes_json(),
+            scene.join(","),
+            frames.join(",\n")
+        )
+    }
+
+    /// A live page for a run in progress: the replay (no plots) that fetches new frames from
+    /// `/frames?from=N` and follows the latest one (see [`LiveView`]).
+    pub fn live_page(&self, title: &str) -> String {
+        let data = self.data_json(title, &[]);
+        PAGE.replace("{{LINKS}}", "live view: frames arrive as the robot runs")
+            .replace("{{TITLE}}", &html_escape(title))
+            .replace("{{SUMMARY}}", "")
+            .replace("{{PLOTS}}", "")
+            .replace("{{DATA}}", &data.replace("</", "<\\/"))
+            .replace("{{SCRIPT}}", &format!("{LIVE_SCRIPT}\n{SCRIPT}"))
+    }
+
+    /// Frame records from index `from` on, with the mode names, as the JSON the live page
+    /// polls: `{"modes": [...], "frames": [...]}` (at most `max` frames).
+    pub fn frames_json(&self, from: usize, max: usize) -> String {
+        let end = self.frames.len().min(from.saturating_add(max));
+        let slice = self.frames.get(from.min(end)..end).unwrap_or(&[]);
+        format!(
+            "{{\"modes\":{},\"next\":{end},\"frames\":[{}]}}",
+            serde_json::to_string(&self.modes).unwrap_or_else(|_| "[]".into()),
+            slice.join(",")
+        )
+    }
+
     /// Frames recorded so far.
     pub fn frames(&self) -> usize {
         self.frame_count
@@ -383,24 +427,7 @@ impl ReportRecorder {
             return Err(ReportError::Empty);
         }
         let plots = self.plots()?;
-        let bodies = self.model.njoints() - 1;
-        let scene: Vec<String> = self
-            .scene
-            .iter()
-            .map(|s| match s {
-                SceneShape::Box(h) => format!("[\"box\",{},{},{}]", h[0], h[1], h[2]),
-                SceneShape::Sphere(r) => format!("[\"sph\",{r},0,0]"),
-                SceneShape::Cylinder(r, h) => format!("[\"cyl\",{r},{h},0]"),
-            })
-            .collect();
-        let data = format!(
-            "{{\"title\":{},\"bodies\":{bodies},\"modes\":{},\"shapes\":{},\"scene\":[{}],\"frames\":[\n{}\n]}}",
-            serde_json::Value::String(title.to_string()),
-            serde_json::to_string(&self.modes).unwrap_or_else(|_| "[]".into()),
-            self.shapes_json(),
-            scene.join(","),
-            self.frames
-        );
+        let data = self.data_json(title, &self.frames);
         let mut rows = String::new();
         if let Some(map) = summary.as_object() {
             for (k, v) in map {
@@ -435,7 +462,10 @@ impl ReportRecorder {
             .replace("{{LINKS}}", &links)
             .replace("{{TITLE}}", &html_escape(title))
             .replace("{{SUMMARY}}", &rows)
-            .replace("{{PLOTS}}", &plots)
+            .replace(
+                "{{PLOTS}}",
+                &format!("<h2 style=\"font-size:18px\">Plots</h2>\n{plots}"),
+            )
             .replace("{{DATA}}", &data.replace("</", "<\\/"))
             .replace("{{SCRIPT}}", SCRIPT);
         let path = dir.join("report.html");
@@ -674,17 +704,35 @@ figure { margin: 10px 0; background: #fff; border: 1px solid #ddd; display: inli
  </div>
  <div><table>{{SUMMARY}}</table><p>{{LINKS}}</p></div>
 </div>
-<h2 style="font-size:18px">Plots</h2>
 {{PLOTS}}
 <script id="data" type="application/json">{{DATA}}</script>
 <script>{{SCRIPT}}</script>
 </body></html>
 "##;
 
+/// The live page's addition: poll the run for new frames (the replay then follows the latest).
+const LIVE_SCRIPT: &str = r##"
+var LIVE = true;
+let nextFrame = 0;
+async function pollFrames() {
+  try {
+    const r = await fetch(`/frames?from=${nextFrame}`);
+    const j = await r.json();
+    D.modes = j.modes;
+    for (const f of j.frames) D.frames.push(f);
+    nextFrame = j.next;
+    document.getElementById("slider").max = Math.max(0, D.frames.length - 1);
+  } catch (e) { /* the run ended or the server is busy: try again */ }
+  setTimeout(pollFrames, 150);
+}
+setTimeout(pollFrames, 0);
+"##;
+
 /// The replay viewer (ours): perspective projection onto a 2D canvas.
 const SCRIPT: &str = r##"
 "use strict";
 const D = JSON.parse(document.getElementById("data").textContent);
+if (typeof LIVE === "undefined") { var LIVE = false; }
 const canvas = document.getElementById("scene"), ctx = canvas.getContext("2d");
 const slider = document.getElementById("slider"), clock = document.getElementById("clock");
 const playButton = document.getElementById("play");
@@ -722,6 +770,7 @@ function line(project, a, b, colour, width) {
 }
 const BOX_EDGES = [[0,1],[1,3],[3,2],[2,0],[4,5],[5,7],[7,6],[6,4],[0,4],[1,5],[2,6],[3,7]];
 function draw() {
+  if (!D.frames.length) { clock.textContent = "waiting for the robot…"; return; }
   const f = D.frames[frame];
   const base = bodyPose(f, 0)[0];
   const project = camera([base[0], base[1], 0.2]);
@@ -774,7 +823,9 @@ function draw() {
   slider.value = frame;
 }
 function tick(now) {
-  if (playing && last !== null && now - last >= 1000 / 30) {
+  if (LIVE) {
+    if (playing && D.frames.length) { frame = D.frames.length - 1; draw(); }
+  } else if (playing && last !== null && now - last >= 1000 / 30 && D.frames.length) {
     frame = (frame + 1) % D.frames.length; last = now; draw();
   } else if (last === null) { last = now; }
   requestAnimationFrame(tick);

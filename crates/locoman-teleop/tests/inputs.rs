@@ -240,7 +240,7 @@ fn a_recorded_human_motion_stream_drives_the_torso_gripper_and_jaw() {
     let mut last = Vec::new();
     for k in 0..100 {
         let out = m.commands(&frame(k), RIGHT_GRIPPER, &current).unwrap();
-        if k < 10 || k >= 90 {
+        if !(10..90).contains(&k) {
             assert!(out.is_empty(), "clutch released at frame {k}: {out:?}");
             assert!(!m.engaged());
         } else {
