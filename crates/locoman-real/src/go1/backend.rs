@@ -1,0 +1,260 @@
+//! The Go1 backend: [`locoman_robot::Robot`] over the low-level UDP interface.
+//!
+//! Each [`Go1Robot::step`] sends the current command (leg joints in motor slots 0–11, servo
+//! mode) and waits, until the next tick, for the robot's state, at the configured rate (500 Hz
+//! by default). A missed state keeps the last readings and is counted. When no state has arrived
+//! for [`Go1Config::stale_after_s`], `step` fails: the caller (the safety layer) must not command
+//! a robot it cannot hear.
+//!
+//! The loco-manipulators are not on this bus (they are Dynamixel servos). Until their driver is
+//! attached, the arm joints read back their last commanded targets, like ideal servos, and the
+//! jaws likewise. The readings say so through [`Go1Robot::arms_are_virtual`].
+
+use super::codec::{LowCmd, LowState, MotorCmd, MODE_SERVO};
+use super::motor_slot;
+use locoman_model::Model;
+use locoman_robot::{Imu, Robot, RobotCommand, RobotError, SensorReadings};
+use std::net::{SocketAddr, UdpSocket};
+use std::time::{Duration, Instant};
+
+/// Settings of the link.
+#[derive(Debug, Clone)]
+pub struct Go1Config {
+    /// The robot's address (the real Go1: 192.168.123.10:8007).
+    pub robot: SocketAddr,
+    /// Our address (the SDK's: 0.0.0.0:8090).
+    pub local: SocketAddr,
+    /// Control period, s (500 Hz).
+    pub dt: f64,
+    /// No state for this long → `step` fails, s.
+    pub stale_after_s: f64,
+    /// Newtons per raw foot-force unit (the sensors are uncalibrated; 0.1 is a rough value).
+    pub foot_force_scale: f64,
+}
+
+impl Default for Go1Config {
+    fn default() -> Self {
+        Self {
+            robot: SocketAddr::from(([192, 168, 123, 10], 8007)),
+            local: SocketAddr::from(([0, 0, 0, 0], 8090)),
+            dt: 0.002,
+            stale_after_s: 0.05,
+            foot_force_scale: 0.1,
+        }
+    }
+}
+
+/// Link counters.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct LinkStats {
+    /// Commands sent.
+    pub sent: u64,
+    /// States received and decoded.
+    pub received: u64,
+    /// Ticks without a fresh state.
+    pub missed: u64,
+    /// Packets refused (length, header, CRC).
+    pub refused: u64,
+}
+
+/// The Go1 over UDP.
+pub struct Go1Robot {
+    socket: UdpSocket,
+    config: Go1Config,
+    /// Model joint → motor slot (legs) or `None` (arms).
+    slots: Vec<Option<usize>>,
+    command: LowCmd,
+    arm_targets: Vec<f64>,
+    jaws: [f64; 2],
+    readings: SensorReadings,
+    start: Instant,
+    next_tick: Instant,
+    last_state: Option<Instant>,
+    stats: LinkStats,
+    buf: Vec<u8>,
+}
+
+impl Go1Robot {
+    /// Opens the link for `model` (joints matched to motor slots by name). Sends nothing yet.
+    pub fn connect(model: &Model, config: Go1Config) -> Result<Self, RobotError> {
+        let fail = |e: std::io::Error| RobotError::Backend {
+            reason: format!("UDP {}: {e}", config.local),
+        };
+        let socket = UdpSocket::bind(config.local).map_err(fail)?;
+        socket.set_nonblocking(true).map_err(fail)?;
+        let slots: Vec<Option<usize>> = model.actuated_joints().map(|j| motor_slot(&j.name)).collect();
+        let mut legs: Vec<usize> = slots.iter().flatten().copied().collect();
+        legs.sort_unstable();
+        if legs != (0..12).collect::<Vec<_>>() {
+            return Err(RobotError::Backend {
+                reason: "the model's leg joints do not map onto the Go1's 12 motors".into(),
+            });
+        }
+        let n = slots.len();
+        let now = Instant::now();
+        Ok(Self {
+            socket,
+            slots,
+            command: LowCmd::default(),
+            arm_targets: vec![0.0; n],
+            jaws: [0.02; 2],
+            readings: SensorReadings {
+                q: vec![0.0; n],
+                dq: vec![0.0; n],
+                tau: vec![0.0; n],
+                ..SensorReadings::default()
+            },
+            start: now,
+            next_tick: now,
+            last_state: None,
+            stats: LinkStats::default(),
+            buf: vec![0; 2048],
+            config,
+        })
+    }
+
+    /// Link counters.
+    pub fn stats(&self) -> LinkStats {
+        self.stats
+    }
+
+    /// True: the arm joints read back their commands (no servo driver attached).
+    pub fn arms_are_virtual(&self) -> bool {
+        true
+    }
+
+    /// Seconds since the last state arrived (`None` before the first).
+    pub fn state_age(&self) -> Option<f64> {
+        self.last_state.map(|t| t.elapsed().as_secs_f64())
+    }
+
+    fn apply_state(&mut self, s: &LowState) {
+        let r = &mut self.readings;
+        for (i, slot) in self.slots.iter().enumerate() {
+            match slot {
+                Some(m) => {
+                    let ms = &s.motors[*m];
+                    r.q[i] = ms.q as f64;
+                    r.dq[i] = ms.dq as f64;
+                    r.tau[i] = ms.tau_est as f64;
+                }
+                None => {
+                    r.q[i] = self.arm_targets[i];
+                    r.dq[i] = 0.0;
+                    r.tau[i] = 0.0;
+                }
+            }
+        }
+        let [w, x, y, z] = s.quaternion_wxyz.map(|v| v as f64);
+        r.imu = Imu {
+            orientation_xyzw: [x, y, z, w],
+            gyro_b: s.gyro.map(|v| v as f64),
+            accelerometer_b: s.accel.map(|v| v as f64),
+        };
+        r.foot_forces = s.foot_force.map(|f| (f as f64 * self.config.foot_force_scale).max(0.0));
+        r.gripper_jaws = self.jaws;
+        r.time = self.start.elapsed().as_secs_f64();
+    }
+}
+
+impl Robot for Go1Robot {
+    fn joint_count(&self) -> usize {
+        self.slots.len()
+    }
+
+    fn control_dt(&self) -> f64 {
+        self.config.dt
+    }
+
+    fn read(&self) -> &SensorReadings {
+        &self.readings
+    }
+
+    fn write(&mut self, command: &RobotCommand) -> Result<(), RobotError> {
+        command.validate(self.slots.len(), (0.0, 0.7))?;
+        for (i, (slot, j)) in self.slots.iter().zip(&command.joints).enumerate() {
+            match slot {
+                Some(m) => {
+                    self.command.motors[*m] = MotorCmd {
+                        mode: MODE_SERVO,
+                        q: j.q_des as f32,
+                        dq: j.dq_des as f32,
+                        tau: j.tau_ff as f32,
+                        kp: j.kp as f32,
+                        kd: j.kd as f32,
+                    }
+                }
+                None => self.arm_targets[i] = j.q_des,
+            }
+        }
+        self.jaws = command.gripper_jaws;
+        Ok(())
+    }
+
+    fn step(&mut self) -> Result<(), RobotError> {
+        let packet = self.command.encode();
+        self.socket
+            .send_to(&packet, self.config.robot)
+            .map_err(|e| RobotError::Backend {
+                reason: format!("sending to {}: {e}", self.config.robot),
+            })?;
+        self.stats.sent += 1;
+        self.next_tick += Duration::from_secs_f64(self.config.dt);
+        let now = Instant::now();
+        if self.next_tick < now {
+            // Fell behind (a slow tick): restart the schedule from now.
+            self.next_tick = now;
+        }
+        let mut fresh = None;
+        loop {
+            match self.socket.recv_from(&mut self.buf) {
+                Ok((n, _)) => match LowState::decode(&self.buf[..n]) {
+                    Ok(s) => fresh = Some(s),
+                    Err(e) => {
+                        self.stats.refused += 1;
+                        tracing::debug!("Go1 state refused: {e}");
+                    }
+                },
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                    if fresh.is_some() || Instant::now() >= self.next_tick {
+                        break;
+                    }
+                    std::thread::sleep(Duration::from_micros(100));
+                }
+                Err(e) => {
+                    return Err(RobotError::Backend {
+                        reason: format!("receiving: {e}"),
+                    })
+                }
+            }
+        }
+        match fresh {
+            Some(s) => {
+                self.apply_state(&s);
+                self.stats.received += 1;
+                self.last_state = Some(Instant::now());
+            }
+            None => self.stats.missed += 1,
+        }
+        let silent = self
+            .last_state
+            .map_or(self.start.elapsed(), |t| t.elapsed())
+            .as_secs_f64();
+        if silent > self.config.stale_after_s {
+            return Err(RobotError::Backend {
+                reason: format!(
+                    "no state from the robot for {:.0} ms ({} of {} ticks missed)",
+                    silent * 1e3,
+                    self.stats.missed,
+                    self.stats.sent
+                ),
+            });
+        }
+        // Keep the rate: wait out the rest of the tick.
+        let rest = self.next_tick.saturating_duration_since(Instant::now());
+        if !rest.is_zero() {
+            std::thread::sleep(rest);
+        }
+        Ok(())
+    }
+}

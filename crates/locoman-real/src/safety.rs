@@ -1,0 +1,425 @@
+//! The safety layer: a [`Robot`] wrapped so that nothing unsafe reaches the hardware.
+//!
+//! On every command ([`SafetyLayer::write`]):
+//! * position targets are clamped inside the URDF limits (less a margin), feed-forward torques
+//!   to the URDF efforts;
+//! * the command is refused (and the robot keeps its last safe command) if it is malformed.
+//!
+//! On every tick ([`SafetyLayer::step`]), the layer **latches damping** — every joint to pure
+//! damping, no target, until [`SafetyLayer::reset`] — when:
+//! * the e-stop flag is raised (from any input: keyboard, gamepad, network), on that tick;
+//! * a joint moves faster than its velocity limit;
+//! * the mechanical power `Σ |τ q̇|` exceeds [`SafetyConfig::max_power_w`] (power protection);
+//! * the base tilts more than [`SafetyConfig::max_tilt_rad`] from upright (a fall);
+//! * the controller missed its deadline: no command was written for
+//!   [`SafetyConfig::deadline_ticks`] ticks;
+//! * the readings are stale or not finite (the backend's error is passed on after damping).
+//!
+//! [`SafetyLayer::preflight`] refuses to start on implausible sensors, and
+//! [`SafetyLayer::stand_up`] rises slowly from lying to standing.
+
+use locoman_model::Model;
+use locoman_robot::{JointCommand, Robot, RobotCommand, RobotError, SensorReadings};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// Limits and thresholds of the layer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SafetyConfig {
+    /// Position targets stay this far inside the joint limits, rad.
+    pub position_margin: f64,
+    /// Fraction of the URDF velocity limit that trips damping.
+    pub velocity_fraction: f64,
+    /// Mechanical power that trips damping, W.
+    pub max_power_w: f64,
+    /// Tilt from upright that counts as a fall, rad.
+    pub max_tilt_rad: f64,
+    /// Damping gain in the safe state, N·m·s/rad (legs; arms get a tenth).
+    pub damping_kd: f64,
+    /// Ticks without a written command before the deadline trips.
+    pub deadline_ticks: u32,
+}
+
+impl Default for SafetyConfig {
+    fn default() -> Self {
+        Self {
+            position_margin: 0.02,
+            velocity_fraction: 0.9,
+            max_power_w: 500.0,
+            max_tilt_rad: 0.8,
+            damping_kd: 2.0,
+            deadline_ticks: 3,
+        }
+    }
+}
+
+/// Why the layer went to damping.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Trip {
+    /// The e-stop was pressed.
+    #[error("e-stop")]
+    Estop,
+    /// A joint moved too fast.
+    #[error("joint `{joint}` at {speed:.1} rad/s exceeds {limit:.1} rad/s")]
+    Velocity {
+        /// Joint.
+        joint: String,
+        /// Its speed.
+        speed: f64,
+        /// The limit.
+        limit: f64,
+    },
+    /// Power protection.
+    #[error("mechanical power {power:.0} W exceeds {limit:.0} W")]
+    Power {
+        /// Σ|τ q̇|, W.
+        power: f64,
+        /// Limit, W.
+        limit: f64,
+    },
+    /// The base tilted past the fall threshold.
+    #[error("tilt {tilt:.2} rad: fall detected")]
+    Fall {
+        /// Tilt, rad.
+        tilt: f64,
+    },
+    /// The controller missed its deadline.
+    #[error("no command for {ticks} ticks: controller deadline missed")]
+    Deadline {
+        /// Ticks without a command.
+        ticks: u32,
+    },
+    /// The backend failed (link lost, stale readings).
+    #[error("backend: {0}")]
+    Backend(String),
+}
+
+/// Why the robot may not start.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PreflightError {
+    /// A reading is NaN or infinite.
+    #[error("{0} is not finite")]
+    NotFinite(&'static str),
+    /// A joint reads far outside its limits (a sensor or mapping fault).
+    #[error("joint `{joint}` reads {q:.2} rad, outside [{lower:.2}, {upper:.2}] by more than 0.3 rad")]
+    JointOutOfRange {
+        /// Joint.
+        joint: String,
+        /// Reading.
+        q: f64,
+        /// Lower limit.
+        lower: f64,
+        /// Upper limit.
+        upper: f64,
+    },
+    /// The IMU quaternion is not a rotation.
+    #[error("IMU quaternion norm {0:.3}")]
+    Quaternion(f64),
+    /// The accelerometer does not read gravity at rest.
+    #[error("accelerometer reads {0:.2} m/s² at rest (expected about 9.81)")]
+    Accelerometer(f64),
+    /// The readings do not change over time (a frozen link).
+    #[error("sensor time did not advance over {0} ticks: stale readings")]
+    Stale(u32),
+    /// The backend failed.
+    #[error("backend: {0}")]
+    Backend(String),
+    /// An e-stop is latched.
+    #[error("the robot is in damping ({0}); reset first")]
+    Tripped(String),
+}
+
+struct JointLimit {
+    name: String,
+    lower: f64,
+    upper: f64,
+    effort: f64,
+    velocity: f64,
+    leg: bool,
+}
+
+/// The layer (see the module docs).
+pub struct SafetyLayer<R: Robot> {
+    inner: R,
+    config: SafetyConfig,
+    limits: Vec<JointLimit>,
+    estop: Arc<AtomicBool>,
+    tripped: Option<Trip>,
+    last_safe: Option<RobotCommand>,
+    written: bool,
+    ticks_without_command: u32,
+    damping: RobotCommand,
+}
+
+impl<R: Robot> SafetyLayer<R> {
+    /// Wraps `inner` with the limits of `model` (actuated joints in model order).
+    pub fn new(inner: R, model: &Model, config: SafetyConfig) -> Self {
+        let limits: Vec<JointLimit> = model
+            .actuated_joints()
+            .map(|j| JointLimit {
+                name: j.name.clone(),
+                lower: j.limits.lower,
+                upper: j.limits.upper,
+                effort: j.limits.effort,
+                velocity: j.limits.velocity,
+                leg: j.name.ends_with("hip_joint")
+                    || j.name.ends_with("thigh_joint")
+                    || j.name.ends_with("calf_joint"),
+            })
+            .collect();
+        let damping = RobotCommand {
+            joints: limits
+                .iter()
+                .map(|l| {
+                    JointCommand::damping(if l.leg {
+                        config.damping_kd
+                    } else {
+                        0.1 * config.damping_kd
+                    })
+                })
+                .collect(),
+            gripper_jaws: [0.02; 2],
+        };
+        Self {
+            inner,
+            config,
+            limits,
+            estop: Arc::new(AtomicBool::new(false)),
+            tripped: None,
+            last_safe: None,
+            written: false,
+            ticks_without_command: 0,
+            damping,
+        }
+    }
+
+    /// The e-stop flag: set it from any thread (keyboard, gamepad, network) and the next tick
+    /// is damping.
+    pub fn estop_flag(&self) -> Arc<AtomicBool> {
+        self.estop.clone()
+    }
+
+    /// Why the layer is in damping, if it is.
+    pub fn tripped(&self) -> Option<&Trip> {
+        self.tripped.as_ref()
+    }
+
+    /// Leaves damping (clears the e-stop flag too). The next command is taken again.
+    pub fn reset(&mut self) {
+        self.estop.store(false, Ordering::SeqCst);
+        self.tripped = None;
+        self.last_safe = None;
+        self.ticks_without_command = 0;
+    }
+
+    /// The wrapped backend.
+    pub fn inner(&self) -> &R {
+        &self.inner
+    }
+
+    fn trip(&mut self, why: Trip) {
+        if self.tripped.is_none() {
+            tracing::error!("safety layer: damping — {why}");
+            self.tripped = Some(why);
+        }
+    }
+
+    /// `command` made safe: targets clamped inside the limits, torques to the efforts.
+    fn clamp(&self, command: &RobotCommand) -> RobotCommand {
+        let mut c = command.clone();
+        for (j, l) in c.joints.iter_mut().zip(&self.limits) {
+            let m = self.config.position_margin;
+            if l.lower.is_finite() && l.upper.is_finite() && l.upper - l.lower > 2.0 * m {
+                j.q_des = j.q_des.clamp(l.lower + m, l.upper - m);
+            }
+            if l.effort.is_finite() {
+                j.tau_ff = j.tau_ff.clamp(-l.effort, l.effort);
+            }
+        }
+        c
+    }
+
+    /// Checks the readings of the last tick; trips on velocity, power or tilt.
+    fn check_readings(&mut self) {
+        let r = self.inner.read();
+        let mut why = None;
+        let mut power = 0.0;
+        for (i, l) in self.limits.iter().enumerate() {
+            let (dq, tau) = (r.dq.get(i).copied().unwrap_or(0.0), r.tau.get(i).copied().unwrap_or(0.0));
+            let limit = self.config.velocity_fraction * l.velocity;
+            if l.leg && l.velocity.is_finite() && dq.abs() > limit {
+                why = Some(Trip::Velocity {
+                    joint: l.name.clone(),
+                    speed: dq.abs(),
+                    limit,
+                });
+            }
+            power += (tau * dq).abs();
+        }
+        if why.is_none() && power > self.config.max_power_w {
+            why = Some(Trip::Power {
+                power,
+                limit: self.config.max_power_w,
+            });
+        }
+        let tilt = tilt(&r.imu.orientation_xyzw);
+        if why.is_none() && tilt > self.config.max_tilt_rad {
+            why = Some(Trip::Fall { tilt });
+        }
+        if let Some(w) = why {
+            self.trip(w);
+        }
+    }
+
+    /// Refuses to start on implausible sensors: runs `ticks` (≥ 2) ticks of pure damping and
+    /// checks that the readings are finite, advancing, joints near their limits, the IMU a
+    /// rotation and the accelerometer about 1 g.
+    pub fn preflight(&mut self, ticks: u32) -> Result<(), PreflightError> {
+        if let Some(t) = &self.tripped {
+            return Err(PreflightError::Tripped(t.to_string()));
+        }
+        let mut times = Vec::new();
+        for _ in 0..ticks.max(2) {
+            self.inner
+                .write(&self.damping)
+                .map_err(|e| PreflightError::Backend(e.to_string()))?;
+            self.inner
+                .step()
+                .map_err(|e| PreflightError::Backend(e.to_string()))?;
+            times.push(self.inner.read().time);
+        }
+        if times.windows(2).all(|w| w[1] <= w[0]) {
+            return Err(PreflightError::Stale(ticks));
+        }
+        check_plausible(self.inner.read(), &self.limits)
+    }
+
+    /// Rises from the current joint angles to `standing` (model order) in `duration_s` by a
+    /// linear blend with stiff position gains (legs 200 / 2, the reference's reset gains),
+    /// then holds for half a second. Stops (with damping) on any trip.
+    pub fn stand_up(&mut self, standing: &[f64], duration_s: f64) -> Result<(), Trip> {
+        let start = self.inner.read().q.clone();
+        let dt = self.inner.control_dt();
+        let steps = ((duration_s + 0.5) / dt).round() as usize;
+        for k in 0..steps {
+            let s = ((k as f64 * dt) / duration_s).min(1.0);
+            let joints = self
+                .limits
+                .iter()
+                .enumerate()
+                .map(|(i, l)| JointCommand {
+                    q_des: start[i] + s * (standing[i] - start[i]),
+                    dq_des: 0.0,
+                    tau_ff: 0.0,
+                    kp: if l.leg { 200.0 } else { 50.0 },
+                    kd: if l.leg { 2.0 } else { 0.1 },
+                })
+                .collect();
+            let cmd = RobotCommand {
+                joints,
+                gripper_jaws: [0.02; 2],
+            };
+            if let Err(e) = self.write(&cmd) {
+                return Err(Trip::Backend(e.to_string()));
+            }
+            if let Err(e) = self.step() {
+                return Err(Trip::Backend(e.to_string()));
+            }
+            if let Some(t) = &self.tripped {
+                return Err(t.clone());
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Tilt from upright of an orientation quaternion `x y z w`, rad.
+pub fn tilt(q: &[f64; 4]) -> f64 {
+    let [x, y, _, _] = *q;
+    // The body z axis's world z component: 1 − 2 (x² + y²) for a unit quaternion.
+    (1.0 - 2.0 * (x * x + y * y)).clamp(-1.0, 1.0).acos()
+}
+
+fn check_plausible(r: &SensorReadings, limits: &[JointLimit]) -> Result<(), PreflightError> {
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    if !finite(&r.q) || !finite(&r.dq) {
+        return Err(PreflightError::NotFinite("a joint reading"));
+    }
+    if !finite(&r.imu.orientation_xyzw) || !finite(&r.imu.accelerometer_b) || !finite(&r.imu.gyro_b) {
+        return Err(PreflightError::NotFinite("the IMU"));
+    }
+    for (q, l) in r.q.iter().zip(limits) {
+        if *q < l.lower - 0.3 || *q > l.upper + 0.3 {
+            return Err(PreflightError::JointOutOfRange {
+                joint: l.name.clone(),
+                q: *q,
+                lower: l.lower,
+                upper: l.upper,
+            });
+        }
+    }
+    let n = r.imu.orientation_xyzw.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if (n - 1.0).abs() > 0.05 {
+        return Err(PreflightError::Quaternion(n));
+    }
+    let a = r.imu.accelerometer_b.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if !(7.0..=12.5).contains(&a) {
+        return Err(PreflightError::Accelerometer(a));
+    }
+    Ok(())
+}
+
+impl<R: Robot> Robot for SafetyLayer<R> {
+    fn joint_count(&self) -> usize {
+        self.inner.joint_count()
+    }
+
+    fn control_dt(&self) -> f64 {
+        self.inner.control_dt()
+    }
+
+    fn read(&self) -> &SensorReadings {
+        self.inner.read()
+    }
+
+    /// Takes a command (clamped) unless the layer is in damping; a malformed command is refused
+    /// and the last safe one stands.
+    fn write(&mut self, command: &RobotCommand) -> Result<(), RobotError> {
+        command.validate(self.limits.len(), (0.0, 0.7))?;
+        if self.tripped.is_none() {
+            self.last_safe = Some(self.clamp(command));
+        }
+        self.written = true;
+        Ok(())
+    }
+
+    fn step(&mut self) -> Result<(), RobotError> {
+        if self.estop.load(Ordering::SeqCst) {
+            self.trip(Trip::Estop);
+        }
+        if self.written {
+            self.ticks_without_command = 0;
+        } else {
+            self.ticks_without_command += 1;
+            if self.ticks_without_command >= self.config.deadline_ticks {
+                self.trip(Trip::Deadline {
+                    ticks: self.ticks_without_command,
+                });
+            }
+        }
+        self.written = false;
+        let cmd = match (&self.tripped, &self.last_safe) {
+            (None, Some(c)) => c.clone(),
+            _ => self.damping.clone(),
+        };
+        self.inner.write(&cmd)?;
+        if let Err(e) = self.inner.step() {
+            self.trip(Trip::Backend(e.to_string()));
+            // Try to leave the robot damped even so.
+            let _ = self.inner.write(&self.damping);
+            return Err(e);
+        }
+        self.check_readings();
+        Ok(())
+    }
+}

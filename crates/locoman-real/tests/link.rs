@@ -1,0 +1,183 @@
+//! The Go1 backend against the emulator on loopback: joints follow the commanded PD targets,
+//! the link survives packet loss and latency, a dead link is an error, and the safety layer
+//! trips to damping on e-stop, fall, deadline and refuses implausible sensors.
+
+use locoman_model::assets;
+use locoman_real::go1::emulator::{EmulatorConfig, Go1Emulator, LYING_Q};
+use locoman_real::{Go1Config, Go1Robot, PreflightError, SafetyConfig, SafetyLayer, Trip};
+use locoman_robot::{JointCommand, Robot, RobotCommand};
+use std::net::SocketAddr;
+use std::sync::atomic::Ordering;
+
+fn link(emulator: EmulatorConfig) -> (Go1Emulator, Go1Robot) {
+    let emu = Go1Emulator::start(emulator).unwrap();
+    let model = assets::locoman();
+    let robot = Go1Robot::connect(
+        &model,
+        Go1Config {
+            robot: emu.addr(),
+            local: SocketAddr::from(([127, 0, 0, 1], 0)),
+            // Lenient for a loaded test machine; the dead-link test waits it out.
+            stale_after_s: 0.3,
+            ..Go1Config::default()
+        },
+    )
+    .unwrap();
+    (emu, robot)
+}
+
+fn standing() -> Vec<f64> {
+    let model = assets::locoman();
+    let q = assets::standing_configuration(&model, 0.28);
+    model.actuated_joints().map(|j| q[j.idx_q]).collect()
+}
+
+fn hold(q: &[f64], kp: f64) -> RobotCommand {
+    RobotCommand {
+        joints: q
+            .iter()
+            .map(|&q_des| JointCommand {
+                q_des,
+                dq_des: 0.0,
+                tau_ff: 0.0,
+                kp,
+                kd: 2.0,
+            })
+            .collect(),
+        gripper_jaws: [0.02; 2],
+    }
+}
+
+#[test]
+fn the_legs_follow_pd_targets_over_the_link() {
+    let (emu, mut robot) = link(EmulatorConfig::default());
+    let target = standing();
+    let cmd = hold(&target, 60.0);
+    for _ in 0..500 {
+        robot.write(&cmd).unwrap();
+        robot.step().unwrap();
+    }
+    let model = assets::locoman();
+    let calf = model
+        .actuated_joints()
+        .position(|j| j.name == "2_FL_calf_joint")
+        .unwrap();
+    assert!((robot.read().q[calf] - target[calf]).abs() < 0.01, "{}", robot.read().q[calf]);
+    // The emulator's motor 5 is FL calf: the same joint on the wire.
+    assert!((emu.motor_positions()[5] - target[calf]).abs() < 0.01);
+    let s = robot.stats();
+    assert!(s.received >= 495 && s.refused == 0, "{s:?}");
+    assert_eq!(emu.stats().refused, 0);
+    // 500 ticks at 500 Hz take about a second.
+    assert!((0.9..3.0).contains(&robot.read().time), "{}", robot.read().time);
+}
+
+#[test]
+fn the_link_survives_20_percent_loss_and_4_ms_latency() {
+    let (emu, mut robot) = link(EmulatorConfig {
+        loss: 0.2,
+        latency_s: 0.004,
+        ..EmulatorConfig::default()
+    });
+    let cmd = hold(&standing(), 60.0);
+    for _ in 0..500 {
+        robot.write(&cmd).unwrap();
+        robot.step().unwrap();
+    }
+    let s = robot.stats();
+    let dropped = emu.stats().dropped as f64 / emu.stats().commands as f64;
+    assert!((0.15..0.25).contains(&dropped), "{dropped}");
+    assert!(s.missed > 50, "{s:?}");
+    assert!(robot.state_age().unwrap() < 0.2);
+}
+
+#[test]
+fn a_dead_link_is_an_error_not_silence() {
+    let (emu, mut robot) = link(EmulatorConfig::default());
+    let cmd = hold(&standing(), 60.0);
+    for _ in 0..20 {
+        robot.write(&cmd).unwrap();
+        robot.step().unwrap();
+    }
+    drop(emu);
+    let err = (0..1000)
+        .find_map(|_| robot.step().err())
+        .expect("the backend notices the silence");
+    assert!(err.to_string().contains("no state from the robot"), "{err}");
+}
+
+#[test]
+fn the_safety_layer_stands_up_and_trips_to_damping() {
+    let model = assets::locoman();
+    let (emu, robot) = link(EmulatorConfig::default());
+    let mut safe = SafetyLayer::new(robot, &model, SafetyConfig::default());
+    safe.preflight(5).unwrap();
+    // Lying → standing in 1 s.
+    let target = standing();
+    safe.stand_up(&target, 1.0).unwrap();
+    let q = emu.motor_positions();
+    assert!((q[2] - (-1.8)).abs() < 0.02 && (q[1] - 0.9).abs() < 0.02, "{q:?}");
+    assert!((LYING_Q[2] - q[2]).abs() > 0.5, "it did move from lying");
+    // A target beyond the joint limit is clamped inside it.
+    let mut wild = hold(&target, 60.0);
+    let calf = model
+        .actuated_joints()
+        .position(|j| j.name == "1_FR_calf_joint")
+        .unwrap();
+    wild.joints[calf].q_des = 5.0;
+    for _ in 0..300 {
+        safe.write(&wild).unwrap();
+        safe.step().unwrap();
+    }
+    assert!(emu.motor_positions()[2] < -0.88 + 1e-3, "{:?}", emu.motor_positions());
+    // E-stop from another thread: damping on the next tick.
+    let flag = safe.estop_flag();
+    std::thread::spawn(move || flag.store(true, Ordering::SeqCst))
+        .join()
+        .unwrap();
+    safe.write(&hold(&target, 60.0)).unwrap();
+    safe.step().unwrap();
+    assert_eq!(safe.tripped(), Some(&Trip::Estop));
+    // In damping, commands are not passed on: the legs sag under no target.
+    let before = emu.motor_positions();
+    for _ in 0..50 {
+        safe.write(&hold(&target, 60.0)).unwrap();
+        safe.step().unwrap();
+    }
+    let after = emu.motor_positions();
+    assert!(before.iter().zip(&after).all(|(a, b)| (a - b).abs() < 0.05), "no drive: {after:?}");
+    assert!(matches!(safe.preflight(3), Err(PreflightError::Tripped(_))));
+    safe.reset();
+    // A controller that stops writing trips the deadline.
+    for _ in 0..4 {
+        safe.step().unwrap();
+    }
+    assert!(matches!(safe.tripped(), Some(Trip::Deadline { .. })), "{:?}", safe.tripped());
+}
+
+#[test]
+fn preflight_refuses_implausible_sensors() {
+    let model = assets::locoman();
+    // Joints far outside their limits: a mapping or encoder fault.
+    let mut wrong = LYING_Q;
+    wrong[2] = 2.0;
+    let (_emu, robot) = link(EmulatorConfig {
+        initial_q: wrong,
+        ..EmulatorConfig::default()
+    });
+    let mut safe = SafetyLayer::new(robot, &model, SafetyConfig::default());
+    let err = safe.preflight(5).unwrap_err();
+    assert!(matches!(err, PreflightError::JointOutOfRange { .. }), "{err}");
+    // No robot at all: refused.
+    let robot = Go1Robot::connect(
+        &model,
+        Go1Config {
+            robot: SocketAddr::from(([127, 0, 0, 1], 9)),
+            local: SocketAddr::from(([127, 0, 0, 1], 0)),
+            ..Go1Config::default()
+        },
+    )
+    .unwrap();
+    let mut safe = SafetyLayer::new(robot, &model, SafetyConfig::default());
+    assert!(matches!(safe.preflight(40), Err(PreflightError::Backend(_))));
+}
