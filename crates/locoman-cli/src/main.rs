@@ -5,6 +5,7 @@ mod bench;
 mod demo;
 mod dynamics;
 mod model_summary;
+mod real;
 mod robot;
 mod scenario;
 mod sim;
@@ -44,6 +45,8 @@ enum Command {
     Scenario(scenario::Args),
     /// Drive LocoMan in the simulator from the keyboard, a gamepad or a network stream, with a live view.
     Teleop(teleop::Args),
+    /// The real robot behind the safety layer; `--dry-run` runs against the Go1 emulator.
+    Real(real::Args),
     /// Time the library's algorithms (median and p99) and compare with a baseline run.
     Bench(bench::Args),
 }
@@ -64,6 +67,7 @@ fn main() -> Result<()> {
         Command::Track(args) => track::run(args),
         Command::Scenario(args) => scenario::run(args),
         Command::Teleop(args) => teleop::run(args),
+        Command::Real(args) => real::run(args),
     };
     match result {
         // A closed pipe (`locoman model | head`) is the reader's choice, not a failure.

@@ -101,7 +101,9 @@ pub enum PreflightError {
     #[error("{0} is not finite")]
     NotFinite(&'static str),
     /// A joint reads far outside its limits (a sensor or mapping fault).
-    #[error("joint `{joint}` reads {q:.2} rad, outside [{lower:.2}, {upper:.2}] by more than 0.3 rad")]
+    #[error(
+        "joint `{joint}` reads {q:.2} rad, outside [{lower:.2}, {upper:.2}] by more than 0.3 rad"
+    )]
     JointOutOfRange {
         /// Joint.
         joint: String,
@@ -245,7 +247,10 @@ impl<R: Robot> SafetyLayer<R> {
         let mut why = None;
         let mut power = 0.0;
         for (i, l) in self.limits.iter().enumerate() {
-            let (dq, tau) = (r.dq.get(i).copied().unwrap_or(0.0), r.tau.get(i).copied().unwrap_or(0.0));
+            let (dq, tau) = (
+                r.dq.get(i).copied().unwrap_or(0.0),
+                r.tau.get(i).copied().unwrap_or(0.0),
+            );
             let limit = self.config.velocity_fraction * l.velocity;
             if l.leg && l.velocity.is_finite() && dq.abs() > limit {
                 why = Some(Trip::Velocity {
@@ -345,7 +350,8 @@ fn check_plausible(r: &SensorReadings, limits: &[JointLimit]) -> Result<(), Pref
     if !finite(&r.q) || !finite(&r.dq) {
         return Err(PreflightError::NotFinite("a joint reading"));
     }
-    if !finite(&r.imu.orientation_xyzw) || !finite(&r.imu.accelerometer_b) || !finite(&r.imu.gyro_b) {
+    if !finite(&r.imu.orientation_xyzw) || !finite(&r.imu.accelerometer_b) || !finite(&r.imu.gyro_b)
+    {
         return Err(PreflightError::NotFinite("the IMU"));
     }
     for (q, l) in r.q.iter().zip(limits) {
@@ -358,11 +364,23 @@ fn check_plausible(r: &SensorReadings, limits: &[JointLimit]) -> Result<(), Pref
             });
         }
     }
-    let n = r.imu.orientation_xyzw.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let n = r
+        .imu
+        .orientation_xyzw
+        .iter()
+        .map(|x| x * x)
+        .sum::<f64>()
+        .sqrt();
     if (n - 1.0).abs() > 0.05 {
         return Err(PreflightError::Quaternion(n));
     }
-    let a = r.imu.accelerometer_b.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let a = r
+        .imu
+        .accelerometer_b
+        .iter()
+        .map(|x| x * x)
+        .sum::<f64>()
+        .sqrt();
     if !(7.0..=12.5).contains(&a) {
         return Err(PreflightError::Accelerometer(a));
     }

@@ -2,7 +2,9 @@
 //! CRC catches corruption. The CRC is checked against an independent formulation (polynomial
 //! division in 64-bit arithmetic).
 
-use locoman_real::go1::codec::{crc32_words, LowCmd, LowState, MotorCmd, MotorState, PacketError, MODE_SERVO};
+use locoman_real::go1::codec::{
+    crc32_words, LowCmd, LowState, MotorCmd, MotorState, PacketError, MODE_SERVO,
+};
 use locoman_real::go1::layout::{CMD_LENGTH, STATE_LENGTH};
 use locoman_real::go1::motor_slot;
 use proptest::prelude::*;
@@ -52,7 +54,10 @@ fn packets_have_the_sdk_lengths_and_header() {
     cmd.motors[1].kd = 2.0;
     let bytes = cmd.encode();
     assert_eq!(f32::from_le_bytes(bytes[23..27].try_into().unwrap()), 1.5);
-    assert_eq!(f32::from_le_bytes(bytes[22 + 27 + 17..22 + 27 + 21].try_into().unwrap()), 2.0);
+    assert_eq!(
+        f32::from_le_bytes(bytes[22 + 27 + 17..22 + 27 + 21].try_into().unwrap()),
+        2.0
+    );
 }
 
 #[test]
@@ -71,20 +76,29 @@ fn corrupted_or_wrong_packets_are_refused() {
     for byte in [3usize, 100, 400, 607] {
         let mut bad = good;
         bad[byte] ^= 0x10;
-        assert!(matches!(LowCmd::decode(&bad), Err(PacketError::Crc { .. })), "byte {byte}");
+        assert!(
+            matches!(LowCmd::decode(&bad), Err(PacketError::Crc { .. })),
+            "byte {byte}"
+        );
     }
     // Bytes 608–609 (the reserved field's tail, a partial word before the CRC) are not covered,
     // as the CRC runs over whole words.
     let mut tail = good;
     tail[609] ^= 0x10;
     assert!(LowCmd::decode(&tail).is_ok());
-    assert!(matches!(LowCmd::decode(&good[..600]), Err(PacketError::Length { .. })));
+    assert!(matches!(
+        LowCmd::decode(&good[..600]),
+        Err(PacketError::Length { .. })
+    ));
     let mut head = good;
     head[2] = 0xEE;
     assert!(matches!(LowCmd::decode(&head), Err(PacketError::Header(_))));
     let mut nan = LowCmd::default();
     nan.motors[0].q = f32::NAN;
-    assert!(matches!(LowCmd::decode(&nan.encode()), Err(PacketError::NotFinite(_))));
+    assert!(matches!(
+        LowCmd::decode(&nan.encode()),
+        Err(PacketError::NotFinite(_))
+    ));
 }
 
 #[test]

@@ -62,14 +62,22 @@ fn the_legs_follow_pd_targets_over_the_link() {
         .actuated_joints()
         .position(|j| j.name == "2_FL_calf_joint")
         .unwrap();
-    assert!((robot.read().q[calf] - target[calf]).abs() < 0.01, "{}", robot.read().q[calf]);
+    assert!(
+        (robot.read().q[calf] - target[calf]).abs() < 0.01,
+        "{}",
+        robot.read().q[calf]
+    );
     // The emulator's motor 5 is FL calf: the same joint on the wire.
     assert!((emu.motor_positions()[5] - target[calf]).abs() < 0.01);
     let s = robot.stats();
     assert!(s.received >= 495 && s.refused == 0, "{s:?}");
     assert_eq!(emu.stats().refused, 0);
     // 500 ticks at 500 Hz take about a second.
-    assert!((0.9..3.0).contains(&robot.read().time), "{}", robot.read().time);
+    assert!(
+        (0.9..3.0).contains(&robot.read().time),
+        "{}",
+        robot.read().time
+    );
 }
 
 #[test]
@@ -116,7 +124,10 @@ fn the_safety_layer_stands_up_and_trips_to_damping() {
     let target = standing();
     safe.stand_up(&target, 1.0).unwrap();
     let q = emu.motor_positions();
-    assert!((q[2] - (-1.8)).abs() < 0.02 && (q[1] - 0.9).abs() < 0.02, "{q:?}");
+    assert!(
+        (q[2] - (-1.8)).abs() < 0.02 && (q[1] - 0.9).abs() < 0.02,
+        "{q:?}"
+    );
     assert!((LYING_Q[2] - q[2]).abs() > 0.5, "it did move from lying");
     // A target beyond the joint limit is clamped inside it.
     let mut wild = hold(&target, 60.0);
@@ -129,7 +140,11 @@ fn the_safety_layer_stands_up_and_trips_to_damping() {
         safe.write(&wild).unwrap();
         safe.step().unwrap();
     }
-    assert!(emu.motor_positions()[2] < -0.88 + 1e-3, "{:?}", emu.motor_positions());
+    assert!(
+        emu.motor_positions()[2] < -0.88 + 1e-3,
+        "{:?}",
+        emu.motor_positions()
+    );
     // E-stop from another thread: damping on the next tick.
     let flag = safe.estop_flag();
     std::thread::spawn(move || flag.store(true, Ordering::SeqCst))
@@ -145,14 +160,21 @@ fn the_safety_layer_stands_up_and_trips_to_damping() {
         safe.step().unwrap();
     }
     let after = emu.motor_positions();
-    assert!(before.iter().zip(&after).all(|(a, b)| (a - b).abs() < 0.05), "no drive: {after:?}");
+    assert!(
+        before.iter().zip(&after).all(|(a, b)| (a - b).abs() < 0.05),
+        "no drive: {after:?}"
+    );
     assert!(matches!(safe.preflight(3), Err(PreflightError::Tripped(_))));
     safe.reset();
     // A controller that stops writing trips the deadline.
     for _ in 0..4 {
         safe.step().unwrap();
     }
-    assert!(matches!(safe.tripped(), Some(Trip::Deadline { .. })), "{:?}", safe.tripped());
+    assert!(
+        matches!(safe.tripped(), Some(Trip::Deadline { .. })),
+        "{:?}",
+        safe.tripped()
+    );
 }
 
 #[test]
@@ -167,7 +189,10 @@ fn preflight_refuses_implausible_sensors() {
     });
     let mut safe = SafetyLayer::new(robot, &model, SafetyConfig::default());
     let err = safe.preflight(5).unwrap_err();
-    assert!(matches!(err, PreflightError::JointOutOfRange { .. }), "{err}");
+    assert!(
+        matches!(err, PreflightError::JointOutOfRange { .. }),
+        "{err}"
+    );
     // No robot at all: refused.
     let robot = Go1Robot::connect(
         &model,
@@ -179,5 +204,8 @@ fn preflight_refuses_implausible_sensors() {
     )
     .unwrap();
     let mut safe = SafetyLayer::new(robot, &model, SafetyConfig::default());
-    assert!(matches!(safe.preflight(40), Err(PreflightError::Backend(_))));
+    assert!(matches!(
+        safe.preflight(40),
+        Err(PreflightError::Backend(_))
+    ));
 }

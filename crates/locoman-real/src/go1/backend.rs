@@ -82,7 +82,10 @@ impl Go1Robot {
         };
         let socket = UdpSocket::bind(config.local).map_err(fail)?;
         socket.set_nonblocking(true).map_err(fail)?;
-        let slots: Vec<Option<usize>> = model.actuated_joints().map(|j| motor_slot(&j.name)).collect();
+        let slots: Vec<Option<usize>> = model
+            .actuated_joints()
+            .map(|j| motor_slot(&j.name))
+            .collect();
         let mut legs: Vec<usize> = slots.iter().flatten().copied().collect();
         legs.sort_unstable();
         if legs != (0..12).collect::<Vec<_>>() {
@@ -151,7 +154,9 @@ impl Go1Robot {
             gyro_b: s.gyro.map(|v| v as f64),
             accelerometer_b: s.accel.map(|v| v as f64),
         };
-        r.foot_forces = s.foot_force.map(|f| (f as f64 * self.config.foot_force_scale).max(0.0));
+        r.foot_forces = s
+            .foot_force
+            .map(|f| (f as f64 * self.config.foot_force_scale).max(0.0));
         r.gripper_jaws = self.jaws;
         r.time = self.start.elapsed().as_secs_f64();
     }

@@ -1,6 +1,8 @@
 //! Encoding and decoding of the Go1 low-level packets (offsets in [`super::layout`]).
 
-use super::layout::{self, cmd, state, CMD_LENGTH, HEAD, HEADER, LOW_LEVEL, MOTOR_SLOTS, STATE_LENGTH};
+use super::layout::{
+    self, cmd, state, CMD_LENGTH, HEAD, HEADER, LOW_LEVEL, MOTOR_SLOTS, STATE_LENGTH,
+};
 
 /// Unitree's CRC-32 over little-endian u32 words (see [`super::layout`]): polynomial
 /// `0x04C11DB7`, initial `0xFFFFFFFF`, each word's bits fed most significant first.
@@ -151,7 +153,12 @@ fn check(buf: &[u8], expected: usize, crc_at: usize) -> Result<(), PacketError> 
     if buf[0..2] != HEAD || buf[2] != LOW_LEVEL {
         return Err(PacketError::Header([buf[0], buf[1], buf[2]]));
     }
-    let stored = u32::from_le_bytes([buf[crc_at], buf[crc_at + 1], buf[crc_at + 2], buf[crc_at + 3]]);
+    let stored = u32::from_le_bytes([
+        buf[crc_at],
+        buf[crc_at + 1],
+        buf[crc_at + 2],
+        buf[crc_at + 3],
+    ]);
     let computed = crc32_words(&buf[..crc_at]);
     if stored != computed {
         return Err(PacketError::Crc { stored, computed });
@@ -207,7 +214,11 @@ impl LowState {
         header(&mut buf);
         let imu = state::IMU;
         for k in 0..4 {
-            put_f32(&mut buf, imu + state::QUATERNION + 4 * k, self.quaternion_wxyz[k]);
+            put_f32(
+                &mut buf,
+                imu + state::QUATERNION + 4 * k,
+                self.quaternion_wxyz[k],
+            );
         }
         for k in 0..3 {
             put_f32(&mut buf, imu + state::GYRO + 4 * k, self.gyro[k]);
