@@ -8,12 +8,16 @@
 //! * [`safety`]: the layer between any controller and the hardware — limits, power protection,
 //!   fall detection, e-stop and deadline watchdog to damping, pre-flight checks, a slow stand-up.
 //!
-//! Not here yet: the Dynamixel driver of the loco-manipulators (the arm joints read back their
-//! commands until it exists, see [`go1::backend`]).
+//! * [`dynamixel`]: the loco-manipulators' eight Dynamixel servos (Protocol 2.0 through the
+//!   `dynamixel2` crate), with a servo-bus emulator on a pseudo-terminal.
+//!
+//! Not joined yet: the Go1 backend and the servo driver into one `Robot` (the Go1 backend's arm
+//! joints read back their commands, see [`go1::backend`]).
 
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod dynamixel;
 pub mod go1;
 pub mod safety;
 
