@@ -9,7 +9,8 @@ use locoman_real::dynamixel::{real_to_sim, sim_to_real, ArmServos, RAD_PER_TICK}
 use std::time::Duration;
 
 /// The reference's folded arms (sim units): joint 1 = −π, joint 2 = ∓0.05, joint 3 = 0; jaws 0.02.
-const FOLDED: [f64; 8] = [-3.14159, -0.05, 0.0, 0.02, -3.14159, 0.05, 0.0, 0.02];
+const PI: f64 = std::f64::consts::PI;
+const FOLDED: [f64; 8] = [-PI, -0.05, 0.0, 0.02, -PI, 0.05, 0.0, 0.02];
 
 fn ticks_of(sim: [f64; 8]) -> [i32; 8] {
     let mut t = [0; 8];
