@@ -30,6 +30,9 @@ pub struct Args {
     /// Seconds of stance hold after standing up.
     #[arg(long, default_value_t = 2.0)]
     hold: f64,
+    /// The arm servos' serial port (U2D2 adapter); in a dry run the servo-bus emulator's.
+    #[arg(long)]
+    servos: Option<std::path::PathBuf>,
     /// Packet loss injected by the emulator (dry run), 0–1.
     #[arg(long, default_value_t = 0.0)]
     loss: f64,
@@ -46,8 +49,8 @@ pre-flight checklist (real Go1):
   [ ] the Go1 is in low-level mode (L2+A, L2+B, L1+L2+Start on the stock remote)
   [ ] someone holds the remote, ready for its damping combo: Ctrl-C only stops this program,
       after which the robot gets no more commands
-  [ ] the loco-manipulators are folded (their Dynamixel driver is not attached yet: the arm
-      joints are not driven by this command)
+  [ ] the loco-manipulators are folded and their U2D2 adapter is plugged in (--servos PORT);
+      without --servos the arm joints are not driven
 then run again with --confirm";
 
 /// Runs the command.
@@ -86,7 +89,26 @@ pub fn run(args: Args) -> Result<()> {
         },
         ..Go1Config::default()
     };
-    let robot = Go1Robot::connect(&model, config)?;
+    let mut robot = Go1Robot::connect(&model, config)?;
+    // The arm servos: the emulated bus in a dry run, the given port otherwise.
+    let servo_emulator = if args.dry_run && args.servos.is_none() {
+        Some(
+            locoman_real::dynamixel::emulator::ServoBusEmulator::start(folded_servo_ticks())
+                .context("starting the servo-bus emulator")?,
+        )
+    } else {
+        None
+    };
+    let port = args
+        .servos
+        .clone()
+        .or_else(|| servo_emulator.as_ref().map(|e| e.path().to_path_buf()));
+    if let Some(port) = &port {
+        let mut arms = locoman_real::dynamixel::ArmServos::open(port)?;
+        arms.setup(100).context("setting up the arm servos")?;
+        robot.attach_arms(arms, 4);
+        println!("arm servos on {} (bus watchdog 100 ms)", port.display());
+    }
     let mut safe = SafetyLayer::new(robot, &model, SafetyConfig::default());
     println!(
         "{}: Go1 low-level link to {}",
@@ -151,6 +173,13 @@ pub fn run(args: Args) -> Result<()> {
         "e-stop: damping from the next tick; link: {} sent, {} received, {} missed, {} refused",
         s.sent, s.received, s.missed, s.refused
     );
+    if let Some(e) = &servo_emulator {
+        let b = e.stats();
+        println!(
+            "servo bus: {} packets, {} corrupt, {} watchdog trips",
+            b.packets, b.corrupt, b.watchdog_trips
+        );
+    }
     if let Some(e) = &emulator {
         let es = e.stats();
         println!(
@@ -159,4 +188,17 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Present positions (ticks) of the eight arm servos with the arms folded (the reset pose).
+fn folded_servo_ticks() -> [i32; 8] {
+    use locoman_real::dynamixel::{sim_to_real, RAD_PER_TICK};
+    let [r, l] = locoman_model::assets::ARM_RESET_Q;
+    let sim = [r[0], r[1], r[2], 0.02, l[0], l[1], l[2], 0.02];
+    let mut t = [0; 8];
+    for k in 0..8 {
+        let real = sim_to_real(k, sim[k], 0.0).rem_euclid(std::f64::consts::TAU);
+        t[k] = (real / RAD_PER_TICK).round() as i32;
+    }
+    t
 }

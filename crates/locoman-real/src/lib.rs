@@ -11,8 +11,7 @@
 //! * [`dynamixel`]: the loco-manipulators' eight Dynamixel servos (Protocol 2.0 through the
 //!   `dynamixel2` crate), with a servo-bus emulator on a pseudo-terminal.
 //!
-//! Not joined yet: the Go1 backend and the servo driver into one `Robot` (the Go1 backend's arm
-//! joints read back their commands, see [`go1::backend`]).
+//! [`Go1Robot::attach_arms`] joins the two into one [`locoman_robot::Robot`] of LocoMan.
 
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]

@@ -165,6 +165,16 @@ fn the_safety_layer_stands_up_and_trips_to_damping() {
         "no drive: {after:?}"
     );
     assert!(matches!(safe.preflight(3), Err(PreflightError::Tripped(_))));
+    // Damped arm joints hold where they are instead of going to the damping command's zero.
+    let j1 = model
+        .actuated_joints()
+        .position(|j| j.name == "1_FR_joint_1")
+        .unwrap();
+    assert!(
+        (safe.read().q[j1] - target[j1]).abs() < 1e-9,
+        "{}",
+        safe.read().q[j1]
+    );
     safe.reset();
     // A controller that stops writing trips the deadline.
     for _ in 0..4 {

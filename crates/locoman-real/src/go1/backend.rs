@@ -6,12 +6,14 @@
 //! for [`Go1Config::stale_after_s`], `step` fails: the caller (the safety layer) must not command
 //! a robot it cannot hear.
 //!
-//! The loco-manipulators are not on this bus (they are Dynamixel servos). Until their driver is
-//! attached, the arm joints read back their last commanded targets, like ideal servos, and the
-//! jaws likewise. The readings say so through [`Go1Robot::arms_are_virtual`].
+//! The loco-manipulators are not on this bus: they are Dynamixel servos, joined with
+//! [`Go1Robot::attach_arms`] and exchanged every few ticks (125 Hz by default) after the Go1's
+//! state. Without them, the arm joints read back their last commanded targets, like ideal
+//! servos, and the jaws likewise; [`Go1Robot::arms_are_virtual`] says which.
 
 use super::codec::{LowCmd, LowState, MotorCmd, MODE_SERVO};
 use super::motor_slot;
+use crate::dynamixel::{ArmServos, ServoReading};
 use locoman_model::Model;
 use locoman_robot::{Imu, Robot, RobotCommand, RobotError, SensorReadings};
 use std::net::{SocketAddr, UdpSocket};
@@ -72,6 +74,26 @@ pub struct Go1Robot {
     last_state: Option<Instant>,
     stats: LinkStats,
     buf: Vec<u8>,
+    /// Model joint → servo index (0–2 right joints 1–3, 4–6 left), `None` for legs.
+    servo_slots: Vec<Option<usize>>,
+    arms: Option<(ArmServos, u64)>,
+    arm_readings: Option<[ServoReading; 8]>,
+    ticks: u64,
+}
+
+/// The arm servo of a model joint: right `joint_1..3` → 0–2, left → 4–6 (3 and 7 are the jaws).
+pub fn servo_slot(joint: &str) -> Option<usize> {
+    let side = if joint.contains("_FR_") {
+        0
+    } else if joint.contains("_FL_") {
+        4
+    } else {
+        return None;
+    };
+    let k = ["joint_1", "joint_2", "joint_3"]
+        .iter()
+        .position(|p| joint.ends_with(p))?;
+    Some(side + k)
 }
 
 impl Go1Robot {
@@ -112,8 +134,34 @@ impl Go1Robot {
             last_state: None,
             stats: LinkStats::default(),
             buf: vec![0; 2048],
+            servo_slots: model
+                .actuated_joints()
+                .map(|j| servo_slot(&j.name))
+                .collect(),
+            arms: None,
+            arm_readings: None,
+            ticks: 0,
             config,
         })
+    }
+
+    /// Joins the arm servos (already set up): every `every` ticks the arm targets and jaws are
+    /// sent and the servos read back.
+    pub fn attach_arms(&mut self, arms: ArmServos, every: u64) {
+        self.arms = Some((arms, every.max(1)));
+    }
+
+    /// The arm servos' sim-unit targets `[R j1, j2, j3, jaw, L j1, j2, j3, jaw]`.
+    fn servo_targets(&self) -> [f64; 8] {
+        let mut t = [0.0; 8];
+        for (i, s) in self.servo_slots.iter().enumerate() {
+            if let Some(k) = s {
+                t[*k] = self.arm_targets[i];
+            }
+        }
+        t[3] = self.jaws[0];
+        t[7] = self.jaws[1];
+        t
     }
 
     /// Link counters.
@@ -121,9 +169,9 @@ impl Go1Robot {
         self.stats
     }
 
-    /// True: the arm joints read back their commands (no servo driver attached).
+    /// True while no servo driver is attached: the arm joints read back their commands.
     pub fn arms_are_virtual(&self) -> bool {
-        true
+        self.arms.is_none()
     }
 
     /// Seconds since the last state arrived (`None` before the first).
@@ -141,11 +189,18 @@ impl Go1Robot {
                     r.dq[i] = ms.dq as f64;
                     r.tau[i] = ms.tau_est as f64;
                 }
-                None => {
-                    r.q[i] = self.arm_targets[i];
-                    r.dq[i] = 0.0;
-                    r.tau[i] = 0.0;
-                }
+                None => match (self.arm_readings, self.servo_slots[i]) {
+                    (Some(a), Some(k)) => {
+                        r.q[i] = a[k].position;
+                        r.dq[i] = a[k].velocity;
+                        r.tau[i] = 0.0;
+                    }
+                    _ => {
+                        r.q[i] = self.arm_targets[i];
+                        r.dq[i] = 0.0;
+                        r.tau[i] = 0.0;
+                    }
+                },
             }
         }
         let [w, x, y, z] = s.quaternion_wxyz.map(|v| v as f64);
@@ -157,7 +212,10 @@ impl Go1Robot {
         r.foot_forces = s
             .foot_force
             .map(|f| (f as f64 * self.config.foot_force_scale).max(0.0));
-        r.gripper_jaws = self.jaws;
+        r.gripper_jaws = match self.arm_readings {
+            Some(a) => [a[3].position, a[7].position],
+            None => self.jaws,
+        };
         r.time = self.start.elapsed().as_secs_f64();
     }
 }
@@ -189,6 +247,10 @@ impl Robot for Go1Robot {
                         kd: j.kd as f32,
                     }
                 }
+                // A joint without a position gain (damping, an e-stop) holds where it is: a
+                // position servo has no "limp but damped" mode, and sending its q_des (0) would
+                // swing the arm.
+                None if j.kp == 0.0 => self.arm_targets[i] = self.readings.q[i],
                 None => self.arm_targets[i] = j.q_des,
             }
         }
@@ -233,13 +295,27 @@ impl Robot for Go1Robot {
                 }
             }
         }
-        match fresh {
+        match &fresh {
             Some(s) => {
-                self.apply_state(&s);
+                self.apply_state(s);
                 self.stats.received += 1;
                 self.last_state = Some(Instant::now());
             }
             None => self.stats.missed += 1,
+        }
+        self.ticks += 1;
+        let targets = self.servo_targets();
+        if let Some((arms, every)) = self.arms.as_mut() {
+            if self.ticks % *every == 0 {
+                let fail = |e: crate::dynamixel::ServoError| RobotError::Backend {
+                    reason: format!("arm servos: {e}"),
+                };
+                arms.command(targets).map_err(fail)?;
+                self.arm_readings = Some(arms.read().map_err(fail)?);
+                if let Some(s) = fresh.as_ref() {
+                    self.apply_state(s);
+                }
+            }
         }
         let silent = self
             .last_state
