@@ -33,6 +33,9 @@ pub struct Args {
     /// The arm servos' serial port (U2D2 adapter); in a dry run the servo-bus emulator's.
     #[arg(long)]
     servos: Option<std::path::PathBuf>,
+    /// Where an e-stop is taken from the network (the teleop protocol's `estop`, JSON over UDP).
+    #[arg(long, default_value = "127.0.0.1:7448")]
+    estop_listen: SocketAddr,
     /// Packet loss injected by the emulator (dry run), 0–1.
     #[arg(long, default_value_t = 0.0)]
     loss: f64,
@@ -110,6 +113,13 @@ pub fn run(args: Args) -> Result<()> {
         println!("arm servos on {} (bus watchdog 100 ms)", port.display());
     }
     let mut safe = SafetyLayer::new(robot, &model, SafetyConfig::default());
+    // E-stop from the network, on its own thread so that it works in every phase.
+    let listener = EstopListener::start(args.estop_listen, safe.estop_flag())
+        .with_context(|| format!("listening for e-stops on {}", args.estop_listen))?;
+    println!(
+        "e-stop: send {{\"v\":1,\"cmd\":{{\"type\":\"estop\"}}}} to udp://{}",
+        args.estop_listen
+    );
     println!(
         "{}: Go1 low-level link to {}",
         if args.dry_run {
@@ -145,6 +155,10 @@ pub fn run(args: Args) -> Result<()> {
     for _ in 0..ticks {
         safe.write(&hold)?;
         safe.step()?;
+        if let Some(t) = safe.tripped() {
+            println!("tripped during the hold: {t} (from {})", listener.source());
+            break;
+        }
     }
     let worst = safe
         .read()
@@ -157,7 +171,7 @@ pub fn run(args: Args) -> Result<()> {
         "held stance {:.1} s: worst joint error {worst:.4} rad",
         args.hold
     );
-    // The e-stop path, as any input would trigger it.
+    // The e-stop path, as any input would trigger it (already tripped if one came in).
     safe.estop_flag().store(true, Ordering::SeqCst);
     safe.write(&hold)?;
     safe.step()?;
@@ -201,4 +215,66 @@ fn folded_servo_ticks() -> [i32; 8] {
         t[k] = (real / RAD_PER_TICK).round() as i32;
     }
     t
+}
+
+/// A thread that takes e-stops from the network (protocol v1 of `locoman_teleop::net`): an
+/// `estop` raises the safety layer's flag; everything else is refused with a reason.
+struct EstopListener {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    heard: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl EstopListener {
+    fn start(
+        addr: SocketAddr,
+        flag: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    ) -> std::io::Result<Self> {
+        use locoman_teleop::net::{Incoming, NetServer};
+        use locoman_teleop::OperatorCommand;
+        let mut server = NetServer::bind(addr)?;
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let heard = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (quit, got) = (stop.clone(), heard.clone());
+        let start = std::time::Instant::now();
+        let thread = std::thread::spawn(move || {
+            while !quit.load(Ordering::Relaxed) {
+                for (from, seq, incoming) in server.poll(start.elapsed().as_secs_f64()) {
+                    let result = match incoming {
+                        Incoming::Command(OperatorCommand::Estop) => {
+                            flag.store(true, Ordering::SeqCst);
+                            got.store(true, Ordering::SeqCst);
+                            Ok(())
+                        }
+                        Incoming::Command(OperatorCommand::Heartbeat) => Ok(()),
+                        _ => Err("locoman real takes only estop and heartbeat here".to_string()),
+                    };
+                    server.reply(from, seq, result);
+                }
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+        });
+        Ok(Self {
+            stop,
+            heard,
+            thread: Some(thread),
+        })
+    }
+
+    fn source(&self) -> &'static str {
+        if self.heard.load(Ordering::SeqCst) {
+            "the network"
+        } else {
+            "a safety check"
+        }
+    }
+}
+
+impl Drop for EstopListener {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
 }

@@ -15,6 +15,8 @@ fn the_dry_run_stands_up_holds_and_estops_on_the_emulator() {
             "0.1",
             "--latency",
             "0.003",
+            "--estop-listen",
+            "127.0.0.1:0",
         ])
         .env("RUST_BACKTRACE", "0")
         .output()
@@ -26,6 +28,8 @@ fn the_dry_run_stands_up_holds_and_estops_on_the_emulator() {
         String::from_utf8_lossy(&out.stderr)
     );
     for needle in [
+        "arm servos on",
+        "servo bus:",
         "pre-flight: sensors plausible",
         "stood up in 3 s",
         "held stance",
@@ -45,4 +49,37 @@ fn without_confirmation_nothing_is_sent() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("pre-flight checklist"));
     assert!(String::from_utf8_lossy(&out.stderr).contains("not confirmed"));
+}
+
+#[test]
+fn an_estop_from_the_network_damps_the_robot_during_the_hold() {
+    use std::net::UdpSocket;
+    let port = 30000 + (std::process::id() % 20000) as u16;
+    let addr = format!("127.0.0.1:{port}");
+    let child = Command::new(env!("CARGO_BIN_EXE_locoman"))
+        .args(["real", "--dry-run", "--hold", "20", "--estop-listen", &addr])
+        .env("RUST_BACKTRACE", "0")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Stand-up takes 3.5 s; the hold would last 20 s: stop it from the network at about 5 s.
+    std::thread::sleep(std::time::Duration::from_secs(5));
+    let client = UdpSocket::bind("127.0.0.1:0").unwrap();
+    client
+        .set_read_timeout(Some(std::time::Duration::from_secs(1)))
+        .unwrap();
+    client
+        .send_to(br#"{"v":1,"seq":9,"cmd":{"type":"estop"}}"#, &addr)
+        .unwrap();
+    let mut buf = [0u8; 512];
+    let n = client.recv(&mut buf).expect("a reply to the e-stop");
+    assert!(String::from_utf8_lossy(&buf[..n]).contains(r#""ok":true"#));
+    let out = child.wait_with_output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(
+        text.contains("tripped during the hold: e-stop (from the network)"),
+        "{text}"
+    );
 }

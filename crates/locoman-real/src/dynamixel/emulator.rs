@@ -5,7 +5,7 @@
 //! own framing, independent of the `dynamixel2` crate the driver uses); packets with a bad CRC
 //! are dropped unanswered, as a servo does. Each servo has a 256-byte control table. With torque
 //! on it moves its present position towards its goal at up to 6 rad/s and reports the velocity
-//! (units of 0.229 rpm). The bus watchdog (address 98, units of 20 ms) is honoured: when no
+//! (units of 0.229 rpm) and a current in proportion to the remaining error. The bus watchdog (address 98, units of 20 ms) is honoured: when no
 //! packet has reached a servo for that long, it stops and the register reads 0xFF until 0 is
 //! written.
 
@@ -153,6 +153,14 @@ impl ServoBusEmulator {
                     let units = rad_per_s / (0.229 * std::f64::consts::TAU / 60.0);
                     s.set_u32(addr::PRESENT_VELOCITY, (units.round() as i32) as u32);
                     s.set_u32(addr::PRESENT_POSITION, (s.position.round() as i32) as u32);
+                    // Current in proportion to the remaining error, as a loaded servo draws.
+                    let current = if moving {
+                        ((goal - s.position) * 2.0).clamp(-900.0, 900.0) as i16
+                    } else {
+                        0
+                    };
+                    let a = addr::PRESENT_CURRENT as usize;
+                    s.table[a..a + 2].copy_from_slice(&current.to_le_bytes());
                 }
                 if let Ok(mut p) = shared.lock() {
                     for (k, s) in servos.iter().enumerate() {

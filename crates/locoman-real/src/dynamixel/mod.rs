@@ -1,6 +1,6 @@
 //! The loco-manipulators' eight Dynamixel XC330-T288 servos over Protocol 2.0 (the `dynamixel2`
 //! crate): ids 1–4 the right arm (joint 1, 2, 3, jaw), 5–8 the left, 1 Mbaud, current-based
-//! position mode, sync read of velocity and position, sync write of goal positions, the bus
+//! position mode, sync read of current, velocity and position, sync write of goal positions, the bus
 //! watchdog armed so that the servos stop when the link dies, and the sim ↔ real angle map of the
 //! reference (spec §9.5, §3):
 //! `real = circle_offset + sim · scale + offset`, `scale = [−1, 1, −1, 1, 1, 1, −1, 1]`,
@@ -42,6 +42,8 @@ pub mod addr {
     pub const GOAL_CURRENT: u16 = 102;
     /// Goal position (4 bytes).
     pub const GOAL_POSITION: u16 = 116;
+    /// Present current (2 bytes).
+    pub const PRESENT_CURRENT: u16 = 126;
     /// Present velocity (4 bytes).
     pub const PRESENT_VELOCITY: u16 = 128;
     /// Present position (4 bytes).
@@ -82,6 +84,9 @@ pub struct ServoReading {
     pub position: f64,
     /// Velocity, rad/s (sim convention).
     pub velocity: f64,
+    /// Present current in the control table's units (signed; about 1 mA each on an XC330),
+    /// in the servo's own direction.
+    pub current: i16,
 }
 
 /// Sim angle → real servo angle, rad.
@@ -170,11 +175,12 @@ impl ArmServos {
         Ok(out)
     }
 
-    /// Reads all eight servos (velocity and position in one sync read), in sim units.
+    /// Reads all eight servos (current, velocity and position in one sync read of 10 bytes
+    /// from address 126), in sim units.
     pub fn read(&mut self) -> Result<[ServoReading; 8], ServoError> {
         let replies = self
             .bus
-            .sync_read(&SERVO_IDS, addr::PRESENT_VELOCITY, 8)
+            .sync_read(&SERVO_IDS, addr::PRESENT_CURRENT, 10)
             .map_err(transfer("sync read"))?;
         if replies.len() != 8 {
             return Err(ServoError::Transfer(format!(
@@ -188,11 +194,19 @@ impl ArmServos {
                 continue;
             };
             let d = &r.data;
-            let vel = i32::from_le_bytes([d[0], d[1], d[2], d[3]]) as f64 * RAD_S_PER_UNIT;
-            let pos = i32::from_le_bytes([d[4], d[5], d[6], d[7]]) as f64 * RAD_PER_TICK;
+            if d.len() < 10 {
+                return Err(ServoError::Transfer(format!(
+                    "short reply from id {}",
+                    r.motor_id
+                )));
+            }
+            let current = i16::from_le_bytes([d[0], d[1]]);
+            let vel = i32::from_le_bytes([d[2], d[3], d[4], d[5]]) as f64 * RAD_S_PER_UNIT;
+            let pos = i32::from_le_bytes([d[6], d[7], d[8], d[9]]) as f64 * RAD_PER_TICK;
             out[k] = ServoReading {
                 position: real_to_sim(k, pos, self.circle[k]),
                 velocity: vel / SCALE[k],
+                current,
             };
         }
         Ok(out)

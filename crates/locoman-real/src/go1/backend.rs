@@ -76,9 +76,74 @@ pub struct Go1Robot {
     buf: Vec<u8>,
     /// Model joint → servo index (0–2 right joints 1–3, 4–6 left), `None` for legs.
     servo_slots: Vec<Option<usize>>,
-    arms: Option<(ArmServos, u64)>,
+    arms: Option<ArmLink>,
     arm_readings: Option<[ServoReading; 8]>,
-    ticks: u64,
+}
+
+/// The arm bus counts as dead after this long without a good exchange, s (the servos' own
+/// watchdog stops them meanwhile).
+pub const ARM_STALE_S: f64 = 0.5;
+
+/// What the leg loop and the servo thread share.
+struct ArmShared {
+    targets: [f64; 8],
+    readings: Option<[ServoReading; 8]>,
+    last_ok: Instant,
+    last_error: Option<String>,
+}
+
+/// The servo bus on its own thread, so that a slow or lost servo exchange never delays the
+/// 500 Hz leg loop (the reference runs the manipulators in a separate process for the same
+/// reason).
+struct ArmLink {
+    shared: std::sync::Arc<std::sync::Mutex<ArmShared>>,
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl ArmLink {
+    fn start(mut arms: ArmServos, period: Duration, targets: [f64; 8]) -> Self {
+        use std::sync::atomic::Ordering;
+        let shared = std::sync::Arc::new(std::sync::Mutex::new(ArmShared {
+            targets,
+            readings: None,
+            last_ok: Instant::now(),
+            last_error: None,
+        }));
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (s, quit) = (shared.clone(), stop.clone());
+        let thread = std::thread::spawn(move || {
+            while !quit.load(Ordering::Relaxed) {
+                let began = Instant::now();
+                let targets = s.lock().map(|g| g.targets).unwrap_or([f64::NAN; 8]);
+                let result = arms.command(targets).and_then(|()| arms.read());
+                if let Ok(mut g) = s.lock() {
+                    match result {
+                        Ok(r) => {
+                            g.readings = Some(r);
+                            g.last_ok = Instant::now();
+                        }
+                        Err(e) => g.last_error = Some(e.to_string()),
+                    }
+                }
+                std::thread::sleep(period.saturating_sub(began.elapsed()));
+            }
+        });
+        Self {
+            shared,
+            stop,
+            thread: Some(thread),
+        }
+    }
+}
+
+impl Drop for ArmLink {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
 }
 
 /// The arm servo of a model joint: right `joint_1..3` → 0–2, left → 4–6 (3 and 7 are the jaws).
@@ -140,15 +205,15 @@ impl Go1Robot {
                 .collect(),
             arms: None,
             arm_readings: None,
-            ticks: 0,
             config,
         })
     }
 
-    /// Joins the arm servos (already set up): every `every` ticks the arm targets and jaws are
-    /// sent and the servos read back.
+    /// Joins the arm servos (already set up): a thread sends the arm targets and jaws and reads
+    /// the servos back every `every` control ticks (125 Hz for 4 at 500 Hz).
     pub fn attach_arms(&mut self, arms: ArmServos, every: u64) {
-        self.arms = Some((arms, every.max(1)));
+        let period = Duration::from_secs_f64(self.config.dt * every.max(1) as f64);
+        self.arms = Some(ArmLink::start(arms, period, self.servo_targets()));
     }
 
     /// The arm servos' sim-unit targets `[R j1, j2, j3, jaw, L j1, j2, j3, jaw]`.
@@ -303,15 +368,30 @@ impl Robot for Go1Robot {
             }
             None => self.stats.missed += 1,
         }
-        self.ticks += 1;
         let targets = self.servo_targets();
-        if let Some((arms, every)) = self.arms.as_mut() {
-            if self.ticks % *every == 0 {
-                let fail = |e: crate::dynamixel::ServoError| RobotError::Backend {
-                    reason: format!("arm servos: {e}"),
-                };
-                arms.command(targets).map_err(fail)?;
-                self.arm_readings = Some(arms.read().map_err(fail)?);
+        if let Some(link) = &self.arms {
+            let (readings, age, error) = match link.shared.lock() {
+                Ok(mut g) => {
+                    g.targets = targets;
+                    (
+                        g.readings,
+                        g.last_ok.elapsed().as_secs_f64(),
+                        g.last_error.clone(),
+                    )
+                }
+                Err(_) => (None, f64::INFINITY, Some("the servo thread died".into())),
+            };
+            if age > ARM_STALE_S {
+                return Err(RobotError::Backend {
+                    reason: format!(
+                        "arm servos silent for {:.0} ms (last error: {})",
+                        age * 1e3,
+                        error.unwrap_or_else(|| "none".into())
+                    ),
+                });
+            }
+            if readings.is_some() && readings != self.arm_readings {
+                self.arm_readings = readings;
                 if let Some(s) = fresh.as_ref() {
                     self.apply_state(s);
                 }
