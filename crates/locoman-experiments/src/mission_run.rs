@@ -1,11 +1,22 @@
-//! Running a mission in simulation: the commander and the whole-body controller on the
-//! Kalman-filter estimate, the joint PD gains of the mode, and the policy for a refused tick (the
-//! last safe command stands). `locoman sim --mission`, `locoman demo` and the scenario tests all
-//! drive the robot through this one loop.
+//! Running a mission in simulation: the commander and the whole-body controller on the estimated
+//! state, the joint PD gains of the mode, and the policy for a refused tick (the last safe
+//! command stands). `locoman sim --mission`, `locoman demo`, `locoman teleop` and the scenario
+//! tests all drive the robot through this one loop.
+//!
+//! **Estimator switching** (paper Table III): the Kalman filter runs all the time and drives the
+//! controller in stance and while trotting. Once a single-foot or single-gripper mode is
+//! entered, the kinematics-based estimator is reset on the three stance feet and drives the
+//! controller until the mode is left. Its world is carried into the Kalman filter's through the
+//! filter's base pose at the reset, so the estimate does not jump on entry. On leaving, the
+//! controller returns to the Kalman filter; the difference is the two estimators' disagreement,
+//! typically below a millimetre.
 
 use locoman_commander::{Commander, FsmState, Mission, Mode, Side};
 use locoman_control::wbic::{WbcCommand, WbcConfig, WbcError, WbcOutput, WholeBodyController};
-use locoman_estimation::{EstimatorError, ImuLegReadings, KalmanConfig, KalmanEstimator};
+use locoman_estimation::{
+    EstimatorError, ImuLegReadings, KalmanConfig, KalmanEstimator, KinematicEstimator,
+};
+use locoman_model::spatial::{matrix_to_quat_xyzw, quat_xyzw_to_matrix, Mat3, Vec3};
 use locoman_model::Model;
 use locoman_robot::{Robot, RobotCommand};
 use locoman_sim::stand::{pd_command, GainSet};
@@ -72,6 +83,11 @@ pub struct MissionRunner {
     commander: Commander,
     wbc: WholeBodyController,
     kf: KalmanEstimator,
+    ke: KinematicEstimator,
+    /// The kinematic estimator's world in the Kalman filter's, while it drives the controller.
+    ke_world: Option<(Vec3, Mat3)>,
+    q_ctrl: Vec<f64>,
+    v_ctrl: Vec<f64>,
     started: bool,
     sent: SafeCommands,
     last: Option<WbcCommand>,
@@ -86,6 +102,10 @@ impl MissionRunner {
             commander: Commander::new(model),
             wbc: WholeBodyController::new(model, WbcConfig::default())?,
             kf: KalmanEstimator::new(model, KalmanConfig::default())?,
+            ke: KinematicEstimator::new(model)?,
+            ke_world: None,
+            q_ctrl: model.neutral_configuration(),
+            v_ctrl: vec![0.0; model.nv],
             started: false,
             sent: SafeCommands::default(),
             last: None,
@@ -104,7 +124,54 @@ impl MissionRunner {
 
     /// The estimated configuration the controller runs on, once the mission has started.
     pub fn estimate(&self) -> Option<&[f64]> {
-        self.started.then_some(self.kf.q.as_slice())
+        self.started.then_some(self.q_ctrl.as_slice())
+    }
+
+    /// True while the kinematics-based estimator drives the controller (single-arm modes).
+    pub fn on_kinematic_estimate(&self) -> bool {
+        self.ke_world.is_some()
+    }
+
+    /// Picks the estimate for this tick (see the module docs) into `q_ctrl`, `v_ctrl`.
+    fn choose_estimate(
+        &mut self,
+        readings: &locoman_robot::SensorReadings,
+    ) -> Result<(), RunError> {
+        let single_arm = match self.commander.state() {
+            FsmState::In(Mode::SingleFoot(side) | Mode::SingleGripper(side)) => Some(side),
+            _ => None,
+        };
+        match (single_arm, self.ke_world) {
+            (Some(side), None) => {
+                let mut stance = [true; 4];
+                stance[if side == Side::Right { 0 } else { 1 }] = false;
+                let q = &self.kf.q;
+                let r = quat_xyzw_to_matrix(q[3], q[4], q[5], q[6]);
+                self.ke
+                    .reset(&readings.q, stance, Some(r.transpose() * Vec3::z()))?;
+                self.ke_world = Some((Vec3::new(q[0], q[1], q[2]), r));
+            }
+            (Some(_), Some(_)) => {}
+            (None, Some(_)) => self.ke_world = None,
+            (None, None) => {}
+        }
+        match self.ke_world {
+            Some((p0, r0)) => {
+                self.ke.update(&readings.q, &readings.dq)?;
+                let q = &self.ke.q;
+                let p = p0 + r0 * Vec3::new(q[0], q[1], q[2]);
+                let r = r0 * quat_xyzw_to_matrix(q[3], q[4], q[5], q[6]);
+                self.q_ctrl[..3].copy_from_slice(p.as_slice());
+                self.q_ctrl[3..7].copy_from_slice(&matrix_to_quat_xyzw(&r));
+                self.q_ctrl[7..].copy_from_slice(&q[7..]);
+                self.v_ctrl.copy_from_slice(&self.ke.v);
+            }
+            None => {
+                self.q_ctrl.copy_from_slice(&self.kf.q);
+                self.v_ctrl.copy_from_slice(&self.kf.v);
+            }
+        }
+        Ok(())
     }
 
     /// The controller command of the last tick (targets), if any.
@@ -168,7 +235,8 @@ impl MissionRunner {
             self.kf.update(&readings, robot.control_dt())?;
         }
         self.feed(time - SETTLE_S);
-        let (q, v) = (&self.kf.q, &self.kf.v);
+        self.choose_estimate(robot.read())?;
+        let (q, v) = (&self.q_ctrl, &self.v_ctrl);
         let cmd = self.commander.tick(q, v, robot.control_dt());
         let trotting = |m: Mode| matches!(m, Mode::Locomotion | Mode::LocoManipulation);
         let locomotion = match self.commander.state() {

@@ -1,0 +1,106 @@
+//! The mission loop's estimator switching: the kinematics-based estimator drives the controller
+//! in the single-arm modes and the Kalman filter elsewhere, without jumps, and the gripper
+//! tracks its target to a millimetre on the estimate with Go1-like sensor noise.
+
+use locoman_commander::{FsmState, Mission, Mode, Side};
+use locoman_experiments::mission_run::MissionRunner;
+use locoman_model::assets;
+use locoman_model::spatial::{quat_xyzw_to_matrix, Vec3};
+use locoman_robot::{GroundTruthSource, Robot};
+use locoman_sim::stand::stand_command;
+use locoman_sim::{Scene, SimRobot};
+
+#[test]
+fn single_arm_modes_run_on_the_kinematic_estimate_and_track_within_a_millimetre() {
+    let model = assets::locoman();
+    let scene = Scene::builtin("flat").unwrap();
+    let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
+    let stand = stand_command(
+        &model,
+        &assets::standing_configuration(&model, scene.sim.initial_height),
+    );
+    let mission = Mission::from_toml(
+        r#"
+[[step]]
+at = 0.5
+request = "single_gripper_right"
+[[step]]
+at = 4.5
+manipulation = { x = 0.03, z = 0.03, yaw = 0.2 }
+[[step]]
+at = 9.0
+request = "stance"
+"#,
+    )
+    .unwrap();
+    let mut runner = MissionRunner::new(&model, mission).unwrap();
+    let dt = robot.control_dt();
+    let (mut sum, mut n) = (0.0, 0usize);
+    let (mut on_ke_in_mode, mut on_ke_outside) = (0usize, 0usize);
+    let mut previous: Option<Vec<f64>> = None;
+    let mut worst_jump: f64 = 0.0;
+    for k in 0..(16.0 / dt) as usize {
+        let time = k as f64 * dt;
+        let cmd = runner.command(&model, &robot, &stand, time).unwrap();
+        robot.write(&cmd).unwrap();
+        robot.step().unwrap();
+        let in_mode = runner.commander().state() == FsmState::In(Mode::SingleGripper(Side::Right));
+        if runner.on_kinematic_estimate() {
+            if in_mode {
+                on_ke_in_mode += 1;
+            } else {
+                on_ke_outside += 1;
+            }
+        }
+        // The estimate the controller runs on never jumps (switches included).
+        if let Some(q) = runner.estimate() {
+            if let Some(p) = &previous {
+                let d =
+                    ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
+                worst_jump = worst_jump.max(d);
+            }
+            previous = Some(q.to_vec());
+        }
+        // Gripper error over the last two seconds of the hold, the target carried from the
+        // controller's world into the true one by the base offset.
+        let t = time - 0.5;
+        if in_mode && (7.0..9.0).contains(&t) {
+            let target = runner.last_command().unwrap().gripper_positions[0]
+                .unwrap()
+                .position;
+            let e = runner.estimate().unwrap();
+            let g = robot.ground_truth();
+            let (r_est, p_est) = (
+                quat_xyzw_to_matrix(e[3], e[4], e[5], e[6]),
+                Vec3::new(e[0], e[1], e[2]),
+            );
+            let (r_true, p_true) = (
+                quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]),
+                Vec3::new(g.q[0], g.q[1], g.q[2]),
+            );
+            let target_true = p_true + r_true * (r_est.transpose() * (target - p_est));
+            let real = robot.frame_pose("1_FR_eef").unwrap().translation;
+            sum += (real - target_true).norm();
+            n += 1;
+        }
+        assert!(
+            !robot.ground_truth().body_contact,
+            "torso contact at {time}"
+        );
+    }
+    assert_eq!(runner.refused(), 0);
+    assert!(
+        on_ke_in_mode > 1000,
+        "{on_ke_in_mode} ticks on the kinematic estimate"
+    );
+    assert_eq!(on_ke_outside, 0, "the kinematic estimate outlived the mode");
+    assert_eq!(runner.commander().state(), FsmState::In(Mode::Stance));
+    let mae = sum / n as f64;
+    println!(
+        "gripper MAE on the kinematic estimate {:.3} mm; largest estimate step {:.2} mm",
+        mae * 1e3,
+        worst_jump * 1e3
+    );
+    assert!(mae <= 0.001, "{mae}");
+    assert!(worst_jump < 0.003, "{worst_jump}");
+}
