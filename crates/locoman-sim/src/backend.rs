@@ -35,6 +35,11 @@ pub struct SensorNoise {
     pub joint_velocity_std: f64,
     /// Foot force white noise, N.
     pub foot_force_std: f64,
+    /// IMU attitude white noise, rad per axis (a small random rotation in the base frame).
+    pub orientation_std: f64,
+    /// IMU heading drift, rad/s: the reported attitude turns about the world z axis by this
+    /// rate times the time (an attitude filter's yaw is not observable from gravity).
+    pub yaw_drift: f64,
     /// Seed of the noise generator.
     pub seed: u64,
 }
@@ -49,6 +54,8 @@ impl Default for SensorNoise {
             encoder_resolution: 0.0,
             joint_velocity_std: 0.0,
             foot_force_std: 0.0,
+            orientation_std: 0.0,
+            yaw_drift: 0.0,
             seed: 0,
         }
     }
@@ -132,10 +139,14 @@ impl SimConfig {
             ("sim.noise.encoder_resolution", n.encoder_resolution),
             ("sim.noise.joint_velocity_std", n.joint_velocity_std),
             ("sim.noise.foot_force_std", n.foot_force_std),
+            ("sim.noise.orientation_std", n.orientation_std),
         ] {
             if !(x.is_finite() && x >= 0.0) {
                 return bad(format!("{key} = {x} must be ≥ 0"));
             }
+        }
+        if !n.yaw_drift.is_finite() {
+            return bad(format!("sim.noise.yaw_drift = {} must be finite", n.yaw_drift));
         }
         Ok(ratio.round() as usize)
     }
@@ -406,6 +417,18 @@ impl SimRobot {
                 imu.gyro_b[a] += noise.gyro_bias[a] + gauss(&mut self.rng, noise.gyro_std);
                 imu.accelerometer_b[a] +=
                     noise.accel_bias[a] + gauss(&mut self.rng, noise.accel_std);
+            }
+            if noise.orientation_std > 0.0 || noise.yaw_drift != 0.0 {
+                use locoman_model::spatial::{exp_so3, matrix_to_quat_xyzw, quat_xyzw_to_matrix, Vec3};
+                let [x, y, z, w] = imu.orientation_xyzw;
+                let jitter = Vec3::new(
+                    gauss(&mut self.rng, noise.orientation_std),
+                    gauss(&mut self.rng, noise.orientation_std),
+                    gauss(&mut self.rng, noise.orientation_std),
+                );
+                let drift = exp_so3(&Vec3::new(0.0, 0.0, noise.yaw_drift * time));
+                let r = drift * quat_xyzw_to_matrix(x, y, z, w) * exp_so3(&jitter);
+                imu.orientation_xyzw = matrix_to_quat_xyzw(&r);
             }
             r.imu = imu;
         }

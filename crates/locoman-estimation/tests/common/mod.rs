@@ -32,6 +32,8 @@ pub fn go1_noise(seed: u64) -> SensorNoise {
         encoder_resolution: 2e-4,
         joint_velocity_std: 0.02,
         foot_force_std: 1.0,
+        orientation_std: 0.002,
+        yaw_drift: 0.001,
         seed,
     }
 }
