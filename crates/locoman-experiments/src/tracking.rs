@@ -36,8 +36,9 @@
 //! ]
 //! torso = [ { offset = [0.0, 0.0, 0.01] } ]   # rpy defaults to 0; an empty list holds the torso
 //! ```
-//! Unknown keys are errors; offsets must be within 0.1 m (end effector) / 0.05 m (torso) and turns
-//! within 0.6 / 0.3 rad of the start pose, the commander's own clamps.
+//! Unknown keys are errors; offsets must be within 0.3 m (end effector) / 0.05 m (torso) and turns
+//! within 1.6 / 0.3 rad of the start pose. A path the robot cannot follow stops the run with the
+//! controller's reason (a joint limit, the acceleration limit), never a silent failure.
 
 use locoman_commander::planners::PoseSpline;
 use locoman_commander::{Commander, FsmState, MissionMode, Mode};
@@ -64,7 +65,7 @@ pub const PAPER_TABLE_IV: [[f64; 4]; 5] = [
 ];
 
 /// Largest end-effector offset (m) and turn (rad) of a task waypoint.
-pub const MAX_END_EFFECTOR_OFFSET: (f64, f64) = (0.1, 0.6);
+pub const MAX_END_EFFECTOR_OFFSET: (f64, f64) = (0.3, 1.6);
 /// Largest torso offset (m) and turn (rad) of a task waypoint.
 pub const MAX_TORSO_OFFSET: (f64, f64) = (0.05, 0.3);
 
