@@ -113,11 +113,14 @@ pub fn run(args: Args) -> Result<()> {
         println!("arm servos on {} (bus watchdog 100 ms)", port.display());
     }
     let mut safe = SafetyLayer::new(robot, &model, SafetyConfig::default());
-    // E-stop from the network, on its own thread so that it works in every phase.
-    let listener = EstopListener::start(args.estop_listen, safe.estop_flag())
+    // E-stop from the network, the keyboard (Space, when this is a terminal) and a gamepad
+    // (Start), on their own thread so that they work in every phase.
+    let keyboard = std::io::IsTerminal::is_terminal(&std::io::stdin());
+    let listener = EstopListener::start(args.estop_listen, safe.estop_flag(), keyboard)
         .with_context(|| format!("listening for e-stops on {}", args.estop_listen))?;
     println!(
-        "e-stop: send {{\"v\":1,\"cmd\":{{\"type\":\"estop\"}}}} to udp://{}",
+        "e-stop: {}gamepad Start, or {{\"v\":1,\"cmd\":{{\"type\":\"estop\"}}}} to udp://{}",
+        if keyboard { "Space, " } else { "" },
         args.estop_listen
     );
     println!(
@@ -217,8 +220,9 @@ fn folded_servo_ticks() -> [i32; 8] {
     t
 }
 
-/// A thread that takes e-stops from the network (protocol v1 of `locoman_teleop::net`): an
-/// `estop` raises the safety layer's flag; everything else is refused with a reason.
+/// A thread that takes e-stops from every input: the network (protocol v1 of
+/// `locoman_teleop::net`: an `estop` raises the safety layer's flag, everything else is refused
+/// with a reason), the keyboard's Space (when `keyboard`, in raw mode) and a gamepad's Start.
 struct EstopListener {
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
     heard: std::sync::Arc<std::sync::atomic::AtomicBool>,
@@ -229,6 +233,7 @@ impl EstopListener {
     fn start(
         addr: SocketAddr,
         flag: std::sync::Arc<std::sync::atomic::AtomicBool>,
+        keyboard: bool,
     ) -> std::io::Result<Self> {
         use locoman_teleop::net::{Incoming, NetServer};
         use locoman_teleop::OperatorCommand;
@@ -238,12 +243,37 @@ impl EstopListener {
         let (quit, got) = (stop.clone(), heard.clone());
         let start = std::time::Instant::now();
         let thread = std::thread::spawn(move || {
+            let mut keys = if keyboard {
+                locoman_teleop::keyboard::TerminalKeys::new().ok()
+            } else {
+                None
+            };
+            let mut pad = locoman_teleop::gamepad::GilrsPad::new().ok();
+            let mut tick: u64 = 0;
+            let raise = |why: &str| {
+                if !flag.swap(true, Ordering::SeqCst) {
+                    eprint!("\r\ne-stop ({why})\r\n");
+                }
+                got.store(true, Ordering::SeqCst);
+            };
             while !quit.load(Ordering::Relaxed) {
+                tick += 1;
+                if let Some(k) = keys.as_mut() {
+                    if k.poll().unwrap_or_default().iter().any(|(c, _)| *c == ' ') {
+                        raise("keyboard");
+                    }
+                }
+                if tick % 20 == 0 {
+                    if let Some(state) = pad.as_mut().and_then(|p| p.read()) {
+                        if state.buttons.start {
+                            raise("gamepad");
+                        }
+                    }
+                }
                 for (from, seq, incoming) in server.poll(start.elapsed().as_secs_f64()) {
                     let result = match incoming {
                         Incoming::Command(OperatorCommand::Estop) => {
-                            flag.store(true, Ordering::SeqCst);
-                            got.store(true, Ordering::SeqCst);
+                            raise("network");
                             Ok(())
                         }
                         Incoming::Command(OperatorCommand::Heartbeat) => Ok(()),
@@ -263,7 +293,7 @@ impl EstopListener {
 
     fn source(&self) -> &'static str {
         if self.heard.load(Ordering::SeqCst) {
-            "the network"
+            "an operator input"
         } else {
             "a safety check"
         }

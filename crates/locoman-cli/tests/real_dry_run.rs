@@ -79,7 +79,7 @@ fn an_estop_from_the_network_damps_the_robot_during_the_hold() {
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
     assert!(
-        text.contains("tripped during the hold: e-stop (from the network)"),
+        text.contains("tripped during the hold: e-stop (from an operator input)"),
         "{text}"
     );
 }

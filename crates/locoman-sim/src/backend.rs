@@ -146,7 +146,10 @@ impl SimConfig {
             }
         }
         if !n.yaw_drift.is_finite() {
-            return bad(format!("sim.noise.yaw_drift = {} must be finite", n.yaw_drift));
+            return bad(format!(
+                "sim.noise.yaw_drift = {} must be finite",
+                n.yaw_drift
+            ));
         }
         Ok(ratio.round() as usize)
     }
@@ -419,7 +422,9 @@ impl SimRobot {
                     noise.accel_bias[a] + gauss(&mut self.rng, noise.accel_std);
             }
             if noise.orientation_std > 0.0 || noise.yaw_drift != 0.0 {
-                use locoman_model::spatial::{exp_so3, matrix_to_quat_xyzw, quat_xyzw_to_matrix, Vec3};
+                use locoman_model::spatial::{
+                    exp_so3, matrix_to_quat_xyzw, quat_xyzw_to_matrix, Vec3,
+                };
                 let [x, y, z, w] = imu.orientation_xyzw;
                 let jitter = Vec3::new(
                     gauss(&mut self.rng, noise.orientation_std),
