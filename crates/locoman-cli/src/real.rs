@@ -155,9 +155,11 @@ pub fn run(args: Args) -> Result<()> {
         gripper_jaws: [0.02; 2],
     };
     let ticks = (args.hold / safe.control_dt()).round() as usize;
+    let mut held = 0;
     for _ in 0..ticks {
         safe.write(&hold)?;
         safe.step()?;
+        held += 1;
         if let Some(t) = safe.tripped() {
             println!("tripped during the hold: {t} (from {})", listener.source());
             break;
@@ -172,7 +174,7 @@ pub fn run(args: Args) -> Result<()> {
         .fold(0.0, f64::max);
     println!(
         "held stance {:.1} s: worst joint error {worst:.4} rad",
-        args.hold
+        held as f64 * safe.control_dt()
     );
     // The e-stop path, as any input would trigger it (already tripped if one came in).
     safe.estop_flag().store(true, Ordering::SeqCst);
