@@ -36,13 +36,22 @@ pub enum RunError {
     Estimator(#[from] EstimatorError),
 }
 
+/// Refused ticks in a row after which the last safe command is no longer repeated and the joints
+/// go to damping (0.25 s at 400 Hz): a controller that keeps refusing has lost the robot, and
+/// holding stale position targets could drive it somewhere bad.
+pub const MAX_REFUSED_IN_A_ROW: usize = 100;
+
 /// The joint commands sent from controller outputs, with the policy for refused ticks: the last
-/// safe command stands (the PD stand before any), and the refusal is logged once in a while.
+/// safe command stands (the PD stand before any) for up to [`MAX_REFUSED_IN_A_ROW`] ticks, then
+/// damping until the controller takes a tick again; refusals are logged once in a while.
 #[derive(Debug, Default)]
 pub struct SafeCommands {
     last: Option<RobotCommand>,
-    /// Ticks on which the controller refused and the last safe command was repeated.
+    in_a_row: usize,
+    /// Ticks on which the controller refused (the last safe command or damping was sent).
     pub refused: usize,
+    /// Ticks sent as damping because the controller kept refusing.
+    pub damped: usize,
 }
 
 impl SafeCommands {
@@ -62,10 +71,24 @@ impl SafeCommands {
                 let mut c = pd_command(model, &out.q_des, &out.dq_des, &out.tau_ff, set);
                 c.gripper_jaws = jaws;
                 self.last = Some(c.clone());
+                self.in_a_row = 0;
                 c
             }
             Err(e) => {
                 self.refused += 1;
+                self.in_a_row += 1;
+                if self.in_a_row > MAX_REFUSED_IN_A_ROW {
+                    if self.in_a_row == MAX_REFUSED_IN_A_ROW + 1 {
+                        tracing::error!(
+                            "the controller refused {MAX_REFUSED_IN_A_ROW} ticks in a row (last at t = {time:.3} s: {e}): damping"
+                        );
+                    }
+                    self.damped += 1;
+                    return RobotCommand {
+                        joints: vec![locoman_robot::JointCommand::damping(2.0); stand.joints.len()],
+                        gripper_jaws: jaws,
+                    };
+                }
                 if self.refused % 400 == 1 {
                     tracing::warn!("whole-body controller refused a tick at t = {time:.3} s: {e}");
                 }
@@ -278,5 +301,71 @@ pub fn mode_label(state: FsmState) -> String {
     match state {
         FsmState::In(m) => name(m),
         FsmState::Switching { from, to } => format!("{} → {}", name(from), name(to)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_controller_that_keeps_refusing_ends_in_damping_until_it_recovers() {
+        let model = locoman_model::assets::locoman();
+        let q = locoman_model::assets::standing_configuration(&model, 0.28);
+        let stand = locoman_sim::stand::stand_command(&model, &q);
+        let n = stand.joints.len();
+        let good = WbcOutput {
+            q_des: vec![0.1; n],
+            dq_des: vec![0.0; n],
+            tau_ff: vec![0.0; n],
+            ..WbcOutput::default()
+        };
+        let mut safe = SafeCommands::default();
+        let first = safe.next(
+            &model,
+            Ok(&good),
+            GainSet::Manipulation,
+            [0.02; 2],
+            &stand,
+            0.0,
+        );
+        let refusal = || {
+            Err(WbcError::BadInput {
+                reason: "test".into(),
+            })
+        };
+        for k in 0..MAX_REFUSED_IN_A_ROW {
+            let c = safe.next(
+                &model,
+                refusal(),
+                GainSet::Manipulation,
+                [0.02; 2],
+                &stand,
+                k as f64,
+            );
+            assert_eq!(c, first, "the last safe command stands at first");
+        }
+        let c = safe.next(
+            &model,
+            refusal(),
+            GainSet::Manipulation,
+            [0.02; 2],
+            &stand,
+            1.0,
+        );
+        assert!(
+            c.joints.iter().all(|j| j.kp == 0.0 && j.kd > 0.0),
+            "then damping"
+        );
+        assert_eq!((safe.refused, safe.damped), (MAX_REFUSED_IN_A_ROW + 1, 1));
+        let back = safe.next(
+            &model,
+            Ok(&good),
+            GainSet::Manipulation,
+            [0.02; 2],
+            &stand,
+            2.0,
+        );
+        assert_eq!(back, first);
     }
 }
