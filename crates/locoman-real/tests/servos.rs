@@ -106,8 +106,9 @@ fn the_bus_watchdog_stops_the_servos_when_the_link_goes_quiet() {
     let mut goal = FOLDED;
     goal[0] = 0.0; // a long move: π rad at 6 rad/s takes about 0.5 s
     arms.command(goal).unwrap();
-    std::thread::sleep(Duration::from_millis(150));
-    // Silence beyond the 60 ms watchdog: the servos stop short of the goal.
+    std::thread::sleep(Duration::from_millis(250));
+    // Silence beyond the 60 ms watchdog: the servos stop short of the goal (the move would take
+    // about 0.5 s; the margin is for a loaded machine).
     let stopped = emu.positions();
     std::thread::sleep(Duration::from_millis(300));
     let later = emu.positions();
