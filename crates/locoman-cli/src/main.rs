@@ -16,7 +16,8 @@ mod workspace;
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
-/// LocoMan in Rust: model, dynamics and (later) control of a Go1 with two loco-manipulators.
+/// LocoMan in Rust: model, dynamics, whole-body control, simulation, experiments, teleoperation
+/// and the real robot of a Go1 with two loco-manipulators.
 #[derive(Parser)]
 #[command(name = "locoman", version, about, long_about = None)]
 struct Cli {
@@ -35,7 +36,7 @@ enum Command {
     Dynamics(dynamics::Args),
     /// The main demo: LocoMan's tour through the modes in MuJoCo, with an HTML report (3D replay, plots).
     Demo(demo::Args),
-    /// Run the robot in the MuJoCo simulator (PD stand for now) and write a run folder with a log.
+    /// Run the robot in the MuJoCo simulator (a mission, or the WBIC or PD stand) and write a run folder.
     Sim(sim::Args),
     /// The paper's workspace analysis (Fig. 4): reachable volumes of LocoMan's grippers and Go1's feet.
     Workspace(workspace::Args),

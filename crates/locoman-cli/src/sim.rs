@@ -1,6 +1,7 @@
-//! `locoman sim`: runs the robot in the MuJoCo simulator with the PD stand (until the
-//! whole-body controller lands) and writes a run folder: `log.csv` (ground truth and sensors
-//! per control tick), `scene.mjcf` (the compiled model) and `summary.json`.
+//! `locoman sim`: runs the robot in the MuJoCo simulator — a mission through the commander and
+//! the WBIC, the WBIC swaying the torso, or the PD stand — and writes a run folder: `log.csv`
+//! (ground truth, sensors and the estimate per control tick), `scene.mjcf` (the compiled
+//! model), `summary.json` and, with `--report`, `report.html`.
 
 use crate::robot::RobotArgs;
 use anyhow::{Context, Result};
