@@ -71,7 +71,10 @@ fn the_legs_follow_pd_targets_over_the_link() {
     assert!((emu.motor_positions()[5] - target[calf]).abs() < 0.01);
     let s = robot.stats();
     // Every tick either got its state or counted a miss (a loaded machine misses some).
-    assert!(s.received + s.missed == s.sent && s.received >= 400 && s.refused == 0, "{s:?}");
+    assert!(
+        s.received + s.missed == s.sent && s.received >= 400 && s.refused == 0,
+        "{s:?}"
+    );
     assert_eq!(emu.stats().refused, 0);
     // 500 ticks at 500 Hz take about a second.
     assert!(
