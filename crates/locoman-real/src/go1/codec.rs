@@ -163,7 +163,6 @@ fn check(buf: &[u8], expected: usize, crc_at: usize) -> Result<(), PacketError> 
     if stored != computed {
         return Err(PacketError::Crc { stored, computed });
     }
-    let _ = HEADER;
     Ok(())
 }
 
@@ -289,7 +288,6 @@ impl LowState {
         if !s.motors.iter().all(|m| m.q.is_finite() && m.dq.is_finite()) {
             return Err(PacketError::NotFinite("a motor state"));
         }
-        let _ = layout::HEADER;
         Ok(s)
     }
 }
