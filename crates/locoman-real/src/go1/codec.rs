@@ -1,8 +1,6 @@
 //! Encoding and decoding of the Go1 low-level packets (offsets in [`super::layout`]).
 
-use super::layout::{
-    self, cmd, state, CMD_LENGTH, HEAD, HEADER, LOW_LEVEL, MOTOR_SLOTS, STATE_LENGTH,
-};
+use super::layout::{cmd, state, CMD_LENGTH, HEAD, LOW_LEVEL, MOTOR_SLOTS, STATE_LENGTH};
 
 /// Unitree's CRC-32 over little-endian u32 words (see [`super::layout`]): polynomial
 /// `0x04C11DB7`, initial `0xFFFFFFFF`, each word's bits fed most significant first.
