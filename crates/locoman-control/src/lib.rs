@@ -8,4 +8,5 @@
 #![warn(missing_docs)]
 
 pub mod qp;
+pub mod seated;
 pub mod wbic;

@@ -1,0 +1,197 @@
+//! Bimanual manipulation while **seated** on the rear legs: the controller of LocoMan's upright
+//! pose once it is reached (the stand-up itself is not here yet).
+//!
+//! Seated with the reference's rear-leg hold `(0, 2.35, −2.17)`, the trunk rests on the rear
+//! thighs and feet at about 100° of pitch. The base is *supported*, not balanced. The
+//! floating-base WBIC does not model that support: its hierarchy puts the grippers' corrections
+//! into base motion through the rear legs. Once the rear legs are held, as the reference holds
+//! them, the front joints barely move, so the grippers sit off target. Left free, the rear
+//! legs are asked for accelerations past the safety limit.
+//!
+//! So this controller treats each front limb (hip, thigh, calf, `joint_1..3`) as a 6-DoF arm
+//! rooted at the measured base. Per tick and per side:
+//! * the kinematic step `Δq = J⁺ e`, with `e` the gripper's 6D error `[p* − p; log(R* Rᵀ)]` in
+//!   the world and `J` the 6×6 block of the gripper's LOCAL_WORLD_ALIGNED Jacobian on that limb;
+//! * the rate `q̇* = J⁺ [ṗ*; ω*]`;
+//! * feed-forward torques from the nonlinear effects `h(q, v)` of those joints.
+//!
+//! `J⁺` is a damped least-squares inverse (λ = 0.01), so a near-singular limb degrades
+//! gracefully. Targets are clamped inside the joint limits. The rear legs hold their seat at
+//! joint level; their targets are the caller's.
+
+use crate::wbic::{PoseTarget, WbcError};
+use locoman_dynamics::algorithm::frames::{frame_jacobian, ReferenceFrame};
+use locoman_dynamics::algorithm::kinematics::{forward_kinematics, update_frame_placements};
+use locoman_dynamics::algorithm::rnea::nonlinear_effects;
+use locoman_dynamics::Data;
+use locoman_model::spatial::{log_so3, Vec3};
+use locoman_model::{FrameIndex, Model};
+use nalgebra::{DMatrix, Matrix6, Vector6};
+
+/// Damping of the least-squares inverse.
+const LAMBDA: f64 = 0.01;
+
+/// One front limb: its joints (indices into `q` and `v`, and into the actuated order) and its
+/// gripper frame.
+#[derive(Debug, Clone)]
+struct Limb {
+    q_idx: [usize; 6],
+    v_idx: [usize; 6],
+    actuated: [usize; 6],
+    gripper: FrameIndex,
+    limits: [(f64, f64); 6],
+}
+
+/// The controller's output, per actuated joint (model order).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SeatedOutput {
+    /// Position targets, rad (non-limb joints: NaN, for the caller to fill).
+    pub q_des: Vec<f64>,
+    /// Velocity targets, rad/s.
+    pub dq_des: Vec<f64>,
+    /// Feed-forward torques, N·m.
+    pub tau_ff: Vec<f64>,
+}
+
+/// The seated bimanual controller (see the module docs).
+pub struct SeatedBimanual {
+    model: Model,
+    data: Data,
+    jacobian: DMatrix<f64>,
+    limbs: [Limb; 2],
+    out: SeatedOutput,
+}
+
+impl SeatedBimanual {
+    /// A controller for a LocoMan model (`1_FR_*`, `2_FL_*` legs and arms, `*_eef` grippers).
+    pub fn new(model: &Model) -> Result<Self, WbcError> {
+        let missing = |what: String| WbcError::BadInput {
+            reason: format!("the model has no {what}"),
+        };
+        let actuated: Vec<&locoman_model::Joint> = model.actuated_joints().collect();
+        let limb = |prefix: &str| -> Result<Limb, WbcError> {
+            let parts = [
+                "hip_joint",
+                "thigh_joint",
+                "calf_joint",
+                "joint_1",
+                "joint_2",
+                "joint_3",
+            ];
+            let mut l = Limb {
+                q_idx: [0; 6],
+                v_idx: [0; 6],
+                actuated: [0; 6],
+                gripper: model
+                    .frame_id(&format!("{prefix}_eef"))
+                    .ok_or_else(|| missing(format!("frame {prefix}_eef")))?,
+                limits: [(0.0, 0.0); 6],
+            };
+            for (k, part) in parts.iter().enumerate() {
+                let name = format!("{prefix}_{part}");
+                let a = actuated
+                    .iter()
+                    .position(|j| j.name == name)
+                    .ok_or_else(|| missing(format!("joint {name}")))?;
+                let j = actuated[a];
+                l.q_idx[k] = j.idx_q;
+                l.v_idx[k] = j.idx_v;
+                l.actuated[k] = a;
+                l.limits[k] = (j.limits.lower, j.limits.upper);
+            }
+            Ok(l)
+        };
+        let n = actuated.len();
+        Ok(Self {
+            data: Data::new(model),
+            jacobian: DMatrix::zeros(6, model.nv),
+            limbs: [limb("1_FR")?, limb("2_FL")?],
+            out: SeatedOutput {
+                q_des: vec![f64::NAN; n],
+                dq_des: vec![0.0; n],
+                tau_ff: vec![0.0; n],
+            },
+            model: model.clone(),
+        })
+    }
+
+    /// The command for state `(q, v)` (model convention) and gripper targets (right, left).
+    pub fn compute(
+        &mut self,
+        q: &[f64],
+        v: &[f64],
+        grippers: &[PoseTarget; 2],
+    ) -> Result<&SeatedOutput, WbcError> {
+        if q.len() != self.model.nq || v.len() != self.model.nv {
+            return Err(WbcError::BadInput {
+                reason: "state of the wrong length".into(),
+            });
+        }
+        if q.iter().chain(v).any(|x| !x.is_finite()) {
+            return Err(WbcError::BadInput {
+                reason: "non-finite state".into(),
+            });
+        }
+        forward_kinematics(&self.model, &mut self.data, q)?;
+        update_frame_placements(&self.model, &mut self.data);
+        nonlinear_effects(&self.model, &mut self.data, q, v)?;
+        for (side, target) in grippers.iter().enumerate() {
+            let limb = self.limbs[side].clone();
+            frame_jacobian(
+                &self.model,
+                &self.data,
+                limb.gripper,
+                ReferenceFrame::LocalWorldAligned,
+                &mut self.jacobian,
+            )?;
+            let mut j = Matrix6::zeros();
+            for (c, &iv) in limb.v_idx.iter().enumerate() {
+                for r in 0..6 {
+                    j[(r, c)] = self.jacobian[(r, iv)];
+                }
+            }
+            let m = &self.data.o_m_f[limb.gripper];
+            let e_p = target.position.position - m.translation;
+            let e_r = log_so3(&(target.orientation.rotation * m.rotation.transpose()));
+            let err = Vector6::new(e_p.x, e_p.y, e_p.z, e_r.x, e_r.y, e_r.z);
+            let w: Vec3 = target.orientation.angular_velocity;
+            let rate = Vector6::new(
+                target.position.velocity.x,
+                target.position.velocity.y,
+                target.position.velocity.z,
+                w.x,
+                w.y,
+                w.z,
+            );
+            // Damped least squares: (JᵀJ + λ²I)⁻¹ Jᵀ.
+            let jt = j.transpose();
+            let Some(inv) = (jt * j + Matrix6::identity() * LAMBDA * LAMBDA).try_inverse() else {
+                return Err(WbcError::BadInput {
+                    reason: "singular limb Jacobian".into(),
+                });
+            };
+            let pinv = inv * jt;
+            let dq = pinv * err;
+            let qd = pinv * rate;
+            for k in 0..6 {
+                let (lo, hi) = limb.limits[k];
+                let a = limb.actuated[k];
+                self.out.q_des[a] = (q[limb.q_idx[k]] + dq[k]).clamp(lo + 0.01, hi - 0.01);
+                self.out.dq_des[a] = qd[k];
+                self.out.tau_ff[a] = self.data.nle[limb.v_idx[k]];
+            }
+        }
+        if self
+            .out
+            .q_des
+            .iter()
+            .zip(&self.out.dq_des)
+            .any(|(a, b)| a.is_infinite() || !b.is_finite())
+        {
+            return Err(WbcError::BadInput {
+                reason: "non-finite output".into(),
+            });
+        }
+        Ok(&self.out)
+    }
+}
