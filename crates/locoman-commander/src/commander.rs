@@ -99,33 +99,9 @@ pub enum CommandError {
 }
 
 fn finite6(name: &'static str, o: &TorsoOffset) -> Result<(), CommandError> {
-    for value in [o.x, o.y, o.z, o.roll, o.pitch, o.yaw] {
-        if !value.is_finite() {
-            return Err(CommandError::NotFinite { field: name, value });
-        }
-    }
-    Ok(())
-}
-
-fn clamp6(o: &TorsoOffset, lin: f64, ang: f64) -> TorsoOffset {
-    TorsoOffset {
-        x: o.x.clamp(-lin, lin),
-        y: o.y.clamp(-lin, lin),
-        z: o.z.clamp(-lin, lin),
-        roll: o.roll.clamp(-ang, ang),
-        pitch: o.pitch.clamp(-ang, ang),
-        yaw: o.yaw.clamp(-ang, ang),
-    }
-}
-
-fn add6(a: &TorsoOffset, b: &TorsoOffset) -> TorsoOffset {
-    TorsoOffset {
-        x: a.x + b.x,
-        y: a.y + b.y,
-        z: a.z + b.z,
-        roll: a.roll + b.roll,
-        pitch: a.pitch + b.pitch,
-        yaw: a.yaw + b.yaw,
+    match o.fields().into_iter().find(|(_, v, _)| !v.is_finite()) {
+        Some((_, value, _)) => Err(CommandError::NotFinite { field: name, value }),
+        None => Ok(()),
     }
 }
 
@@ -236,8 +212,7 @@ impl Commander {
     /// error and changes nothing.
     pub fn set_manipulation_offset(&mut self, o: TorsoOffset) -> Result<(), CommandError> {
         finite6("manipulation", &o)?;
-        let (lin, ang) = MAX_MANIPULATION_OFFSET;
-        self.manip_target = clamp6(&o, lin, ang);
+        self.manip_target = o.clamped(MAX_MANIPULATION_OFFSET);
         Ok(())
     }
 
@@ -245,7 +220,7 @@ impl Commander {
     /// [`Self::set_manipulation_offset`].
     pub fn nudge_manipulation_offset(&mut self, d: TorsoOffset) -> Result<(), CommandError> {
         finite6("manipulation", &d)?;
-        self.set_manipulation_offset(add6(&self.manip_target, &d))
+        self.set_manipulation_offset(self.manip_target + d)
     }
 
     /// The manipulation offset target now.
@@ -364,8 +339,7 @@ impl Commander {
     /// is an error and changes nothing.
     pub fn set_torso_offset(&mut self, o: TorsoOffset) -> Result<(), CommandError> {
         finite6("torso", &o)?;
-        let (lin, ang) = MAX_TORSO_OFFSET;
-        self.offset_target = clamp6(&o, lin, ang);
+        self.offset_target = o.clamped(MAX_TORSO_OFFSET);
         Ok(())
     }
 
@@ -373,7 +347,7 @@ impl Commander {
     /// [`Self::set_torso_offset`].
     pub fn nudge_torso_offset(&mut self, d: TorsoOffset) -> Result<(), CommandError> {
         finite6("torso", &d)?;
-        self.set_torso_offset(add6(&self.offset_target, &d))
+        self.set_torso_offset(self.offset_target + d)
     }
 
     /// The torso offset target now.

@@ -79,6 +79,16 @@ pub enum FsmState {
     },
 }
 
+impl FsmState {
+    /// The mode the FSM is settled in; `None` during a switch.
+    pub fn settled(self) -> Option<Mode> {
+        match self {
+            FsmState::In(m) => Some(m),
+            FsmState::Switching { .. } => None,
+        }
+    }
+}
+
 /// The state machine.
 #[derive(Debug, Clone)]
 pub struct Fsm {

@@ -103,6 +103,61 @@ pub struct TorsoOffset {
     pub yaw: f64,
 }
 
+impl TorsoOffset {
+    /// An offset from a translation (m) and roll, pitch, yaw (rad).
+    pub fn new(xyz: [f64; 3], rpy: [f64; 3]) -> Self {
+        Self {
+            x: xyz[0],
+            y: xyz[1],
+            z: xyz[2],
+            roll: rpy[0],
+            pitch: rpy[1],
+            yaw: rpy[2],
+        }
+    }
+
+    /// Its six fields as `(name, value, angular)`, in the order x y z roll pitch yaw.
+    pub fn fields(&self) -> [(&'static str, f64, bool); 6] {
+        [
+            ("x", self.x, false),
+            ("y", self.y, false),
+            ("z", self.z, false),
+            ("roll", self.roll, true),
+            ("pitch", self.pitch, true),
+            ("yaw", self.yaw, true),
+        ]
+    }
+
+    /// Each translation clamped to ±`lin` (m) and each angle to ±`ang` (rad).
+    pub fn clamped(&self, (lin, ang): (f64, f64)) -> Self {
+        let c = |v: f64, max: f64| v.clamp(-max, max);
+        Self {
+            x: c(self.x, lin),
+            y: c(self.y, lin),
+            z: c(self.z, lin),
+            roll: c(self.roll, ang),
+            pitch: c(self.pitch, ang),
+            yaw: c(self.yaw, ang),
+        }
+    }
+}
+
+impl std::ops::Add for TorsoOffset {
+    type Output = Self;
+
+    /// Field by field.
+    fn add(self, o: Self) -> Self {
+        Self {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+            roll: self.roll + o.roll,
+            pitch: self.pitch + o.pitch,
+            yaw: self.yaw + o.yaw,
+        }
+    }
+}
+
 /// A velocity in a mission file.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -250,17 +305,11 @@ impl Mission {
 
 /// Why a 6D offset under `key` is out of its `(linear m, angular rad)` limits, if it is.
 fn out_of_range(key: &str, o: &TorsoOffset, (lin, ang): (f64, f64)) -> Option<String> {
-    [
-        ("x", o.x, lin),
-        ("y", o.y, lin),
-        ("z", o.z, lin),
-        ("roll", o.roll, ang),
-        ("pitch", o.pitch, ang),
-        ("yaw", o.yaw, ang),
-    ]
-    .into_iter()
-    .find(|(_, x, max)| !(x.is_finite() && x.abs() <= *max))
-    .map(|(name, x, max)| format!("{key}.{name} = {x} is outside ±{max}"))
+    o.fields()
+        .into_iter()
+        .map(|(name, x, angular)| (name, x, if angular { ang } else { lin }))
+        .find(|(_, x, max)| !(x.is_finite() && x.abs() <= *max))
+        .map(|(name, x, max)| format!("{key}.{name} = {x} is outside ±{max}"))
 }
 
 impl From<MissionVelocity> for VelocityCommand {

@@ -5,7 +5,7 @@
 //! Absolute commands set a target; `Nudge` adds an increment to the current one (a key press or
 //! a stick deflection over one input period).
 
-use locoman_commander::{MissionMode, TorsoOffset, VelocityCommand};
+use locoman_commander::{MissionMode, Mode, Side, TorsoOffset, VelocityCommand};
 use serde::{Deserialize, Serialize};
 
 /// What a 6D increment moves.
@@ -23,6 +23,16 @@ pub enum Target {
 /// A 6D increment `[x, y, z, roll, pitch, yaw]`, m and rad (world axes; in locomotion `x, y`
 /// are velocity increments in m/s, `yaw` in rad/s and `z` a height increment in m).
 pub type Delta6 = [f64; 6];
+
+/// A jaw increment `d` (rad) as `[right, left]`: the manipulated gripper's in a single-gripper
+/// mode, the carried (right) one in loco-manipulation, both otherwise.
+pub fn jaw_delta(mode: Option<Mode>, d: f64) -> [f64; 2] {
+    match mode {
+        Some(Mode::SingleGripper(Side::Right) | Mode::LocoManipulation) => [d, 0.0],
+        Some(Mode::SingleGripper(Side::Left)) => [0.0, d],
+        _ => [d, d],
+    }
+}
 
 /// One operator command.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

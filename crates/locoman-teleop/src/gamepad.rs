@@ -16,9 +16,9 @@
 //! instead, which keeps a robot walking when the operator lets go. Elsewhere the 6D is an
 //! increment per input period: full deflection moves [`PadRates`] per second.
 
-use crate::command::{OperatorCommand, Target};
+use crate::command::{jaw_delta, OperatorCommand, Target};
 use locoman_commander::mission::MAX_SPEED;
-use locoman_commander::{FsmState, MissionMode, Mode, Side};
+use locoman_commander::{FsmState, MissionMode, Mode};
 
 /// Buttons of a pad (true = held).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -226,10 +226,7 @@ impl PadMapper {
                 None => tracing::info!("bimanual is not available yet"),
             }
         }
-        let mode = match state {
-            FsmState::In(m) => Some(m),
-            FsmState::Switching { .. } => None,
-        };
+        let mode = state.settled();
         let d = six_d(s);
         let trotting = matches!(mode, Some(Mode::Locomotion | Mode::LocoManipulation));
         if trotting && self.target == Target::Torso {
@@ -264,13 +261,9 @@ impl PadMapper {
         }
         let jaw = (if b.l3 { 1.0 } else { 0.0 }) - (if b.r3 { 1.0 } else { 0.0 });
         if jaw != 0.0 {
-            let v = jaw * self.rates.jaw * dt;
-            let delta = match mode {
-                Some(Mode::SingleGripper(Side::Right) | Mode::LocoManipulation) => [v, 0.0],
-                Some(Mode::SingleGripper(Side::Left)) => [0.0, v],
-                _ => [v, v],
-            };
-            out.push(C::NudgeJaws { delta });
+            out.push(C::NudgeJaws {
+                delta: jaw_delta(mode, jaw * self.rates.jaw * dt),
+            });
         }
         out
     }

@@ -137,26 +137,9 @@ pub struct HumanMapper {
     latch: Option<Latch>,
 }
 
-fn clamp6(o: TorsoOffset, (lin, ang): (f64, f64)) -> TorsoOffset {
-    TorsoOffset {
-        x: o.x.clamp(-lin, lin),
-        y: o.y.clamp(-lin, lin),
-        z: o.z.clamp(-lin, lin),
-        roll: o.roll.clamp(-ang, ang),
-        pitch: o.pitch.clamp(-ang, ang),
-        yaw: o.yaw.clamp(-ang, ang),
-    }
-}
-
+/// `base` moved by `dp` (m) and turned by `rpy` (rad), field by field.
 fn add(base: TorsoOffset, dp: Vec3, rpy: Vec3) -> TorsoOffset {
-    TorsoOffset {
-        x: base.x + dp.x,
-        y: base.y + dp.y,
-        z: base.z + dp.z,
-        roll: base.roll + rpy.x,
-        pitch: base.pitch + rpy.y,
-        yaw: base.yaw + rpy.z,
-    }
+    base + TorsoOffset::new(dp.into(), rpy.into())
 }
 
 /// The angle of `R_aᵀ R_b`, rad.
@@ -208,10 +191,7 @@ impl HumanMapper {
             manipulation_target,
         });
         let m = &self.mapping;
-        let mode = match state {
-            FsmState::In(m) => Some(m),
-            FsmState::Switching { .. } => None,
-        };
+        let mode = state.settled();
         let mut out = Vec::new();
         let delta = |now: Option<(Vec3, Mat3)>, then: Option<(Vec3, Mat3)>| {
             now.zip(then)
@@ -228,7 +208,7 @@ impl HumanMapper {
                     rpy * m.torso_rotation_scale,
                 );
                 out.push(OperatorCommand::Torso {
-                    offset: clamp6(o, MAX_TORSO_OFFSET),
+                    offset: o.clamped(MAX_TORSO_OFFSET),
                 });
             }
         }
@@ -245,10 +225,8 @@ impl HumanMapper {
                     dp * m.hand_scale
                 };
                 out.push(OperatorCommand::Manipulation {
-                    offset: clamp6(
-                        add(latch.manipulation_target, dp, rpy),
-                        MAX_MANIPULATION_OFFSET,
-                    ),
+                    offset: add(latch.manipulation_target, dp, rpy)
+                        .clamped(MAX_MANIPULATION_OFFSET),
                 });
             }
         }

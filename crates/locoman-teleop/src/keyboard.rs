@@ -14,8 +14,8 @@
 //! | Space | **e-stop** (damping); `r` resets it |
 //! | `?` | help; `q`, Esc or Ctrl-C quit |
 
-use crate::command::{OperatorCommand, Target};
-use locoman_commander::{FsmState, MissionMode, Mode, Side};
+use crate::command::{jaw_delta, OperatorCommand, Target};
+use locoman_commander::{FsmState, MissionMode, Mode};
 use std::time::Duration;
 
 /// How far one key press moves a target.
@@ -80,10 +80,7 @@ pub fn key_action(
         return A::Quit;
     }
     let request = |mode| A::Command(C::Request { mode });
-    let mode = match state {
-        FsmState::In(m) => Some(m),
-        FsmState::Switching { .. } => None,
-    };
+    let mode = state.settled();
     let trotting = matches!(mode, Some(Mode::Locomotion | Mode::LocoManipulation));
     let pose = |axis: usize, sign: f64| {
         let mut delta = [0.0; 6];
@@ -103,13 +100,9 @@ pub fn key_action(
         A::Command(C::Nudge { target, delta })
     };
     let jaw = |sign: f64| {
-        let d = sign * steps.jaw;
-        let delta = match mode {
-            Some(Mode::SingleGripper(Side::Right) | Mode::LocoManipulation) => [d, 0.0],
-            Some(Mode::SingleGripper(Side::Left)) => [0.0, d],
-            _ => [d, d],
-        };
-        A::Command(C::NudgeJaws { delta })
+        A::Command(C::NudgeJaws {
+            delta: jaw_delta(mode, sign * steps.jaw),
+        })
     };
     match key {
         '0' => request(MissionMode::Stance),

@@ -159,18 +159,8 @@ fn check_offset(
     o: &TorsoOffset,
     (lin, ang): (f64, f64),
 ) -> Result<(), Refused> {
-    for (k, (v, lim)) in [
-        (o.x, lin),
-        (o.y, lin),
-        (o.z, lin),
-        (o.roll, ang),
-        (o.pitch, ang),
-        (o.yaw, ang),
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        check_range(prefix[k], v, lim)?;
+    for (k, (_, v, angular)) in o.fields().into_iter().enumerate() {
+        check_range(prefix[k], v, if angular { ang } else { lin })?;
     }
     Ok(())
 }
@@ -281,10 +271,7 @@ impl CommandPath {
         }
         // 4 and 5: range and mode, then apply.
         let state = commander.state();
-        let mode = match state {
-            FsmState::In(m) => Some(m),
-            FsmState::Switching { .. } => None,
-        };
+        let mode = state.settled();
         let not_in = |command: &'static str| Refused::NotInMode {
             command,
             mode: mode_name(state),
@@ -351,14 +338,10 @@ impl CommandPath {
                 applied(commander.set_jaws([j[0] + delta[0], j[1] + delta[1]]))
             }
             C::Nudge { target, delta } => {
-                let d = TorsoOffset {
-                    x: delta[0],
-                    y: delta[1],
-                    z: delta[2],
-                    roll: delta[3],
-                    pitch: delta[4],
-                    yaw: delta[5],
-                };
+                let d = TorsoOffset::new(
+                    [delta[0], delta[1], delta[2]],
+                    [delta[3], delta[4], delta[5]],
+                );
                 match (mode, target) {
                     (Some(Mode::Locomotion | Mode::LocoManipulation), Target::Torso) => {
                         applied(commander.nudge_velocity(VelocityCommand {
