@@ -170,7 +170,7 @@ fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimat
         common::send(&model, &mut robot, &out, GainSet::Manipulation);
         let g = robot.ground_truth();
         let rot = quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]);
-        r.worst_tilt = r.worst_tilt.max(rot[(2, 2)].clamp(-1.0, 1.0).acos());
+        r.worst_tilt = r.worst_tilt.max(locoman_model::spatial::tilt(&rot));
         r.lowest = r.lowest.min(g.q[2]);
         assert!(!g.body_contact, "torso contact at t = {t}");
     }

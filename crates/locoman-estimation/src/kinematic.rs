@@ -148,6 +148,19 @@ impl KinematicEstimator {
         Ok(())
     }
 
+    /// The estimated configuration expressed in another world: `world = (p, R)` places this
+    /// estimator's world in that one (e.g. a Kalman filter's base pose at [`Self::reset`]).
+    /// Writes the base pose `(p + R p_b, R R_b)` and the joints into `q_out`; the twist in
+    /// [`Self::v`] is in the base frame and needs no change.
+    pub fn q_in(&self, (p0, r0): (Vec3, Mat3), q_out: &mut [f64]) {
+        let q = &self.q;
+        let p = p0 + r0 * Vec3::new(q[0], q[1], q[2]);
+        let r = r0 * quat_xyzw_to_matrix(q[3], q[4], q[5], q[6]);
+        q_out[..3].copy_from_slice(p.as_slice());
+        q_out[3..7].copy_from_slice(&matrix_to_quat_xyzw(&r));
+        q_out[7..].copy_from_slice(&q[7..]);
+    }
+
     /// Estimates the base pose and twist from joint positions and rates; the result is in
     /// [`Self::q`] and [`Self::v`] (joints copied from the measurement).
     pub fn update(&mut self, joints_q: &[f64], joints_dq: &[f64]) -> Result<(), EstimatorError> {

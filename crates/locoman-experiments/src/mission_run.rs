@@ -16,7 +16,7 @@ use locoman_control::wbic::{WbcCommand, WbcConfig, WbcError, WbcOutput, WholeBod
 use locoman_estimation::{
     EstimatorError, ImuLegReadings, KalmanConfig, KalmanEstimator, KinematicEstimator,
 };
-use locoman_model::spatial::{matrix_to_quat_xyzw, quat_xyzw_to_matrix, Mat3, Vec3};
+use locoman_model::spatial::{quat_xyzw_to_matrix, Mat3, Vec3};
 use locoman_model::Model;
 use locoman_robot::{Robot, RobotCommand};
 use locoman_sim::stand::{pd_command, GainSet};
@@ -181,12 +181,7 @@ impl MissionRunner {
         match self.ke_world {
             Some((p0, r0)) => {
                 self.ke.update(&readings.q, &readings.dq)?;
-                let q = &self.ke.q;
-                let p = p0 + r0 * Vec3::new(q[0], q[1], q[2]);
-                let r = r0 * quat_xyzw_to_matrix(q[3], q[4], q[5], q[6]);
-                self.q_ctrl[..3].copy_from_slice(p.as_slice());
-                self.q_ctrl[3..7].copy_from_slice(&matrix_to_quat_xyzw(&r));
-                self.q_ctrl[7..].copy_from_slice(&q[7..]);
+                self.ke.q_in((p0, r0), &mut self.q_ctrl);
                 self.v_ctrl.copy_from_slice(&self.ke.v);
             }
             None => {

@@ -20,7 +20,7 @@ use crate::plot::register_font;
 use locoman_dynamics::algorithm::kinematics::forward_kinematics;
 use locoman_dynamics::Data;
 use locoman_model::multibody::Shape;
-use locoman_model::spatial::{matrix_to_quat_xyzw, quat_xyzw_to_matrix, Mat3, Vec3};
+use locoman_model::spatial::{matrix_to_quat_xyzw, quat_xyzw_to_matrix, tilt, Mat3, Vec3};
 use locoman_model::Model;
 use locoman_robot::GroundTruthSource;
 use locoman_sim::{SceneShape, SimRobot};
@@ -243,7 +243,7 @@ impl ReportRecorder {
             .push([c * v_w.x + sn * v_w.y, -sn * v_w.x + c * v_w.y, w_w.z]);
         s.v_cmd.push(sample.velocity_command);
         s.height.push(sample.q[2]);
-        s.tilt.push(base_r[(2, 2)].clamp(-1.0, 1.0).acos());
+        s.tilt.push(tilt(&base_r));
         s.forces.push(sample.foot_forces);
         let mut errors = [None, None];
         for (error, (target, frame)) in errors

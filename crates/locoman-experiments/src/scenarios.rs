@@ -16,7 +16,7 @@
 use crate::mission_run::{mode_label, MissionRunner, RunError, SETTLE_S};
 use locoman_commander::{Mission, MissionError};
 use locoman_model::assets;
-use locoman_model::spatial::{matrix_to_quat_xyzw, quat_xyzw_to_matrix, Mat3, Vec3};
+use locoman_model::spatial::{matrix_to_quat_xyzw, quat_xyzw_to_matrix, tilt, Mat3, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
 use locoman_sim::mjcf::JAW_CENTRE_Z;
 use locoman_sim::stand::stand_command;
@@ -189,7 +189,7 @@ pub fn run_scenario(
         let g = robot.ground_truth();
         touched |= g.body_contact;
         let r = quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]);
-        worst_tilt = worst_tilt.max(r[(2, 2)].clamp(-1.0, 1.0).acos());
+        worst_tilt = worst_tilt.max(tilt(&r));
         each_tick(&robot, &runner);
     }
     let (measure, met) = match s.name {

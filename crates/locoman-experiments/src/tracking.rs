@@ -46,9 +46,7 @@ use locoman_control::wbic::{WbcConfig, WholeBodyController};
 use locoman_dynamics::algorithm::kinematics::{forward_kinematics, update_frame_placements};
 use locoman_dynamics::Data;
 use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator, KinematicEstimator};
-use locoman_model::spatial::{
-    log_so3, matrix_to_quat_xyzw, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3,
-};
+use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, tilt, Mat3, Vec3};
 use locoman_model::{assets, Model};
 use locoman_robot::{GroundTruthSource, Robot};
 use locoman_sim::stand::{hold_stand, pd_command, GainSet};
@@ -554,11 +552,7 @@ pub fn run_task(
             if done_at.is_none() && config.control_on == StateSource::Kinematic {
                 // The paper's manipulation-mode estimator drives the controller while tracking,
                 // expressed in the commander's world.
-                let (p, r) = apply(&tr.ke_world, base(&ke.q));
-                q_ctrl[..3].copy_from_slice(p.as_slice());
-                let quat = matrix_to_quat_xyzw(&r);
-                q_ctrl[3..7].copy_from_slice(&quat);
-                q_ctrl[7..].copy_from_slice(&ke.q[7..]);
+                ke.q_in(tr.ke_world, &mut q_ctrl);
                 v_ctrl.copy_from_slice(&ke.v);
             }
         }
@@ -621,7 +615,7 @@ pub fn run_task(
             return Err(fail(t, "the torso touched something".into()));
         }
         let (_, r_true) = base(&g.q);
-        worst_tilt = worst_tilt.max(r_true[(2, 2)].clamp(-1.0, 1.0).acos());
+        worst_tilt = worst_tilt.max(tilt(&r_true));
         if worst_tilt > 0.3 || g.q[2] < 0.15 {
             return Err(fail(
                 t,

@@ -18,6 +18,7 @@
 //! [`SafetyLayer::preflight`] refuses to start on implausible sensors, and
 //! [`SafetyLayer::stand_up`] rises slowly from lying to standing.
 
+use locoman_model::spatial::quat_xyzw_to_matrix;
 use locoman_model::Model;
 use locoman_robot::{JointCommand, Robot, RobotCommand, RobotError, SensorReadings};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -340,9 +341,8 @@ impl<R: Robot> SafetyLayer<R> {
 
 /// Tilt from upright of an orientation quaternion `x y z w`, rad.
 pub fn tilt(q: &[f64; 4]) -> f64 {
-    let [x, y, _, _] = *q;
-    // The body z axis's world z component: 1 − 2 (x² + y²) for a unit quaternion.
-    (1.0 - 2.0 * (x * x + y * y)).clamp(-1.0, 1.0).acos()
+    let [x, y, z, w] = *q;
+    locoman_model::spatial::tilt(&quat_xyzw_to_matrix(x, y, z, w))
 }
 
 fn check_plausible(r: &SensorReadings, limits: &[JointLimit]) -> Result<(), PreflightError> {

@@ -22,7 +22,7 @@ use crate::command::OperatorCommand;
 use locoman_commander::commander::MAX_MANIPULATION_OFFSET;
 use locoman_commander::mission::{JAW_RANGE, MAX_TORSO_OFFSET};
 use locoman_commander::{FsmState, Mode, Side, TorsoOffset};
-use locoman_model::spatial::{matrix_to_rpy, quat_xyzw_to_matrix, Mat3, Vec3};
+use locoman_model::spatial::{log_so3, matrix_to_rpy, quat_xyzw_to_matrix, Mat3, Vec3};
 use serde::{Deserialize, Serialize};
 
 /// A tracked pose: position (m) and unit quaternion `x y z w`.
@@ -144,8 +144,7 @@ fn add(base: TorsoOffset, dp: Vec3, rpy: Vec3) -> TorsoOffset {
 
 /// The angle of `R_aᵀ R_b`, rad.
 fn relative_angle(a: &Mat3, b: &Mat3) -> f64 {
-    let r = a.transpose() * b;
-    ((r.trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos()
+    log_so3(&(a.transpose() * b)).norm()
 }
 
 impl HumanMapper {

@@ -73,6 +73,12 @@ pub fn exp_so3(w: &Vec3) -> Mat3 {
     Mat3::identity() + k * a + k * k * b
 }
 
+/// Tilt of a body with orientation `r` (world ← body): the angle between its z axis and the
+/// world's, rad (0 upright, π upside down).
+pub fn tilt(r: &Mat3) -> f64 {
+    r[(2, 2)].clamp(-1.0, 1.0).acos()
+}
+
 /// The rotation vector `w` with `exp_so3(w) = r` and `|w| ≤ π` (the SO(3) logarithm map).
 /// Goes through the quaternion (Shepperd's method), so it stays accurate for tiny angles,
 /// where `acos` of the trace would not.
