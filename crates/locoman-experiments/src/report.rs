@@ -113,7 +113,6 @@ pub struct ReportRecorder {
     next_time: f64,
     /// Frame records, one JSON array each (layout in `record`).
     frames: Vec<String>,
-    frame_count: usize,
     modes: Vec<String>,
     series: Series,
     scene: Vec<SceneShape>,
@@ -136,7 +135,6 @@ impl ReportRecorder {
             foot_frames,
             next_time: 0.0,
             frames: Vec::new(),
-            frame_count: 0,
             modes: Vec::new(),
             series: Series::default(),
             scene: Vec::new(),
@@ -229,7 +227,6 @@ impl ReportRecorder {
         }
         rec.push(']');
         self.frames.push(rec);
-        self.frame_count += 1;
         // Plot series.
         let s = &mut self.series;
         s.t.push(sample.time);
@@ -271,7 +268,7 @@ impl ReportRecorder {
         if truth.time + 1e-9 < self.next_time {
             return Ok(());
         }
-        if self.frame_count == 0 {
+        if self.frames.is_empty() {
             let geoms = robot.mujoco().scene_geoms();
             self.scene = geoms.iter().map(|g| g.shape).collect();
             self.scene_geoms = geoms.iter().map(|g| g.id).collect();
@@ -366,7 +363,7 @@ impl ReportRecorder {
 
     /// Frames recorded so far.
     pub fn frames(&self) -> usize {
-        self.frame_count
+        self.frames.len()
     }
 
     /// The shapes drawn in the replay, as JSON: `[body, kind, placement (3 + 9), size (3)]`.
@@ -423,7 +420,7 @@ impl ReportRecorder {
         summary: &serde_json::Value,
         links: &[&str],
     ) -> Result<PathBuf, ReportError> {
-        if self.frame_count == 0 {
+        if self.frames.is_empty() {
             return Err(ReportError::Empty);
         }
         let plots = self.plots()?;

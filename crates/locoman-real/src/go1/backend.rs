@@ -285,6 +285,39 @@ impl Go1Robot {
     }
 }
 
+impl Go1Robot {
+    /// Hands the arm targets to the servo thread and takes its latest readings; an error when
+    /// the servos have been silent for longer than [`ARM_STALE_S`].
+    fn exchange_arms(&mut self) -> Option<RobotError> {
+        let targets = self.servo_targets();
+        let link = self.arms.as_ref()?;
+        let (readings, age, error) = match link.shared.lock() {
+            Ok(mut g) => {
+                g.targets = targets;
+                (
+                    g.readings,
+                    g.last_ok.elapsed().as_secs_f64(),
+                    g.last_error.clone(),
+                )
+            }
+            Err(_) => (None, f64::INFINITY, Some("the servo thread died".into())),
+        };
+        if age > ARM_STALE_S {
+            return Some(RobotError::Backend {
+                reason: format!(
+                    "arm servos silent for {:.0} ms (last error: {})",
+                    age * 1e3,
+                    error.unwrap_or_else(|| "none".into())
+                ),
+            });
+        }
+        if readings.is_some() {
+            self.arm_readings = readings;
+        }
+        None
+    }
+}
+
 impl Robot for Go1Robot {
     fn joint_count(&self) -> usize {
         self.slots.len()
@@ -360,6 +393,8 @@ impl Robot for Go1Robot {
                 }
             }
         }
+        // The arms first, so that a fresh state is applied once with the latest servo readings.
+        let arm_error = self.exchange_arms();
         match &fresh {
             Some(s) => {
                 self.apply_state(s);
@@ -368,34 +403,8 @@ impl Robot for Go1Robot {
             }
             None => self.stats.missed += 1,
         }
-        let targets = self.servo_targets();
-        if let Some(link) = &self.arms {
-            let (readings, age, error) = match link.shared.lock() {
-                Ok(mut g) => {
-                    g.targets = targets;
-                    (
-                        g.readings,
-                        g.last_ok.elapsed().as_secs_f64(),
-                        g.last_error.clone(),
-                    )
-                }
-                Err(_) => (None, f64::INFINITY, Some("the servo thread died".into())),
-            };
-            if age > ARM_STALE_S {
-                return Err(RobotError::Backend {
-                    reason: format!(
-                        "arm servos silent for {:.0} ms (last error: {})",
-                        age * 1e3,
-                        error.unwrap_or_else(|| "none".into())
-                    ),
-                });
-            }
-            if readings.is_some() && readings != self.arm_readings {
-                self.arm_readings = readings;
-                if let Some(s) = fresh.as_ref() {
-                    self.apply_state(s);
-                }
-            }
+        if let Some(e) = arm_error {
+            return Err(e);
         }
         let silent = self
             .last_state
