@@ -42,6 +42,20 @@ pub enum ScenarioError {
     Robot(#[from] locoman_robot::RobotError),
 }
 
+/// What a scenario measures at its end (thresholds in [`Scenario::criterion`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Measure {
+    /// The drawer's slide, m (≥ 0.10).
+    DrawerOpen,
+    /// The door's hinge, rad (≥ 30°).
+    DoorOpen,
+    /// The item's distance from the jaw centre, m (≤ 0.025), with the item out and lifted.
+    ItemOut,
+    /// The hand-over object's farthest distance from the jaw centre, m (≤ 0.025), never on the
+    /// floor, while the robot travels ≥ 0.5 m.
+    Carried,
+}
+
 /// A scenario: scene and mission text, duration and what is measured.
 #[derive(Debug, Clone, Copy)]
 pub struct Scenario {
@@ -53,6 +67,8 @@ pub struct Scenario {
     pub mission: &'static str,
     /// Simulated time, s (the mission clock starts after the 0.5 s settle).
     pub duration_s: f64,
+    /// What is measured.
+    pub measure: Measure,
     /// What is measured and the threshold it must reach, for people.
     pub criterion: &'static str,
     /// A hand-over: at this mission time (s) the named scene object is placed at the right
@@ -64,6 +80,7 @@ pub struct Scenario {
 pub const SCENARIOS: [Scenario; 4] = [
     Scenario {
         name: "drawer",
+        measure: Measure::DrawerOpen,
         scene: include_str!("../../../assets/scenarios/drawer.scene.toml"),
         mission: include_str!("../../../assets/scenarios/drawer.mission.toml"),
         duration_s: 19.5,
@@ -72,6 +89,7 @@ pub const SCENARIOS: [Scenario; 4] = [
     },
     Scenario {
         name: "door",
+        measure: Measure::DoorOpen,
         scene: include_str!("../../../assets/scenarios/door.scene.toml"),
         mission: include_str!("../../../assets/scenarios/door.mission.toml"),
         duration_s: 31.0,
@@ -80,6 +98,7 @@ pub const SCENARIOS: [Scenario; 4] = [
     },
     Scenario {
         name: "cabinet_grasp",
+        measure: Measure::ItemOut,
         scene: include_str!("../../../assets/scenarios/cabinet_grasp.scene.toml"),
         mission: include_str!("../../../assets/scenarios/cabinet_grasp.mission.toml"),
         duration_s: 25.0,
@@ -88,6 +107,7 @@ pub const SCENARIOS: [Scenario; 4] = [
     },
     Scenario {
         name: "carry",
+        measure: Measure::Carried,
         scene: include_str!("../../../assets/scenarios/carry.scene.toml"),
         mission: include_str!("../../../assets/scenarios/carry.mission.toml"),
         duration_s: 12.0,
@@ -192,17 +212,17 @@ pub fn run_scenario(
         worst_tilt = worst_tilt.max(tilt(&r));
         each_tick(&robot, &runner);
     }
-    let (measure, met) = match s.name {
-        "drawer" => {
+    let (measure, met) = match s.measure {
+        Measure::DrawerOpen => {
             let open = scene_joint(&robot, "drawer_slide").unwrap_or(f64::NAN);
             (open, open >= 0.10)
         }
-        "door" => {
+        Measure::DoorOpen => {
             // The hinge opens towards negative angles.
             let open = -scene_joint(&robot, "door_hinge").unwrap_or(f64::NAN);
             (open, open >= 30f64.to_radians())
         }
-        "cabinet_grasp" => {
+        Measure::ItemOut => {
             let (p, _) = robot
                 .mujoco()
                 .body_pose("item")
@@ -210,13 +230,12 @@ pub fn run_scenario(
             let held = jaw_centre(&robot).map_or(f64::NAN, |j| (p - j).norm());
             (held, held <= 0.025 && p.x <= 0.365 && p.z >= 0.05)
         }
-        "carry" => {
+        Measure::Carried => {
             let g = robot.ground_truth();
             let travelled =
                 ((g.q[0] - start_xy[0]).powi(2) + (g.q[1] - start_xy[1]).powi(2)).sqrt();
             (farthest, farthest <= 0.025 && !dropped && travelled >= 0.5)
         }
-        _ => (f64::NAN, false),
     };
     Ok(ScenarioResult {
         name: s.name.into(),
