@@ -1,6 +1,6 @@
-//! The robot commander: the FSM with the mode commanders it has so far (stance, locomotion,
-//! single foot and single gripper), turning requests, velocities and offsets into whole-body
-//! controller commands every tick.
+//! The robot commander: the FSM with the mode commanders (stance, locomotion,
+//! loco-manipulation, single foot, single gripper, bimanual), turning requests, velocities and
+//! offsets into a [`Directive`] every tick.
 //!
 //! Switchers: stance → locomotion starts the gait at once; locomotion → stance commands zero
 //! velocity, waits at least `STOP_SETTLE_S`, and ends at the first instant the gait has all four
@@ -12,8 +12,12 @@
 //! slerped to [`LOCO_MANIPULATION_GRIPPER_RPY`] (relative to the heading) in 1.5 s on four feet,
 //! held 0.2 s, then the robot trots with the gripper orientation held in the heading frame;
 //! going back to stance stops as locomotion does while the arm's joints blend to their reset
-//! angles in [`LOCO_MANIPULATION_ARM_BLEND_S`]. Bimanual is not requestable yet.
+//! angles in [`LOCO_MANIPULATION_ARM_BLEND_S`]. Stance ↔ bimanual: the stand-up and sit-down of
+//! [`crate::bimanual`], joint-level; seated, the two grippers follow their entry poses plus
+//! the bimanual offsets.
 
+use crate::bimanual::{BimanualCommander, BimanualTransitions, Progress};
+use crate::directive::Directive;
 use crate::fsm::{Fsm, FsmState, Mode, Refusal, Side};
 use crate::mission::{MissionMode, TorsoOffset, JAW_RANGE, JAW_RESET, MAX_SPEED, MAX_TORSO_OFFSET};
 use crate::planners::{
@@ -128,6 +132,7 @@ pub struct Commander {
     velocity: VelocityCommand,
     height: Option<f64>,
     stopping_for: f64,
+    bimanual: Option<BimanualCommander>,
 }
 
 impl Commander {
@@ -175,6 +180,9 @@ impl Commander {
             velocity: VelocityCommand::default(),
             height: None,
             stopping_for: 0.0,
+            bimanual: BimanualTransitions::embedded(model)
+                .ok()
+                .and_then(|t| BimanualCommander::new(model, t)),
         }
     }
 
@@ -197,6 +205,12 @@ impl Commander {
                 reason: "the model lacks *_foot / *_eef frames".into(),
             });
         }
+        if to == Mode::Bimanual && (self.limbs.is_none() || self.bimanual.is_none()) {
+            return Err(Refusal::Unavailable {
+                mode: to,
+                reason: "the model lacks the legs, arms or grippers the stand-up drives".into(),
+            });
+        }
         self.fsm.request(to)?;
         self.stopping_for = 0.0;
         self.manipulation_path = None;
@@ -213,7 +227,31 @@ impl Commander {
     pub fn set_manipulation_offset(&mut self, o: TorsoOffset) -> Result<(), CommandError> {
         finite6("manipulation", &o)?;
         self.manip_target = o.clamped(MAX_MANIPULATION_OFFSET);
+        if let Some(b) = self.bimanual.as_mut() {
+            b.set_offsets([self.manip_target; 2]);
+        }
         Ok(())
+    }
+
+    /// Sets the bimanual gripper offsets (right, left): `x, y, z` move each gripper and
+    /// `roll, pitch, yaw` turn it (world frame) from its pose on reaching the seat, approached
+    /// at [`OFFSET_RATES`] and clamped to [`MAX_MANIPULATION_OFFSET`]; reset to zero at each
+    /// stand-up. ([`Self::set_manipulation_offset`] in bimanual mode moves both grippers by
+    /// the same offset.) A non-finite value is an error and changes nothing.
+    pub fn set_bimanual_offsets(&mut self, o: [TorsoOffset; 2]) -> Result<(), CommandError> {
+        finite6("bimanual.right", &o[0])?;
+        finite6("bimanual.left", &o[1])?;
+        if let Some(b) = self.bimanual.as_mut() {
+            b.set_offsets(o.map(|x| x.clamped(MAX_MANIPULATION_OFFSET)));
+        }
+        Ok(())
+    }
+
+    /// The bimanual gripper offset targets (right, left).
+    pub fn bimanual_offsets(&self) -> [TorsoOffset; 2] {
+        self.bimanual
+            .as_ref()
+            .map_or([TorsoOffset::default(); 2], |b| b.offset_targets())
     }
 
     /// Adds `d` to the manipulation offset target (a teleop increment), then clamps as
@@ -824,13 +862,79 @@ impl Commander {
     /// The controller command for this tick at state `(q, v)` (model convention), `dt` after the
     /// last. Arms that no mode moves are held folded at
     /// [`ARM_RESET_Q`](locoman_model::assets::ARM_RESET_Q).
-    pub fn tick(&mut self, q: &[f64], v: &[f64], dt: f64) -> WbcCommand {
+    pub fn tick(&mut self, q: &[f64], v: &[f64], dt: f64) -> Directive {
+        match self.fsm.state() {
+            FsmState::Switching {
+                from: Mode::Stance,
+                to: Mode::Bimanual,
+            } => return self.stand_up(q, v, dt),
+            FsmState::In(Mode::Bimanual) => {
+                if let Some(b) = self.bimanual.as_mut() {
+                    return b.seated(dt, approach);
+                }
+            }
+            FsmState::Switching {
+                from: Mode::Bimanual,
+                to: Mode::Stance,
+            } => return self.sit_down(q, v, dt),
+            _ => {}
+        }
         let folded = self.arms_at(
             q,
             ARM_RESET_Q,
             [OrientationTarget::hold(Mat3::identity()); 2],
         );
-        self.tick_with(q, v, dt, folded)
+        Directive::WholeBody(self.tick_with(q, v, dt, folded))
+    }
+
+    /// Stance → bimanual: the stand-up; seated on success, back in stance if the rise failed.
+    fn stand_up(&mut self, q: &[f64], v: &[f64], dt: f64) -> Directive {
+        let Some(b) = self.bimanual.as_mut() else {
+            self.fsm.abort_transition();
+            return self.tick(q, v, dt);
+        };
+        if b.is_idle() {
+            b.start_stand_up(q);
+            self.manip_target = TorsoOffset::default();
+            b.set_offsets([TorsoOffset::default(); 2]);
+        }
+        let (directive, progress) = b.tick(q, dt);
+        match progress {
+            Progress::Seated => {
+                let grippers = self.limbs_at(q).map(|(_, e, _)| e);
+                if let (Some(b), Some(homes)) = (self.bimanual.as_mut(), grippers) {
+                    b.seat(homes);
+                }
+                self.fsm.finish_transition();
+            }
+            Progress::Failed => {
+                self.fsm.abort_transition();
+                self.anchor = None;
+                self.offset = TorsoOffset::default();
+                self.offset_target = TorsoOffset::default();
+            }
+            Progress::Running | Progress::Down => {}
+        }
+        directive
+    }
+
+    /// Bimanual → stance: the sit-down; stance anchored where it ends.
+    fn sit_down(&mut self, q: &[f64], v: &[f64], dt: f64) -> Directive {
+        let Some(b) = self.bimanual.as_mut() else {
+            self.fsm.finish_transition();
+            return self.tick(q, v, dt);
+        };
+        if b.is_in_seat() {
+            b.start_sit_down(q);
+        }
+        let (directive, progress) = b.tick(q, dt);
+        if progress == Progress::Down {
+            self.fsm.finish_transition();
+            self.anchor = None;
+            self.offset = TorsoOffset::default();
+            self.offset_target = TorsoOffset::default();
+        }
+        directive
     }
 
     /// [`Self::tick`] with `arms` holding the arms no mode moves.

@@ -135,6 +135,17 @@ impl Fsm {
         }
     }
 
+    /// Abandons the transition under way and stays in the mode it started from (a switcher
+    /// that could not complete, e.g. a stand-up that did not reach the seat); returns it.
+    pub fn abort_transition(&mut self) -> Mode {
+        let mode = match self.state {
+            FsmState::Switching { from, .. } => from,
+            FsmState::In(m) => m,
+        };
+        self.state = FsmState::In(mode);
+        mode
+    }
+
     /// Ends the transition under way (the switcher reached its end); returns the new mode.
     pub fn finish_transition(&mut self) -> Mode {
         let mode = match self.state {

@@ -4,7 +4,7 @@
 //! [[step]]
 //! at = 1.0                 # s since the start
 //! request = "locomotion"   # stance | locomotion | loco_manipulation | single_foot_right | single_foot_left
-//!                          # | single_gripper_right | single_gripper_left
+//!                          # | single_gripper_right | single_gripper_left | bimanual
 //!
 //! [[step]]
 //! at = 1.5
@@ -30,6 +30,18 @@
 //! [[step]]
 //! at = 15.0
 //! manipulation = { x = 0.03, z = 0.02, yaw = 0.2 }   # from the gripper's pose at entry
+//!
+//! [[step]]
+//! at = 20.0
+//! request = "stance"
+//!
+//! [[step]]
+//! at = 26.0
+//! request = "bimanual"     # stand up onto the rear legs
+//!
+//! [[step]]
+//! at = 34.0
+//! bimanual = { right = { z = 0.05 }, left = { z = 0.05, roll = 0.2 } }   # from the seat
 //! ```
 //!
 //! Steps must come in time order. Unknown keys, unknown modes and out-of-range values are errors
@@ -68,6 +80,8 @@ pub enum MissionMode {
     SingleGripperRight,
     /// Front-left leg lifted, left gripper in 6D.
     SingleGripperLeft,
+    /// Seated on the rear legs, both grippers in 6D (`bimanual` offsets).
+    Bimanual,
 }
 
 impl MissionMode {
@@ -81,6 +95,7 @@ impl MissionMode {
             Self::SingleGripperRight => Mode::SingleGripper(Side::Right),
             Self::SingleGripperLeft => Mode::SingleGripper(Side::Left),
             Self::LocoManipulation => Mode::LocoManipulation,
+            Self::Bimanual => Mode::Bimanual,
         }
     }
 }
@@ -196,6 +211,20 @@ pub struct Step {
     /// Jaw servo targets `[right, left]`, rad, within [`JAW_RANGE`] (larger = more open).
     #[serde(default)]
     pub jaws: Option<[f64; 2]>,
+    /// Bimanual: both grippers' 6D offsets from their poses on reaching the seat (world
+    /// frame, m and rad).
+    #[serde(default)]
+    pub bimanual: Option<BimanualOffsets>,
+}
+
+/// The two gripper offsets of a bimanual step.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BimanualOffsets {
+    /// Right gripper.
+    pub right: TorsoOffset,
+    /// Left gripper.
+    pub left: TorsoOffset,
 }
 
 /// A parsed, checked mission.
@@ -254,11 +283,19 @@ impl Mission {
                 && s.manipulation.is_none()
                 && s.height.is_none()
                 && s.jaws.is_none()
+                && s.bimanual.is_none()
             {
                 return bad(
-                    "a step needs `request`, `velocity`, `torso`, `height`, `manipulation` or `jaws`"
+                    "a step needs `request`, `velocity`, `torso`, `height`, `manipulation`, `jaws` or `bimanual`"
                         .into(),
                 );
+            }
+            if let Some(b) = s.bimanual {
+                for (key, o) in [("bimanual.right", b.right), ("bimanual.left", b.left)] {
+                    if let Some(reason) = out_of_range(key, &o, MAX_MANIPULATION_OFFSET) {
+                        return bad(reason);
+                    }
+                }
             }
             if let Some(j) = s.jaws {
                 let (lo, hi) = JAW_RANGE;

@@ -194,7 +194,11 @@ fn loco_manipulation_takes_the_commanded_height() {
     let dt = 0.0025;
     let mut last = None;
     for _ in 0..2000 {
-        let cmd = c.tick(&q, &v, dt);
+        let cmd = c
+            .tick(&q, &v, dt)
+            .whole_body()
+            .cloned()
+            .expect("whole-body control");
         if c.state() == FsmState::In(Mode::LocoManipulation) {
             last = Some(cmd);
         }

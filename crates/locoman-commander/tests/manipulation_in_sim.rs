@@ -162,9 +162,10 @@ fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimat
         } else {
             (truth.q.clone(), truth.v.clone())
         };
-        let cmd = commander.tick(&q, &v, dt);
+        let directive = commander.tick(&q, &v, dt);
+        let cmd = directive.whole_body().expect("whole-body control");
         let out = wbc
-            .compute(&q, &v, &cmd)
+            .compute(&q, &v, cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
         common::send(&model, &mut robot, &out, GainSet::Manipulation);

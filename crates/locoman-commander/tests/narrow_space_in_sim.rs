@@ -47,10 +47,11 @@ fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
             }
         }
         let truth = robot.ground_truth().clone();
-        let cmd = commander.tick(&truth.q, &truth.v, dt);
+        let directive = commander.tick(&truth.q, &truth.v, dt);
+        let cmd = directive.whole_body().expect("whole-body control");
         // As `locoman sim` does: a tick the controller refuses (a safety limit) repeats the last
         // safe output, and is counted.
-        let out = match wbc.compute(&truth.q, &truth.v, &cmd) {
+        let out = match wbc.compute(&truth.q, &truth.v, cmd) {
             Ok(out) => out.clone(),
             Err(e) => {
                 refused += 1;

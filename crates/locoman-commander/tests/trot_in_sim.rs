@@ -132,9 +132,10 @@ fn commander_goes_from_stance_to_trotting_and_back() {
             back_in_stance_at = Some(t);
         }
         let truth = robot.ground_truth().clone();
-        let cmd = commander.tick(&truth.q, &truth.v, dt);
+        let directive = commander.tick(&truth.q, &truth.v, dt);
+        let cmd = directive.whole_body().expect("whole-body control");
         let out = wbc
-            .compute(&truth.q, &truth.v, &cmd)
+            .compute(&truth.q, &truth.v, cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
         let set = common::gains_for(commander.state());
@@ -200,9 +201,10 @@ fn trot_holding_the_gripper(
             }
         }
         let truth = robot.ground_truth().clone();
-        let cmd = commander.tick(&truth.q, &truth.v, dt);
+        let directive = commander.tick(&truth.q, &truth.v, dt);
+        let cmd = directive.whole_body().expect("whole-body control");
         let out = wbc
-            .compute(&truth.q, &truth.v, &cmd)
+            .compute(&truth.q, &truth.v, cmd)
             .unwrap_or_else(|e| panic!("t = {t}: {e}"))
             .clone();
         let set = common::gains_for(commander.state());

@@ -11,6 +11,8 @@
 //! * [`kalman`]: the locomotion modes' estimator: IMU orientation in a zero-yaw world and a
 //!   linear Kalman filter over base position, base velocity and foot positions, trusting each
 //!   foot's measurements by its contact force.
+//! * [`seated`]: the bimanual mode's estimator, seated on the rear legs: roll and pitch from
+//!   the IMU, yaw and position from the two rear feet, which stay put.
 
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -18,6 +20,8 @@
 pub mod kalman;
 pub mod kinematic;
 mod legs;
+pub mod seated;
 
 pub use kalman::{ImuLegReadings, KalmanConfig, KalmanEstimator};
 pub use kinematic::{EstimatorError, KinematicEstimator};
+pub use seated::SeatedEstimator;

@@ -9,12 +9,17 @@
 //! controller until the mode is left. Its world is carried into the Kalman filter's through the
 //! filter's base pose at the reset, so the estimate does not jump on entry. On leaving, the
 //! controller returns to the Kalman filter; the difference is the two estimators' disagreement,
-//! typically below a millimetre.
+//! typically below a millimetre. Seated in bimanual mode, the seated estimator (IMU attitude,
+//! rear feet) takes over from the filter's pose the same way. The bimanual stand-up and
+//! sit-down are joint-level trajectories: they need no estimate, and the filter keeps running
+//! through them (its position drifts by centimetres in the stand-up's short flight).
 
-use locoman_commander::{Commander, FsmState, Mission, Mode, Side};
+use locoman_commander::{Commander, Directive, FsmState, JointTargets, Mission, Mode, Side};
+use locoman_control::seated::SeatedBimanual;
 use locoman_control::wbic::{WbcCommand, WbcConfig, WbcError, WbcOutput, WholeBodyController};
 use locoman_estimation::{
     EstimatorError, ImuLegReadings, KalmanConfig, KalmanEstimator, KinematicEstimator,
+    SeatedEstimator,
 };
 use locoman_model::spatial::{quat_xyzw_to_matrix, Mat3, Vec3};
 use locoman_model::Model;
@@ -55,6 +60,30 @@ pub struct SafeCommands {
 }
 
 impl SafeCommands {
+    /// The command for joint-level targets `j` (the bimanual stand-up and sit-down, or the
+    /// seated stance): the leg joints take `j.leg_gains`, the arm joints their gains in `set`.
+    pub fn joints(
+        &mut self,
+        model: &Model,
+        j: &JointTargets,
+        set: GainSet,
+        jaws: [f64; 2],
+    ) -> RobotCommand {
+        let mut c = pd_command(model, &j.q_des, &j.dq_des, &j.tau_ff, set);
+        for (joint, cmd) in model.actuated_joints().zip(c.joints.iter_mut()) {
+            if ["hip_joint", "thigh_joint", "calf_joint"]
+                .iter()
+                .any(|s| joint.name.ends_with(s))
+            {
+                (cmd.kp, cmd.kd) = j.leg_gains;
+            }
+        }
+        c.gripper_jaws = jaws;
+        self.last = Some(c.clone());
+        self.in_a_row = 0;
+        c
+    }
+
     /// The command for this tick's controller result at `time` (s), with the gain set `set`
     /// (spec §3.2) and jaw targets `jaws` (rad).
     pub fn next(
@@ -105,15 +134,20 @@ pub struct MissionRunner {
     next: usize,
     commander: Commander,
     wbc: WholeBodyController,
+    seated: Option<SeatedBimanual>,
+    seated_joints: Option<JointTargets>,
     kf: KalmanEstimator,
     ke: KinematicEstimator,
     /// The kinematic estimator's world in the Kalman filter's, while it drives the controller.
     ke_world: Option<(Vec3, Mat3)>,
+    seated_estimator: SeatedEstimator,
+    /// True while the seated estimator drives the controller (bimanual mode).
+    on_seated: bool,
     q_ctrl: Vec<f64>,
     v_ctrl: Vec<f64>,
     started: bool,
     sent: SafeCommands,
-    last: Option<WbcCommand>,
+    last: Option<Directive>,
 }
 
 impl MissionRunner {
@@ -124,9 +158,13 @@ impl MissionRunner {
             next: 0,
             commander: Commander::new(model),
             wbc: WholeBodyController::new(model, WbcConfig::default())?,
+            seated: SeatedBimanual::new(model).ok(),
+            seated_joints: None,
             kf: KalmanEstimator::new(model, KalmanConfig::default())?,
             ke: KinematicEstimator::new(model)?,
             ke_world: None,
+            seated_estimator: SeatedEstimator::new(model)?,
+            on_seated: false,
             q_ctrl: model.neutral_configuration(),
             v_ctrl: vec![0.0; model.nv],
             started: false,
@@ -155,15 +193,39 @@ impl MissionRunner {
         self.ke_world.is_some()
     }
 
+    /// True while the seated estimator drives the controller (bimanual mode).
+    pub fn on_seated_estimate(&self) -> bool {
+        self.on_seated
+    }
+
     /// Picks the estimate for this tick (see the module docs) into `q_ctrl`, `v_ctrl`.
     fn choose_estimate(
         &mut self,
         readings: &locoman_robot::SensorReadings,
+        dt: f64,
     ) -> Result<(), RunError> {
         let single_arm = match self.commander.state() {
             FsmState::In(Mode::SingleFoot(side) | Mode::SingleGripper(side)) => Some(side),
             _ => None,
         };
+        if self.commander.state() == FsmState::In(Mode::Bimanual) {
+            let imu = ImuLegReadings::from(readings);
+            if !self.on_seated {
+                let q = &self.kf.q;
+                let pose = (
+                    Vec3::new(q[0], q[1], q[2]),
+                    quat_xyzw_to_matrix(q[3], q[4], q[5], q[6]),
+                );
+                self.seated_estimator.reset(&imu, pose)?;
+                self.on_seated = true;
+            } else {
+                self.seated_estimator.update(&imu, dt)?;
+            }
+            self.q_ctrl.copy_from_slice(&self.seated_estimator.q);
+            self.v_ctrl.copy_from_slice(&self.seated_estimator.v);
+            return Ok(());
+        }
+        self.on_seated = false;
         match (single_arm, self.ke_world) {
             (Some(side), None) => {
                 let mut stance = [true; 4];
@@ -192,8 +254,13 @@ impl MissionRunner {
         Ok(())
     }
 
-    /// The controller command of the last tick (targets), if any.
+    /// The whole-body controller command of the last tick (targets), if it ran.
     pub fn last_command(&self) -> Option<&WbcCommand> {
+        self.last.as_ref().and_then(Directive::whole_body)
+    }
+
+    /// The commander's directive of the last tick, if any.
+    pub fn last_directive(&self) -> Option<&Directive> {
         self.last.as_ref()
     }
 
@@ -253,9 +320,9 @@ impl MissionRunner {
             self.kf.update(&readings, robot.control_dt())?;
         }
         self.feed(time - SETTLE_S);
-        self.choose_estimate(robot.read())?;
+        self.choose_estimate(robot.read(), robot.control_dt())?;
         let (q, v) = (&self.q_ctrl, &self.v_ctrl);
-        let cmd = self.commander.tick(q, v, robot.control_dt());
+        let directive = self.commander.tick(q, v, robot.control_dt());
         let trotting = |m: Mode| matches!(m, Mode::Locomotion | Mode::LocoManipulation);
         let locomotion = match self.commander.state() {
             FsmState::In(m) => trotting(m),
@@ -266,11 +333,36 @@ impl MissionRunner {
         } else {
             GainSet::Manipulation
         };
-        let result = self.wbc.compute(q, v, &cmd);
-        let out = self
-            .sent
-            .next(model, result, set, self.commander.jaws(), stand, time);
-        self.last = Some(cmd);
+        let jaws = self.commander.jaws();
+        let out = match &directive {
+            Directive::WholeBody(cmd) => {
+                let result = self.wbc.compute(q, v, cmd);
+                self.sent.next(model, result, set, jaws, stand, time)
+            }
+            Directive::Joints(j) => self.sent.joints(model, j, set, jaws),
+            Directive::Seated(s) => {
+                let seated = self.seated.as_mut().ok_or(WbcError::BadInput {
+                    reason: "seated bimanual needs a LocoMan model".into(),
+                });
+                match seated.and_then(|c| c.compute(q, v, &s.grippers)) {
+                    Ok(o) => {
+                        let j = self.seated_joints.get_or_insert_with(|| s.hold.clone());
+                        j.clone_from(&s.hold);
+                        for (i, x) in o.q_des.iter().enumerate() {
+                            if !x.is_nan() {
+                                j.q_des[i] = *x;
+                                j.dq_des[i] = o.dq_des[i];
+                                j.tau_ff[i] = o.tau_ff[i];
+                            }
+                        }
+                        let j = j.clone();
+                        self.sent.joints(model, &j, set, jaws)
+                    }
+                    Err(e) => self.sent.next(model, Err(e), set, jaws, stand, time),
+                }
+            }
+        };
+        self.last = Some(directive);
         Ok(out)
     }
 }

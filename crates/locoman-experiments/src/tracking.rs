@@ -595,9 +595,12 @@ pub fn run_task(
                 });
             }
         }
-        let cmd = commander.tick(&q_ctrl, &v_ctrl, dt);
+        let directive = commander.tick(&q_ctrl, &v_ctrl, dt);
+        let cmd = directive
+            .whole_body()
+            .ok_or_else(|| fail(t, "the commander left whole-body control".into()))?;
         let out = wbc
-            .compute(&q_ctrl, &v_ctrl, &cmd)
+            .compute(&q_ctrl, &v_ctrl, cmd)
             .map_err(|e| fail(t, e.to_string()))?
             .clone();
         robot
