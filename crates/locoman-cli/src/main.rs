@@ -5,6 +5,7 @@ mod bench;
 mod demo;
 mod dynamics;
 mod model_summary;
+mod plan_standup;
 mod real;
 mod robot;
 mod scenario;
@@ -44,6 +45,8 @@ enum Command {
     Track(track::Args),
     /// The paper's real-world tasks in simulation (drawer, door, grasp under a cabinet, carrying), with reports.
     Scenario(scenario::Args),
+    /// Plan the bimanual stand-up's leg keyframes by simulating the whole robot (writes a transitions file).
+    PlanStandup(plan_standup::Args),
     /// Drive LocoMan in the simulator from the keyboard, a gamepad or a network stream, with a live view.
     Teleop(teleop::Args),
     /// The real robot behind the safety layer; `--dry-run` runs against the Go1 emulator.
@@ -68,6 +71,7 @@ fn main() -> Result<()> {
         Command::Track(args) => track::run(args),
         Command::Scenario(args) => scenario::run(args),
         Command::Teleop(args) => teleop::run(args),
+        Command::PlanStandup(args) => plan_standup::run(args),
         Command::Real(args) => real::run(args),
     };
     match result {

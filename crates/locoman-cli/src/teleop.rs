@@ -64,6 +64,8 @@ pub struct Args {
 }
 
 /// An input source, polled once per control tick.
+// One per run, built once and never moved in the loop: the size difference costs nothing.
+#[allow(clippy::large_enum_variant)]
 enum Source {
     Keyboard {
         keys: TerminalKeys,

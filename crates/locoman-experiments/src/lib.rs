@@ -7,6 +7,7 @@
 //! * [`live`]: the live view of a running robot in a browser (loopback HTTP);
 //! * [`mission_run`]: the loop that runs a TOML mission (commander + WBIC on the Kalman filter);
 //! * [`scenarios`]: the paper's real-world tasks in simulation, each judged by a physical criterion;
+//! * [`standup`]: planning the bimanual stand-up by a search over simulated rollouts;
 //! * [`report`]: the self-contained HTML run report (3D replay, plots) that `locoman demo` writes;
 //! * [`plot`]: PNG pictures of the results (plotters, with DejaVu Sans embedded from the `dejavu`
 //!   crate so that no system font is needed).
@@ -21,5 +22,6 @@ pub mod mission_run;
 pub mod plot;
 pub mod report;
 pub mod scenarios;
+pub mod standup;
 pub mod tracking;
 pub mod workspace;

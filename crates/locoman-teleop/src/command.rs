@@ -62,6 +62,13 @@ pub enum OperatorCommand {
         /// The offset.
         offset: TorsoOffset,
     },
+    /// Bimanual: both grippers' offsets from their poses on reaching the seat (absolute).
+    Bimanual {
+        /// Right gripper.
+        right: TorsoOffset,
+        /// Left gripper.
+        left: TorsoOffset,
+    },
     /// Torso height in locomotion, m.
     Height {
         /// Height above the ground, m.
@@ -99,6 +106,7 @@ impl OperatorCommand {
         match self {
             Self::Velocity { vx, vy, yaw_rate } => vec![*vx, *vy, *yaw_rate],
             Self::Torso { offset } | Self::Manipulation { offset } => six(offset),
+            Self::Bimanual { right, left } => [six(right), six(left)].concat(),
             Self::Height { height } => vec![*height],
             Self::Jaws { jaws } => jaws.to_vec(),
             Self::Nudge { delta, .. } => delta.to_vec(),

@@ -4,7 +4,7 @@
 //!
 //! Layout (axes in the up/right-positive convention, triggers 0 … 1):
 //! * mode buttons, on a press: A stance, Y locomotion, X left gripper, B right gripper, D-pad
-//!   down bimanual (not yet), D-pad up loco-manipulation, D-pad left left foot, D-pad right right
+//!   down bimanual, D-pad up loco-manipulation, D-pad left left foot, D-pad right right
 //!   foot;
 //! * 6D: `x` = left stick up, `y` = −left stick right, `z` = (R2 − L2) / 2, `roll` = R1 − L1,
 //!   `pitch` = −right stick up, `yaw` = −right stick right; jaws: L3 opens, R3 closes;
@@ -211,20 +211,17 @@ impl PadMapper {
         }
         // The first pressed mode button in the reference's order.
         let modes = [
-            (b.a, p.a, Some(MissionMode::Stance)),
-            (b.y, p.y, Some(MissionMode::Locomotion)),
-            (b.x, p.x, Some(MissionMode::SingleGripperLeft)),
-            (b.b, p.b, Some(MissionMode::SingleGripperRight)),
-            (b.down, p.down, None),
-            (b.up, p.up, Some(MissionMode::LocoManipulation)),
-            (b.left, p.left, Some(MissionMode::SingleFootLeft)),
-            (b.right, p.right, Some(MissionMode::SingleFootRight)),
+            (b.a, p.a, MissionMode::Stance),
+            (b.y, p.y, MissionMode::Locomotion),
+            (b.x, p.x, MissionMode::SingleGripperLeft),
+            (b.b, p.b, MissionMode::SingleGripperRight),
+            (b.down, p.down, MissionMode::Bimanual),
+            (b.up, p.up, MissionMode::LocoManipulation),
+            (b.left, p.left, MissionMode::SingleFootLeft),
+            (b.right, p.right, MissionMode::SingleFootRight),
         ];
-        if let Some((_, _, m)) = modes.iter().find(|(now, before, _)| pressed(*now, *before)) {
-            match m {
-                Some(mode) => out.push(C::Request { mode: *mode }),
-                None => tracing::info!("bimanual is not available yet"),
-            }
+        if let Some((_, _, mode)) = modes.iter().find(|(now, before, _)| pressed(*now, *before)) {
+            out.push(C::Request { mode: *mode });
         }
         let mode = state.settled();
         let d = six_d(s);

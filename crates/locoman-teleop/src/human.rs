@@ -11,7 +11,8 @@
 //!   `R R₀ᵀ · torso_rotation_scale`.
 //! * **Palm** (right palm → right gripper, left palm → left) → gripper offset in the single-gripper
 //!   mode of that side: `Δp · hand_scale`, rpy of `R R₀ᵀ`; in loco-manipulation only the right
-//!   palm's turn is used (the carried gripper's orientation).
+//!   palm's turn is used (the carried gripper's orientation); in bimanual mode each palm moves
+//!   its own gripper in 6D (`Δp · hand_scale`, rpy of `R R₀ᵀ`), sent as one `bimanual` command.
 //! * **Palm–thumb angle** → jaw: the angle of `R_palmᵀ R_thumb`, mapped linearly from
 //!   [`HumanMapping::jaw_angles`] (closed, open) to the jaw range, whenever the clutch is engaged.
 //!
@@ -105,6 +106,8 @@ pub struct CurrentTargets {
     pub torso: TorsoOffset,
     /// Manipulation offset target.
     pub manipulation: TorsoOffset,
+    /// Bimanual offset targets (right, left).
+    pub bimanual: [TorsoOffset; 2],
     /// Jaw targets `[right, left]`, rad.
     pub jaws: [f64; 2],
 }
@@ -115,6 +118,7 @@ impl CurrentTargets {
         Self {
             torso: commander.torso_offset(),
             manipulation: commander.manipulation_offset(),
+            bimanual: commander.bimanual_offsets(),
             jaws: commander.jaws(),
         }
     }
@@ -127,6 +131,7 @@ struct Latch {
     palms: [Option<(Vec3, Mat3)>; 2],
     torso_target: TorsoOffset,
     manipulation_target: TorsoOffset,
+    bimanual_targets: [TorsoOffset; 2],
 }
 
 /// Maps [`HumanFrame`]s to operator commands (see the module docs).
@@ -188,6 +193,7 @@ impl HumanMapper {
             palms,
             torso_target,
             manipulation_target,
+            bimanual_targets: current.bimanual,
         });
         let m = &self.mapping;
         let mode = state.settled();
@@ -226,6 +232,20 @@ impl HumanMapper {
                 out.push(OperatorCommand::Manipulation {
                     offset: add(latch.manipulation_target, dp, rpy)
                         .clamped(MAX_MANIPULATION_OFFSET),
+                });
+            }
+        }
+        if mode == Some(Mode::Bimanual) {
+            let moved = [0, 1].map(|k| {
+                delta(palms[k], latch.palms[k]).map(|(dp, rpy)| {
+                    add(latch.bimanual_targets[k], dp * m.hand_scale, rpy)
+                        .clamped(MAX_MANIPULATION_OFFSET)
+                })
+            });
+            if moved.iter().any(Option::is_some) {
+                out.push(OperatorCommand::Bimanual {
+                    right: moved[0].unwrap_or(current.bimanual[0]),
+                    left: moved[1].unwrap_or(current.bimanual[1]),
                 });
             }
         }

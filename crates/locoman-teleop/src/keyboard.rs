@@ -5,7 +5,7 @@
 //!
 //! | key | command |
 //! |---|---|
-//! | `0`–`7` | mode: 0 stance, 1 locomotion, 2 left gripper, 3 right gripper, 4 bimanual (not yet), 5 loco-manipulation, 6 left foot, 7 right foot |
+//! | `0`–`7` | mode: 0 stance, 1 locomotion, 2 left gripper, 3 right gripper, 4 bimanual, 5 loco-manipulation, 6 left foot, 7 right foot |
 //! | Enter | toggle what the pose keys move: torso (velocity and height when trotting) or end effector |
 //! | `e`/`d`, `s`/`f`, `t`/`g` | ± x, ± y, ± z (trotting: ± forward speed, ± sideways speed, ± height) |
 //! | `l`/`j`, `i`/`k`, `y`/`h` | ± roll, ± pitch, ± yaw (trotting: ± yaw rate) |
@@ -109,7 +109,7 @@ pub fn key_action(
         '1' => request(MissionMode::Locomotion),
         '2' => request(MissionMode::SingleGripperLeft),
         '3' => request(MissionMode::SingleGripperRight),
-        '4' => A::Note("bimanual is not available yet"),
+        '4' => request(MissionMode::Bimanual),
         '5' => request(MissionMode::LocoManipulation),
         '6' => request(MissionMode::SingleFootLeft),
         '7' => request(MissionMode::SingleFootRight),

@@ -11,7 +11,8 @@
 //! {"v": 1, "seq": 11, "subscribe": {"rate_hz": 20}}
 //! ```
 //! `cmd` is an [`OperatorCommand`](crate::OperatorCommand): `request`, `velocity`, `torso`,
-//! `manipulation`, `height`, `jaws`, `nudge`, `nudge_jaws`, `estop`, `reset_estop`, `heartbeat`
+//! `manipulation`, `bimanual` (`{"right": offset, "left": offset}`), `height`, `jaws`, `nudge`,
+//! `nudge_jaws`, `estop`, `reset_estop`, `heartbeat`
 //! (field names as in the Rust types; offsets are `{"x":…, "y":…, "z":…, "roll":…, "pitch":…,
 //! "yaw":…}` with missing fields 0). `human` is a [`HumanFrame`]. `seq` is echoed in the reply.
 //!

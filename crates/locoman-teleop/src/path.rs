@@ -305,10 +305,18 @@ impl CommandPath {
             }
             C::Manipulation { offset } => {
                 check_offset(&MANIP_FIELDS, offset, MAX_MANIPULATION_OFFSET)?;
-                if !(single_arm || matches!(mode, Some(Mode::LocoManipulation))) {
+                if !(single_arm || matches!(mode, Some(Mode::LocoManipulation | Mode::Bimanual))) {
                     return Err(not_in("manipulation"));
                 }
                 applied(commander.set_manipulation_offset(*offset))
+            }
+            C::Bimanual { right, left } => {
+                check_offset(&MANIP_FIELDS, right, MAX_MANIPULATION_OFFSET)?;
+                check_offset(&MANIP_FIELDS, left, MAX_MANIPULATION_OFFSET)?;
+                if mode != Some(Mode::Bimanual) {
+                    return Err(not_in("bimanual"));
+                }
+                applied(commander.set_bimanual_offsets([*right, *left]))
             }
             C::Height { height } => {
                 let (lo, hi) = HEIGHT_RANGE;
@@ -371,6 +379,10 @@ impl CommandPath {
                     }
                     (Some(Mode::SingleFoot(_) | Mode::SingleGripper(_)), Target::EndEffector) => {
                         applied(commander.nudge_manipulation_offset(d))
+                    }
+                    (Some(Mode::Bimanual), Target::EndEffector) => {
+                        let [r, l] = commander.bimanual_offsets();
+                        applied(commander.set_bimanual_offsets([r + d, l + d]))
                     }
                     _ => Err(not_in(match target {
                         Target::Torso => "a torso increment",

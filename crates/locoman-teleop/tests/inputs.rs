@@ -27,7 +27,12 @@ fn keys_map_to_the_reference_layout() {
             mode: MissionMode::Stance
         })
     );
-    assert!(matches!(k('4', STANCE, Target::Torso), KeyAction::Note(_)));
+    assert_eq!(
+        k('4', STANCE, Target::Torso),
+        KeyAction::Command(C::Request {
+            mode: MissionMode::Bimanual
+        })
+    );
     // Pose keys: e = +x by the linear step in stance …
     assert_eq!(
         k('e', STANCE, Target::Torso),
@@ -307,4 +312,42 @@ fn malformed_tracked_poses_are_refused() {
         .commands(&not_unit, STANCE, &CurrentTargets::default())
         .unwrap_err()
         .contains("norm"));
+}
+
+#[test]
+fn seated_in_bimanual_mode_each_palm_moves_its_own_gripper() {
+    let mut m = HumanMapper::new(HumanMapping::default());
+    let current = CurrentTargets {
+        jaws: [0.02, 0.02],
+        ..CurrentTargets::default()
+    };
+    let bimanual = FsmState::In(Mode::Bimanual);
+    let pose = |p: [f64; 3], q: [f64; 4]| Some(TrackedPose { p, q });
+    // The right palm rises 4 cm, the left turns 0.3 rad about x; the torso is ignored.
+    let frame = |f: f64| HumanFrame {
+        clutch: true,
+        torso: pose([0.1 * f, 0.0, 1.2], [0.0, 0.0, 0.0, 1.0]),
+        right_palm: pose([0.3, -0.2, 1.0 + 0.04 * f], [0.0, 0.0, 0.0, 1.0]),
+        left_palm: pose([0.3, 0.2, 1.0], roll(0.3 * f)),
+        ..HumanFrame::default()
+    };
+    assert_eq!(
+        m.commands(&frame(0.0), bimanual, &current).unwrap(),
+        vec![C::Bimanual {
+            right: TorsoOffset::default(),
+            left: TorsoOffset::default()
+        }]
+    );
+    let out = m.commands(&frame(1.0), bimanual, &current).unwrap();
+    let [C::Bimanual { right, left }] = out.as_slice() else {
+        panic!("{out:?}")
+    };
+    assert!(
+        (right.z - 0.04).abs() < 1e-9 && right.roll.abs() < 1e-9,
+        "{right:?}"
+    );
+    assert!(
+        (left.roll - 0.3).abs() < 1e-9 && left.z.abs() < 1e-9,
+        "{left:?}"
+    );
 }

@@ -221,3 +221,78 @@ fn bad_settings_are_refused() {
     };
     assert!(CommandPath::new(nan).is_err());
 }
+
+/// Ticks the commander through the stand-up: standing angles while it runs, then the seated
+/// trunk (pitched 1.75 rad, rear legs at the hold) so that it finds the seat.
+fn until_seated(c: &mut Commander, q: &[f64], v: &[f64]) {
+    let mut seated = q.to_vec();
+    let half = -1.75f64 / 2.0;
+    seated[3..7].copy_from_slice(&[0.0, half.sin(), 0.0, half.cos()]);
+    for _ in 0..8000 {
+        if c.state() == FsmState::In(Mode::Bimanual) {
+            return;
+        }
+        c.tick(&seated, v, 0.0025);
+    }
+    panic!("never seated: {:?}", c.state());
+}
+
+#[test]
+fn bimanual_offsets_are_taken_only_in_bimanual_mode_and_move_each_gripper() {
+    let (mut c, mut path, q, v) = setup();
+    let right = TorsoOffset {
+        z: 0.05,
+        ..TorsoOffset::default()
+    };
+    let left = TorsoOffset {
+        roll: 0.2,
+        ..TorsoOffset::default()
+    };
+    let both = C::Bimanual { right, left };
+    let e = path.submit(&both, 0.0, &mut c).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Refused::NotInMode {
+                command: "bimanual",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    path.submit(
+        &C::Request {
+            mode: MissionMode::Bimanual,
+        },
+        0.01,
+        &mut c,
+    )
+    .unwrap();
+    until_seated(&mut c, &q, &v);
+    path.submit(&both, 0.02, &mut c).unwrap();
+    assert_eq!(c.bimanual_offsets(), [right, left]);
+    // An end-effector increment moves both grippers alike.
+    let nudge = C::Nudge {
+        target: Target::EndEffector,
+        delta: [0.01, 0.0, 0.0, 0.0, 0.0, 0.0],
+    };
+    path.submit(&nudge, 0.03, &mut c).unwrap();
+    let [r, l] = c.bimanual_offsets();
+    assert!((r.x - 0.01).abs() < 1e-12 && (l.x - 0.01).abs() < 1e-12);
+    assert_eq!((r.z, l.roll), (0.05, 0.2));
+    // Out of range is refused and names the field.
+    let far = C::Bimanual {
+        right,
+        left: TorsoOffset {
+            y: 0.5,
+            ..TorsoOffset::default()
+        },
+    };
+    let e = path.submit(&far, 0.04, &mut c).unwrap_err();
+    assert!(e.to_string().contains(".y"), "{e}");
+    // Torso offsets mean nothing while seated.
+    let torso = C::Torso {
+        offset: TorsoOffset::default(),
+    };
+    assert!(path.submit(&torso, 0.05, &mut c).is_err());
+}
