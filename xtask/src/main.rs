@@ -2,8 +2,9 @@
 //! needs nothing but the Rust toolchain.
 //!
 //! * `demo`   — the main job: build the `locoman` binary (release), save the LocoMan model
-//!   summary, and run `locoman demo`: the 45 s tour mission in MuJoCo (torso sway, trot with a
-//!   turn, stop, crouch, single gripper 6D, loco-manipulation, single foot), commander and
+//!   summary, and run `locoman demo`: the 62 s tour mission in MuJoCo (torso sway, trot with a
+//!   turn, stop, crouch, single gripper 6D, loco-manipulation, single foot, bimanual stand-up,
+//!   both grippers seated, sit-down), commander and
 //!   whole-body controller on the Kalman-filter estimate with Go1-like sensor noise. Writes
 //!   `runs/demo/` (report.html, log.csv, scene.mjcf, summary.json).
 //! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`, and all

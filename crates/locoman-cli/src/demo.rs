@@ -10,7 +10,7 @@ use anyhow::Result;
 use std::path::PathBuf;
 
 /// Length of the built-in tour, s (its last step plus time to finish the last switch).
-pub const TOUR_S: f64 = 45.0;
+pub const TOUR_S: f64 = 62.0;
 
 /// Arguments of `locoman demo`.
 #[derive(clap::Args, Debug)]

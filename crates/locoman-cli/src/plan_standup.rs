@@ -27,8 +27,12 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     threads: usize,
     /// Start from this transitions file instead of the embedded one.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "scratch")]
     from: Option<PathBuf>,
+    /// Start from nothing: the middle of every parameter's range, spread 0.3. Not reliable:
+    /// the throw is a narrow target, and a search from here may stall short of the seat.
+    #[arg(long)]
+    scratch: bool,
     /// Where to write the planned transitions (TOML).
     #[arg(long, default_value = "runs/standup/transitions.toml")]
     out: PathBuf,
@@ -43,13 +47,19 @@ pub fn run(args: Args) -> Result<()> {
         bail!("--spread must be a positive fraction");
     }
     let model = locoman_model::assets::locoman();
-    let start = match &args.from {
+    let mut start = match &args.from {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading {}", path.display()))?;
             BimanualTransitions::from_toml(&text, &model)?
         }
         None => BimanualTransitions::embedded(&model)?,
+    };
+    let spread = if args.scratch {
+        start.stand_up = standup::keyframes_of(&standup::middle(), start.seat.rear);
+        0.3
+    } else {
+        args.spread
     };
     let scene = locoman_sim::Scene::default();
     let threads = match args.threads {
@@ -60,7 +70,7 @@ pub fn run(args: Args) -> Result<()> {
         population: args.population,
         elites: (args.population / 4).max(1),
         generations: args.generations,
-        initial_spread: args.spread,
+        initial_spread: spread,
         seed: args.seed,
         ..CemSettings::default()
     };
@@ -78,22 +88,32 @@ pub fn run(args: Args) -> Result<()> {
     println!("best cost {:.3}", best.cost);
     let mut all_seated = true;
     for (case, o) in standup::verify(&model, &plan, &scene)? {
-        all_seated &= o.seated;
+        all_seated &= o.seated && o.back_on_feet == Some(true);
         println!(
-            "  {case:>15}: {}, final pitch {:.3} rad (max {:.3}), {:.2} s without contact, cost {:.3}",
+            "  {case:>15}: {}, final pitch {:.3} rad (max {:.3}), {:.2} s without contact, cost {:.3}; sit-down {}",
             if o.seated { "seated" } else { "NOT seated" },
             o.final_pitch,
             o.max_pitch,
             o.flight_s,
-            o.cost
+            o.cost,
+            if o.back_on_feet == Some(true) { "back on four feet" } else { "FAILED" }
         );
     }
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     let how = format!(
-        "planned by `locoman plan-standup --generations {} --population {} --seed {}` (cost {:.3})",
-        args.generations, args.population, args.seed, best.cost
+        "planned by `locoman plan-standup --generations {} --population {} --seed {}{}` (robust cost {:.3}), from {}",
+        args.generations,
+        args.population,
+        args.seed,
+        if args.scratch { " --scratch" } else { "" },
+        best.cost,
+        match (&args.from, args.scratch) {
+            (_, true) => "the middle of the parameter ranges".to_string(),
+            (Some(p), _) => p.display().to_string(),
+            (None, _) => "the previously embedded plan".to_string(),
+        }
     );
     std::fs::write(&args.out, standup::to_toml(&plan, &how))
         .with_context(|| format!("writing {}", args.out.display()))?;

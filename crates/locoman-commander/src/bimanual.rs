@@ -302,13 +302,13 @@ impl BimanualCommander {
     }
 
     /// Enters the seated stance with the grippers' current world poses `homes` (right, left)
-    /// as their targets; the offsets start at zero.
+    /// as their targets; the offsets start at zero and approach the offset targets (set
+    /// during the stand-up or later).
     pub fn seat(&mut self, homes: [(Vec3, Mat3); 2]) {
         self.phase = Phase::Seated;
         self.homes = homes;
         self.offsets_now = [TorsoOffset::default(); 2];
         self.rates = [TorsoOffset::default(); 2];
-        self.offset_targets = [TorsoOffset::default(); 2];
     }
 
     /// Sets the two gripper offset targets (right, left), already checked and clamped by the

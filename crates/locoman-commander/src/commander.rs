@@ -44,6 +44,11 @@ pub const OFFSET_RATES: (f64, f64) = (0.05, 0.2);
 /// jaws about their own axis (to grasp a vertical handle, say).
 pub const MAX_MANIPULATION_OFFSET: (f64, f64) = (0.15, 1.6);
 
+/// Largest gripper offsets in bimanual mode (m per axis, rad per angle). Seated, the front limbs
+/// reach from about 0.2 m to 1 m above the ground (paper Fig. 10: socks grasped about 1 m up), so
+/// the translation range is wider than in the single-arm modes.
+pub const MAX_BIMANUAL_OFFSET: (f64, f64) = (0.4, 1.6);
+
 /// Loco-manipulation: the right gripper's orientation target, rpy in the heading frame (rad).
 /// The reference's `[0, −π, 0]` (jaws straight down) puts the jaws against the thigh when the
 /// knee flexes in swing, in our collision model; 0.5 rad further unfolded (`joint_1` ≈ −1.8 rad
@@ -235,14 +240,14 @@ impl Commander {
 
     /// Sets the bimanual gripper offsets (right, left): `x, y, z` move each gripper and
     /// `roll, pitch, yaw` turn it (world frame) from its pose on reaching the seat, approached
-    /// at [`OFFSET_RATES`] and clamped to [`MAX_MANIPULATION_OFFSET`]; reset to zero at each
+    /// at [`OFFSET_RATES`] and clamped to [`MAX_BIMANUAL_OFFSET`]; reset to zero at each
     /// stand-up. ([`Self::set_manipulation_offset`] in bimanual mode moves both grippers by
     /// the same offset.) A non-finite value is an error and changes nothing.
     pub fn set_bimanual_offsets(&mut self, o: [TorsoOffset; 2]) -> Result<(), CommandError> {
         finite6("bimanual.right", &o[0])?;
         finite6("bimanual.left", &o[1])?;
         if let Some(b) = self.bimanual.as_mut() {
-            b.set_offsets(o.map(|x| x.clamped(MAX_MANIPULATION_OFFSET)));
+            b.set_offsets(o.map(|x| x.clamped(MAX_BIMANUAL_OFFSET)));
         }
         Ok(())
     }

@@ -47,7 +47,7 @@
 //! Steps must come in time order. Unknown keys, unknown modes and out-of-range values are errors
 //! naming the step (TOML errors also give the line).
 
-use crate::commander::MAX_MANIPULATION_OFFSET;
+use crate::commander::{MAX_BIMANUAL_OFFSET, MAX_MANIPULATION_OFFSET};
 use crate::fsm::{Mode, Side};
 use crate::VelocityCommand;
 use serde::Deserialize;
@@ -292,7 +292,7 @@ impl Mission {
             }
             if let Some(b) = s.bimanual {
                 for (key, o) in [("bimanual.right", b.right), ("bimanual.left", b.left)] {
-                    if let Some(reason) = out_of_range(key, &o, MAX_MANIPULATION_OFFSET) {
+                    if let Some(reason) = out_of_range(key, &o, MAX_BIMANUAL_OFFSET) {
                         return bad(reason);
                     }
                 }

@@ -287,6 +287,8 @@ impl MissionRunner {
                 step.height.map(|h| c.set_locomotion_height(Some(h))),
                 step.manipulation.map(|o| c.set_manipulation_offset(o)),
                 step.jaws.map(|j| c.set_jaws(j)),
+                step.bimanual
+                    .map(|b| c.set_bimanual_offsets([b.right, b.left])),
             ];
             for e in results.into_iter().flatten().filter_map(Result::err) {
                 tracing::warn!("t = {t:.2} s: {e}");

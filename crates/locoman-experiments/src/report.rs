@@ -17,6 +17,7 @@
 
 use crate::mission_run::{mode_label, MissionRunner};
 use crate::plot::register_font;
+use locoman_commander::Directive;
 use locoman_dynamics::algorithm::kinematics::forward_kinematics;
 use locoman_dynamics::Data;
 use locoman_model::multibody::Shape;
@@ -283,12 +284,19 @@ impl ReportRecorder {
         let (mode, velocity_command, targets, gripper_targets) = match mission {
             Some(m) => {
                 let v = m.commander().velocity();
-                let (targets, grippers) = m.last_command().map_or((Vec::new(), [None; 2]), |c| {
-                    let mut points = vec![c.torso_position.position];
-                    points.extend(c.swing_feet.iter().flatten().map(|f| f.position));
-                    points.extend(c.gripper_positions.iter().flatten().map(|g| g.position));
-                    (points, c.gripper_positions.map(|g| g.map(|g| g.position)))
-                });
+                let (targets, grippers) = match m.last_directive() {
+                    Some(Directive::WholeBody(c)) => {
+                        let mut points = vec![c.torso_position.position];
+                        points.extend(c.swing_feet.iter().flatten().map(|f| f.position));
+                        points.extend(c.gripper_positions.iter().flatten().map(|g| g.position));
+                        (points, c.gripper_positions.map(|g| g.map(|g| g.position)))
+                    }
+                    Some(Directive::Seated(s)) => {
+                        let grippers = s.grippers.map(|g| g.position.position);
+                        (grippers.to_vec(), grippers.map(Some))
+                    }
+                    Some(Directive::Joints(_)) | None => (Vec::new(), [None; 2]),
+                };
                 (
                     mode_label(m.commander().state()),
                     [v.vx, v.vy, v.yaw_rate],
@@ -770,7 +778,11 @@ function draw() {
   if (!D.frames.length) { clock.textContent = "waiting for the robot…"; return; }
   const f = D.frames[frame];
   const base = bodyPose(f, 0)[0];
-  const project = camera([base[0], base[1], 0.2]);
+  // Look at the robot's middle: a little above the ground when standing, higher when it sits
+  // up with its arms raised.
+  let top = 0;
+  for (const s of D.shapes) top = Math.max(top, bodyPose(f, s[0])[0][2]);
+  const project = camera([base[0], base[1], Math.max(0.2, 0.45 * top)]);
   ctx.clearRect(0, 0, canvas.width, canvas.height);
   // Ground grid, 0.25 m, around the robot.
   const gx = Math.round(base[0] * 4) / 4, gy = Math.round(base[1] * 4) / 4;

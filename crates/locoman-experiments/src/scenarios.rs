@@ -9,9 +9,11 @@
 //! | `door` | right gripper: grasp the vertical handle, follow its arc, stance | door open ≥ 30° |
 //! | `cabinet_grasp` | torso lowered, right gripper: reach under a 0.09 m cabinet gap, grasp the item, draw it out and lift it | item held, out of the gap, lifted |
 //! | `carry` | loco-manipulation: the gripper turns to its carrying pose, takes a cube handed over, trots 0.7 m | cube in the jaws and off the floor throughout |
+//! | `bimanual_grasp` | stand up onto the rear legs; both grippers reach under a bar about 1 m up, jaws up, grasp it and lift it | bar off its hooks by ≥ 3 cm, in both grippers' jaws |
 //!
-//! Every run must also keep the torso clear of everything (no body contact), stay upright and
-//! end with no refused controller tick beyond a small allowance.
+//! Every run must also keep the torso clear of everything (no body contact) and stay upright
+//! (tilt < 0.3 rad); seated scenarios rest on the rear thighs by design, so there only the trunk
+//! must stay clear and the tilt stay below 2 rad.
 
 use crate::mission_run::{mode_label, MissionRunner, RunError, SETTLE_S};
 use locoman_commander::{Mission, MissionError};
@@ -26,7 +28,7 @@ use locoman_sim::{Scene, SimError, SimRobot};
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// No scenario of that name.
-    #[error("no scenario `{0}` (known: drawer, door, cabinet_grasp, carry)")]
+    #[error("no scenario `{0}` (known: drawer, door, cabinet_grasp, carry, bimanual_grasp)")]
     Unknown(String),
     /// The scene or the simulator refused.
     #[error("scene: {0}")]
@@ -54,6 +56,9 @@ pub enum Measure {
     /// The hand-over object's farthest distance from the jaw centre, m (≤ 0.025), never on the
     /// floor, while the robot travels ≥ 0.5 m.
     Carried,
+    /// The bar's height above its resting height, m (≥ 0.03), with both jaw centres within
+    /// 2.5 cm of its axis and the bar off its hooks.
+    BarLifted,
 }
 
 /// A scenario: scene and mission text, duration and what is measured.
@@ -74,10 +79,13 @@ pub struct Scenario {
     /// A hand-over: at this mission time (s) the named scene object is placed at the right
     /// gripper's jaw centre, at rest (a person handing it over).
     pub handover: Option<(f64, &'static str)>,
+    /// The robot sits on its rear legs for the task (bimanual): the rear thighs touch the
+    /// ground by design, so only trunk contacts count and the tilt may reach 2 rad.
+    pub seated: bool,
 }
 
 /// The built-in scenarios.
-pub const SCENARIOS: [Scenario; 4] = [
+pub const SCENARIOS: [Scenario; 5] = [
     Scenario {
         name: "drawer",
         measure: Measure::DrawerOpen,
@@ -86,6 +94,7 @@ pub const SCENARIOS: [Scenario; 4] = [
         duration_s: 19.5,
         criterion: "drawer opened ≥ 0.10 m",
         handover: None,
+        seated: false,
     },
     Scenario {
         name: "door",
@@ -95,6 +104,7 @@ pub const SCENARIOS: [Scenario; 4] = [
         duration_s: 31.0,
         criterion: "door opened ≥ 30° (0.524 rad)",
         handover: None,
+        seated: false,
     },
     Scenario {
         name: "cabinet_grasp",
@@ -104,6 +114,7 @@ pub const SCENARIOS: [Scenario; 4] = [
         duration_s: 25.0,
         criterion: "item held (≤ 2.5 cm from the jaw centre), out from under the cabinet (x ≤ 0.365 m) and lifted (z ≥ 0.05 m)",
         handover: None,
+        seated: false,
     },
     Scenario {
         name: "carry",
@@ -113,6 +124,17 @@ pub const SCENARIOS: [Scenario; 4] = [
         duration_s: 12.0,
         criterion: "cube within 2.5 cm of the jaw centre and off the floor on every tick from 0.5 s after the hand-over, while the robot trots ≥ 0.5 m",
         handover: Some((2.05, "cargo")),
+        seated: false,
+    },
+    Scenario {
+        name: "bimanual_grasp",
+        measure: Measure::BarLifted,
+        scene: include_str!("../../../assets/scenarios/bimanual_grasp.scene.toml"),
+        mission: include_str!("../../../assets/scenarios/bimanual_grasp.mission.toml"),
+        duration_s: 19.0,
+        criterion: "bar (resting 0.935 m up) lifted ≥ 3 cm off its hooks, both jaw centres within 2.5 cm of its axis",
+        handover: None,
+        seated: true,
     },
 ];
 
@@ -154,9 +176,17 @@ pub fn scene_joint(robot: &SimRobot, name: &str) -> Option<f64> {
 
 /// World position of the right gripper's jaw centre, m.
 pub fn jaw_centre(robot: &SimRobot) -> Option<Vec3> {
-    let eef = robot.frame_pose("1_FR_eef")?;
+    jaw_centre_of(robot, "1_FR_eef")
+}
+
+/// World position of a gripper's jaw centre (`eef`: `1_FR_eef` or `2_FL_eef`), m.
+pub fn jaw_centre_of(robot: &SimRobot, eef: &str) -> Option<Vec3> {
+    let eef = robot.frame_pose(eef)?;
     Some(eef.translation + eef.rotation * Vec3::new(0.0, 0.0, JAW_CENTRE_Z))
 }
+
+/// Height of the `bimanual_grasp` bar's centre resting on its hooks, m.
+pub const BAR_REST_Z: f64 = 0.935;
 
 /// Runs scenario `s` in MuJoCo; `each_tick` sees the robot and the runner after every step
 /// (for logging or a report).
@@ -207,7 +237,13 @@ pub fn run_scenario(
         robot.write(&cmd)?;
         robot.step()?;
         let g = robot.ground_truth();
-        touched |= g.body_contact;
+        touched |= if s.seated {
+            g.contacts
+                .iter()
+                .any(|c| c.shapes.iter().any(|n| n.starts_with("trunk")))
+        } else {
+            g.body_contact
+        };
         let r = quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]);
         worst_tilt = worst_tilt.max(tilt(&r));
         each_tick(&robot, &runner);
@@ -236,11 +272,33 @@ pub fn run_scenario(
                 ((g.q[0] - start_xy[0]).powi(2) + (g.q[1] - start_xy[1]).powi(2)).sqrt();
             (farthest, farthest <= 0.025 && !dropped && travelled >= 0.5)
         }
+        Measure::BarLifted => {
+            let (p, r) = robot
+                .mujoco()
+                .body_pose("bar")
+                .unwrap_or((Vec3::repeat(f64::NAN), Mat3::identity()));
+            let axis = r * Vec3::y();
+            let off_axis = |c: Vec3| {
+                let d = c - p;
+                (d - axis * d.dot(&axis)).norm()
+            };
+            let held = ["1_FR_eef", "2_FL_eef"]
+                .map(|e| jaw_centre_of(&robot, e).map_or(f64::INFINITY, off_axis));
+            let on_hooks = robot.ground_truth().contacts.iter().any(|c| {
+                c.shapes.iter().any(|n| n.starts_with("hook"))
+                    && c.shapes.iter().any(|n| n.starts_with("bar"))
+            });
+            let lifted = p.z - BAR_REST_Z;
+            (
+                lifted,
+                lifted >= 0.03 && held.iter().all(|h| *h <= 0.025) && !on_hooks,
+            )
+        }
     };
     Ok(ScenarioResult {
         name: s.name.into(),
         measure,
-        passed: met && !touched && worst_tilt < 0.3,
+        passed: met && !touched && worst_tilt < if s.seated { 2.0 } else { 0.3 },
         criterion: s.criterion.into(),
         body_contact: touched,
         worst_tilt_rad: worst_tilt,

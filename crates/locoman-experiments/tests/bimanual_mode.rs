@@ -69,6 +69,9 @@ request = "stance"
     // Estimator world → ground-truth world, fixed on arrival in the seat.
     let mut est_to_truth: Option<(Vec3, Mat3)> = None;
     let mut seated_since: Option<f64> = None;
+    // The grippers' true positions on arrival and their largest displacement since.
+    let mut arrival: Option<[Vec3; 2]> = None;
+    let mut moved = [0.0f64; 2];
     for k in 0..(30.0 / dt) as usize {
         let time = k as f64 * dt;
         let cmd = runner.command(&model, &robot, &stand, time).unwrap();
@@ -99,6 +102,11 @@ request = "stance"
         let Some(Directive::Seated(s)) = runner.last_directive() else {
             panic!("seated without seated targets at {time:.2} s")
         };
+        let now = eefs.map(|e| robot.frame_pose(e).unwrap().translation);
+        let home = *arrival.get_or_insert(now);
+        for k in 0..2 {
+            moved[k] = moved[k].max((now[k] - home[k]).norm());
+        }
         for (target, eef) in s.grippers.iter().zip(eefs) {
             let p = robot.frame_pose(eef).unwrap();
             let want_p = dp + dr * target.position.position;
@@ -121,6 +129,11 @@ request = "stance"
         runner.refused()
     );
     assert!(seated_for >= 10.0, "seated {seated_for} s");
+    // The offsets moved both grippers by 6.7 cm at most (from 1 s after arrival).
+    assert!(
+        moved.iter().all(|m| (0.055..0.075).contains(m)),
+        "moved {moved:?}"
+    );
     assert!(
         seat_tilt.0 > 1.55 && seat_tilt.1 < 1.95,
         "seat tilt {seat_tilt:?}"

@@ -1,7 +1,8 @@
 //! The paper's real-world tasks in MuJoCo (§V-E), each judged by its physical criterion: the
 //! drawer opens ≥ 10 cm, the door ≥ 30°, the item comes out from under the 0.09 m cabinet gap in
-//! the jaws, the cube stays in the jaws while trotting ≥ 0.5 m. No torso contact, no refused
-//! controller tick, upright throughout.
+//! the jaws, the cube stays in the jaws while trotting ≥ 0.5 m, seated upright both grippers lift
+//! a bar off its hooks about 1 m up. No torso contact, no refused controller tick, upright
+//! throughout (seated: on the rear legs, the trunk clear).
 
 use locoman_experiments::scenarios::{run_scenario, scenario, SCENARIOS};
 
@@ -10,7 +11,8 @@ fn check(name: &str, final_mode: &str) -> f64 {
     let r = run_scenario(&s, &mut |_, _| {}).unwrap();
     println!("{name}: {r:?}");
     assert!(r.passed, "{name}: {} not met: {r:?}", s.criterion);
-    assert!(!r.body_contact && r.worst_tilt_rad < 0.1, "{r:?}");
+    let upright = if s.seated { 2.0 } else { 0.1 };
+    assert!(!r.body_contact && r.worst_tilt_rad < upright, "{r:?}");
     assert_eq!(r.refused_ticks, 0, "{r:?}");
     assert_eq!(r.final_mode, final_mode);
     r.measure
@@ -38,6 +40,12 @@ fn the_gripper_brings_an_item_out_from_under_a_0_09_m_gap() {
 fn loco_manipulation_carries_a_cube_while_trotting() {
     let farthest = check("carry", "loco_manipulation");
     assert!(farthest <= 0.025, "{farthest}");
+}
+
+#[test]
+fn seated_upright_both_grippers_lift_a_bar_about_1_m_up() {
+    let lifted = check("bimanual_grasp", "bimanual");
+    assert!(lifted >= 0.03, "{lifted}");
 }
 
 #[test]

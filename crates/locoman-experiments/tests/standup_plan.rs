@@ -1,6 +1,6 @@
-//! The committed bimanual stand-up (assets/bimanual/transitions.toml) reaches the seat in every
-//! robustness case the planner scores, and the planner itself runs and never returns worse
-//! than where it started.
+//! The committed bimanual stand-up (assets/bimanual/transitions.toml) reaches the seat, and its
+//! sit-down ends level on four feet, in every robustness case the planner scores; the planner
+//! itself runs and never returns worse than where it started.
 
 use locoman_commander::BimanualTransitions;
 use locoman_experiments::standup::{self, cem::CemSettings, SEAT_PITCH};
@@ -14,14 +14,19 @@ fn the_committed_stand_up_reaches_the_seat_in_every_robustness_case() {
     let scene = Scene::default();
     for (case, o) in standup::verify(&model, &plan, &scene).unwrap() {
         println!(
-            "{case}: seated {}, final pitch {:.3} rad (max {:.3}), {:.3} s without contact, cost {:.3}",
-            o.seated, o.final_pitch, o.max_pitch, o.flight_s, o.cost
+            "{case}: seated {}, final pitch {:.3} rad (max {:.3}), {:.3} s without contact, cost {:.3}, back on four feet {:?}",
+            o.seated, o.final_pitch, o.max_pitch, o.flight_s, o.cost, o.back_on_feet
         );
         assert!(o.seated, "{case}: not seated");
         assert!(!o.trunk_contact, "{case}: the trunk touched the ground");
         assert!((o.final_pitch - SEAT_PITCH).abs() < 0.12, "{case}: {o:?}");
         assert!(o.max_pitch < SEAT_PITCH + 0.4, "{case}: overshoot {o:?}");
         assert!(o.flight_s < 0.35, "{case}: {} s in the air", o.flight_s);
+        assert_eq!(
+            o.back_on_feet,
+            Some(true),
+            "{case}: the sit-down did not end on four feet"
+        );
     }
 }
 

@@ -20,7 +20,7 @@
 //! refused. All poses are in the tracker's frame, z up, metres; quaternions `x y z w`.
 
 use crate::command::OperatorCommand;
-use locoman_commander::commander::MAX_MANIPULATION_OFFSET;
+use locoman_commander::commander::{MAX_BIMANUAL_OFFSET, MAX_MANIPULATION_OFFSET};
 use locoman_commander::mission::{JAW_RANGE, MAX_TORSO_OFFSET};
 use locoman_commander::{FsmState, Mode, Side, TorsoOffset};
 use locoman_model::spatial::{log_so3, matrix_to_rpy, quat_xyzw_to_matrix, Mat3, Vec3};
@@ -239,7 +239,7 @@ impl HumanMapper {
             let moved = [0, 1].map(|k| {
                 delta(palms[k], latch.palms[k]).map(|(dp, rpy)| {
                     add(latch.bimanual_targets[k], dp * m.hand_scale, rpy)
-                        .clamped(MAX_MANIPULATION_OFFSET)
+                        .clamped(MAX_BIMANUAL_OFFSET)
                 })
             });
             if moved.iter().any(Option::is_some) {

@@ -19,7 +19,7 @@
 //! retried until the FSM takes it). A fresh command re-arms it.
 
 use crate::command::{OperatorCommand, Target};
-use locoman_commander::commander::MAX_MANIPULATION_OFFSET;
+use locoman_commander::commander::{MAX_BIMANUAL_OFFSET, MAX_MANIPULATION_OFFSET};
 use locoman_commander::locomotion::HEIGHT_RANGE;
 use locoman_commander::mission::{JAW_RANGE, MAX_SPEED, MAX_TORSO_OFFSET};
 use locoman_commander::{Commander, FsmState, MissionMode, Mode, TorsoOffset, VelocityCommand};
@@ -311,8 +311,8 @@ impl CommandPath {
                 applied(commander.set_manipulation_offset(*offset))
             }
             C::Bimanual { right, left } => {
-                check_offset(&MANIP_FIELDS, right, MAX_MANIPULATION_OFFSET)?;
-                check_offset(&MANIP_FIELDS, left, MAX_MANIPULATION_OFFSET)?;
+                check_offset(&MANIP_FIELDS, right, MAX_BIMANUAL_OFFSET)?;
+                check_offset(&MANIP_FIELDS, left, MAX_BIMANUAL_OFFSET)?;
                 if mode != Some(Mode::Bimanual) {
                     return Err(not_in("bimanual"));
                 }

@@ -120,6 +120,14 @@ pub fn parameters_of(k: &LegKeyframes) -> Result<Vec<f64>, PlanError> {
     ])
 }
 
+/// The middle of every parameter's range (a search from nothing starts here).
+pub fn middle() -> Vec<f64> {
+    PARAMETERS
+        .iter()
+        .map(|(_, lo, hi)| 0.5 * (lo + hi))
+        .collect()
+}
+
 /// What one simulated stand-up did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RolloutOutcome {
@@ -135,6 +143,9 @@ pub struct RolloutOutcome {
     pub final_pitch: f64,
     /// The trunk touched something.
     pub trunk_contact: bool,
+    /// With the sit-down simulated after the seat: it ended on four feet, level (tilt below
+    /// 0.1 rad) with every foot carrying weight (`None` when not simulated).
+    pub back_on_feet: Option<bool>,
 }
 
 /// The simulator settings each candidate is scored on: `base`, one control tick of actuation
@@ -152,12 +163,13 @@ pub fn robustness_cases(base: &SimConfig) -> Vec<(&'static str, SimConfig)> {
 }
 
 /// Simulates the stand-up of `transitions` on `robot` from the standing pose with the base at
-/// `initial_height` (m; see the module docs).
+/// `initial_height` (m; see the module docs), and with `sit_down` the sit-down after the seat.
 pub fn rollout(
     robot: &mut SimRobot,
     model: &Model,
     transitions: &BimanualTransitions,
     initial_height: f64,
+    sit_down: bool,
 ) -> Result<RolloutOutcome, PlanError> {
     let q0 = assets::standing_configuration(model, initial_height);
     robot.reset(&q0)?;
@@ -223,7 +235,38 @@ pub fn rollout(
             break;
         }
     }
-    let g = robot.ground_truth();
+    let g = robot.ground_truth().clone();
+    let back_on_feet = if sit_down && seated {
+        commander.start_sit_down(&g.q);
+        let mut down = false;
+        let mut elapsed = 0.0;
+        while elapsed < transitions.sit_down.duration() + 1.0 {
+            let q = robot.ground_truth().q.clone();
+            // After the sit-down the commander holds the standing angles.
+            let (directive, progress) = commander.tick(&q, dt);
+            down |= progress == Progress::Down;
+            let Directive::Joints(j) = &directive else {
+                break;
+            };
+            let cmd = send.joints(model, j, GainSet::Manipulation, [JAW_RESET; 2]);
+            robot.write(&cmd)?;
+            robot.step()?;
+            elapsed += dt;
+            trunk_contact |= robot
+                .ground_truth()
+                .contacts
+                .iter()
+                .any(|c| c.shapes.iter().any(|s| s.starts_with("trunk")));
+        }
+        let end = robot.ground_truth();
+        let r = quat_xyzw_to_matrix(end.q[3], end.q[4], end.q[5], end.q[6]);
+        Some(
+            down && locoman_model::spatial::tilt(&r) < 0.1
+                && end.foot_forces.iter().all(|f| *f > 5.0),
+        )
+    } else {
+        None
+    };
     let spin: f64 = g.v[3..6].iter().map(|w| w * w).sum();
     let mut cost = (pitch - SEAT_PITCH).powi(2)
         + 0.05 * spin
@@ -246,10 +289,12 @@ pub fn rollout(
         max_pitch,
         final_pitch: pitch,
         trunk_contact,
+        back_on_feet,
     })
 }
 
-/// Rolls `transitions` out in every robustness case of `scene` (flat ground).
+/// Rolls `transitions` out in every robustness case of `scene` (flat ground): the stand-up, a
+/// second in the seat, and the sit-down.
 pub fn verify(
     model: &Model,
     transitions: &BimanualTransitions,
@@ -260,7 +305,7 @@ pub fn verify(
         .map(|(name, config)| {
             let height = config.initial_height;
             let mut robot = SimRobot::new(model, config, scene)?;
-            Ok((name, rollout(&mut robot, model, transitions, height)?))
+            Ok((name, rollout(&mut robot, model, transitions, height, true)?))
         })
         .collect()
 }
@@ -326,7 +371,7 @@ pub fn plan(
                                 let t = with(x);
                                 let outcomes: Vec<_> = robots
                                     .iter_mut()
-                                    .map(|(robot, h)| rollout(robot, model, &t, *h))
+                                    .map(|(robot, h)| rollout(robot, model, &t, *h, false))
                                     .collect();
                                 robust_cost(&outcomes)
                             })
@@ -345,15 +390,33 @@ pub fn plan(
 }
 
 /// The transitions as the TOML file the commander embeds, with a header saying how they were
-/// made.
+/// made (`how`, one line) and each stand-up keyframe's phase named.
 pub fn to_toml(t: &BimanualTransitions, how: &str) -> String {
     let body = toml::to_string(t).unwrap_or_default();
+    let mut phases = [
+        "crouch: the rear legs fold, the front legs take the weight",
+        "push: the front legs throw the trunk up and back",
+        "catch: the rear legs go to the seat, the front legs reach",
+    ]
+    .into_iter();
+    let mut out = String::new();
+    for line in body.lines() {
+        if line == "[[stand_up.keyframe]]" {
+            if let Some(p) = phases.next() {
+                out.push_str(&format!("# {p}\n"));
+            }
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
     format!(
-        "# LocoMan's bimanual stand-up, seat and sit-down: leg keyframes (rad, s), read by\n\
-         # locoman_commander::bimanual. Each keyframe is reached at the end of its `duration`\n\
-         # along a smoothstep from the previous one; `front` and `rear` are (thigh, calf) of both\n\
-         # legs of the pair, hips at 0. The stand-up was {how}; the seat and the sit-down are\n\
-         # designed by hand (docs/commander.md). Standing legs: {STANDING_LEG:?}.\n\n{body}"
+        "# LocoMan's bimanual stand-up, seat and sit-down, read by locoman_commander::bimanual:\n\
+         # leg keyframes (rad, s), each reached at the end of its `duration` along a smoothstep\n\
+         # from the previous one; `front` and `rear` are (thigh, calf) of both legs of the pair,\n\
+         # hips at 0 (standing: {STANDING_LEG:?}).\n\
+         #\n\
+         # stand_up: {how}\n\
+         # seat and sit_down: designed by hand (docs/commander.md).\n\n{out}"
     )
 }
 
