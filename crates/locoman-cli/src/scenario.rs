@@ -10,7 +10,7 @@ use std::path::PathBuf;
 /// Arguments of `locoman scenario`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Which: drawer, door, cabinet_grasp, carry, bimanual_grasp, or all.
+    /// Which: drawer, door, cabinet_grasp, crawl_and_grasp, carry, bimanual_grasp, or all.
     #[arg(default_value = "all")]
     name: String,
     /// Parent folder of the run folders.

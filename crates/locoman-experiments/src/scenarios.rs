@@ -8,6 +8,7 @@
 //! | `drawer` | right gripper: reach the handle, grasp, pull, let go, stance | drawer open ≥ 10 cm |
 //! | `door` | right gripper: grasp the vertical handle, follow its arc, stance | door open ≥ 30° |
 //! | `cabinet_grasp` | torso lowered, right gripper: reach under a 0.09 m cabinet gap, grasp the item, draw it out and lift it | item held, out of the gap, lifted |
+//! | `crawl_and_grasp` | crouch and trot under a 0.25 m bed, stand on the far side, then `cabinet_grasp` | no contact with the bed; item held, out of the gap, lifted |
 //! | `carry` | loco-manipulation: the gripper turns to its carrying pose, takes a cube handed over, trots 0.7 m | cube in the jaws and off the floor throughout |
 //! | `bimanual_grasp` | stand up onto the rear legs; both grippers reach under a bar about 1 m up, jaws up, grasp it and lift it | bar off its hooks by ≥ 3 cm, in both grippers' jaws |
 //!
@@ -28,7 +29,7 @@ use locoman_sim::{Scene, SimError, SimRobot};
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// No scenario of that name.
-    #[error("no scenario `{0}` (known: drawer, door, cabinet_grasp, carry, bimanual_grasp)")]
+    #[error("no scenario `{0}` (known: drawer, door, cabinet_grasp, crawl_and_grasp, carry, bimanual_grasp)")]
     Unknown(String),
     /// The scene or the simulator refused.
     #[error("scene: {0}")]
@@ -45,14 +46,18 @@ pub enum ScenarioError {
 }
 
 /// What a scenario measures at its end (thresholds in [`Scenario::criterion`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Measure {
     /// The drawer's slide, m (≥ 0.10).
     DrawerOpen,
     /// The door's hinge, rad (≥ 30°).
     DoorOpen,
-    /// The item's distance from the jaw centre, m (≤ 0.025), with the item out and lifted.
-    ItemOut,
+    /// The item's distance from the jaw centre, m (≤ 0.025), with the item out from under the
+    /// cabinet (1.5 cm or more in front of its front face at `front_x`, m) and lifted.
+    ItemOut {
+        /// The cabinet's front face, world x, m.
+        front_x: f64,
+    },
     /// The hand-over object's farthest distance from the jaw centre, m (≤ 0.025), never on the
     /// floor, while the robot travels ≥ 0.5 m.
     Carried,
@@ -85,7 +90,7 @@ pub struct Scenario {
 }
 
 /// The built-in scenarios.
-pub const SCENARIOS: [Scenario; 5] = [
+pub const SCENARIOS: [Scenario; 6] = [
     Scenario {
         name: "drawer",
         measure: Measure::DrawerOpen,
@@ -108,11 +113,21 @@ pub const SCENARIOS: [Scenario; 5] = [
     },
     Scenario {
         name: "cabinet_grasp",
-        measure: Measure::ItemOut,
+        measure: Measure::ItemOut { front_x: 0.38 },
         scene: include_str!("../../../assets/scenarios/cabinet_grasp.scene.toml"),
         mission: include_str!("../../../assets/scenarios/cabinet_grasp.mission.toml"),
         duration_s: 25.0,
         criterion: "item held (≤ 2.5 cm from the jaw centre), out from under the cabinet (x ≤ 0.365 m) and lifted (z ≥ 0.05 m)",
+        handover: None,
+        seated: false,
+    },
+    Scenario {
+        name: "crawl_and_grasp",
+        measure: Measure::ItemOut { front_x: 2.336 },
+        scene: include_str!("../../../assets/scenarios/crawl_and_grasp.scene.toml"),
+        mission: include_str!("../../../assets/scenarios/crawl_and_grasp.mission.toml"),
+        duration_s: 41.5,
+        criterion: "trotted under the 0.25 m bed without touching it, then the item held (≤ 2.5 cm from the jaw centre), out from under the cabinet (x ≤ 2.321 m) and lifted (z ≥ 0.05 m)",
         handover: None,
         seated: false,
     },
@@ -258,13 +273,13 @@ pub fn run_scenario(
             let open = -scene_joint(&robot, "door_hinge").unwrap_or(f64::NAN);
             (open, open >= 30f64.to_radians())
         }
-        Measure::ItemOut => {
+        Measure::ItemOut { front_x } => {
             let (p, _) = robot
                 .mujoco()
                 .body_pose("item")
                 .unwrap_or((Vec3::repeat(f64::NAN), Mat3::identity()));
             let held = jaw_centre(&robot).map_or(f64::NAN, |j| (p - j).norm());
-            (held, held <= 0.025 && p.x <= 0.365 && p.z >= 0.05)
+            (held, held <= 0.025 && p.x <= front_x - 0.015 && p.z >= 0.05)
         }
         Measure::Carried => {
             let g = robot.ground_truth();

@@ -1,6 +1,7 @@
 //! The paper's real-world tasks in MuJoCo (§V-E), each judged by its physical criterion: the
 //! drawer opens ≥ 10 cm, the door ≥ 30°, the item comes out from under the 0.09 m cabinet gap in
-//! the jaws, the cube stays in the jaws while trotting ≥ 0.5 m, seated upright both grippers lift
+//! the jaws (also after crawling under a 0.25 m bed to the cabinet), the cube stays in the jaws
+//! while trotting ≥ 0.5 m, seated upright both grippers lift
 //! a bar off its hooks about 1 m up. No torso contact, no refused controller tick, upright
 //! throughout (seated: on the rear legs, the trunk clear).
 
@@ -33,6 +34,12 @@ fn the_right_gripper_swings_the_door_open_by_30_degrees() {
 #[test]
 fn the_gripper_brings_an_item_out_from_under_a_0_09_m_gap() {
     let held = check("cabinet_grasp", "single_gripper_right");
+    assert!(held <= 0.025, "{held}");
+}
+
+#[test]
+fn after_crawling_under_a_0_25_m_bed_the_gripper_takes_an_item_from_under_a_0_09_m_gap() {
+    let held = check("crawl_and_grasp", "single_gripper_right");
     assert!(held <= 0.025, "{held}");
 }
 
