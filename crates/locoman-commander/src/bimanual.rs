@@ -19,12 +19,12 @@
 //! its nose not up), the rise failed: every leg goes back to the standing angles and the mode
 //! stays stance.
 
+use crate::commander::offset_pose;
 use crate::directive::{Directive, JointTargets, SeatedTargets};
 use crate::mission::TorsoOffset;
 use crate::planners::keyframes::{KeyframeError, LegAngles, LegKeyframe, LegKeyframes};
-use locoman_control::wbic::{OrientationTarget, PointTarget, PoseTarget};
 use locoman_model::assets::ARM_RESET_Q;
-use locoman_model::spatial::{quat_xyzw_to_matrix, rpy_to_matrix, tilt, Mat3, Vec3};
+use locoman_model::spatial::{quat_xyzw_to_matrix, tilt, Mat3, Vec3};
 use locoman_model::Model;
 use serde::{Deserialize, Serialize};
 
@@ -521,22 +521,8 @@ impl BimanualCommander {
                 dt,
             );
         }
-        let grippers = [0, 1].map(|k| {
-            let (p, rot) = self.homes[k];
-            let (o, r) = (self.offsets_now[k], self.rates[k]);
-            PoseTarget {
-                position: PointTarget {
-                    position: p + Vec3::new(o.x, o.y, o.z),
-                    velocity: Vec3::new(r.x, r.y, r.z),
-                    acceleration: Vec3::zeros(),
-                },
-                orientation: OrientationTarget {
-                    rotation: rpy_to_matrix(o.roll, o.pitch, o.yaw) * rot,
-                    angular_velocity: Vec3::new(r.roll, r.pitch, r.yaw),
-                    angular_acceleration: Vec3::zeros(),
-                },
-            }
-        });
+        let grippers =
+            [0, 1].map(|k| offset_pose(self.homes[k], self.offsets_now[k], self.rates[k]));
         let (legs, dlegs, arms, darms) = self.unfolded(1.0, 0.0);
         let seat_gains = (
             self.transitions.seat.gains[0],

@@ -703,6 +703,13 @@ impl Commander {
         self.offset_target = TorsoOffset::default();
     }
 
+    /// Clears the stance anchor and offsets: stance anchors afresh at the next tick's pose.
+    fn unanchor_stance(&mut self) {
+        self.anchor = None;
+        self.offset = TorsoOffset::default();
+        self.offset_target = TorsoOffset::default();
+    }
+
     /// Starts the gait: a fresh locomotion commander at the commanded height.
     fn start_gait(&mut self) {
         self.locomotion =
@@ -802,19 +809,7 @@ impl Commander {
                 WbcCommand::single_gripper(&torso, leg, &gripper, arms[1 - leg])
             }
             Manipulated::Gripper => {
-                let (p, rot) = m.gripper_home;
-                let gripper = PoseTarget {
-                    position: PointTarget {
-                        position: p + Vec3::new(o.x, o.y, o.z),
-                        velocity: Vec3::new(r.x, r.y, r.z),
-                        acceleration: Vec3::zeros(),
-                    },
-                    orientation: OrientationTarget {
-                        rotation: rpy_to_matrix(o.roll, o.pitch, o.yaw) * rot,
-                        angular_velocity: Vec3::new(r.roll, r.pitch, r.yaw),
-                        angular_acceleration: Vec3::zeros(),
-                    },
-                };
+                let gripper = offset_pose(m.gripper_home, o, r);
                 WbcCommand::single_gripper(&torso, leg, &gripper, arms[1 - leg])
             }
         }
@@ -914,9 +909,7 @@ impl Commander {
             }
             Progress::Failed => {
                 self.fsm.abort_transition();
-                self.anchor = None;
-                self.offset = TorsoOffset::default();
-                self.offset_target = TorsoOffset::default();
+                self.unanchor_stance();
             }
             Progress::Running | Progress::Down => {}
         }
@@ -935,9 +928,7 @@ impl Commander {
         let (directive, progress) = b.tick(q, dt);
         if progress == Progress::Down {
             self.fsm.finish_transition();
-            self.anchor = None;
-            self.offset = TorsoOffset::default();
-            self.offset_target = TorsoOffset::default();
+            self.unanchor_stance();
         }
         directive
     }
@@ -1008,6 +999,24 @@ impl Commander {
                 self.stance_command(q, dt, arms)
             }
         }
+    }
+}
+
+/// The 6D target `home` moved by offset `o` (translation added, rotation `rpy(o) · R` applied
+/// in the world frame), with the offset's `rate` fed forward (small-angle).
+pub(crate) fn offset_pose(home: (Vec3, Mat3), o: TorsoOffset, rate: TorsoOffset) -> PoseTarget {
+    let (p, rot) = home;
+    PoseTarget {
+        position: PointTarget {
+            position: p + Vec3::new(o.x, o.y, o.z),
+            velocity: Vec3::new(rate.x, rate.y, rate.z),
+            acceleration: Vec3::zeros(),
+        },
+        orientation: OrientationTarget {
+            rotation: rpy_to_matrix(o.roll, o.pitch, o.yaw) * rot,
+            angular_velocity: Vec3::new(rate.roll, rate.pitch, rate.yaw),
+            angular_acceleration: Vec3::zeros(),
+        },
     }
 }
 
