@@ -83,6 +83,18 @@ fn single_arm_modes_are_refused_on_a_robot_without_grippers() {
     let e = c.request(MissionMode::SingleGripperLeft).unwrap_err();
     assert!(matches!(e, Refusal::Unavailable { .. }), "{e}");
     assert_eq!(c.state(), FsmState::In(Mode::Stance), "kept its mode");
+    let e = c.request(MissionMode::Bimanual).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Refusal::Unavailable {
+                mode: Mode::Bimanual,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert_eq!(c.state(), FsmState::In(Mode::Stance), "kept its mode");
     let mut c = Commander::new(&locoman_model::assets::locoman());
     c.request(MissionMode::SingleFootRight).unwrap();
     assert!(matches!(

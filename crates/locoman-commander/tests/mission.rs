@@ -48,4 +48,14 @@ fn bad_missions_name_the_step_or_line() {
     let e =
         Mission::from_toml("[[step]]\nat = 1.0\nrequest = \"stance\"\nspeed = 2\n").unwrap_err();
     assert!(e.to_string().contains("speed"), "{e}");
+    let e =
+        Mission::from_toml("[[step]]\nat = 1.0\nbimanual = { left = { z = 0.5 } }\n").unwrap_err();
+    assert!(e.to_string().contains("bimanual.left.z"), "{e}");
+    let e = Mission::from_toml("[[step]]\nat = 1.0\nbimanual = { middle = {} }\n").unwrap_err();
+    assert!(e.to_string().contains("middle"), "{e}");
+    let ok = Mission::from_toml(
+        "[[step]]\nat = 1.0\nrequest = \"bimanual\"\n[[step]]\nat = 5.0\nbimanual = { right = { z = 0.3 } }\n",
+    )
+    .unwrap();
+    assert_eq!(ok.steps[1].bimanual.unwrap().right.z, 0.3);
 }
