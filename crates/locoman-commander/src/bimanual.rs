@@ -201,6 +201,8 @@ enum Phase {
 #[derive(Debug, Clone)]
 pub struct BimanualCommander {
     transitions: BimanualTransitions,
+    /// Back to the standing angles after a failed rise.
+    recover: LegKeyframes,
     /// Actuated index of each leg's `[hip, thigh, calf]`, legs FR, FL, RR, RL.
     legs: [[usize; 3]; 4],
     /// Actuated index of each arm's `[joint_1, joint_2, joint_3]`, right then left.
@@ -242,6 +244,7 @@ impl BimanualCommander {
         let n = actuated.len();
         Some(Self {
             transitions,
+            recover: recover(),
             legs,
             arms,
             q_idx: actuated.iter().map(|j| j.idx_q).collect(),
@@ -445,11 +448,11 @@ impl BimanualCommander {
             }
             Phase::Recover { t, start } => {
                 let t = t + dt;
-                let back = recover();
-                let (legs, dlegs) = back.sample(&start, t);
+                let (legs, dlegs) = self.recover.sample(&start, t);
                 self.phase = Phase::Recover { t, start };
-                let d = self.fill(&legs, &dlegs, &ARM_RESET_Q, &zero_arms, (back.kp, back.kd));
-                let done = t >= back.duration();
+                let gains = (self.recover.kp, self.recover.kd);
+                let d = self.fill(&legs, &dlegs, &ARM_RESET_Q, &zero_arms, gains);
+                let done = t >= self.recover.duration();
                 if done {
                     self.phase = Phase::Idle;
                 }

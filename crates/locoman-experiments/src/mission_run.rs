@@ -357,8 +357,7 @@ impl MissionRunner {
                                 j.tau_ff[i] = o.tau_ff[i];
                             }
                         }
-                        let j = j.clone();
-                        self.sent.joints(model, &j, set, jaws)
+                        self.sent.joints(model, j, set, jaws)
                     }
                     Err(e) => self.sent.next(model, Err(e), set, jaws, stand, time),
                 }
