@@ -132,6 +132,19 @@ impl SeatedBimanual {
                 reason: "non-finite state".into(),
             });
         }
+        let finite = |t: &PoseTarget| {
+            let (p, o) = (&t.position, &t.orientation);
+            [p.position, p.velocity, o.angular_velocity]
+                .iter()
+                .flat_map(|x| x.iter())
+                .chain(o.rotation.iter())
+                .all(|x| x.is_finite())
+        };
+        if !grippers.iter().all(finite) {
+            return Err(WbcError::BadInput {
+                reason: "non-finite gripper target".into(),
+            });
+        }
         forward_kinematics(&self.model, &mut self.data, q)?;
         update_frame_placements(&self.model, &mut self.data);
         nonlinear_effects(&self.model, &mut self.data, q, v)?;
@@ -193,5 +206,35 @@ impl SeatedBimanual {
             });
         }
         Ok(&self.out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wbic::{OrientationTarget, PointTarget};
+    use locoman_model::spatial::Mat3;
+
+    #[test]
+    fn bad_states_and_targets_are_errors_not_motion() {
+        let model = locoman_model::assets::locoman();
+        let mut ctrl = SeatedBimanual::new(&model).unwrap();
+        let q = locoman_model::assets::standing_configuration(&model, 0.37);
+        let v = vec![0.0; model.nv];
+        let target = |x: f64| PoseTarget {
+            position: PointTarget::hold(Vec3::new(x, -0.16, 0.6)),
+            orientation: OrientationTarget::hold(Mat3::identity()),
+        };
+        assert!(ctrl.compute(&q, &v, &[target(0.3), target(0.3)]).is_ok());
+        let e = ctrl
+            .compute(&q, &v, &[target(f64::NAN), target(0.3)])
+            .unwrap_err();
+        assert!(e.to_string().contains("gripper target"), "{e}");
+        let mut bad = v.clone();
+        bad[0] = f64::INFINITY;
+        assert!(ctrl.compute(&q, &bad, &[target(0.3), target(0.3)]).is_err());
+        assert!(ctrl
+            .compute(&q[1..], &v, &[target(0.3), target(0.3)])
+            .is_err());
     }
 }
