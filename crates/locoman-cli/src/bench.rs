@@ -642,6 +642,39 @@ fn run_wbc(args: &Args) -> Result<()> {
             results.push(best.expect("one round"));
         }
     }
+    // The seated bimanual controller (no QP): both grippers held near their seated poses.
+    if let Ok(mut seated) = locoman_control::seated::SeatedBimanual::new(&model) {
+        let mut q = locoman_model::assets::standing_configuration(&model, 0.37);
+        let half = -1.75f64 / 2.0;
+        q[3..7].copy_from_slice(&[0.0, half.sin(), 0.0, half.cos()]);
+        let v = vec![0.01; model.nv];
+        let target = |y: f64| locoman_control::wbic::PoseTarget {
+            position: PointTarget::hold(Vec3::new(0.3, y, 0.6)),
+            orientation: OrientationTarget::hold(quat_xyzw_to_matrix(0.0, 0.0, 0.0, 1.0)),
+        };
+        let targets = [target(-0.16), target(0.16)];
+        let samples = args.samples.clamp(100, 5000);
+        let overhead = timer_overhead();
+        let mut best: Option<Row> = None;
+        for _ in 0..args.rounds.max(1) {
+            let mut t = Vec::with_capacity(samples);
+            for _ in 0..samples {
+                let start = Instant::now();
+                black_box(seated.compute(&q, &v, &targets)?);
+                t.push((start.elapsed().as_nanos() as f64 - overhead).max(0.0));
+            }
+            t.sort_by(f64::total_cmp);
+            let row = Row {
+                name: "seated_bimanual (no QP)".into(),
+                median_ns: percentile(&t, 0.5),
+                p99_ns: percentile(&t, 0.99),
+            };
+            if best.as_ref().is_none_or(|b| row.median_ns < b.median_ns) {
+                best = Some(row);
+            }
+        }
+        results.extend(best);
+    }
     let samples = args.samples.clamp(100, 5000);
     let overhead = timer_overhead();
     let report = Report {
