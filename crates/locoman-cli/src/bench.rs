@@ -174,6 +174,18 @@ fn time<F: FnMut(usize)>(
     }
 }
 
+/// The row of the round with the lowest median among `rounds` (at least one) runs of `one`.
+fn best_round(rounds: usize, mut one: impl FnMut() -> Row) -> Row {
+    let mut best = one();
+    for _ in 1..rounds.max(1) {
+        let row = one();
+        if row.median_ns < best.median_ns {
+            best = row;
+        }
+    }
+    best
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
     if let Some(report) = merged(&args.from)? {
@@ -620,26 +632,25 @@ fn run_wbc(args: &Args) -> Result<()> {
             ("three_feet_one_gripper", &single),
             ("two_feet_two_grippers", &bimanual),
         ] {
-            let mut best: Option<Row> = None;
-            for _ in 0..args.rounds.max(1) {
-                let mut t = Vec::with_capacity(samples);
-                for k in 0..samples {
-                    let (q, v) = &states[k % states.len()];
-                    let start = Instant::now();
-                    black_box(wbc.compute(q, v, cmd)?);
-                    t.push((start.elapsed().as_nanos() as f64 - overhead).max(0.0));
-                }
-                t.sort_by(f64::total_cmp);
-                let row = Row {
-                    name: format!("{name}{suffix}"),
-                    median_ns: percentile(&t, 0.5),
-                    p99_ns: percentile(&t, 0.99),
-                };
-                if best.as_ref().is_none_or(|b| row.median_ns < b.median_ns) {
-                    best = Some(row);
-                }
+            let mut failure = None;
+            let row = best_round(args.rounds, || {
+                time(
+                    &format!("{name}{suffix}"),
+                    samples,
+                    overhead,
+                    states.len(),
+                    |k| {
+                        let (q, v) = &states[k];
+                        if let Err(e) = black_box(wbc.compute(q, v, cmd)) {
+                            failure.get_or_insert(e);
+                        }
+                    },
+                )
+            });
+            if let Some(e) = failure {
+                return Err(e.into());
             }
-            results.push(best.expect("one round"));
+            results.push(row);
         }
     }
     // The seated bimanual controller (no QP): both grippers held near their seated poses.
@@ -655,25 +666,12 @@ fn run_wbc(args: &Args) -> Result<()> {
         let targets = [target(-0.16), target(0.16)];
         let samples = args.samples.clamp(100, 5000);
         let overhead = timer_overhead();
-        let mut best: Option<Row> = None;
-        for _ in 0..args.rounds.max(1) {
-            let mut t = Vec::with_capacity(samples);
-            for _ in 0..samples {
-                let start = Instant::now();
-                black_box(seated.compute(&q, &v, &targets)?);
-                t.push((start.elapsed().as_nanos() as f64 - overhead).max(0.0));
-            }
-            t.sort_by(f64::total_cmp);
-            let row = Row {
-                name: "seated_bimanual (no QP)".into(),
-                median_ns: percentile(&t, 0.5),
-                p99_ns: percentile(&t, 0.99),
-            };
-            if best.as_ref().is_none_or(|b| row.median_ns < b.median_ns) {
-                best = Some(row);
-            }
-        }
-        results.extend(best);
+        seated.compute(&q, &v, &targets)?;
+        results.push(best_round(args.rounds, || {
+            time("seated_bimanual (no QP)", samples, overhead, 1, |_| {
+                let _ = black_box(seated.compute(&q, &v, &targets));
+            })
+        }));
     }
     let samples = args.samples.clamp(100, 5000);
     let overhead = timer_overhead();
