@@ -21,6 +21,9 @@ pub struct Args {
     /// Simulated time, s (the whole tour by default).
     #[arg(long, default_value_t = TOUR_S)]
     duration: f64,
+    /// Also write `run.rrd`, a Rerun recording (needs a build with `--features rerun`).
+    #[arg(long)]
+    rrd: bool,
 }
 
 /// Runs the demo.
@@ -37,5 +40,6 @@ pub fn run(args: Args) -> Result<()> {
         controller: sim::Controller::Wbc,
         mission: Some("tour".into()),
         report: true,
+        rrd: args.rrd,
     })
 }

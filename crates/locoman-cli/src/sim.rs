@@ -40,6 +40,10 @@ pub struct Args {
     /// browser.
     #[arg(long)]
     pub report: bool,
+    /// Also write `run.rrd`, a Rerun recording of the run (open it with `rerun run.rrd`). Needs
+    /// a build with `--features rerun` (off by default: it takes minutes to build).
+    #[arg(long)]
+    pub rrd: bool,
 }
 
 use locoman_experiments::mission_run::{MissionRunner, SafeCommands, SETTLE_S};
@@ -185,6 +189,11 @@ pub fn run(args: Args) -> Result<()> {
         args.duration.is_finite() && args.duration > 0.0 && args.duration <= 3600.0,
         "--duration must be in (0, 3600] s"
     );
+    if args.rrd && !cfg!(feature = "rerun") {
+        anyhow::bail!(
+            "--rrd needs a build with the rerun feature: cargo build --release -p locoman-cli --features rerun"
+        );
+    }
     let model = args.robot.load()?;
     let scene = load_scene(&args.scene)?;
     // Validate every input before anything is written: a bad mission leaves no run folder.
@@ -248,9 +257,12 @@ pub fn run(args: Args) -> Result<()> {
             .expect("static template"),
     );
     let start = std::time::Instant::now();
-    let mut recorder = args
-        .report
-        .then(|| locoman_experiments::report::ReportRecorder::new(&model));
+    let mut recorder =
+        (args.report || args.rrd).then(|| locoman_experiments::report::ReportRecorder::new(&model));
+    #[cfg(feature = "rerun")]
+    if let (true, Some(rec)) = (args.rrd, recorder.as_mut()) {
+        rec.record_rrd(&out.join("run.rrd"))?;
+    }
     let p0 = robot.ground_truth().q[..3].to_vec();
     let (mut min_h, mut max_drift, mut touched) = (f64::INFINITY, 0.0f64, false);
     let mut row = String::new();
@@ -372,7 +384,12 @@ pub fn run(args: Args) -> Result<()> {
         out.join("summary.json"),
         serde_json::to_string_pretty(&summary)? + "\n",
     )?;
-    if let Some(rec) = &recorder {
+    #[cfg(feature = "rerun")]
+    if let (true, Some(rec)) = (args.rrd, &recorder) {
+        rec.finish_rrd()?;
+        println!("rerun recording: {}", out.join("run.rrd").display());
+    }
+    if let (true, Some(rec)) = (args.report, &recorder) {
         let title = format!(
             "{} in `{}` — {}",
             model.name, args.scene, summary.controller

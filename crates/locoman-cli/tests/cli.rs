@@ -304,3 +304,23 @@ fn sim_runs_a_mission_and_refuses_a_bad_one() {
         "a refused mission must not write a run folder"
     );
 }
+
+#[cfg(not(feature = "rerun"))]
+#[test]
+fn a_rerun_recording_without_the_feature_is_a_clear_error_and_writes_nothing() {
+    let dir = std::env::temp_dir().join(format!("locoman-rrd-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (ok, _, err) = locoman(
+        &[
+            "sim",
+            "--duration",
+            "0.1",
+            "--rrd",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(!ok && err.contains("--features rerun"), "{err}");
+    assert!(!dir.exists(), "a run folder was written");
+}

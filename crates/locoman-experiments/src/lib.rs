@@ -9,6 +9,7 @@
 //! * [`scenarios`]: the paper's real-world tasks in simulation, each judged by a physical criterion;
 //! * [`standup`]: planning the bimanual stand-up by a search over simulated rollouts;
 //! * [`report`]: the self-contained HTML run report (3D replay, plots) that `locoman demo` writes;
+//! * `rrd` (feature `rerun`): the same run as a Rerun recording;
 //! * [`plot`]: PNG pictures of the results (plotters, with DejaVu Sans embedded from the `dejavu`
 //!   crate so that no system font is needed).
 //!
@@ -21,6 +22,8 @@ pub mod live;
 pub mod mission_run;
 pub mod plot;
 pub mod report;
+#[cfg(feature = "rerun")]
+pub mod rrd;
 pub mod scenarios;
 pub mod standup;
 pub mod tracking;

@@ -54,6 +54,9 @@ pub enum ReportError {
     /// Nothing was recorded.
     #[error("no frames were recorded")]
     Empty,
+    /// The Rerun recording (`rerun` feature) failed.
+    #[error("{0}")]
+    Rrd(String),
     /// A configuration of the wrong size or with NaN.
     #[error("bad state at t = {time} s: {reason}")]
     BadState {
@@ -119,6 +122,9 @@ pub struct ReportRecorder {
     scene: Vec<SceneShape>,
     scene_geoms: Vec<usize>,
     scene_poses: Vec<(Vec3, Mat3)>,
+    /// The Rerun recording written beside the report, and whether its scene is logged.
+    #[cfg(feature = "rerun")]
+    rrd: Option<(crate::rrd::RrdRecorder, bool)>,
 }
 
 impl ReportRecorder {
@@ -141,6 +147,26 @@ impl ReportRecorder {
             scene: Vec::new(),
             scene_geoms: Vec::new(),
             scene_poses: Vec::new(),
+            #[cfg(feature = "rerun")]
+            rrd: None,
+        }
+    }
+
+    /// Also writes every replay frame to the Rerun recording `path` (`.rrd`).
+    #[cfg(feature = "rerun")]
+    pub fn record_rrd(&mut self, path: &Path) -> Result<(), ReportError> {
+        let rrd = crate::rrd::RrdRecorder::create(&self.model, path)
+            .map_err(|e| ReportError::Rrd(e.to_string()))?;
+        self.rrd = Some((rrd, false));
+        Ok(())
+    }
+
+    /// Flushes the Rerun recording, if one is written.
+    #[cfg(feature = "rerun")]
+    pub fn finish_rrd(&self) -> Result<(), ReportError> {
+        match &self.rrd {
+            Some((rrd, _)) => rrd.finish().map_err(|e| ReportError::Rrd(e.to_string())),
+            None => Ok(()),
         }
     }
 
@@ -228,6 +254,32 @@ impl ReportRecorder {
         }
         rec.push(']');
         self.frames.push(rec);
+        #[cfg(feature = "rerun")]
+        if let Some((rrd, scene_logged)) = self.rrd.as_mut() {
+            if !*scene_logged {
+                rrd.set_scene(&self.scene)
+                    .map_err(|e| ReportError::Rrd(e.to_string()))?;
+                *scene_logged = true;
+            }
+            let bodies: Vec<(Vec3, Mat3)> = (1..self.model.njoints())
+                .map(|j| (self.data.o_m_i[j].translation, self.data.o_m_i[j].rotation))
+                .collect();
+            let targets: Vec<Vec3> = sample.targets.iter().map(|p| to_true(*p)).collect();
+            let mut feet_forces = [(Vec3::zeros(), 0.0); 4];
+            for k in 0..4 {
+                feet_forces[k] = (feet[k], sample.foot_forces[k]);
+            }
+            rrd.frame(&crate::rrd::RrdFrame {
+                time: sample.time,
+                mode: sample.mode,
+                bodies: &bodies,
+                feet: feet_forces,
+                targets: &targets,
+                scene_poses: sample.scene_poses,
+                height_tilt: (sample.q[2], tilt(&r_true)),
+            })
+            .map_err(|e| ReportError::Rrd(e.to_string()))?;
+        }
         // Plot series.
         let s = &mut self.series;
         s.t.push(sample.time);
