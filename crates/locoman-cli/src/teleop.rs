@@ -14,7 +14,7 @@ use locoman_experiments::live::LiveView;
 use locoman_experiments::mission_run::{mode_label, MissionRunner};
 use locoman_experiments::report::ReportRecorder;
 use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand};
-use locoman_sim::stand::stand_command;
+use locoman_sim::stand::scene_stand_command;
 use locoman_sim::SimRobot;
 use locoman_teleop::gamepad::{Calibration, GilrsPad, PadMapper, PadState};
 use locoman_teleop::human::{CurrentTargets, HumanMapper, HumanMapping};
@@ -210,10 +210,7 @@ pub fn run(args: Args) -> Result<()> {
     let model = locoman_model::assets::locoman();
     let scene = crate::sim::load_scene(&args.scene)?;
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
-    let stand = stand_command(
-        &model,
-        &locoman_model::assets::standing_configuration(&model, scene.sim.initial_height),
-    );
+    let stand = scene_stand_command(&model, &scene);
     let idle = || Mission { steps: Vec::new() };
     let mut runner = MissionRunner::new(&model, idle())?;
     let mut runner_t0 = 0.0;

@@ -22,7 +22,7 @@ use locoman_model::assets;
 use locoman_model::spatial::{matrix_to_quat_xyzw, quat_xyzw_to_matrix, tilt, Mat3, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
 use locoman_sim::mjcf::JAW_CENTRE_Z;
-use locoman_sim::stand::stand_command;
+use locoman_sim::stand::scene_stand_command;
 use locoman_sim::{Scene, SimError, SimRobot};
 
 /// Why a scenario did not run.
@@ -213,10 +213,7 @@ pub fn run_scenario(
     let scene = Scene::from_toml(s.scene)?;
     let mission = Mission::from_toml(s.mission)?;
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
-    let stand = stand_command(
-        &model,
-        &assets::standing_configuration(&model, scene.sim.initial_height),
-    );
+    let stand = scene_stand_command(&model, &scene);
     let mut runner = MissionRunner::new(&model, mission)?;
     let steps = (s.duration_s / robot.control_dt()).round() as usize;
     let (mut touched, mut worst_tilt) = (false, 0.0f64);

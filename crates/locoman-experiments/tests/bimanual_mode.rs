@@ -8,7 +8,7 @@ use locoman_experiments::mission_run::MissionRunner;
 use locoman_model::assets;
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, tilt, Mat3, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::stand_command;
+use locoman_sim::stand::scene_stand_command;
 use locoman_sim::{Scene, SimRobot};
 
 fn pose_of(q: &[f64]) -> (Vec3, Mat3) {
@@ -23,10 +23,7 @@ fn stands_up_tracks_both_grippers_seated_for_10_s_and_sits_back_down() {
     let model = assets::locoman();
     let scene = Scene::builtin("flat").unwrap();
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
-    let stand = stand_command(
-        &model,
-        &assets::standing_configuration(&model, scene.sim.initial_height),
-    );
+    let stand = scene_stand_command(&model, &scene);
     let mission = Mission::from_toml(
         r#"
 [[step]]

@@ -7,7 +7,7 @@ use locoman_experiments::mission_run::MissionRunner;
 use locoman_model::assets;
 use locoman_model::spatial::{quat_xyzw_to_matrix, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::stand_command;
+use locoman_sim::stand::scene_stand_command;
 use locoman_sim::{Scene, SimRobot};
 
 #[test]
@@ -15,10 +15,7 @@ fn single_arm_modes_run_on_the_kinematic_estimate_and_track_within_a_millimetre(
     let model = assets::locoman();
     let scene = Scene::builtin("flat").unwrap();
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
-    let stand = stand_command(
-        &model,
-        &assets::standing_configuration(&model, scene.sim.initial_height),
-    );
+    let stand = scene_stand_command(&model, &scene);
     let mission = Mission::from_toml(
         r#"
 [[step]]

@@ -5,17 +5,14 @@
 use locoman_experiments::report::ReportRecorder;
 use locoman_model::assets;
 use locoman_robot::Robot;
-use locoman_sim::stand::stand_command;
+use locoman_sim::stand::scene_stand_command;
 use locoman_sim::{Scene, SimRobot};
 
 fn record(seconds: f64, path: &std::path::Path) -> u64 {
     let model = assets::locoman();
     let scene = Scene::builtin("objects").unwrap();
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
-    let stand = stand_command(
-        &model,
-        &assets::standing_configuration(&model, scene.sim.initial_height),
-    );
+    let stand = scene_stand_command(&model, &scene);
     let mut recorder = ReportRecorder::new(&model);
     recorder.record_rrd(path).unwrap();
     for _ in 0..(seconds / robot.control_dt()) as usize {

@@ -94,6 +94,15 @@ pub fn stand_command(model: &Model, q: &[f64]) -> RobotCommand {
     }
 }
 
+/// The stand command for a robot placed in `scene`: the standing configuration at the scene's
+/// initial base height (what a run holds while it settles).
+pub fn scene_stand_command(model: &Model, scene: &crate::Scene) -> RobotCommand {
+    stand_command(
+        model,
+        &locoman_model::assets::standing_configuration(model, scene.sim.initial_height),
+    )
+}
+
 /// Holds the PD stand at the standing configuration for a base at `base_height` (m) during
 /// `ticks` control ticks: lets a freshly placed robot settle onto its feet.
 pub fn hold_stand(
