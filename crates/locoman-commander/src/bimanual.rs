@@ -22,6 +22,7 @@
 use crate::commander::offset_pose;
 use crate::directive::{Directive, JointTargets, SeatedTargets};
 use crate::mission::TorsoOffset;
+use crate::planners::bezier_profile;
 use crate::planners::keyframes::{KeyframeError, LegAngles, LegKeyframe, LegKeyframes};
 use locoman_model::assets::ARM_RESET_Q;
 use locoman_model::spatial::{quat_xyzw_to_matrix, tilt, Mat3, Vec3};
@@ -433,7 +434,8 @@ impl BimanualCommander {
             Phase::Unfold { t } => {
                 let t = t + dt;
                 let u = (t / unfold).clamp(0.0, 1.0);
-                let (s, ds) = (u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u) / unfold);
+                let (s, ds, _) = bezier_profile(u);
+                let ds = ds / unfold;
                 let (legs, dlegs, arms, darms) = self.unfolded(s, ds);
                 self.phase = Phase::Unfold { t };
                 let d = self.fill(&legs, &dlegs, &arms, &darms, seat_gains);
@@ -478,8 +480,8 @@ impl BimanualCommander {
                 let (legs, dlegs) = down.sample(&start, t);
                 // The arms fold during the first keyframe.
                 let first = down.keyframes.first().map_or(1.0, |k| k.duration);
-                let u = (t / first).clamp(0.0, 1.0);
-                let (s, ds) = (u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u) / first);
+                let (s, ds, _) = bezier_profile(t / first);
+                let ds = ds / first;
                 let mut a = ARM_RESET_Q;
                 let mut da = [[0.0; 3]; 2];
                 for k in 0..2 {

@@ -657,7 +657,7 @@ impl Commander {
             None => ARM_RESET_Q,
         };
         let ratio = (self.stopping_for / LOCO_MANIPULATION_ARM_BLEND_S).min(1.0);
-        let smooth = 3.0 * ratio * ratio - 2.0 * ratio * ratio * ratio;
+        let (smooth, _, _) = crate::planners::bezier_profile(ratio);
         let mut blended = ARM_RESET_Q;
         for (b, s) in blended[0].iter_mut().zip(start[0].iter()) {
             *b = s + smooth * (*b - s);

@@ -2,8 +2,8 @@
 //!
 //! The reference replays joint recordings of Unitree's own controller that were never
 //! published (spec §4.8). Ours are keyframes: a list of symmetric leg poses `(thigh, calf)` for
-//! the front and the rear pair, each reached at the end of its `duration` along a smoothstep
-//! `s = 3u² − 2u³` from the previous one, so every leg starts and stops each segment at rest.
+//! the front and the rear pair, each reached at the end of its `duration` along the Bézier
+//! profile `s = 3u² − 2u³` (the switch tables' one) from the previous one, so every leg starts and stops each segment at rest.
 //! The hips hold abduction 0. The first segment starts from each leg's own measured angles, so
 //! the trajectory begins where the robot is. The stand-up's keyframes come from a search over
 //! simulated rollouts (`locoman plan-standup`, docs/commander.md); the sit-down's are designed
@@ -149,8 +149,8 @@ impl LegKeyframes {
         for k in &self.keyframes {
             let to = pose_of(k);
             if t < elapsed + k.duration {
-                let u = ((t - elapsed) / k.duration).clamp(0.0, 1.0);
-                let (s, ds) = (u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u) / k.duration);
+                let (s, ds, _) = super::bezier_profile((t - elapsed) / k.duration);
+                let ds = ds / k.duration;
                 let mut q = [[0.0; 3]; 4];
                 let mut dq = [[0.0; 3]; 4];
                 for leg in 0..4 {

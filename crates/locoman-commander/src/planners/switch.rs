@@ -62,16 +62,6 @@ pub struct SwitchPlanner {
     from: SwitchStart,
 }
 
-/// The Bézier profile and its derivatives in φ.
-fn profile(phi: f64) -> (f64, f64, f64) {
-    let p = phi.clamp(0.0, 1.0);
-    (
-        3.0 * p * p - 2.0 * p * p * p,
-        6.0 * p - 6.0 * p * p,
-        6.0 - 12.0 * p,
-    )
-}
-
 impl SwitchPlanner {
     /// A planner over `actions` starting at `start`. Rows with a non-positive or non-finite
     /// duration are given a 1 ms duration (never a division by zero).
@@ -128,7 +118,7 @@ impl SwitchPlanner {
             };
         };
         let finished = self.row + 1 == self.actions.len() && self.elapsed >= a.duration + a.stay;
-        let (s, ds, dds) = profile(self.elapsed / a.duration);
+        let (s, ds, dds) = super::bezier_profile(self.elapsed / a.duration);
         let moving = self.elapsed < a.duration;
         let (ds, dds) = if moving {
             (ds / a.duration, dds / (a.duration * a.duration))
