@@ -64,7 +64,7 @@ fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
         common::send(&model, &mut robot, &out, set);
         let g = robot.ground_truth();
         for c in &g.contacts {
-            if c.shapes.iter().any(|s| s.starts_with("bed")) {
+            if c.involves("bed") {
                 touched.push((t, c.shapes.clone()));
             }
         }

@@ -239,10 +239,11 @@ pub fn run_scenario(
                     _ => f64::INFINITY,
                 };
                 farthest = farthest.max(d);
-                dropped |= robot.ground_truth().contacts.iter().any(|c| {
-                    c.shapes.iter().any(|n| n == "floor")
-                        && c.shapes.iter().any(|n| n.starts_with(object))
-                });
+                dropped |= robot
+                    .ground_truth()
+                    .contacts
+                    .iter()
+                    .any(|c| c.shapes.iter().any(|n| n == "floor") && c.involves(object));
             }
         }
         let cmd = runner.command(&model, &robot, &stand, time)?;
@@ -250,9 +251,7 @@ pub fn run_scenario(
         robot.step()?;
         let g = robot.ground_truth();
         touched |= if s.seated {
-            g.contacts
-                .iter()
-                .any(|c| c.shapes.iter().any(|n| n.starts_with("trunk")))
+            g.touching("trunk")
         } else {
             g.body_contact
         };
@@ -296,10 +295,11 @@ pub fn run_scenario(
             };
             let held = ["1_FR_eef", "2_FL_eef"]
                 .map(|e| jaw_centre_of(&robot, e).map_or(f64::INFINITY, off_axis));
-            let on_hooks = robot.ground_truth().contacts.iter().any(|c| {
-                c.shapes.iter().any(|n| n.starts_with("hook"))
-                    && c.shapes.iter().any(|n| n.starts_with("bar"))
-            });
+            let on_hooks = robot
+                .ground_truth()
+                .contacts
+                .iter()
+                .any(|c| c.involves("hook") && c.involves("bar"));
             let lifted = p.z - BAR_REST_Z;
             (
                 lifted,

@@ -76,9 +76,7 @@ request = "stance"
         robot.step().unwrap();
         let g = robot.ground_truth();
         assert!(
-            !g.contacts
-                .iter()
-                .any(|c| c.shapes.iter().any(|s| s.starts_with("trunk"))),
+            !g.touching("trunk"),
             "the trunk touched something at {time:.2} s"
         );
         if runner.commander().state() != FsmState::In(Mode::Bimanual) {

@@ -108,9 +108,7 @@ fn both_grippers_track_6d_paths_for_10_s_while_seated() {
         let g = robot.ground_truth();
         worst_pitch = worst_pitch.max((pitch_of(&g.q) - seat_pitch).abs());
         assert!(
-            !g.contacts
-                .iter()
-                .any(|c| c.shapes.iter().any(|s| s.starts_with("trunk"))),
+            !g.touching("trunk"),
             "the trunk touched something at {t:.2} s"
         );
         if t >= 1.0 {

@@ -140,6 +140,13 @@ pub struct Contact {
     pub normal_force: f64,
 }
 
+impl Contact {
+    /// Whether one of the two shapes' names starts with `prefix` (`"trunk"`, `"bed"`…).
+    pub fn involves(&self, prefix: &str) -> bool {
+        self.shapes.iter().any(|s| s.starts_with(prefix))
+    }
+}
+
 /// What only a simulator knows, for tests and metrics.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct GroundTruth {
@@ -155,6 +162,13 @@ pub struct GroundTruth {
     pub body_contact: bool,
     /// Every contact of the step (robot and scene).
     pub contacts: Vec<Contact>,
+}
+
+impl GroundTruth {
+    /// Whether any contact of the step involves a shape whose name starts with `prefix`.
+    pub fn touching(&self, prefix: &str) -> bool {
+        self.contacts.iter().any(|c| c.involves(prefix))
+    }
 }
 
 /// Why a backend refused or failed.

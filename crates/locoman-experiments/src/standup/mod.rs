@@ -227,10 +227,7 @@ pub fn rollout(
         if g.contacts.is_empty() {
             flight_s += dt;
         }
-        trunk_contact |= g
-            .contacts
-            .iter()
-            .any(|c| c.shapes.iter().any(|s| s.starts_with("trunk")));
+        trunk_contact |= g.touching("trunk");
         if seated_at.is_some_and(|s| t - s >= HOLD_S) {
             break;
         }
@@ -252,11 +249,7 @@ pub fn rollout(
             robot.write(&cmd)?;
             robot.step()?;
             elapsed += dt;
-            trunk_contact |= robot
-                .ground_truth()
-                .contacts
-                .iter()
-                .any(|c| c.shapes.iter().any(|s| s.starts_with("trunk")));
+            trunk_contact |= robot.ground_truth().touching("trunk");
         }
         let end = robot.ground_truth();
         let r = quat_xyzw_to_matrix(end.q[3], end.q[4], end.q[5], end.q[6]);
