@@ -249,7 +249,8 @@ impl ReportRecorder {
                 let _ = write!(rec, ",{}", r(*x));
             }
         }
-        for p in sample.targets.iter().map(|p| to_true(*p)) {
+        let targets: Vec<Vec3> = sample.targets.iter().map(|p| to_true(*p)).collect();
+        for p in &targets {
             let _ = write!(rec, ",{},{},{}", r(p.x), r(p.y), r(p.z));
         }
         rec.push(']');
@@ -264,7 +265,6 @@ impl ReportRecorder {
             let bodies: Vec<(Vec3, Mat3)> = (1..self.model.njoints())
                 .map(|j| (self.data.o_m_i[j].translation, self.data.o_m_i[j].rotation))
                 .collect();
-            let targets: Vec<Vec3> = sample.targets.iter().map(|p| to_true(*p)).collect();
             let mut feet_forces = [(Vec3::zeros(), 0.0); 4];
             for k in 0..4 {
                 feet_forces[k] = (feet[k], sample.foot_forces[k]);
