@@ -24,7 +24,7 @@ use locoman_estimation::{
 use locoman_model::spatial::{quat_xyzw_to_matrix, Mat3, Vec3};
 use locoman_model::Model;
 use locoman_robot::{Robot, RobotCommand};
-use locoman_sim::stand::{pd_command, GainSet};
+use locoman_sim::stand::{is_leg_joint, pd_command, GainSet};
 use locoman_sim::SimRobot;
 
 /// Time on the PD stand before the mission clock starts, s.
@@ -71,10 +71,7 @@ impl SafeCommands {
     ) -> RobotCommand {
         let mut c = pd_command(model, &j.q_des, &j.dq_des, &j.tau_ff, set);
         for (joint, cmd) in model.actuated_joints().zip(c.joints.iter_mut()) {
-            if ["hip_joint", "thigh_joint", "calf_joint"]
-                .iter()
-                .any(|s| joint.name.ends_with(s))
-            {
+            if is_leg_joint(&joint.name) {
                 (cmd.kp, cmd.kd) = j.leg_gains;
             }
         }
