@@ -42,6 +42,28 @@ pub struct Args {
     /// Reply latency of the emulator (dry run), s.
     #[arg(long, default_value_t = 0.0)]
     latency: f64,
+    /// The CRC our commands carry: `plain` (CRC-32/MPEG-2 of the packet's words) or the
+    /// manufacturer's `encrypted` variant. Which one a Go1 firmware accepts is not settled on
+    /// public record: if states arrive but the joints do not follow (the stand-up stops with a
+    /// joint far off), try the other one.
+    #[arg(long, value_enum, default_value = "plain")]
+    crc: Crc,
+}
+
+/// `--crc`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum Crc {
+    Plain,
+    Encrypted,
+}
+
+impl From<Crc> for locoman_real::go1::codec::CrcMode {
+    fn from(c: Crc) -> Self {
+        match c {
+            Crc::Plain => Self::Plain,
+            Crc::Encrypted => Self::Encrypted,
+        }
+    }
 }
 
 /// What the operator must check before the robot moves.
@@ -76,6 +98,7 @@ pub fn run(args: Args) -> Result<()> {
             Go1Emulator::start(EmulatorConfig {
                 loss: args.loss,
                 latency_s: args.latency,
+                crc: args.crc.into(),
                 ..EmulatorConfig::default()
             })
             .context("starting the Go1 emulator")?,
@@ -90,6 +113,7 @@ pub fn run(args: Args) -> Result<()> {
         } else {
             args.local
         },
+        crc: args.crc.into(),
         ..Go1Config::default()
     };
     let mut robot = Go1Robot::connect(&model, config)?;
@@ -140,7 +164,14 @@ pub fn run(args: Args) -> Result<()> {
     };
     safe.stand_up(&standing, 3.0)
         .map_err(|t| anyhow::anyhow!("stand-up stopped: {t}"))?;
-    println!("stood up in 3 s");
+    let off = safe
+        .read()
+        .q
+        .iter()
+        .zip(&standing)
+        .map(|(q, s)| (q - s).abs())
+        .fold(0.0, f64::max);
+    println!("stood up in 3 s: every joint within {off:.3} rad of the standing pose");
     let hold = RobotCommand {
         joints: standing
             .iter()
@@ -189,8 +220,8 @@ pub fn run(args: Args) -> Result<()> {
     }
     let s = safe.inner().stats();
     println!(
-        "e-stop: damping from the next tick; link: {} sent, {} received, {} missed, {} refused",
-        s.sent, s.received, s.missed, s.refused
+        "e-stop: damping from the next tick; link: {} sent, {} received, {} missed, {} refused, {} from other senders ignored",
+        s.sent, s.received, s.missed, s.refused, s.foreign
     );
     if let Some(e) = &servo_emulator {
         let b = e.stats();

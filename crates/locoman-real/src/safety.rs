@@ -39,6 +39,9 @@ pub struct SafetyConfig {
     pub damping_kd: f64,
     /// Ticks without a written command before the deadline trips.
     pub deadline_ticks: u32,
+    /// Largest joint error from the standing pose at the end of [`SafetyLayer::stand_up`] for
+    /// it to count as done, rad.
+    pub stand_tolerance_rad: f64,
 }
 
 impl Default for SafetyConfig {
@@ -50,6 +53,7 @@ impl Default for SafetyConfig {
             max_tilt_rad: 0.8,
             damping_kd: 2.0,
             deadline_ticks: 3,
+            stand_tolerance_rad: 0.1,
         }
     }
 }
@@ -93,6 +97,18 @@ pub enum Trip {
     /// The backend failed (link lost, stale readings).
     #[error("backend: {0}")]
     Backend(String),
+    /// The stand-up ended with a joint far from its standing angle: the robot did not follow
+    /// the commands (gains not taken, a motor not in servo mode, or, on a Go1, a firmware that
+    /// expects the other command CRC).
+    #[error("stand-up did not reach the pose: joint `{joint}` is {error:.3} rad off (tolerance {tolerance:.3} rad); if states arrive but no joint follows, check the command CRC setting")]
+    StandUpMissed {
+        /// The joint furthest from its standing angle.
+        joint: String,
+        /// Its error, rad.
+        error: f64,
+        /// The tolerance, rad.
+        tolerance: f64,
+    },
 }
 
 /// Why the robot may not start.
@@ -302,7 +318,9 @@ impl<R: Robot> SafetyLayer<R> {
 
     /// Rises from the current joint angles to `standing` (model order) in `duration_s` by a
     /// linear blend with stiff position gains (legs 200 / 2, the reference's reset gains),
-    /// then holds for half a second. Stops (with damping) on any trip.
+    /// then holds for half a second. Stops (with damping) on any trip, and trips
+    /// [`Trip::StandUpMissed`] (damping) unless every joint then reads within
+    /// [`SafetyConfig::stand_tolerance_rad`] of `standing`.
     pub fn stand_up(&mut self, standing: &[f64], duration_s: f64) -> Result<(), Trip> {
         let start = self.inner.read().q.clone();
         let dt = self.inner.control_dt();
@@ -333,6 +351,29 @@ impl<R: Robot> SafetyLayer<R> {
             }
             if let Some(t) = &self.tripped {
                 return Err(t.clone());
+            }
+        }
+        let q = &self.inner.read().q;
+        let worst = self
+            .limits
+            .iter()
+            .zip(q.iter().zip(standing))
+            .map(|(l, (q, s))| (l, (q - s).abs()))
+            .fold(None::<(&JointLimit, f64)>, |w, (l, e)| match w {
+                Some((_, we)) if we >= e => w,
+                _ => Some((l, e)),
+            });
+        if let Some((l, error)) = worst {
+            if !(error <= self.config.stand_tolerance_rad) {
+                let trip = Trip::StandUpMissed {
+                    joint: l.name.clone(),
+                    error,
+                    tolerance: self.config.stand_tolerance_rad,
+                };
+                self.trip(trip.clone());
+                // Damping from now on, as for every trip.
+                let _ = self.step();
+                return Err(trip);
             }
         }
         Ok(())

@@ -3,6 +3,7 @@
 //! trips to damping on e-stop, fall, deadline and refuses implausible sensors.
 
 use locoman_model::assets;
+use locoman_real::go1::codec::CrcMode;
 use locoman_real::go1::emulator::{EmulatorConfig, Go1Emulator, LYING_Q};
 use locoman_real::{Go1Config, Go1Robot, PreflightError, SafetyConfig, SafetyLayer, Trip};
 use locoman_robot::{JointCommand, Robot, RobotCommand};
@@ -10,6 +11,10 @@ use std::net::SocketAddr;
 use std::sync::atomic::Ordering;
 
 fn link(emulator: EmulatorConfig) -> (Go1Emulator, Go1Robot) {
+    link_with(emulator, CrcMode::Plain)
+}
+
+fn link_with(emulator: EmulatorConfig, crc: CrcMode) -> (Go1Emulator, Go1Robot) {
     let emu = Go1Emulator::start(emulator).unwrap();
     let model = assets::locoman();
     let robot = Go1Robot::connect(
@@ -19,6 +24,7 @@ fn link(emulator: EmulatorConfig) -> (Go1Emulator, Go1Robot) {
             local: SocketAddr::from(([127, 0, 0, 1], 0)),
             // Lenient for a loaded test machine; the dead-link test waits it out.
             stale_after_s: 0.3,
+            crc,
             ..Go1Config::default()
         },
     )
@@ -222,4 +228,70 @@ fn preflight_refuses_implausible_sensors() {
         safe.preflight(40),
         Err(PreflightError::Backend(_))
     ));
+}
+
+#[test]
+fn a_stand_up_the_robot_does_not_follow_stops_to_damping_naming_the_worst_joint() {
+    // The firmware expects the encrypted CRC, we send the plain one: states arrive (pre-flight
+    // passes), joints do not follow.
+    let model = assets::locoman();
+    let (emu, robot) = link_with(
+        EmulatorConfig {
+            crc: CrcMode::Encrypted,
+            ..EmulatorConfig::default()
+        },
+        CrcMode::Plain,
+    );
+    let mut safe = SafetyLayer::new(robot, &model, SafetyConfig::default());
+    safe.preflight(5).unwrap();
+    let err = safe.stand_up(&standing(), 0.5).unwrap_err();
+    match &err {
+        Trip::StandUpMissed { joint, error, .. } => {
+            assert!(joint.ends_with("calf_joint") && *error > 0.5, "{err}")
+        }
+        other => panic!("{other}"),
+    }
+    assert!(err.to_string().contains("CRC"), "{err}");
+    assert_eq!(safe.tripped(), Some(&err));
+    assert!(emu.stats().refused > 100 && emu.stats().commands == 0);
+    // With the CRC the firmware expects, the same stand-up succeeds.
+    let (emu, robot) = link_with(
+        EmulatorConfig {
+            crc: CrcMode::Encrypted,
+            ..EmulatorConfig::default()
+        },
+        CrcMode::Encrypted,
+    );
+    let mut safe = SafetyLayer::new(robot, &model, SafetyConfig::default());
+    safe.preflight(5).unwrap();
+    safe.stand_up(&standing(), 0.5).unwrap();
+    assert_eq!(emu.stats().refused, 0);
+}
+
+#[test]
+fn state_packets_from_another_sender_are_ignored() {
+    use locoman_real::go1::codec::LowState;
+    let (emu, mut robot) = link(EmulatorConfig::default());
+    let target = standing();
+    let cmd = hold(&target, 60.0);
+    robot.write(&cmd).unwrap();
+    robot.step().unwrap();
+    let ours = robot.local_addr().unwrap();
+    let intruder = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut fake = LowState {
+        quaternion_wxyz: [0.0, 1.0, 0.0, 0.0], // upside down
+        ..LowState::default()
+    };
+    fake.motors[2].q = 1.0;
+    for _ in 0..200 {
+        intruder.send_to(&fake.encode(), ours).unwrap();
+        robot.write(&cmd).unwrap();
+        robot.step().unwrap();
+    }
+    let s = robot.stats();
+    assert!(s.foreign >= 100, "{s:?}");
+    // The readings are the emulator's, never the intruder's.
+    let w = robot.read().imu.orientation_xyzw[3];
+    assert!((w - 1.0).abs() < 1e-6, "{:?}", robot.read().imu);
+    assert!(emu.stats().commands >= 200);
 }

@@ -2,7 +2,8 @@
 //!
 //! Each [`Go1Robot::step`] sends the current command (leg joints in motor slots 0–11, servo
 //! mode) and waits, until the next tick, for the robot's state, at the configured rate (500 Hz
-//! by default). A missed state keeps the last readings and is counted. When no state has arrived
+//! by default). Only packets from the configured robot address are taken; others are counted
+//! and ignored. A missed state keeps the last readings and is counted. When no state has arrived
 //! for [`Go1Config::stale_after_s`], `step` fails: the caller (the safety layer) must not command
 //! a robot it cannot hear.
 //!
@@ -11,7 +12,7 @@
 //! state. Without them, the arm joints read back their last commanded targets, like ideal
 //! servos, and the jaws likewise; [`Go1Robot::arms_are_virtual`] says which.
 
-use super::codec::{LowCmd, LowState, MotorCmd, MODE_SERVO};
+use super::codec::{CrcMode, LowCmd, LowState, MotorCmd, MODE_SERVO};
 use super::motor_slot;
 use crate::dynamixel::{ArmServos, ServoReading};
 use locoman_model::Model;
@@ -32,6 +33,9 @@ pub struct Go1Config {
     pub stale_after_s: f64,
     /// Newtons per raw foot-force unit (the sensors are uncalibrated; 0.1 is a rough value).
     pub foot_force_scale: f64,
+    /// The CRC our commands carry (see [`CrcMode`]: a robot that sends states but does not
+    /// follow our commands may expect the other one).
+    pub crc: CrcMode,
 }
 
 impl Default for Go1Config {
@@ -42,6 +46,7 @@ impl Default for Go1Config {
             dt: 0.002,
             stale_after_s: 0.05,
             foot_force_scale: 0.1,
+            crc: CrcMode::Plain,
         }
     }
 }
@@ -57,6 +62,8 @@ pub struct LinkStats {
     pub missed: u64,
     /// Packets refused (length, header, CRC).
     pub refused: u64,
+    /// Packets from an address other than the robot's, ignored.
+    pub foreign: u64,
 }
 
 /// The Go1 over UDP.
@@ -229,6 +236,11 @@ impl Go1Robot {
         t
     }
 
+    /// The local address the link is bound to.
+    pub fn local_addr(&self) -> std::io::Result<SocketAddr> {
+        self.socket.local_addr()
+    }
+
     /// Link counters.
     pub fn stats(&self) -> LinkStats {
         self.stats
@@ -333,18 +345,29 @@ impl Robot for Go1Robot {
 
     fn write(&mut self, command: &RobotCommand) -> Result<(), RobotError> {
         command.validate(self.slots.len(), (0.0, 0.7))?;
+        // Every leg motor's command must fit the wire's fixed-point fields before any is taken.
+        let mut motors = self.command.motors;
+        for (slot, j) in self.slots.iter().zip(&command.joints) {
+            if let Some(m) = slot {
+                motors[*m] = MotorCmd {
+                    mode: MODE_SERVO,
+                    q: j.q_des as f32,
+                    dq: j.dq_des as f32,
+                    tau: j.tau_ff as f32,
+                    kp: j.kp as f32,
+                    kd: j.kd as f32,
+                };
+                motors[*m]
+                    .check_range()
+                    .map_err(|e| RobotError::BadCommand {
+                        reason: format!("Go1 motor {m}: {e}"),
+                    })?;
+            }
+        }
+        self.command.motors = motors;
         for (i, (slot, j)) in self.slots.iter().zip(&command.joints).enumerate() {
             match slot {
-                Some(m) => {
-                    self.command.motors[*m] = MotorCmd {
-                        mode: MODE_SERVO,
-                        q: j.q_des as f32,
-                        dq: j.dq_des as f32,
-                        tau: j.tau_ff as f32,
-                        kp: j.kp as f32,
-                        kd: j.kd as f32,
-                    }
-                }
+                Some(_) => {}
                 // A joint without a position gain (damping, an e-stop) holds where it is: a
                 // position servo has no "limp but damped" mode, and sending its q_des (0) would
                 // swing the arm.
@@ -357,7 +380,7 @@ impl Robot for Go1Robot {
     }
 
     fn step(&mut self) -> Result<(), RobotError> {
-        let packet = self.command.encode();
+        let packet = self.command.encode_with(self.config.crc);
         self.socket
             .send_to(&packet, self.config.robot)
             .map_err(|e| RobotError::Backend {
@@ -373,6 +396,16 @@ impl Robot for Go1Robot {
         let mut fresh = None;
         loop {
             match self.socket.recv_from(&mut self.buf) {
+                Ok((_, from)) if from != self.config.robot => {
+                    self.stats.foreign += 1;
+                    if self.stats.foreign.is_power_of_two() {
+                        tracing::warn!(
+                            "ignored a packet from {from}: only {} is the robot ({} so far)",
+                            self.config.robot,
+                            self.stats.foreign
+                        );
+                    }
+                }
                 Ok((n, _)) => match LowState::decode(&self.buf[..n]) {
                     Ok(s) => fresh = Some(s),
                     Err(e) => {

@@ -1,4 +1,9 @@
-//! Encoding and decoding of the Go1 low-level packets (offsets in [`super::layout`]).
+//! Encoding and decoding of the Go1 low-level packets (offsets and fixed-point scales in
+//! [`super::layout`]).
+//!
+//! Written by hand: the packets are a few fixed offsets of plain little-endian fields, and the
+//! only Rust Go1 crates on crates.io wrap the vendor's C++ SDK (which needs its binary blobs and
+//! another toolchain) rather than the wire format.
 
 use super::layout::{cmd, state, CMD_LENGTH, HEAD, LOW_LEVEL, MOTOR_SLOTS, STATE_LENGTH};
 
@@ -23,12 +28,42 @@ pub fn crc32_words(bytes: &[u8]) -> u32 {
     crc
 }
 
+/// Which CRC a command carries. Which one a given Go1 firmware accepts is not settled on
+/// public record, so it is a setting: a robot that sends states but whose joints do not follow
+/// the commands may want the other one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CrcMode {
+    /// The plain CRC-32 of the words before the CRC field (the C++ tools' default).
+    #[default]
+    Plain,
+    /// The manufacturer's "encrypted" variant: the CRC XOR `0xEDCAB9DE`, its four
+    /// little-endian bytes then rotated by one (`[b1, b2, b3, b0]`).
+    Encrypted,
+}
+
+/// XOR mask of the "encrypted" command CRC.
+pub const CRC_ENCRYPTION_MASK: u32 = 0xEDCA_B9DE;
+
+impl CrcMode {
+    /// The four CRC bytes on the wire for a computed CRC.
+    pub fn wire_bytes(self, crc: u32) -> [u8; 4] {
+        match self {
+            Self::Plain => crc.to_le_bytes(),
+            Self::Encrypted => {
+                let [b0, b1, b2, b3] = (crc ^ CRC_ENCRYPTION_MASK).to_le_bytes();
+                [b1, b2, b3, b0]
+            }
+        }
+    }
+}
+
 /// Motor mode byte: servo (closed-loop PD + feed-forward in the drive).
 pub const MODE_SERVO: u8 = 0x0A;
 /// Motor mode byte: off / brake.
 pub const MODE_OFF: u8 = 0x00;
 
-/// One motor's command.
+/// One motor's command. `tau`, `kp` and `kd` travel as fixed-point integers
+/// ([`super::layout`]): a decoded command carries the quantised values.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MotorCmd {
     /// Mode byte ([`MODE_SERVO`] to drive).
@@ -37,12 +72,40 @@ pub struct MotorCmd {
     pub q: f32,
     /// Target velocity, rad/s.
     pub dq: f32,
-    /// Feed-forward torque, N·m.
+    /// Feed-forward torque, N·m (resolution 1/256, range ±128).
     pub tau: f32,
-    /// Position gain.
+    /// Position gain, N·m/rad (resolution 1/32, range 0–2047.97).
     pub kp: f32,
-    /// Velocity gain.
+    /// Velocity gain, N·m·s/rad (resolution 1/16, range 0–4095.94).
     pub kd: f32,
+}
+
+/// The largest representable feed-forward torque, N·m.
+pub const TAU_MAX: f64 = i16::MAX as f64 / cmd::TAU_SCALE;
+/// The smallest representable feed-forward torque, N·m.
+pub const TAU_MIN: f64 = i16::MIN as f64 / cmd::TAU_SCALE;
+/// The largest representable Kp.
+pub const KP_MAX: f64 = u16::MAX as f64 / cmd::KP_SCALE;
+/// The largest representable Kd.
+pub const KD_MAX: f64 = u16::MAX as f64 / cmd::KD_SCALE;
+
+impl MotorCmd {
+    /// Whether every field can be sent as it is (finite, and τ, Kp, Kd within the wire's
+    /// fixed-point ranges); the name and value of the first that cannot.
+    pub fn check_range(&self) -> Result<(), PacketError> {
+        for (field, x, lo, hi) in [
+            ("q", self.q as f64, f64::MIN, f64::MAX),
+            ("dq", self.dq as f64, f64::MIN, f64::MAX),
+            ("tau", self.tau as f64, TAU_MIN, TAU_MAX),
+            ("kp", self.kp as f64, 0.0, KP_MAX),
+            ("kd", self.kd as f64, 0.0, KD_MAX),
+        ] {
+            if !x.is_finite() || x < lo || x > hi {
+                return Err(PacketError::OutOfRange { field, value: x });
+            }
+        }
+        Ok(())
+    }
 }
 
 /// A low-level command.
@@ -69,12 +132,41 @@ pub struct MotorState {
     pub q: f32,
     /// Velocity, rad/s.
     pub dq: f32,
-    /// Acceleration, rad/s².
-    pub ddq: f32,
-    /// Estimated torque, N·m.
+    /// Acceleration (the drive's raw int16).
+    pub ddq: i16,
+    /// Estimated torque, N·m (resolution 1/256).
     pub tau_est: f32,
+    /// Raw encoder position.
+    pub q_raw: f32,
+    /// Raw encoder velocity.
+    pub dq_raw: f32,
+    /// Raw acceleration.
+    pub ddq_raw: i16,
     /// Temperature, °C.
     pub temperature: i8,
+}
+
+/// The battery management system's state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct BmsState {
+    /// Firmware version, high byte.
+    pub version_h: u8,
+    /// Firmware version, low byte.
+    pub version_l: u8,
+    /// Status byte.
+    pub status: u8,
+    /// State of charge, %.
+    pub soc: u8,
+    /// Current, mA (negative while discharging).
+    pub current: i32,
+    /// Charge cycles.
+    pub cycle: u16,
+    /// Battery-board temperatures, °C.
+    pub bq_ntc: [i8; 2],
+    /// MCU temperatures, °C.
+    pub mcu_ntc: [i8; 2],
+    /// Cell voltages (raw).
+    pub cell_vol: [u8; 10],
 }
 
 /// A low-level state.
@@ -88,15 +180,21 @@ pub struct LowState {
     pub accel: [f32; 3],
     /// Roll, pitch, yaw, rad.
     pub rpy: [f32; 3],
+    /// IMU temperature, °C.
+    pub imu_temperature: i8,
     /// The 20 motor slots.
-    pub motors: Vec<MotorState>,
+    pub motors: [MotorState; MOTOR_SLOTS],
+    /// Battery.
+    pub bms: BmsState,
     /// Foot force sensors (raw units).
     pub foot_force: [i16; 4],
-    /// Controller tick, µs.
+    /// Estimated foot forces (raw units).
+    pub foot_force_est: [i16; 4],
+    /// Controller tick.
     pub tick: u32,
 }
 
-/// Why a packet was not decoded.
+/// Why a packet was not decoded or encoded.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PacketError {
     /// Wrong length.
@@ -111,24 +209,61 @@ pub enum PacketError {
     #[error("bad header {0:02x?}")]
     Header([u8; 3]),
     /// The CRC does not match.
-    #[error("CRC mismatch: packet says {stored:#010x}, contents give {computed:#010x}")]
+    #[error("CRC mismatch: packet carries {stored:02x?}, contents give {computed:02x?}")]
     Crc {
         /// In the packet.
-        stored: u32,
-        /// Computed.
-        computed: u32,
+        stored: [u8; 4],
+        /// Computed (in the expected [`CrcMode`]).
+        computed: [u8; 4],
     },
     /// A value is NaN or infinite.
     #[error("non-finite value in {0}")]
     NotFinite(&'static str),
+    /// A command field cannot be represented on the wire.
+    #[error("motor command {field} = {value} cannot be sent (not finite or outside the wire's fixed-point range)")]
+    OutOfRange {
+        /// The field.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+    },
 }
 
-fn put_f32(buf: &mut [u8], at: usize, v: f32) {
-    buf[at..at + 4].copy_from_slice(&v.to_le_bytes());
+/// Little-endian reads and writes at byte offsets.
+mod le {
+    pub fn put_f32(buf: &mut [u8], at: usize, v: f32) {
+        buf[at..at + 4].copy_from_slice(&v.to_le_bytes());
+    }
+    pub fn put_i16(buf: &mut [u8], at: usize, v: i16) {
+        buf[at..at + 2].copy_from_slice(&v.to_le_bytes());
+    }
+    pub fn put_u16(buf: &mut [u8], at: usize, v: u16) {
+        buf[at..at + 2].copy_from_slice(&v.to_le_bytes());
+    }
+    pub fn f32_at(buf: &[u8], at: usize) -> f32 {
+        f32::from_le_bytes([buf[at], buf[at + 1], buf[at + 2], buf[at + 3]])
+    }
+    pub fn i16_at(buf: &[u8], at: usize) -> i16 {
+        i16::from_le_bytes([buf[at], buf[at + 1]])
+    }
+    pub fn u16_at(buf: &[u8], at: usize) -> u16 {
+        u16::from_le_bytes([buf[at], buf[at + 1]])
+    }
+    pub fn i32_at(buf: &[u8], at: usize) -> i32 {
+        i32::from_le_bytes([buf[at], buf[at + 1], buf[at + 2], buf[at + 3]])
+    }
+    pub fn u32_at(buf: &[u8], at: usize) -> u32 {
+        u32::from_le_bytes([buf[at], buf[at + 1], buf[at + 2], buf[at + 3]])
+    }
 }
+use le::*;
 
-fn get_f32(buf: &[u8], at: usize) -> f32 {
-    f32::from_le_bytes([buf[at], buf[at + 1], buf[at + 2], buf[at + 3]])
+/// `round(x · scale)` saturated to the integer type's range (f64 → int casts saturate).
+fn fixed_i16(x: f32, scale: f64) -> i16 {
+    (x as f64 * scale).round() as i16
+}
+fn fixed_u16(x: f32, scale: f64) -> u16 {
+    (x as f64 * scale).round() as u16
 }
 
 fn header(buf: &mut [u8]) {
@@ -136,12 +271,12 @@ fn header(buf: &mut [u8]) {
     buf[2] = LOW_LEVEL;
 }
 
-fn seal(buf: &mut [u8], crc_at: usize) {
-    let crc = crc32_words(&buf[..crc_at]);
-    buf[crc_at..crc_at + 4].copy_from_slice(&crc.to_le_bytes());
+fn seal(buf: &mut [u8], crc_at: usize, mode: CrcMode) {
+    let crc = mode.wire_bytes(crc32_words(&buf[..crc_at]));
+    buf[crc_at..crc_at + 4].copy_from_slice(&crc);
 }
 
-fn check(buf: &[u8], expected: usize, crc_at: usize) -> Result<(), PacketError> {
+fn check(buf: &[u8], expected: usize, crc_at: usize, mode: CrcMode) -> Result<(), PacketError> {
     if buf.len() != expected {
         return Err(PacketError::Length {
             got: buf.len(),
@@ -151,13 +286,13 @@ fn check(buf: &[u8], expected: usize, crc_at: usize) -> Result<(), PacketError> 
     if buf[0..2] != HEAD || buf[2] != LOW_LEVEL {
         return Err(PacketError::Header([buf[0], buf[1], buf[2]]));
     }
-    let stored = u32::from_le_bytes([
+    let stored = [
         buf[crc_at],
         buf[crc_at + 1],
         buf[crc_at + 2],
         buf[crc_at + 3],
-    ]);
-    let computed = crc32_words(&buf[..crc_at]);
+    ];
+    let computed = mode.wire_bytes(crc32_words(&buf[..crc_at]));
     if stored != computed {
         return Err(PacketError::Crc { stored, computed });
     }
@@ -165,8 +300,15 @@ fn check(buf: &[u8], expected: usize, crc_at: usize) -> Result<(), PacketError> 
 }
 
 impl LowCmd {
-    /// The 614 wire bytes, CRC included.
+    /// The 614 wire bytes with the plain CRC. τ, Kp and Kd are rounded to their fixed-point
+    /// resolution and saturated to the wire's range: check with [`MotorCmd::check_range`]
+    /// first where saturation must not happen silently.
     pub fn encode(&self) -> [u8; CMD_LENGTH] {
+        self.encode_with(CrcMode::Plain)
+    }
+
+    /// The 614 wire bytes, with the CRC of `mode`.
+    pub fn encode_with(&self, mode: CrcMode) -> [u8; CMD_LENGTH] {
         let mut buf = [0u8; CMD_LENGTH];
         header(&mut buf);
         for (i, m) in self.motors.iter().enumerate() {
@@ -174,29 +316,34 @@ impl LowCmd {
             buf[at + cmd::MODE] = m.mode;
             put_f32(&mut buf, at + cmd::Q, m.q);
             put_f32(&mut buf, at + cmd::DQ, m.dq);
-            put_f32(&mut buf, at + cmd::TAU, m.tau);
-            put_f32(&mut buf, at + cmd::KP, m.kp);
-            put_f32(&mut buf, at + cmd::KD, m.kd);
+            put_i16(&mut buf, at + cmd::TAU, fixed_i16(m.tau, cmd::TAU_SCALE));
+            put_u16(&mut buf, at + cmd::KP, fixed_u16(m.kp, cmd::KP_SCALE));
+            put_u16(&mut buf, at + cmd::KD, fixed_u16(m.kd, cmd::KD_SCALE));
         }
-        seal(&mut buf, cmd::CRC);
+        seal(&mut buf, cmd::CRC, mode);
         buf
     }
 
-    /// Decodes wire bytes (length, header and CRC checked; every value finite).
+    /// Decodes wire bytes with the plain CRC (length, header and CRC checked; q, dq finite).
     pub fn decode(buf: &[u8]) -> Result<Self, PacketError> {
-        check(buf, CMD_LENGTH, cmd::CRC)?;
+        Self::decode_with(buf, CrcMode::Plain)
+    }
+
+    /// Decodes wire bytes whose CRC is of `mode`.
+    pub fn decode_with(buf: &[u8], mode: CrcMode) -> Result<Self, PacketError> {
+        check(buf, CMD_LENGTH, cmd::CRC, mode)?;
         let mut c = Self::default();
         for (i, m) in c.motors.iter_mut().enumerate() {
             let at = cmd::MOTORS + i * cmd::MOTOR_STRIDE;
             *m = MotorCmd {
                 mode: buf[at + cmd::MODE],
-                q: get_f32(buf, at + cmd::Q),
-                dq: get_f32(buf, at + cmd::DQ),
-                tau: get_f32(buf, at + cmd::TAU),
-                kp: get_f32(buf, at + cmd::KP),
-                kd: get_f32(buf, at + cmd::KD),
+                q: f32_at(buf, at + cmd::Q),
+                dq: f32_at(buf, at + cmd::DQ),
+                tau: (i16_at(buf, at + cmd::TAU) as f64 / cmd::TAU_SCALE) as f32,
+                kp: (u16_at(buf, at + cmd::KP) as f64 / cmd::KP_SCALE) as f32,
+                kd: (u16_at(buf, at + cmd::KD) as f64 / cmd::KD_SCALE) as f32,
             };
-            if ![m.q, m.dq, m.tau, m.kp, m.kd].iter().all(|x| x.is_finite()) {
+            if !(m.q.is_finite() && m.dq.is_finite()) {
                 return Err(PacketError::NotFinite("a motor command"));
             }
         }
@@ -205,7 +352,7 @@ impl LowCmd {
 }
 
 impl LowState {
-    /// The 807 wire bytes, CRC included.
+    /// The 807 wire bytes, plain CRC included. τ_est is rounded to 1/256 N·m and saturated.
     pub fn encode(&self) -> [u8; STATE_LENGTH] {
         let mut buf = [0u8; STATE_LENGTH];
         header(&mut buf);
@@ -222,57 +369,88 @@ impl LowState {
             put_f32(&mut buf, imu + state::ACCEL + 4 * k, self.accel[k]);
             put_f32(&mut buf, imu + state::RPY + 4 * k, self.rpy[k]);
         }
-        for (i, m) in self.motors.iter().take(MOTOR_SLOTS).enumerate() {
+        buf[imu + state::IMU_TEMPERATURE] = self.imu_temperature as u8;
+        for (i, m) in self.motors.iter().enumerate() {
             let at = state::MOTORS + i * state::MOTOR_STRIDE;
             buf[at + state::MODE] = m.mode;
             put_f32(&mut buf, at + state::Q, m.q);
             put_f32(&mut buf, at + state::DQ, m.dq);
-            put_f32(&mut buf, at + state::DDQ, m.ddq);
-            put_f32(&mut buf, at + state::TAU_EST, m.tau_est);
+            put_i16(&mut buf, at + state::DDQ, m.ddq);
+            put_i16(
+                &mut buf,
+                at + state::TAU_EST,
+                fixed_i16(m.tau_est, state::TAU_SCALE),
+            );
+            put_f32(&mut buf, at + state::Q_RAW, m.q_raw);
+            put_f32(&mut buf, at + state::DQ_RAW, m.dq_raw);
+            put_i16(&mut buf, at + state::DDQ_RAW, m.ddq_raw);
             buf[at + state::TEMPERATURE] = m.temperature as u8;
         }
+        let b = &self.bms;
+        let at = state::BMS;
+        buf[at..at + 4].copy_from_slice(&[b.version_h, b.version_l, b.status, b.soc]);
+        buf[at + 4..at + 8].copy_from_slice(&b.current.to_le_bytes());
+        put_u16(&mut buf, at + 8, b.cycle);
+        for k in 0..2 {
+            buf[at + 10 + k] = b.bq_ntc[k] as u8;
+            buf[at + 12 + k] = b.mcu_ntc[k] as u8;
+        }
+        buf[at + 14..at + 24].copy_from_slice(&b.cell_vol);
         for k in 0..4 {
-            let at = state::FOOT_FORCE + 2 * k;
-            buf[at..at + 2].copy_from_slice(&self.foot_force[k].to_le_bytes());
+            put_i16(&mut buf, state::FOOT_FORCE + 2 * k, self.foot_force[k]);
+            put_i16(
+                &mut buf,
+                state::FOOT_FORCE_EST + 2 * k,
+                self.foot_force_est[k],
+            );
         }
         buf[state::TICK..state::TICK + 4].copy_from_slice(&self.tick.to_le_bytes());
-        seal(&mut buf, state::CRC);
+        seal(&mut buf, state::CRC, CrcMode::Plain);
         buf
     }
 
-    /// Decodes wire bytes (length, header and CRC checked; IMU and motor values finite).
+    /// Decodes wire bytes (length, header and plain CRC checked; the IMU's quaternion, gyro
+    /// and accelerometer and every motor's q, dq finite).
     pub fn decode(buf: &[u8]) -> Result<Self, PacketError> {
-        check(buf, STATE_LENGTH, state::CRC)?;
+        check(buf, STATE_LENGTH, state::CRC, CrcMode::Plain)?;
         let imu = state::IMU;
-        let f = |at: usize| get_f32(buf, at);
+        let f = |at: usize| f32_at(buf, at);
+        let at = state::BMS;
         let mut s = Self {
             quaternion_wxyz: [0, 1, 2, 3].map(|k| f(imu + state::QUATERNION + 4 * k)),
             gyro: [0, 1, 2].map(|k| f(imu + state::GYRO + 4 * k)),
             accel: [0, 1, 2].map(|k| f(imu + state::ACCEL + 4 * k)),
             rpy: [0, 1, 2].map(|k| f(imu + state::RPY + 4 * k)),
-            motors: Vec::with_capacity(MOTOR_SLOTS),
-            foot_force: [0; 4],
-            tick: u32::from_le_bytes([
-                buf[state::TICK],
-                buf[state::TICK + 1],
-                buf[state::TICK + 2],
-                buf[state::TICK + 3],
-            ]),
+            imu_temperature: buf[imu + state::IMU_TEMPERATURE] as i8,
+            motors: [MotorState::default(); MOTOR_SLOTS],
+            bms: BmsState {
+                version_h: buf[at],
+                version_l: buf[at + 1],
+                status: buf[at + 2],
+                soc: buf[at + 3],
+                current: i32_at(buf, at + 4),
+                cycle: u16_at(buf, at + 8),
+                bq_ntc: [buf[at + 10] as i8, buf[at + 11] as i8],
+                mcu_ntc: [buf[at + 12] as i8, buf[at + 13] as i8],
+                cell_vol: buf[at + 14..at + 24].try_into().expect("10 bytes"),
+            },
+            foot_force: [0, 1, 2, 3].map(|k| i16_at(buf, state::FOOT_FORCE + 2 * k)),
+            foot_force_est: [0, 1, 2, 3].map(|k| i16_at(buf, state::FOOT_FORCE_EST + 2 * k)),
+            tick: u32_at(buf, state::TICK),
         };
-        for k in 0..4 {
-            let at = state::FOOT_FORCE + 2 * k;
-            s.foot_force[k] = i16::from_le_bytes([buf[at], buf[at + 1]]);
-        }
-        for i in 0..MOTOR_SLOTS {
+        for (i, m) in s.motors.iter_mut().enumerate() {
             let at = state::MOTORS + i * state::MOTOR_STRIDE;
-            s.motors.push(MotorState {
+            *m = MotorState {
                 mode: buf[at + state::MODE],
                 q: f(at + state::Q),
                 dq: f(at + state::DQ),
-                ddq: f(at + state::DDQ),
-                tau_est: f(at + state::TAU_EST),
+                ddq: i16_at(buf, at + state::DDQ),
+                tau_est: (i16_at(buf, at + state::TAU_EST) as f64 / state::TAU_SCALE) as f32,
+                q_raw: f(at + state::Q_RAW),
+                dq_raw: f(at + state::DQ_RAW),
+                ddq_raw: i16_at(buf, at + state::DDQ_RAW),
                 temperature: buf[at + state::TEMPERATURE] as i8,
-            });
+            };
         }
         let imu_ok = s
             .quaternion_wxyz

@@ -1,7 +1,8 @@
 //! A Go1 emulator on UDP: it plays the robot's side of the low-level protocol so that the
 //! backend, the safety layer and `locoman real --dry-run` run without a robot.
 //!
-//! It decodes each command (a bad CRC or length is counted and ignored), advances twelve motor
+//! It decodes each command (a bad length or header is counted and ignored; a command with the
+//! other CRC is counted and answered with the motors passive), advances twelve motor
 //! models one command period (2 ms) — a rotor of inertia 0.02 kg·m² with viscous friction 0.2
 //! N·m·s/rad, driven by the drive's PD law `τ = Kp (q* − q) + Kd (q̇* − q̇) + τ_ff` clipped to
 //! the motor's torque — and answers with a state packet. It injects packet loss (each reply
@@ -9,7 +10,7 @@
 //! the IMU reads level and at rest, the feet carry a quarter of the weight each. It tests the
 //! protocol and the loop, not the physics.
 
-use super::codec::{LowCmd, LowState, MotorState, MODE_SERVO};
+use super::codec::{CrcMode, LowCmd, LowState, MotorState, PacketError, MODE_SERVO};
 use super::layout::MOTOR_SLOTS;
 use rand::{RngExt, SeedableRng};
 use std::collections::VecDeque;
@@ -31,6 +32,9 @@ pub struct EmulatorConfig {
     pub seed: u64,
     /// Initial motor positions (12), rad: lying down by default.
     pub initial_q: [f64; 12],
+    /// The CRC the emulated firmware accepts on commands (others are refused, as a robot
+    /// that ignores them would).
+    pub crc: CrcMode,
 }
 
 /// Motor angles of a Go1 lying on its belly (hip, thigh, calf per leg), rad.
@@ -46,6 +50,7 @@ impl Default for EmulatorConfig {
             latency_s: 0.0,
             seed: 1,
             initial_q: LYING_Q,
+            crc: CrcMode::Plain,
         }
     }
 }
@@ -107,11 +112,23 @@ impl Go1Emulator {
                     Ok(x) => x,
                     Err(_) => continue,
                 };
-                let Ok(cmd) = LowCmd::decode(&buf[..n]) else {
-                    counters.lock().map(|mut s| s.refused += 1).ok();
-                    continue;
+                let cmd = match LowCmd::decode_with(&buf[..n], config.crc) {
+                    Ok(cmd) => {
+                        counters.lock().map(|mut s| s.commands += 1).ok();
+                        cmd
+                    }
+                    // A well-formed command with the other CRC: the firmware ignores it but
+                    // keeps answering, with its motors passive (what a robot whose firmware
+                    // expects the other CRC does: states arrive, joints do not follow).
+                    Err(PacketError::Crc { .. }) => {
+                        counters.lock().map(|mut s| s.refused += 1).ok();
+                        LowCmd::default()
+                    }
+                    Err(_) => {
+                        counters.lock().map(|mut s| s.refused += 1).ok();
+                        continue;
+                    }
                 };
-                counters.lock().map(|mut s| s.commands += 1).ok();
                 // Advance the motors one command period (4 substeps).
                 for _ in 0..4 {
                     for i in 0..12 {
@@ -133,15 +150,17 @@ impl Go1Emulator {
                 if let Ok(mut m) = shared.lock() {
                     *m = q;
                 }
-                let mut motors = vec![MotorState::default(); MOTOR_SLOTS];
+                let mut motors = [MotorState::default(); MOTOR_SLOTS];
                 for i in 0..12 {
                     motors[i] = MotorState {
                         mode: cmd.motors[i].mode,
                         q: q[i] as f32,
                         dq: dq[i] as f32,
-                        ddq: 0.0,
                         tau_est: tau[i] as f32,
+                        q_raw: q[i] as f32,
+                        dq_raw: dq[i] as f32,
                         temperature: 30,
+                        ..MotorState::default()
                     };
                 }
                 let state = LowState {
@@ -151,7 +170,9 @@ impl Go1Emulator {
                     rpy: [0.0; 3],
                     motors,
                     foot_force: [120; 4],
+                    foot_force_est: [120; 4],
                     tick: start.elapsed().as_micros() as u32,
+                    ..LowState::default()
                 };
                 if rng.random::<f64>() < config.loss {
                     counters.lock().map(|mut s| s.dropped += 1).ok();

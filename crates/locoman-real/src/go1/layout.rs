@@ -1,29 +1,29 @@
-//! Where each field sits in the Go1 low-level UDP packets (unitree_legged_sdk v3.8, packed,
-//! little-endian). **All offsets are in this one file so that they can be corrected.**
+//! Where each field sits in the Go1 low-level UDP packets, as on public record (the
+//! reverse-engineered protocol that public tools use to drive real Go1s at low level; our own
+//! summary is in the project's reference notes, `go1-wire-format.md`). Packed, little-endian.
+//! **All offsets are in this one file.**
 //!
-//! What is known, and how well:
-//! * the lengths on the wire: 614 bytes per command and 807 per state (the SDK's
-//!   `LOW_CMD_LENGTH` / `LOW_STATE_LENGTH`, shorter than the C structs: the SDK "compresses");
-//! * the header (22 bytes: head `FE EF`, level flag `0xFF` for low level, a reserved byte, two u32
-//!   serial numbers, two u32 versions, a u16 bandwidth);
-//! * the command's motor block: 20 motors of 27 bytes from offset 22 (mode u8, then f32 q, dq,
-//!   τ, Kp, Kd, then 6 reserved bytes: the C struct's 12-byte reserve is cut to 6 on the wire),
-//!   followed by the BMS command (4), the wireless-remote bytes (40), a reserved u32 and the
-//!   CRC — which puts the CRC at 610, the last four bytes;
-//! * the state's IMU right after the header (quaternion `w x y z`, gyroscope, accelerometer,
-//!   rpy — f32 each — and an i8 temperature: 53 bytes) and the motor states after it;
-//! * **not established**: the state's motor stride and everything after the motor block (BMS
-//!   state, foot forces, tick, remote). The C struct would need 937 bytes; 807 arrive. We take
-//!   a 32-byte motor state (the C struct's 8 reserved bytes cut to 2, like the command's) and a
-//!   BMS state 10 bytes shorter (5 cell voltages instead of 10), which adds up to exactly 807.
-//!   Check these against a real robot (or the SDK's own decoder) before trusting foot forces;
-//!   the joint and IMU fields are the well-established part.
+//! The packets on the wire are a "compressed" form of the SDK's C structs (614 and 807 bytes
+//! instead of 734 and 937): in a motor command the feed-forward torque and the two gains are
+//! 2-byte fixed-point fields, not f32 —
 //!
-//! The CRC is Unitree's CRC-32 (polynomial `0x04C11DB7`, initial value `0xFFFFFFFF`, no
-//! reflection, no final XOR) over the packet's little-endian u32 words before the CRC field,
-//! a trailing partial word left out.
+//! | field | bytes | encoding |
+//! |---|---|---|
+//! | τ | int16 at 9 | `round(τ · 256)`, N·m |
+//! | Kp | uint16 at 11 | `round(Kp · 32)` |
+//! | Kd | uint16 at 13 | `round(Kd · 16)` (public tools write the integer part in the upper 12 bits and tenths in the low nibble; on multiples of 1/16 the two agree, elsewhere by one unit) |
+//!
+//! then 12 reserved bytes. In a motor state, `ddq` and `τ_est` are int16 (`τ_est · 256`), and
+//! the raw encoder readings follow (q_raw, dq_raw f32, ddq_raw int16) before the temperature at
+//! 23. An older revision of the public tools wrote τ, Kp and Kd as f32 (the C struct's view);
+//! the byte counts agree with the fixed-point layout only.
+//!
+//! The CRC is CRC-32/MPEG-2 over the packet's little-endian u32 words before the CRC field
+//! (polynomial `0x04C11DB7`, initial value `0xFFFFFFFF`, each word fed most significant bit
+//! first, no reflection, no final XOR); a trailing partial word is left out. Commands may carry
+//! the manufacturer's "encrypted" variant of it instead ([`super::codec::CrcMode`]).
 
-/// Packet lengths on the wire, bytes.
+/// Command packet length on the wire, bytes.
 pub const CMD_LENGTH: usize = 614;
 /// State packet length, bytes.
 pub const STATE_LENGTH: usize = 807;
@@ -31,7 +31,7 @@ pub const STATE_LENGTH: usize = 807;
 pub const HEAD: [u8; 2] = [0xFE, 0xEF];
 /// `levelFlag` of low-level packets.
 pub const LOW_LEVEL: u8 = 0xFF;
-/// Header length, bytes.
+/// Header length (head, levelFlag, frameReserve, SN, version, bandWidth), bytes.
 pub const HEADER: usize = 22;
 /// Motor slots in both packets (12 are used on a Go1).
 pub const MOTOR_SLOTS: usize = 20;
@@ -42,21 +42,33 @@ pub mod cmd {
     pub const MOTORS: usize = super::HEADER;
     /// Bytes per motor command.
     pub const MOTOR_STRIDE: usize = 27;
-    /// Within a motor command: mode (u8), q, dq, τ, Kp, Kd (f32).
+    /// Within a motor command: mode (u8).
     pub const MODE: usize = 0;
-    /// q, rad.
+    /// q, rad (f32).
     pub const Q: usize = 1;
-    /// dq, rad/s.
+    /// dq, rad/s (f32).
     pub const DQ: usize = 5;
-    /// τ, N·m.
+    /// τ, int16 = round(τ · [`TAU_SCALE`]), N·m.
     pub const TAU: usize = 9;
-    /// Kp.
-    pub const KP: usize = 13;
-    /// Kd.
-    pub const KD: usize = 17;
-    /// The BMS command byte.
+    /// Kp, uint16 = round(Kp · [`KP_SCALE`]).
+    pub const KP: usize = 11;
+    /// Kd, uint16 = round(Kd · [`KD_SCALE`]).
+    pub const KD: usize = 13;
+    /// The reserved tail of a motor command (zero).
+    pub const RESERVED: usize = 15;
+    /// Fixed-point scale of τ.
+    pub const TAU_SCALE: f64 = 256.0;
+    /// Fixed-point scale of Kp.
+    pub const KP_SCALE: f64 = 32.0;
+    /// Fixed-point scale of Kd.
+    pub const KD_SCALE: f64 = 16.0;
+    /// The BMS command (off byte and 3 reserved).
     pub const BMS: usize = MOTORS + super::MOTOR_SLOTS * MOTOR_STRIDE;
-    /// CRC, u32.
+    /// The wireless remote bytes (40).
+    pub const REMOTE: usize = BMS + 4;
+    /// Reserved u32.
+    pub const RESERVE: usize = REMOTE + 40;
+    /// CRC, u32: the last four bytes.
     pub const CRC: usize = super::CMD_LENGTH - 4;
 }
 
@@ -78,29 +90,38 @@ pub mod state {
     pub const IMU_LENGTH: usize = 53;
     /// First motor state.
     pub const MOTORS: usize = IMU + IMU_LENGTH;
-    /// Bytes per motor state (**not established**, see the module docs).
+    /// Bytes per motor state.
     pub const MOTOR_STRIDE: usize = 32;
     /// Within a motor state: mode (u8).
     pub const MODE: usize = 0;
     /// q, rad (f32).
     pub const Q: usize = 1;
-    /// dq, rad/s.
+    /// dq, rad/s (f32).
     pub const DQ: usize = 5;
-    /// ddq, rad/s².
+    /// ddq (int16, the drive's raw units).
     pub const DDQ: usize = 9;
-    /// Estimated torque, N·m.
-    pub const TAU_EST: usize = 13;
-    /// Temperature (i8).
-    pub const TEMPERATURE: usize = 29;
-    /// BMS state (**not established**).
+    /// Estimated torque, int16 = τ · [`TAU_SCALE`], N·m.
+    pub const TAU_EST: usize = 11;
+    /// Raw encoder position (f32).
+    pub const Q_RAW: usize = 13;
+    /// Raw encoder velocity (f32).
+    pub const DQ_RAW: usize = 17;
+    /// Raw acceleration (int16).
+    pub const DDQ_RAW: usize = 21;
+    /// Temperature (i8), °C.
+    pub const TEMPERATURE: usize = 23;
+    /// Fixed-point scale of τ_est.
+    pub const TAU_SCALE: f64 = 256.0;
+    /// BMS state: version_h, version_l, status, SOC (u8), current i32, cycle u16, 2 + 2 NTC
+    /// bytes, 10 cell voltages (u8).
     pub const BMS: usize = MOTORS + super::MOTOR_SLOTS * MOTOR_STRIDE;
-    /// Bytes of the BMS state on the wire (**not established**).
+    /// Bytes of the BMS state.
     pub const BMS_LENGTH: usize = 24;
-    /// Foot force sensors, 4 × i16 (**not established**).
+    /// Foot force sensors, 4 × i16 (raw units).
     pub const FOOT_FORCE: usize = BMS + BMS_LENGTH;
-    /// Estimated foot forces, 4 × i16 (**not established**).
+    /// Estimated foot forces, 4 × i16.
     pub const FOOT_FORCE_EST: usize = FOOT_FORCE + 8;
-    /// Controller tick, u32, µs (**not established**).
+    /// Controller tick, u32.
     pub const TICK: usize = FOOT_FORCE_EST + 8;
     /// Wireless remote bytes (40).
     pub const REMOTE: usize = TICK + 4;
@@ -108,6 +129,11 @@ pub mod state {
     pub const CRC: usize = super::STATE_LENGTH - 4;
 }
 
-// The table must add up to the known lengths.
-const _: () = assert!(cmd::CRC == cmd::BMS + 4 + 40 + 4);
+// The table must add up to the lengths and offsets on record.
+const _: () = assert!(cmd::BMS == 562 && cmd::REMOTE == 566 && cmd::RESERVE == 606);
+const _: () = assert!(cmd::CRC == cmd::RESERVE + 4 && cmd::CRC == 610);
+const _: () = assert!(cmd::RESERVED + 12 == cmd::MOTOR_STRIDE);
+const _: () = assert!(state::MOTORS == 75 && state::BMS == 715 && state::FOOT_FORCE == 739);
+const _: () = assert!(state::TICK == 755 && state::REMOTE == 759 && state::CRC == 803);
 const _: () = assert!(state::CRC == state::REMOTE + 40 + 4);
+const _: () = assert!(state::TEMPERATURE + 1 + 8 == state::MOTOR_STRIDE);
