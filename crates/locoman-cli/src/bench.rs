@@ -441,7 +441,7 @@ fn run_sim(args: &Args) -> Result<()> {
     let scene = locoman_sim::Scene::default();
     let config = locoman_sim::SimConfig::default();
     let target = locoman_model::assets::standing_configuration(&model, config.initial_height);
-    let cmd = locoman_sim::stand::stand_command(&model, &target);
+    let cmd = locoman_control::joint_pd::stand_command(&model, &target);
     let samples = args.samples.max(100);
     let reset_every = 2000;
     let overhead = timer_overhead();

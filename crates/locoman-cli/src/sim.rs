@@ -5,9 +5,7 @@
 
 use crate::robot::RobotArgs;
 use anyhow::{Context, Result};
-use locoman_model::assets;
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::stand_command;
 use locoman_sim::{Scene, SimRobot};
 use serde::Serialize;
 use std::io::Write;
@@ -27,8 +25,9 @@ pub struct Args {
     /// Run folder (default: runs/sim-<unix time>).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Who drives the joints: `wbc` (the whole-body controller on the kinematic estimate,
-    /// swaying the torso in stance after 0.5 s of PD stand) or `stand` (PD stand only).
+    /// Who drives the joints: `wbc` (the commander and the whole-body controller on the
+    /// estimate, swaying the torso in stance after 0.5 s of PD stand) or `stand` (PD stand
+    /// only).
     #[arg(long, value_enum, default_value = "wbc")]
     pub controller: Controller,
     /// Run a mission instead: a built-in one (`tour`) or a mission TOML file (timed FSM requests,
@@ -46,7 +45,10 @@ pub struct Args {
     pub rrd: bool,
 }
 
-use locoman_experiments::mission_run::{MissionRunner, SafeCommands, SETTLE_S};
+use locoman_commander::{Commander, TorsoOffset};
+use locoman_runtime::{
+    Clock, Control, MissionOperator, Operator, Runtime, RuntimeConfig, TickRecord,
+};
 
 /// Built-in missions (`assets/missions/`).
 const BUILTIN_MISSIONS: [(&str, &str); 2] = [
@@ -69,90 +71,44 @@ fn load_mission(arg: &str) -> Result<locoman_commander::Mission> {
 /// Who drives the joints in `locoman sim`.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Controller {
-    /// The whole-body controller on the kinematic estimate.
+    /// The commander and the whole-body controller on the estimate, swaying the torso.
     #[default]
     Wbc,
     /// PD stand with weight feed-forward.
     Stand,
 }
 
-/// The WBIC demo driver: settle on the PD stand, then sway the torso in stance under the
-/// whole-body controller running on the kinematic estimator.
-struct Driver {
-    wbc: locoman_control::wbic::WholeBodyController,
-    estimator: locoman_estimation::KinematicEstimator,
-    started: bool,
-    sent: SafeCommands,
+/// The default `locoman sim` operator: sways the torso in stance about its start pose, faded
+/// in over 1 s (a 6 s period, within the commander's torso approach rates of 0.05 m/s and
+/// 0.2 rad/s, so the commander follows it without lag).
+struct Sway;
+
+impl Sway {
+    /// Amplitudes: x, y, z (m) and roll, pitch, yaw (rad).
+    const POSITION: [f64; 3] = [0.02, 0.02, 0.025];
+    const ROTATION: [f64; 3] = [0.08, 0.1, 0.12];
+    const PERIOD_S: f64 = 6.0;
 }
 
-const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
-
-impl Driver {
-    fn new(model: &locoman_model::Model) -> Result<Self> {
-        Ok(Self {
-            wbc: locoman_control::wbic::WholeBodyController::new(
-                model,
-                locoman_control::wbic::WbcConfig::default(),
-            )?,
-            estimator: locoman_estimation::KinematicEstimator::new(model)?,
-            started: false,
-            sent: SafeCommands::default(),
-        })
-    }
-
-    /// The command for this tick.
-    fn command(
-        &mut self,
-        model: &locoman_model::Model,
-        robot: &SimRobot,
-        stand: &locoman_robot::RobotCommand,
-        time: f64,
-    ) -> Result<locoman_robot::RobotCommand> {
-        use locoman_control::wbic::{OrientationTarget, PointTarget, PoseTarget, WbcCommand};
-        use locoman_model::spatial::{exp_so3, Mat3, Vec3};
-        if time < SETTLE_S {
-            return Ok(stand.clone());
-        }
-        let s = robot.read();
-        if !self.started {
-            let a = s.imu.accelerometer_b;
-            self.estimator
-                .reset(&s.q, [true; 4], Some(Vec3::new(a[0], a[1], a[2])))?;
-            self.started = true;
-        }
-        self.estimator.update(&s.q, &s.dq)?;
-        let (q, v) = (self.estimator.q.clone(), self.estimator.v.clone());
-        // Sway about the start pose (the estimator's world origin), faded in over 1 s.
-        let t = time - SETTLE_S;
-        let fade = (t / 1.0).clamp(0.0, 1.0);
-        let w = std::f64::consts::TAU / 4.0;
-        let (sn, cs) = (w * t).sin_cos();
-        let (ap, ar) = (
-            Vec3::new(0.02, 0.02, 0.025) * fade,
-            Vec3::new(0.08, 0.1, 0.15) * fade,
-        );
-        let torso = PoseTarget {
-            position: PointTarget {
-                position: ap * sn,
-                velocity: ap * (w * cs),
-                acceleration: ap * (-w * w * sn),
-            },
-            orientation: OrientationTarget {
-                rotation: exp_so3(&(ar * sn)),
-                angular_velocity: ar * (w * cs),
-                angular_acceleration: ar * (-w * w * sn),
-            },
+impl Operator for Sway {
+    fn command(&mut self, clock: &Clock, commander: &mut Commander) -> Control {
+        let Some(t) = clock.mission_time else {
+            return Control::Run;
         };
-        let arm = |wbc: &mut locoman_control::wbic::WholeBodyController, k: usize| {
-            wbc.gripper_rotation_for_arm_angles(&q, k, FOLDED[k])
-                .map(OrientationTarget::hold)
-                .unwrap_or(OrientationTarget::hold(Mat3::identity()))
-        };
-        let arms = [arm(&mut self.wbc, 0), arm(&mut self.wbc, 1)];
-        let result = self.wbc.compute(&q, &v, &WbcCommand::stance(&torso, arms));
-        let set = locoman_sim::stand::GainSet::Manipulation;
-        let jaws = [locoman_commander::mission::JAW_RESET; 2];
-        Ok(self.sent.next(model, result, set, jaws, stand, time))
+        let s = (t / 1.0).clamp(0.0, 1.0) * (std::f64::consts::TAU * t / Self::PERIOD_S).sin();
+        let [x, y, z] = Self::POSITION.map(|a| a * s);
+        let [roll, pitch, yaw] = Self::ROTATION.map(|a| a * s);
+        if let Err(e) = commander.set_torso_offset(TorsoOffset {
+            x,
+            y,
+            z,
+            roll,
+            pitch,
+            yaw,
+        }) {
+            tracing::warn!("sway: {e}");
+        }
+        Control::Run
     }
 }
 
@@ -197,10 +153,24 @@ pub fn run(args: Args) -> Result<()> {
     let model = args.robot.load()?;
     let scene = load_scene(&args.scene)?;
     // Validate every input before anything is written: a bad mission leaves no run folder.
-    let mut mission_driver = match &args.mission {
-        Some(m) => Some(MissionRunner::new(&model, load_mission(m)?)?),
-        None => None,
+    let mut operator: Box<dyn Operator> = match (&args.mission, args.controller) {
+        (Some(m), _) => Box::new(MissionOperator::new(load_mission(m)?)),
+        (None, Controller::Wbc) => Box::new(Sway),
+        (None, Controller::Stand) => Box::new(locoman_runtime::Idle),
     };
+    let mut runtime = Runtime::new(
+        &model,
+        RuntimeConfig {
+            stand_height: scene.sim.initial_height,
+            // The PD stand throughout when it is the controller.
+            settle_s: if args.mission.is_none() && args.controller == Controller::Stand {
+                f64::INFINITY
+            } else {
+                locoman_runtime::SETTLE_S
+            },
+            ..RuntimeConfig::default()
+        },
+    )?;
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
     let out = args.out.unwrap_or_else(|| {
         let secs = std::time::SystemTime::now()
@@ -211,13 +181,6 @@ pub fn run(args: Args) -> Result<()> {
     });
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     std::fs::write(out.join("scene.mjcf"), &robot.mujoco().mjcf)?;
-    let target = assets::standing_configuration(&model, scene.sim.initial_height);
-    let cmd = stand_command(&model, &target);
-    let mut driver = match (args.controller, &mission_driver) {
-        (_, Some(_)) => None,
-        (Controller::Wbc, None) => Some(Driver::new(&model)?),
-        (Controller::Stand, None) => None,
-    };
     let steps = (args.duration / robot.control_dt()).round() as usize;
 
     let names: Vec<String> = model.actuated_joints().map(|j| j.name.clone()).collect();
@@ -266,21 +229,8 @@ pub fn run(args: Args) -> Result<()> {
     let p0 = robot.ground_truth().q[..3].to_vec();
     let (mut min_h, mut max_drift, mut touched) = (f64::INFINITY, 0.0f64, false);
     let mut row = String::new();
-    for k in 0..steps {
-        let time = k as f64 * robot.control_dt();
-        let tick_cmd = match (driver.as_mut(), mission_driver.as_mut()) {
-            (_, Some(m)) => m.command(&model, &robot, &cmd, time)?,
-            (Some(d), None) => d.command(&model, &robot, &cmd, time)?,
-            (None, None) => cmd.clone(),
-        };
-        robot.write(&tick_cmd)?;
-        if let Err(e) = robot.step() {
-            log.flush()?;
-            return Err(e).context(format!(
-                "simulation stopped at tick {k}; the log so far is in {}",
-                out.display()
-            ));
-        }
+    let mut k = 0usize;
+    let mut each = |robot: &SimRobot, record: &TickRecord| -> Result<()> {
         let (t, s) = (robot.ground_truth(), robot.read());
         row.clear();
         let mut push = |x: f64| {
@@ -324,15 +274,7 @@ pub fn run(args: Args) -> Result<()> {
         row.push_str(if t.body_contact { "1" } else { "0" });
         {
             use std::fmt::Write as _;
-            let est = match (
-                driver.as_ref().filter(|d| d.started),
-                mission_driver.as_ref().and_then(|m| m.estimate()),
-            ) {
-                (_, Some(q)) => Some(q),
-                (Some(d), None) => Some(d.estimator.q.as_slice()),
-                _ => None,
-            };
-            match est {
+            match record.estimate() {
                 Some(q) => {
                     for x in &q[..7] {
                         let _ = write!(row, ",{x}");
@@ -351,14 +293,23 @@ pub fn run(args: Args) -> Result<()> {
         }
         touched |= t.body_contact;
         if let Some(rec) = recorder.as_mut() {
-            rec.record_tick(&robot, mission_driver.as_ref())?;
+            rec.record_tick(robot, Some(record))?;
         }
         if k % 400 == 0 {
             log.flush()?;
             bar.set_position(k as u64);
         }
-    }
+        k += 1;
+        Ok(())
+    };
+    let ran = runtime.run(&mut robot, operator.as_mut(), Some(steps), &mut each);
     log.flush()?;
+    if let Err(e) = ran {
+        return Err(e).context(format!(
+            "simulation stopped at tick {k}; the log so far is in {}",
+            out.display()
+        ));
+    }
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     let simulated = steps as f64 * robot.control_dt();
@@ -377,8 +328,7 @@ pub fn run(args: Args) -> Result<()> {
             Some(m) => format!("mission {m}"),
             None => format!("{:?}", args.controller).to_lowercase(),
         },
-        refused_ticks: driver.as_ref().map_or(0, |d| d.sent.refused)
-            + mission_driver.as_ref().map_or(0, |m| m.refused()),
+        refused_ticks: runtime.refused(),
     };
     std::fs::write(
         out.join("summary.json"),

@@ -9,12 +9,11 @@
 //! takes over again.
 
 use anyhow::{Context, Result};
-use locoman_commander::Mission;
+use locoman_commander::Commander;
 use locoman_experiments::live::LiveView;
-use locoman_experiments::mission_run::{mode_label, MissionRunner};
 use locoman_experiments::report::ReportRecorder;
-use locoman_robot::{GroundTruthSource, JointCommand, Robot, RobotCommand};
-use locoman_sim::stand::scene_stand_command;
+use locoman_robot::Robot;
+use locoman_runtime::{Clock, Control, Operator, Runtime, RuntimeConfig, TickRecord};
 use locoman_sim::SimRobot;
 use locoman_teleop::gamepad::{Calibration, GilrsPad, PadMapper, PadState};
 use locoman_teleop::human::{CurrentTargets, HumanMapper, HumanMapping};
@@ -94,9 +93,9 @@ struct Poll {
 }
 
 impl Source {
-    fn poll(&mut self, now: f64, runner: &MissionRunner) -> Result<Poll> {
+    fn poll(&mut self, now: f64, commander: &Commander) -> Result<Poll> {
         let mut out = Poll::default();
-        let state = runner.commander().state();
+        let state = commander.state();
         match self {
             Source::Keyboard {
                 keys,
@@ -165,7 +164,7 @@ impl Source {
                     match incoming {
                         Incoming::Command(c) => out.commands.push((Some((from, seq)), c)),
                         Incoming::Human(frame) => {
-                            let current = CurrentTargets::of(runner.commander());
+                            let current = CurrentTargets::of(commander);
                             match human.commands(&frame, state, &current) {
                                 Ok(cmds) if cmds.is_empty() => out
                                     .commands
@@ -190,6 +189,123 @@ impl Source {
     }
 }
 
+/// Writes a line to stderr over the status line (`nl`: the line end of the terminal's mode).
+fn say(nl: &str, text: &str) {
+    let mut err = std::io::stderr();
+    let _ = write!(err, "\r\x1b[2K{}{nl}", text.replace('\n', nl));
+}
+
+/// The teleoperation operator of the runtime: each tick it waits for the wall clock, polls the
+/// input, submits its commands through the command path, and turns an e-stop into damping (and
+/// its reset into a fresh start on the PD stand); after each tick it streams the state.
+struct Teleop {
+    source: Source,
+    path: CommandPath,
+    input: Input,
+    start: Instant,
+    nl: &'static str,
+    was_estopped: bool,
+    last_refusal: String,
+    /// An error from the input, ending the run.
+    failed: Option<anyhow::Error>,
+}
+
+impl Operator for Teleop {
+    fn command(&mut self, clock: &Clock, commander: &mut Commander) -> Control {
+        let now = clock.time;
+        // Real time: wait for the wall clock.
+        let ahead = Duration::from_secs_f64(now).saturating_sub(self.start.elapsed());
+        if !ahead.is_zero() {
+            std::thread::sleep(ahead);
+        }
+        let polled = match self.source.poll(now, commander) {
+            Ok(p) => p,
+            Err(e) => {
+                self.failed = Some(e);
+                return Control::Stop;
+            }
+        };
+        for note in &polled.notes {
+            say(self.nl, note);
+        }
+        for (reply_to, cmd) in &polled.commands {
+            let result = self.path.submit(cmd, now, commander);
+            if let Err(e) = &result {
+                self.last_refusal = e.to_string();
+            }
+            if let (Some((to, seq)), Source::Net { server, .. }) = (reply_to, &self.source) {
+                server.reply(*to, *seq, result.map_err(|e| e.to_string()));
+            }
+        }
+        self.path.tick(now, commander);
+        if polled.quit {
+            return Control::Stop;
+        }
+        if self.path.estopped() {
+            self.was_estopped = true;
+            Control::Damp
+        } else if self.was_estopped {
+            // Back from an e-stop: a fresh controller, starting on the PD stand.
+            self.was_estopped = false;
+            say(self.nl, "e-stop reset: standing up on the PD stand");
+            Control::Restart
+        } else {
+            Control::Run
+        }
+    }
+
+    fn observe(&mut self, record: &TickRecord) {
+        let now = record.time;
+        let watchdog = format!("{:?}", self.path.watchdog()).to_lowercase();
+        if let Source::Net { server, .. } = &mut self.source {
+            // The estimate the controller runs on (before the first one: the model's neutral
+            // configuration, as nothing is estimated while settling).
+            let q = &record.estimate_q;
+            let v = record.velocity;
+            server.publish(
+                now,
+                &StateMessage {
+                    v: locoman_teleop::net::PROTOCOL_VERSION,
+                    kind: "state".into(),
+                    t: now,
+                    mode: record.state.to_string(),
+                    estop: self.path.estopped(),
+                    watchdog: watchdog.clone(),
+                    base: BasePose {
+                        p: [q[0], q[1], q[2]],
+                        q: [q[3], q[4], q[5], q[6]],
+                    },
+                    velocity: [v.vx, v.vy, v.yaw_rate],
+                    jaws: record.jaws,
+                },
+            );
+        }
+        if record.tick % 100 == 0 && self.input != Input::Net {
+            let v = record.velocity;
+            let mut err = std::io::stderr();
+            let _ = write!(
+                err,
+                "\r\x1b[2Kt {now:6.1} s · {} · v ({:.2}, {:.2}, {:.2}) · {watchdog}{}{}",
+                record.state,
+                v.vx,
+                v.vy,
+                v.yaw_rate,
+                if self.path.estopped() {
+                    " · E-STOP"
+                } else {
+                    ""
+                },
+                if self.last_refusal.is_empty() {
+                    String::new()
+                } else {
+                    format!(" · refused: {}", self.last_refusal)
+                }
+            );
+            let _ = err.flush();
+        }
+    }
+}
+
 /// Runs the teleoperation loop.
 pub fn run(args: Args) -> Result<()> {
     let config = match &args.config {
@@ -200,7 +316,7 @@ pub fn run(args: Args) -> Result<()> {
         }
         None => TeleopConfig::default(),
     };
-    let mut path = CommandPath::new(config).map_err(anyhow::Error::msg)?;
+    let path = CommandPath::new(config).map_err(anyhow::Error::msg)?;
     if let Some(d) = args.duration {
         anyhow::ensure!(
             d.is_finite() && d > 0.0,
@@ -210,11 +326,14 @@ pub fn run(args: Args) -> Result<()> {
     let model = locoman_model::assets::locoman();
     let scene = crate::sim::load_scene(&args.scene)?;
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
-    let stand = scene_stand_command(&model, &scene);
-    let idle = || Mission { steps: Vec::new() };
-    let mut runner = MissionRunner::new(&model, idle())?;
-    let mut runner_t0 = 0.0;
-    let mut source = match args.input {
+    let mut runtime = Runtime::new(
+        &model,
+        RuntimeConfig {
+            stand_height: scene.sim.initial_height,
+            ..RuntimeConfig::default()
+        },
+    )?;
+    let source = match args.input {
         Input::Keyboard => Source::Keyboard {
             keys: TerminalKeys::new().context("the keyboard input needs a terminal")?,
             target: Target::Torso,
@@ -250,122 +369,52 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         "\n"
     };
-    let say = |text: &str| {
-        let mut err = std::io::stderr();
-        let _ = write!(err, "\r\x1b[2K{}{nl}", text.replace('\n', nl));
-    };
     if let Some(v) = &_view {
-        say(&format!("live view: http://{}/", v.addr()));
+        say(nl, &format!("live view: http://{}/", v.addr()));
     }
     match args.input {
-        Input::Keyboard => say(HELP),
-        Input::Gamepad => say("gamepad: leave the sticks and triggers at rest for calibration"),
-        Input::Net => say(&format!(
-            "network stream: JSON over UDP on {} (protocol v1; send a heartbeat every 100 ms)",
-            args.listen
-        )),
+        Input::Keyboard => say(nl, HELP),
+        Input::Gamepad => say(
+            nl,
+            "gamepad: leave the sticks and triggers at rest for calibration",
+        ),
+        Input::Net => say(
+            nl,
+            &format!(
+                "network stream: JSON over UDP on {} (protocol v1; send a heartbeat every 100 ms)",
+                args.listen
+            ),
+        ),
     }
     let dt = robot.control_dt();
-    let start = Instant::now();
-    let mut was_estopped = false;
-    let mut last_refusal = String::new();
-    let mut k: u64 = 0;
-    loop {
-        let now = k as f64 * dt;
-        if args.duration.is_some_and(|d| now >= d) {
-            break;
-        }
-        // Real time: wait for the wall clock.
-        let ahead = Duration::from_secs_f64(now).saturating_sub(start.elapsed());
-        if !ahead.is_zero() {
-            std::thread::sleep(ahead);
-        }
-        let polled = source.poll(now, &runner)?;
-        for note in &polled.notes {
-            say(note);
-        }
-        for (reply_to, cmd) in &polled.commands {
-            let result = path.submit(cmd, now, runner.commander_mut());
-            if let Err(e) = &result {
-                last_refusal = e.to_string();
-            }
-            if let (Some((to, seq)), Source::Net { server, .. }) = (reply_to, &source) {
-                server.reply(*to, *seq, result.map_err(|e| e.to_string()));
-            }
-        }
-        if polled.quit {
-            break;
-        }
-        path.tick(now, runner.commander_mut());
-        let command = if path.estopped() {
-            was_estopped = true;
-            RobotCommand {
-                joints: vec![JointCommand::damping(2.0); robot.read().q.len()],
-                gripper_jaws: stand.gripper_jaws,
-            }
-        } else {
-            if was_estopped {
-                // Back from an e-stop: a fresh controller, starting on the PD stand.
-                was_estopped = false;
-                runner = MissionRunner::new(&model, idle())?;
-                runner_t0 = now;
-                say("e-stop reset: standing up on the PD stand");
-            }
-            runner.command(&model, &robot, &stand, now - runner_t0)?
-        };
-        robot.write(&command)?;
-        robot.step()?;
+    let mut teleop = Teleop {
+        source,
+        path,
+        input: args.input,
+        start: Instant::now(),
+        nl,
+        was_estopped: false,
+        last_refusal: String::new(),
+        failed: None,
+    };
+    let ticks = args.duration.map(|d| (d / dt).ceil() as usize);
+    let ran = runtime.run(&mut robot, &mut teleop, ticks, |robot, record| {
         if let Ok(mut rec) = recorder.lock() {
-            rec.record_tick(&robot, Some(&runner))?;
+            rec.record_tick(robot, Some(record))?;
         }
-        if let Source::Net { server, .. } = &mut source {
-            let q = runner.estimate().unwrap_or(&robot.ground_truth().q);
-            let v = runner.commander().velocity();
-            server.publish(
-                now,
-                &StateMessage {
-                    v: locoman_teleop::net::PROTOCOL_VERSION,
-                    kind: "state".into(),
-                    t: now,
-                    mode: mode_label(runner.commander().state()),
-                    estop: path.estopped(),
-                    watchdog: format!("{:?}", path.watchdog()).to_lowercase(),
-                    base: BasePose {
-                        p: [q[0], q[1], q[2]],
-                        q: [q[3], q[4], q[5], q[6]],
-                    },
-                    velocity: [v.vx, v.vy, v.yaw_rate],
-                    jaws: runner.commander().jaws(),
-                },
-            );
-        }
-        if k % 100 == 0 && args.input != Input::Net {
-            let v = runner.commander().velocity();
-            let mut err = std::io::stderr();
-            let _ = write!(
-                err,
-                "\r\x1b[2Kt {now:6.1} s · {} · v ({:.2}, {:.2}, {:.2}) · {}{}{}",
-                mode_label(runner.commander().state()),
-                v.vx,
-                v.vy,
-                v.yaw_rate,
-                format!("{:?}", path.watchdog()).to_lowercase(),
-                if path.estopped() { " · E-STOP" } else { "" },
-                if last_refusal.is_empty() {
-                    String::new()
-                } else {
-                    format!(" · refused: {last_refusal}")
-                }
-            );
-            let _ = err.flush();
-        }
-        k += 1;
+        Ok::<(), anyhow::Error>(())
+    })?;
+    if let Some(e) = teleop.failed {
+        return Err(e);
     }
-    say(&format!(
-        "teleoperation ended after {:.1} s: {} commands accepted, {} refused",
-        k as f64 * dt,
-        path.counts.0,
-        path.counts.1
-    ));
+    say(
+        nl,
+        &format!(
+            "teleoperation ended after {:.1} s: {} commands accepted, {} refused",
+            ran as f64 * dt,
+            teleop.path.counts.0,
+            teleop.path.counts.1
+        ),
+    );
     Ok(())
 }

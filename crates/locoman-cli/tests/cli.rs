@@ -232,7 +232,7 @@ fn sim_writes_a_run_folder_and_refuses_bad_scenes() {
     );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    // The default controller is the WBIC on the kinematic estimate, swaying the torso ±2.5 cm.
+    // The default controller is the commander and WBIC on the estimate, swaying the torso ±2.5 cm.
     assert!(summary["min_base_height_m"].as_f64().unwrap() > 0.24);
     assert_eq!(summary["controller"], "wbc");
     assert_eq!(summary["refused_ticks"], 0);

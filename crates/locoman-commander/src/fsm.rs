@@ -79,7 +79,51 @@ pub enum FsmState {
     },
 }
 
+impl std::fmt::Display for Side {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Side::Right => "right",
+            Side::Left => "left",
+        })
+    }
+}
+
+/// Short snake-case names for logs, reports and the teleop state stream: `stance`,
+/// `locomotion`, `loco_manipulation`, `single_foot_right`, `single_gripper_left`, `bimanual`.
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Mode::Stance => f.write_str("stance"),
+            Mode::Locomotion => f.write_str("locomotion"),
+            Mode::LocoManipulation => f.write_str("loco_manipulation"),
+            Mode::Bimanual => f.write_str("bimanual"),
+            Mode::SingleFoot(s) => write!(f, "single_foot_{s}"),
+            Mode::SingleGripper(s) => write!(f, "single_gripper_{s}"),
+        }
+    }
+}
+
+/// A settled mode's name, or `from → to` during a switch.
+impl std::fmt::Display for FsmState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FsmState::In(m) => write!(f, "{m}"),
+            FsmState::Switching { from, to } => write!(f, "{from} → {to}"),
+        }
+    }
+}
+
 impl FsmState {
+    /// Whether the robot trots in this state (locomotion or loco-manipulation, or switching
+    /// into or out of one): the joint PD takes the locomotion gains.
+    pub fn trotting(self) -> bool {
+        let trots = |m: Mode| matches!(m, Mode::Locomotion | Mode::LocoManipulation);
+        match self {
+            FsmState::In(m) => trots(m),
+            FsmState::Switching { from, to } => trots(from) || trots(to),
+        }
+    }
+
     /// The mode the FSM is settled in; `None` during a switch.
     pub fn settled(self) -> Option<Mode> {
         match self {

@@ -6,11 +6,11 @@ mod common;
 
 use locoman_commander::planners::PoseSpline;
 use locoman_commander::{Commander, FsmState, MissionMode, Mode, TorsoOffset};
+use locoman_control::joint_pd::GainSet;
 use locoman_control::wbic::{WbcConfig, WholeBodyController};
 use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator};
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::GainSet;
 use locoman_sim::Scene;
 
 /// What a run saw.

@@ -5,10 +5,10 @@ mod common;
 
 use locoman_commander::planners::{GaitParams, RaibertParams};
 use locoman_commander::{LocomotionCommander, VelocityCommand};
+use locoman_control::joint_pd::GainSet;
 use locoman_control::wbic::{WbcConfig, WholeBodyController};
 use locoman_model::spatial::{log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::GainSet;
 use locoman_sim::Scene;
 
 /// Trots for `duration` s; returns the mean body-frame velocity and yaw rate after 2 s.

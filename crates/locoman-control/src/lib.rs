@@ -2,11 +2,13 @@
 //!
 //! The controller stage of the data flow (model → dynamics → **controller** → commander →
 //! robot backends): LocoMan's unified whole-body impulse controller and the dense QP solver it
-//! runs every tick.
+//! runs every tick, the seated bimanual controller, and the joint PD gain sets and PD stand
+//! that every backend is commanded with ([`joint_pd`]).
 
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod joint_pd;
 pub mod qp;
 pub mod seated;
 pub mod wbic;

@@ -11,6 +11,8 @@
 //! * [`kalman`]: the locomotion modes' estimator: IMU orientation in a zero-yaw world and a
 //!   linear Kalman filter over base position, base velocity and foot positions, trusting each
 //!   foot's measurements by its contact force.
+//! * [`policy`]: which of them drives the controller, switched by the robot's support (paper
+//!   Table III), as one typed state.
 //! * [`seated`]: the bimanual mode's estimator, seated on the rear legs: roll and pitch from
 //!   the IMU, yaw and position from the two rear feet, which stay put.
 
@@ -20,8 +22,10 @@
 pub mod kalman;
 pub mod kinematic;
 mod legs;
+pub mod policy;
 pub mod seated;
 
 pub use kalman::{ImuLegReadings, KalmanConfig, KalmanEstimator};
 pub use kinematic::{EstimatorError, KinematicEstimator};
+pub use policy::{ActiveEstimator, EstimatorPolicy, Support};
 pub use seated::SeatedEstimator;

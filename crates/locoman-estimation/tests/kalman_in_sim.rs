@@ -42,7 +42,7 @@ fn kalman_filter_tracks_ground_truth_in_stance_and_with_a_lifted_foot() {
         ..SimConfig::default()
     };
     let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-    locoman_sim::stand::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
+    locoman_runtime::testkit::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
     let mut kf = KalmanEstimator::new(&model, KalmanConfig::default()).unwrap();
     let s = robot.read().clone();
     kf.reset(&ImuLegReadings::from(&s)).unwrap();

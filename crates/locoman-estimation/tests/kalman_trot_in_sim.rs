@@ -5,12 +5,12 @@ mod common;
 
 use locoman_commander::planners::{GaitParams, RaibertParams};
 use locoman_commander::{LocomotionCommander, VelocityCommand};
+use locoman_control::joint_pd::{pd_command, GainSet};
 use locoman_control::wbic::{OrientationTarget, WbcConfig, WholeBodyController};
 use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator};
 use locoman_model::assets;
 use locoman_model::spatial::{log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::{pd_command, GainSet};
 use locoman_sim::{Scene, SimConfig, SimRobot};
 
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
@@ -26,7 +26,7 @@ fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
         ..SimConfig::default()
     };
     let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-    locoman_sim::stand::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
+    locoman_runtime::testkit::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
     let mut kf = KalmanEstimator::new(&model, KalmanConfig::default()).unwrap();
     kf.reset(&ImuLegReadings::from(robot.read())).unwrap();
     let q0 = robot.ground_truth().q.clone();

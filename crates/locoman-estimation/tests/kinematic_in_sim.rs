@@ -34,7 +34,7 @@ fn standing(noise: SensorNoise) -> (Model, SimRobot) {
         ..SimConfig::default()
     };
     let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-    locoman_sim::stand::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
+    locoman_runtime::testkit::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
     (model, robot)
 }
 

@@ -5,7 +5,6 @@
 //! * [`workspace`]: reachable volumes of the grippers against Go1's feet (paper §V-B, Fig. 4);
 //! * [`tracking`]: 6D trajectory tracking of the end effector and torso (§V-C, Table IV, Fig. 5);
 //! * [`live`]: the live view of a running robot in a browser (loopback HTTP);
-//! * [`mission_run`]: the loop that runs a TOML mission (commander + WBIC on the Kalman filter);
 //! * [`scenarios`]: the paper's real-world tasks in simulation, each judged by a physical criterion;
 //! * [`standup`]: planning the bimanual stand-up by a search over simulated rollouts;
 //! * [`report`]: the self-contained HTML run report (3D replay, plots) that `locoman demo` writes;
@@ -19,7 +18,6 @@
 #![warn(missing_docs)]
 
 pub mod live;
-pub mod mission_run;
 pub mod plot;
 pub mod report;
 #[cfg(feature = "rerun")]

@@ -15,7 +15,6 @@
 //! in the simulator's world (z up, m); targets are in the controller's (estimated) world, which
 //! differs from it by the estimator's error (millimetres).
 
-use crate::mission_run::{mode_label, MissionRunner};
 use crate::plot::register_font;
 use locoman_commander::Directive;
 use locoman_dynamics::algorithm::kinematics::forward_kinematics;
@@ -24,6 +23,7 @@ use locoman_model::multibody::Shape;
 use locoman_model::spatial::{matrix_to_quat_xyzw, quat_xyzw_to_matrix, tilt, Mat3, Vec3};
 use locoman_model::Model;
 use locoman_robot::GroundTruthSource;
+use locoman_runtime::TickRecord;
 use locoman_sim::{SceneShape, SimRobot};
 use plotters::prelude::*;
 use std::fmt::Write as _;
@@ -309,13 +309,13 @@ impl ReportRecorder {
         Ok(())
     }
 
-    /// Records the simulator's state after a tick, with the mission's commander state, commanded
-    /// velocity and controller targets when a mission drives the robot (stance and no targets
-    /// otherwise).
+    /// Records the simulator's state after a tick, with the runtime's record of it (commander
+    /// state, commanded velocity, controller targets, estimate) when the runtime drives the
+    /// robot (stance and no targets otherwise).
     pub fn record_tick(
         &mut self,
         robot: &SimRobot,
-        mission: Option<&MissionRunner>,
+        tick: Option<&TickRecord>,
     ) -> Result<(), ReportError> {
         let truth = robot.ground_truth();
         if truth.time + 1e-9 < self.next_time {
@@ -333,10 +333,10 @@ impl ReportRecorder {
                 .iter()
                 .map(|&g| robot.mujoco().geom_pose(g)),
         );
-        let (mode, velocity_command, targets, gripper_targets) = match mission {
+        let (mode, velocity_command, targets, gripper_targets) = match tick {
             Some(m) => {
-                let v = m.commander().velocity();
-                let (targets, grippers) = match m.last_directive() {
+                let v = m.velocity;
+                let (targets, grippers) = match &m.directive {
                     Some(Directive::WholeBody(c)) => {
                         let mut points = vec![c.torso_position.position];
                         points.extend(c.swing_feet.iter().flatten().map(|f| f.position));
@@ -350,7 +350,7 @@ impl ReportRecorder {
                     Some(Directive::Joints(_)) | None => (Vec::new(), [None; 2]),
                 };
                 (
-                    mode_label(m.commander().state()),
+                    m.state.to_string(),
                     [v.vx, v.vy, v.yaw_rate],
                     targets,
                     grippers,
@@ -367,7 +367,7 @@ impl ReportRecorder {
             velocity_command,
             targets,
             gripper_targets,
-            estimate_q: mission.and_then(|m| m.estimate()),
+            estimate_q: tick.and_then(|m| m.estimate()),
             scene_poses: &poses,
         });
         self.scene_poses = poses;

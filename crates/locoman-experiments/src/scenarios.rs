@@ -16,13 +16,14 @@
 //! (tilt < 0.3 rad); seated scenarios rest on the rear thighs by design, so there only the trunk
 //! must stay clear and the tilt stay below 2 rad.
 
-use crate::mission_run::{mode_label, MissionRunner, RunError, SETTLE_S};
 use locoman_commander::{Mission, MissionError};
 use locoman_model::assets;
 use locoman_model::spatial::{matrix_to_quat_xyzw, quat_xyzw_to_matrix, tilt, Mat3, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
+use locoman_runtime::{
+    MissionOperator, Runtime, RuntimeConfig, RuntimeError, TickRecord, SETTLE_S,
+};
 use locoman_sim::mjcf::JAW_CENTRE_Z;
-use locoman_sim::stand::scene_stand_command;
 use locoman_sim::{Scene, SimError, SimRobot};
 
 /// Why a scenario did not run.
@@ -39,7 +40,7 @@ pub enum ScenarioError {
     Mission(#[from] MissionError),
     /// The control loop stopped.
     #[error("run: {0}")]
-    Run(#[from] RunError),
+    Run(#[from] RuntimeError),
     /// The simulated robot refused a command or a step.
     #[error("robot: {0}")]
     Robot(#[from] locoman_robot::RobotError),
@@ -203,26 +204,31 @@ pub fn jaw_centre_of(robot: &SimRobot, eef: &str) -> Option<Vec3> {
 /// Height of the `bimanual_grasp` bar's centre resting on its hooks, m.
 pub const BAR_REST_Z: f64 = 0.935;
 
-/// Runs scenario `s` in MuJoCo; `each_tick` sees the robot and the runner after every step
-/// (for logging or a report).
+/// Runs scenario `s` in MuJoCo through the runtime; `each_tick` sees the robot and the tick's
+/// record after every step (for logging or a report).
 pub fn run_scenario(
     s: &Scenario,
-    each_tick: &mut dyn FnMut(&SimRobot, &MissionRunner),
+    each_tick: &mut dyn FnMut(&SimRobot, &TickRecord),
 ) -> Result<ScenarioResult, ScenarioError> {
     let model = assets::locoman();
     let scene = Scene::from_toml(s.scene)?;
     let mission = Mission::from_toml(s.mission)?;
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
-    let stand = scene_stand_command(&model, &scene);
-    let mut runner = MissionRunner::new(&model, mission)?;
+    let mut runtime = Runtime::new(
+        &model,
+        RuntimeConfig {
+            stand_height: scene.sim.initial_height,
+            ..RuntimeConfig::default()
+        },
+    )?;
+    let mut operator = MissionOperator::new(mission);
     let steps = (s.duration_s / robot.control_dt()).round() as usize;
     let (mut touched, mut worst_tilt) = (false, 0.0f64);
     // Carrying: the farthest the cargo got from the jaw centre, and whether it touched the floor.
     let (mut farthest, mut dropped) = (0.0f64, false);
     let start_xy = robot.ground_truth().q[..2].to_vec();
-    for k in 0..steps {
-        let time = k as f64 * robot.control_dt();
-        let mission_time = time - SETTLE_S;
+    for _ in 0..steps {
+        let mission_time = runtime.time() - SETTLE_S;
         if let Some((at, object)) = s.handover {
             if mission_time >= at && mission_time < at + robot.control_dt() - 1e-9 {
                 let centre = jaw_centre(&robot).unwrap_or_else(Vec3::zeros);
@@ -246,9 +252,7 @@ pub fn run_scenario(
                     .any(|c| c.shapes.iter().any(|n| n == "floor") && c.involves(object));
             }
         }
-        let cmd = runner.command(&model, &robot, &stand, time)?;
-        robot.write(&cmd)?;
-        robot.step()?;
+        runtime.tick(&mut robot, &mut operator)?;
         let g = robot.ground_truth();
         touched |= if s.seated {
             g.touching("trunk")
@@ -257,7 +261,7 @@ pub fn run_scenario(
         };
         let r = quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]);
         worst_tilt = worst_tilt.max(tilt(&r));
-        each_tick(&robot, &runner);
+        each_tick(&robot, runtime.record());
     }
     let (measure, met) = match s.measure {
         Measure::DrawerOpen => {
@@ -314,7 +318,7 @@ pub fn run_scenario(
         criterion: s.criterion.into(),
         body_contact: touched,
         worst_tilt_rad: worst_tilt,
-        refused_ticks: runner.refused(),
-        final_mode: mode_label(runner.commander().state()),
+        refused_ticks: runtime.refused(),
+        final_mode: runtime.commander().state().to_string(),
     })
 }

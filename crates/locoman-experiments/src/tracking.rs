@@ -9,13 +9,14 @@
 //! B-spline ([`PoseSpline`], interpolating, clamped ends) with knots evenly spaced over the
 //! duration: the paper's 8 s and 3200 targets (one per 400 Hz control tick).
 //!
-//! The robot runs in MuJoCo with Go1-like sensor noise (the `flat` scene). The commander and the
-//! whole-body controller run on the Kalman-filter estimate until tracking starts, 0.5 s after the
-//! mode is entered. Then the kinematics-based estimator (appendix C) is reset on the stance feet
-//! (three in the single-arm modes) and, as in the paper's Table III, drives the controller while
-//! tracking ([`StateSource::Kinematic`]; its world is carried into the commander's through the
-//! Kalman estimate of that instant, so nothing jumps). Each tick the commanded pose is compared
-//! with
+//! The robot runs in MuJoCo with Go1-like sensor noise (the `flat` scene), through the runtime
+//! (`locoman-runtime`). The commander and the whole-body controller run on the Kalman-filter
+//! estimate until tracking starts, 0.5 s after the mode is entered. Then the runtime's
+//! kinematics-based estimator (appendix C) is reset on the stance feet (three in the single-arm
+//! modes, four in stance) and, as in the paper's Table III, drives the controller while tracking
+//! ([`StateSource::Kinematic`]; its world is carried into the commander's through the Kalman
+//! estimate of that instant, so nothing jumps). A second one, reset alike, measures. Each tick the
+//! commanded pose is compared with
 //! * **ground truth**: the simulator's pose of the frame (and the true base), carried into the
 //!   commander's world by the frames' offset at the start of tracking;
 //! * **the kinematics-based estimate** (the paper's own measure).
@@ -41,15 +42,14 @@
 //! controller's reason (a joint limit, the acceleration limit), never a silent failure.
 
 use locoman_commander::planners::PoseSpline;
-use locoman_commander::{Commander, FsmState, MissionMode, Mode};
-use locoman_control::wbic::{WbcConfig, WholeBodyController};
+use locoman_commander::{Commander, Directive, FsmState, MissionMode, Mode};
 use locoman_dynamics::algorithm::kinematics::{forward_kinematics, update_frame_placements};
 use locoman_dynamics::Data;
-use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator, KinematicEstimator};
+use locoman_estimation::{ActiveEstimator, KinematicEstimator, Support};
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, tilt, Mat3, Vec3};
 use locoman_model::{assets, Model};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::{hold_stand, pd_command, GainSet};
+use locoman_runtime::{Clock, Control, Operator, Runtime, RuntimeConfig, SETTLE_S};
 use locoman_sim::{Scene, SimRobot};
 
 /// The paper's Table IV: `(e_eef_t mm, e_eef_R rad, e_torso_t mm, e_torso_R rad)`, `NaN` where
@@ -334,8 +334,8 @@ pub struct TrackResult {
 pub enum StateSource {
     /// The Kalman filter throughout.
     Kalman,
-    /// The kinematics-based estimator while tracking (the paper's choice for the manipulation
-    /// modes, Table III), the Kalman filter before and after.
+    /// The kinematics-based estimator on the still feet while tracking (the paper's choice for
+    /// the manipulation modes, Table III), the Kalman filter before and after.
     Kinematic,
 }
 
@@ -420,6 +420,22 @@ fn inverse(t: &Frame) -> Frame {
     (-(t.1.transpose() * t.0), t.1.transpose())
 }
 
+/// The runtime's operator while tracking: the commander is driven from the loop; the state
+/// follows the experiment's choice (the Kalman filter, or the kinematics-based estimator on the
+/// still feet while tracking).
+struct Tracker {
+    support: Support,
+}
+
+impl Operator for Tracker {
+    fn command(&mut self, _clock: &Clock, _commander: &mut Commander) -> Control {
+        Control::Run
+    }
+    fn support(&mut self) -> Option<Support> {
+        Some(self.support)
+    }
+}
+
 /// A tracking episode under way.
 struct Tracking {
     /// Tick at which it started.
@@ -448,16 +464,26 @@ pub fn run_task(
     let scene = &config.scene;
     let mut robot =
         SimRobot::new(&model, scene.sim.clone(), scene).map_err(|e| fail(0.0, e.to_string()))?;
-    hold_stand(&mut robot, &model, scene.sim.initial_height, 200)
-        .map_err(|e| fail(0.0, e.to_string()))?;
-    let mut kf = KalmanEstimator::new(&model, KalmanConfig::default())
-        .map_err(|e| fail(0.0, e.to_string()))?;
-    kf.reset(&ImuLegReadings::from(&robot.read().clone()))
-        .map_err(|e| fail(0.0, e.to_string()))?;
+    let mut runtime = Runtime::new(
+        &model,
+        RuntimeConfig {
+            stand_height: scene.sim.initial_height,
+            ..RuntimeConfig::default()
+        },
+    )
+    .map_err(|e| fail(0.0, e.to_string()))?;
+    let mut idle = Tracker {
+        support: Support::Legs,
+    };
+    // The runtime settles the robot on the PD stand first.
+    for _ in 0..(SETTLE_S / robot.control_dt()).round() as usize {
+        runtime
+            .tick(&mut robot, &mut idle)
+            .map_err(|e| fail(0.0, e.to_string()))?;
+    }
+    // The kinematics-based estimator as a measuring instrument (the paper's own measure),
+    // reset when tracking starts; the controller runs on the runtime's estimator policy.
     let mut ke = KinematicEstimator::new(&model).map_err(|e| fail(0.0, e.to_string()))?;
-    let mut wbc = WholeBodyController::new(&model, WbcConfig::default())
-        .map_err(|e| fail(0.0, e.to_string()))?;
-    let mut commander = Commander::new(&model);
     let mut fk = Kinematics {
         model: model.clone(),
         data: Data::new(&model),
@@ -483,20 +509,16 @@ pub fn run_task(
     let request_at = (0.25 / dt) as usize;
     let budget = request_at + ((16.0 + config.settle_s + task.duration) / dt) as usize;
     let mut tracking: Option<Tracking> = None;
+    // The true base and the joint readings at the tick the estimator switched for tracking.
+    let mut pending_start: Option<(Frame, Vec<f64>)> = None;
     let (mut entered_at, mut done_at) = (None, None);
     let mut samples = Vec::with_capacity(ticks);
     let mut sums = [(0.0, 0.0); 4];
     let mut worst_tilt: f64 = 0.0;
     let mut back_in_stance = false;
-    let mut q_ctrl = kf.q.clone();
-    let mut v_ctrl = kf.v.clone();
     for k in 0..budget {
         let t = k as f64 * dt;
         let s = robot.read().clone();
-        kf.update(&ImuLegReadings::from(&s), dt)
-            .map_err(|e| fail(t, e.to_string()))?;
-        q_ctrl.copy_from_slice(&kf.q);
-        v_ctrl.copy_from_slice(&kf.v);
         let truth = robot.ground_truth().clone();
         if let (Some(tr), None) = (&tracking, done_at) {
             // The state after the last tick's step answers the targets sampled then.
@@ -541,6 +563,8 @@ pub fn run_task(
                 });
                 if i == ticks {
                     done_at = Some(k);
+                    idle.support = Support::Legs;
+                    let commander = runtime.commander_mut();
                     commander.set_torso_path(None);
                     if task.mode != MissionMode::Stance {
                         commander
@@ -549,70 +573,81 @@ pub fn run_task(
                     }
                 }
             }
-            if done_at.is_none() && config.control_on == StateSource::Kinematic {
-                // The paper's manipulation-mode estimator drives the controller while tracking,
-                // expressed in the commander's world.
-                ke.q_in(tr.ke_world, &mut q_ctrl);
-                v_ctrl.copy_from_slice(&ke.v);
-            }
         }
         if k == request_at && task.mode != MissionMode::Stance {
-            commander
+            runtime
+                .commander_mut()
                 .request(task.mode)
                 .map_err(|e| fail(t, e.to_string()))?;
         }
         if entered_at.is_none()
             && k >= request_at
-            && commander.state() == FsmState::In(task.mode.mode())
+            && runtime.commander().state() == FsmState::In(task.mode.mode())
         {
             entered_at = Some(k);
         }
-        if let (Some(e), None, None) = (entered_at, &tracking, done_at) {
+        let mut stance = [true; 4];
+        if let Some(leg) = lifted_leg {
+            stance[leg] = false;
+        }
+        if let (Some((true0, q0)), None) = (&pending_start, &tracking) {
+            // One tick after the switch: the runtime's estimator was reset on the still feet
+            // (with the readings `q0` of the state `true0`), and the commander's world is its
+            // estimate; the measuring estimator is reset alike.
+            let record = runtime.record();
+            let world = match record.estimator {
+                Some(ActiveEstimator::Kinematic {
+                    origin_w,
+                    rotation_w,
+                    ..
+                }) => (origin_w, rotation_w),
+                _ => base(&record.estimate_q),
+            };
+            ke.reset(q0, stance, Some(world.1.transpose() * Vec3::z()))
+                .map_err(|e| fail(t, e.to_string()))?;
+            let torso0 = base(&record.estimate_q);
+            let torso_path = path(torso0, &task.torso, task.duration);
+            let ee_path = ee_frame.map(|f| {
+                path(
+                    fk.frame(&record.estimate_q, f),
+                    &task.end_effector,
+                    task.duration,
+                )
+            });
+            let commander = runtime.commander_mut();
+            commander.set_torso_path(Some(torso_path.clone()));
+            commander.set_manipulation_path(ee_path.clone());
+            // The simulator's world differs from the commander's by the estimate's error at
+            // the reset; true poses are carried over through it, so that the truth columns
+            // measure tracking (plus the estimate's drift from here on).
+            tracking = Some(Tracking {
+                start: k,
+                torso_path,
+                ee_path,
+                ke_world: world,
+                truth_world: apply(&world, inverse(true0)),
+            });
+        }
+        if let (Some(e), None, None) = (entered_at, &pending_start, done_at) {
             if k >= e + (config.settle_s / dt) as usize {
-                let torso0 = base(&kf.q);
-                let mut stance = [true; 4];
-                if let Some(leg) = lifted_leg {
-                    stance[leg] = false;
+                if config.control_on == StateSource::Kinematic {
+                    // The runtime's kinematics-based estimator, reset on the still feet at this
+                    // tick, drives the controller while tracking.
+                    idle.support = Support::Kinematic { stance };
                 }
-                let up_b = torso0.1.transpose() * Vec3::z();
-                ke.reset(&s.q, stance, Some(up_b))
-                    .map_err(|e| fail(t, e.to_string()))?;
-                let torso_path = path(torso0, &task.torso, task.duration);
-                let ee_path =
-                    ee_frame.map(|f| path(fk.frame(&kf.q, f), &task.end_effector, task.duration));
-                commander.set_torso_path(Some(torso_path.clone()));
-                commander.set_manipulation_path(ee_path.clone());
-                // The simulator's world differs from the commander's by the Kalman filter's
-                // error at this instant; true poses are carried over through it, so that the
-                // truth columns measure tracking (plus the estimate's drift from here on).
-                let true0 = base(&truth.q);
-                tracking = Some(Tracking {
-                    start: k,
-                    torso_path,
-                    ee_path,
-                    ke_world: torso0,
-                    truth_world: apply(&torso0, inverse(&true0)),
-                });
+                pending_start = Some((base(&truth.q), s.q.clone()));
             }
         }
-        let directive = commander.tick(&q_ctrl, &v_ctrl, dt);
-        let cmd = directive
-            .whole_body()
-            .ok_or_else(|| fail(t, "the commander left whole-body control".into()))?;
-        let out = wbc
-            .compute(&q_ctrl, &v_ctrl, cmd)
-            .map_err(|e| fail(t, e.to_string()))?
-            .clone();
-        robot
-            .write(&pd_command(
-                &model,
-                &out.q_des,
-                &out.dq_des,
-                &out.tau_ff,
-                GainSet::Manipulation,
-            ))
+        runtime
+            .tick(&mut robot, &mut idle)
             .map_err(|e| fail(t, e.to_string()))?;
-        robot.step().map_err(|e| fail(t, e.to_string()))?;
+        let record = runtime.record();
+        if let Some(e) = &record.refusal {
+            return Err(fail(t, e.to_string()));
+        }
+        if !matches!(record.directive, Some(Directive::WholeBody(_))) {
+            return Err(fail(t, "the commander left whole-body control".into()));
+        }
         let g = robot.ground_truth();
         if g.body_contact {
             return Err(fail(t, "the torso touched something".into()));
@@ -628,7 +663,9 @@ pub fn run_task(
         match (done_at, &tracking) {
             (Some(d), _) => {
                 progress(1.0);
-                if commander.state() == FsmState::In(Mode::Stance) && k >= d + (0.5 / dt) as usize {
+                if runtime.commander().state() == FsmState::In(Mode::Stance)
+                    && k >= d + (0.5 / dt) as usize
+                {
                     back_in_stance = true;
                     break;
                 }

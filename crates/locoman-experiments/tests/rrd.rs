@@ -2,17 +2,17 @@
 //! `.rrd` file (Rerun's `RRF2` header) that grows with the frames recorded.
 #![cfg(feature = "rerun")]
 
+use locoman_control::joint_pd::stand_command_at;
 use locoman_experiments::report::ReportRecorder;
 use locoman_model::assets;
 use locoman_robot::Robot;
-use locoman_sim::stand::scene_stand_command;
 use locoman_sim::{Scene, SimRobot};
 
 fn record(seconds: f64, path: &std::path::Path) -> u64 {
     let model = assets::locoman();
     let scene = Scene::builtin("objects").unwrap();
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
-    let stand = scene_stand_command(&model, &scene);
+    let stand = stand_command_at(&model, scene.sim.initial_height);
     let mut recorder = ReportRecorder::new(&model);
     recorder.record_rrd(path).unwrap();
     for _ in 0..(seconds / robot.control_dt()) as usize {

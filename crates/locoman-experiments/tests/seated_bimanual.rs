@@ -3,13 +3,13 @@
 //! controller drives both grippers along 6D paths for 10 s while the seat stays put and the
 //! trunk touches nothing.
 
+use locoman_control::joint_pd::{pd_command, GainSet};
 use locoman_control::seated::SeatedBimanual;
 use locoman_control::wbic::{OrientationTarget, PointTarget, PoseTarget};
 use locoman_experiments::workspace::{posture_configuration, Posture};
 use locoman_model::assets;
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::{pd_command, GainSet};
 use locoman_sim::{Scene, SimRobot};
 
 fn pitch_of(q: &[f64]) -> f64 {

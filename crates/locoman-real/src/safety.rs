@@ -364,7 +364,7 @@ impl<R: Robot> SafetyLayer<R> {
                 _ => Some((l, e)),
             });
         if let Some((l, error)) = worst {
-            if !(error <= self.config.stand_tolerance_rad) {
+            if error.is_nan() || error > self.config.stand_tolerance_rad {
                 let trip = Trip::StandUpMissed {
                     joint: l.name.clone(),
                     error,
@@ -439,6 +439,10 @@ impl<R: Robot> Robot for SafetyLayer<R> {
 
     fn read(&self) -> &SensorReadings {
         self.inner.read()
+    }
+
+    fn truth(&self) -> Option<&locoman_robot::GroundTruth> {
+        self.inner.truth()
     }
 
     /// Takes a command (clamped) unless the layer is in damping; a malformed command is refused

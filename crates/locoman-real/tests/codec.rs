@@ -113,10 +113,7 @@ fn commands_match_the_public_layout_byte_for_byte() {
             wire,
             "{crc:?}"
         );
-        assert_eq!(
-            LowCmd::decode_with(&wire, crc).unwrap(),
-            expected_command()
-        );
+        assert_eq!(LowCmd::decode_with(&wire, crc).unwrap(), expected_command());
     }
     // A robot expecting one CRC refuses the other.
     assert!(matches!(
@@ -151,11 +148,41 @@ fn command_fields_are_quantised_and_range_checked() {
     assert_eq!(d.kp, 60.0);
     assert_eq!(d.kd, 10.0 / 16.0);
     for (bad, field) in [
-        (MotorCmd { tau: 130.0, ..MotorCmd::default() }, "tau"),
-        (MotorCmd { kp: -1.0, ..MotorCmd::default() }, "kp"),
-        (MotorCmd { kp: 3000.0, ..MotorCmd::default() }, "kp"),
-        (MotorCmd { kd: f32::NAN, ..MotorCmd::default() }, "kd"),
-        (MotorCmd { q: f32::INFINITY, ..MotorCmd::default() }, "q"),
+        (
+            MotorCmd {
+                tau: 130.0,
+                ..MotorCmd::default()
+            },
+            "tau",
+        ),
+        (
+            MotorCmd {
+                kp: -1.0,
+                ..MotorCmd::default()
+            },
+            "kp",
+        ),
+        (
+            MotorCmd {
+                kp: 3000.0,
+                ..MotorCmd::default()
+            },
+            "kp",
+        ),
+        (
+            MotorCmd {
+                kd: f32::NAN,
+                ..MotorCmd::default()
+            },
+            "kd",
+        ),
+        (
+            MotorCmd {
+                q: f32::INFINITY,
+                ..MotorCmd::default()
+            },
+            "q",
+        ),
     ] {
         match bad.check_range() {
             Err(PacketError::OutOfRange { field: f, .. }) => assert_eq!(f, field),
@@ -163,7 +190,14 @@ fn command_fields_are_quantised_and_range_checked() {
         }
     }
     // The Go1's own limits fit with room to spare.
-    let ok = MotorCmd { mode: MODE_SERVO, q: -2.8, dq: 30.0, tau: 35.55, kp: 200.0, kd: 8.0 };
+    let ok = MotorCmd {
+        mode: MODE_SERVO,
+        q: -2.8,
+        dq: 30.0,
+        tau: 35.55,
+        kp: 200.0,
+        kd: 8.0,
+    };
     assert!(ok.check_range().is_ok());
 }
 
@@ -192,8 +226,16 @@ fn hand_written_state() -> Vec<u8> {
     put(&mut p, 719, &[0x18, 0xFC, 0xFF, 0xFF]); // current −1000 mA
     put(&mut p, 723, &[0x2C, 0x01]); // 300 cycles
     put(&mut p, 729, &[33, 34, 35, 36, 37, 38, 39, 40, 41, 42]); // cell voltages
-    put(&mut p, 739, &[0x64, 0x00, 0xC8, 0x00, 0x2C, 0x01, 0x9C, 0xFF]); // 100, 200, 300, −100
-    put(&mut p, 747, &[0x01, 0x00, 0x02, 0x00, 0x03, 0x00, 0x04, 0x00]); // 1, 2, 3, 4
+    put(
+        &mut p,
+        739,
+        &[0x64, 0x00, 0xC8, 0x00, 0x2C, 0x01, 0x9C, 0xFF],
+    ); // 100, 200, 300, −100
+    put(
+        &mut p,
+        747,
+        &[0x01, 0x00, 0x02, 0x00, 0x03, 0x00, 0x04, 0x00],
+    ); // 1, 2, 3, 4
     put(&mut p, 755, &[0x78, 0x56, 0x34, 0x12]); // tick
     let c = crc_by_division(&p[..803]);
     put(&mut p, 803, &c.to_le_bytes());

@@ -200,6 +200,11 @@ pub trait Robot {
     fn write(&mut self, command: &RobotCommand) -> Result<(), RobotError>;
     /// Advances one control period (a simulator integrates, a real robot waits for its tick).
     fn step(&mut self) -> Result<(), RobotError>;
+    /// The true state, where the backend knows it (a simulator; `None` on hardware). For tests
+    /// and metrics: controllers must not use it.
+    fn truth(&self) -> Option<&GroundTruth> {
+        None
+    }
 }
 
 /// A backend that knows the true state (simulators).

@@ -488,6 +488,10 @@ impl Robot for SimRobot {
         self.actuated.len()
     }
 
+    fn truth(&self) -> Option<&GroundTruth> {
+        Some(&self.truth)
+    }
+
     fn control_dt(&self) -> f64 {
         self.config.control_dt
     }

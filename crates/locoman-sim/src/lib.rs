@@ -21,7 +21,6 @@ pub mod collision;
 pub mod mjcf;
 pub mod mujoco;
 pub mod scene;
-pub mod stand;
 
 pub use backend::{SensorNoise, SimConfig, SimRobot};
 pub use collision::CollisionQuery;

@@ -1,9 +1,9 @@
 //! The backend's timing and sensor models: the actuation delay shifts when a command takes
 //! effect, sensor noise has the configured spread and bias, bad commands are refused.
 
+use locoman_control::joint_pd::stand_command;
 use locoman_model::assets;
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::stand_command;
 use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
 
 fn standing(config: SimConfig) -> (locoman_model::Model, SimRobot, locoman_robot::RobotCommand) {

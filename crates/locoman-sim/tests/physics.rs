@@ -1,13 +1,13 @@
 //! Physical checks of the simulation: a free-falling LocoMan conserves energy (and MuJoCo's
 //! energy agrees with ours), and a box squeezed by the gripper jaws does not slip while held.
 
+use locoman_control::joint_pd::stand_command;
 use locoman_dynamics::algorithm::{com, crba};
 use locoman_dynamics::Data;
 use locoman_model::assets;
 use locoman_model::spatial::{matrix_to_quat_xyzw, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
 use locoman_sim::mjcf::{jaw_joint_names, JAW_CENTRE_Z};
-use locoman_sim::stand::stand_command;
 use locoman_sim::{Integrator, MjcfOptions, MujocoModel, Scene, SimConfig, SimRobot};
 use nalgebra::DVector;
 

@@ -1,10 +1,10 @@
 //! Scenes: every built-in scene loads and simulates; bad files are errors naming the key;
 //! the drawer slides and the door swings, slowed by their damping.
 
+use locoman_control::joint_pd::stand_command;
 use locoman_model::assets;
 use locoman_robot::Robot;
 use locoman_sim::scene::BUILTIN_SCENES;
-use locoman_sim::stand::stand_command;
 use locoman_sim::{Scene, SimConfig, SimError, SimRobot};
 
 #[test]
@@ -14,7 +14,7 @@ fn builtin_scenes_load_and_the_robot_stands_in_them() {
         let scene = Scene::builtin(name).unwrap();
         let mut robot = SimRobot::new(&model, SimConfig::default(), &scene)
             .unwrap_or_else(|e| panic!("{name}: {e}"));
-        locoman_sim::stand::hold_stand(
+        locoman_runtime::testkit::hold_stand(
             &mut robot,
             &model,
             SimConfig::default().initial_height,

@@ -2,10 +2,10 @@
 //! weight-holding feed-forward, the base stays within 2 mm and 0.01 rad, and every joint within
 //! 0.01 rad of its target, for 10 s.
 
+use locoman_control::joint_pd::stand_command;
 use locoman_model::assets;
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::stand_command;
 use locoman_sim::{Scene, SimConfig, SimRobot};
 
 #[test]

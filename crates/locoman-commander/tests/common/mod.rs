@@ -4,17 +4,18 @@
 #![allow(dead_code)]
 
 use locoman_commander::{FsmState, Mode};
+use locoman_control::joint_pd::{pd_command, GainSet};
 use locoman_control::wbic::{OrientationTarget, WbcOutput, WholeBodyController};
 use locoman_model::{assets, Model};
 use locoman_robot::Robot;
-use locoman_sim::stand::{pd_command, GainSet};
 use locoman_sim::{Scene, SimRobot};
 
 /// LocoMan in `scene`, after 0.5 s (200 control ticks) of the PD stand.
 pub fn standing_robot(scene: &Scene) -> (Model, SimRobot) {
     let model = assets::locoman();
     let mut robot = SimRobot::new(&model, scene.sim.clone(), scene).unwrap();
-    locoman_sim::stand::hold_stand(&mut robot, &model, scene.sim.initial_height, 200).unwrap();
+    locoman_runtime::testkit::hold_stand(&mut robot, &model, scene.sim.initial_height, 200)
+        .unwrap();
     (model, robot)
 }
 

@@ -749,6 +749,12 @@ impl WholeBodyController {
         Ok(count)
     }
 
+    /// The output of the last [`WholeBodyController::compute`] that succeeded (all zero
+    /// before the first).
+    pub fn output(&self) -> &WbcOutput {
+        &self.output
+    }
+
     /// Runs one tick. On error nothing new is returned: keep [`Self::last_safe`].
     pub fn compute(
         &mut self,

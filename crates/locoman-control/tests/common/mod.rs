@@ -17,7 +17,7 @@ pub const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 
 /// Joint PD gains of the manipulation modes (spec §3.2, `*_stance_mani`).
 pub fn joint_gains(name: &str) -> (f64, f64) {
-    locoman_sim::stand::joint_gains(locoman_sim::stand::GainSet::Manipulation, name)
+    locoman_control::joint_pd::joint_gains(locoman_control::joint_pd::GainSet::Manipulation, name)
 }
 
 /// Quintic smooth step from 0 to 1 over `duration`: (s, ṡ, s̈) at time `t`.
@@ -55,7 +55,8 @@ impl Rig {
         let model = assets::locoman();
         let config = SimConfig::default();
         let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-        locoman_sim::stand::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
+        locoman_runtime::testkit::hold_stand(&mut robot, &model, config.initial_height, 200)
+            .unwrap();
         let wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
         let names = model.actuated_joints().map(|j| j.name.clone()).collect();
         Self {
@@ -119,12 +120,12 @@ impl Rig {
         let truth = self.robot.ground_truth().clone();
         let out = self.wbc.compute(&truth.q, &truth.v, cmd)?.clone();
         self.robot
-            .write(&locoman_sim::stand::pd_command(
+            .write(&locoman_control::joint_pd::pd_command(
                 &self.model,
                 &out.q_des,
                 &out.dq_des,
                 &out.tau_ff,
-                locoman_sim::stand::GainSet::Manipulation,
+                locoman_control::joint_pd::GainSet::Manipulation,
             ))
             .unwrap();
         self.robot.step().unwrap();

@@ -2,10 +2,10 @@
 
 #![allow(dead_code)]
 
+use locoman_control::joint_pd::{pd_command, GainSet};
 use locoman_control::wbic::WbcOutput;
 use locoman_model::Model;
 use locoman_robot::Robot;
-use locoman_sim::stand::{pd_command, GainSet};
 use locoman_sim::{SensorNoise, SimRobot};
 
 /// Sends a controller output through the joint PD (stance gains) and steps one control tick.

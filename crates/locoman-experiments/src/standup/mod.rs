@@ -27,17 +27,17 @@
 
 pub mod cem;
 
-use crate::mission_run::SafeCommands;
 use cem::{CemSettings, Scored};
 use locoman_commander::bimanual::STANDING_LEG;
 use locoman_commander::mission::JAW_RESET;
 use locoman_commander::planners::{LegKeyframe, LegKeyframes};
 use locoman_commander::{BimanualCommander, BimanualTransitions, Directive, Progress};
+use locoman_control::joint_pd::{stand_command, GainSet};
 use locoman_model::assets;
 use locoman_model::spatial::quat_xyzw_to_matrix;
 use locoman_model::Model;
 use locoman_robot::{GroundTruthSource, Robot, RobotError};
-use locoman_sim::stand::{stand_command, GainSet};
+use locoman_runtime::CommandPolicy;
 use locoman_sim::{Scene, SimConfig, SimError, SimRobot};
 
 /// The searched parameters: name and range. Angles in rad, durations in s, `kp` in N·m/rad.
@@ -181,7 +181,7 @@ pub fn rollout(
     }
     let mut commander =
         BimanualCommander::new(model, transitions.clone()).ok_or(PlanError::NoBimanual)?;
-    let mut send = SafeCommands::default();
+    let mut send = CommandPolicy::default();
     commander.start_stand_up(&robot.ground_truth().q);
     let seat = &transitions.seat;
     let limit = transitions.stand_up.duration() + seat.settle_s + seat.unfold_s + 2.0;
@@ -212,7 +212,7 @@ pub fn rollout(
             Directive::Seated(s) => &s.hold,
             Directive::WholeBody(_) => break,
         };
-        let cmd = send.joints(model, joints, GainSet::Manipulation, [JAW_RESET; 2]);
+        let (cmd, _) = send.joints(model, joints, GainSet::Manipulation, [JAW_RESET; 2]);
         robot.write(&cmd)?;
         robot.step()?;
         t += dt;
@@ -245,7 +245,7 @@ pub fn rollout(
             let Directive::Joints(j) = &directive else {
                 break;
             };
-            let cmd = send.joints(model, j, GainSet::Manipulation, [JAW_RESET; 2]);
+            let (cmd, _) = send.joints(model, j, GainSet::Manipulation, [JAW_RESET; 2]);
             robot.write(&cmd)?;
             robot.step()?;
             elapsed += dt;

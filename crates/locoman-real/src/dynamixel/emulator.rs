@@ -55,6 +55,23 @@ pub struct BusStats {
     pub watchdog_trips: u64,
 }
 
+/// What the servos' bodies share with a physics simulation that moves them instead of the
+/// emulator's own motion model (the hardware-in-the-loop bench): the emulator writes each
+/// servo's goal and whether it drives, the simulation writes back where the servo is.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ServoBody {
+    /// Goal positions, ticks (written by the bus).
+    pub goal_ticks: [i32; 8],
+    /// Whether each servo drives towards its goal (torque on, watchdog not tripped).
+    pub driving: [bool; 8],
+    /// Present positions, ticks (written by the simulation).
+    pub present_ticks: [f64; 8],
+    /// Present velocities, ticks/s (written by the simulation).
+    pub velocity_ticks_s: [f64; 8],
+    /// Present currents, the servos' units (written by the simulation).
+    pub current: [i16; 8],
+}
+
 /// The running emulator; stops when dropped.
 pub struct ServoBusEmulator {
     path: PathBuf,
@@ -78,6 +95,22 @@ fn open_pty() -> std::io::Result<(OwnedFd, PathBuf)> {
 impl ServoBusEmulator {
     /// Starts eight servos (ids 1–8) at the given present positions (ticks).
     pub fn start(initial_ticks: [i32; 8]) -> std::io::Result<Self> {
+        Self::start_with(initial_ticks, None)
+    }
+
+    /// Starts eight servos whose motion is `body`'s (a physics simulation's) rather than the
+    /// emulator's own 6 rad/s model; the protocol, control tables and watchdog are the same.
+    pub fn start_on_body(
+        initial_ticks: [i32; 8],
+        body: Arc<Mutex<ServoBody>>,
+    ) -> std::io::Result<Self> {
+        Self::start_with(initial_ticks, Some(body))
+    }
+
+    fn start_with(
+        initial_ticks: [i32; 8],
+        body: Option<Arc<Mutex<ServoBody>>>,
+    ) -> std::io::Result<Self> {
         let (master, path) = open_pty()?;
         let stop = Arc::new(AtomicBool::new(false));
         let stats = Arc::new(Mutex::new(BusStats::default()));
@@ -140,7 +173,7 @@ impl ServoBusEmulator {
                         && s.table[addr::BUS_WATCHDOG as usize] != 0xFF;
                     let goal = s.u32_at(addr::GOAL_POSITION) as i32 as f64;
                     let before = s.position;
-                    if moving {
+                    if body.is_none() && moving {
                         let step = MAX_TICKS_PER_S * dt;
                         s.position += (goal - s.position).clamp(-step, step);
                     }
@@ -161,6 +194,23 @@ impl ServoBusEmulator {
                     };
                     let a = addr::PRESENT_CURRENT as usize;
                     s.table[a..a + 2].copy_from_slice(&current.to_le_bytes());
+                }
+                if let Some(b) = &body {
+                    if let Ok(mut b) = b.lock() {
+                        for (k, s) in servos.iter_mut().enumerate() {
+                            b.goal_ticks[k] = s.u32_at(addr::GOAL_POSITION) as i32;
+                            b.driving[k] = s.table[addr::TORQUE_ENABLE as usize] == 1
+                                && s.table[addr::BUS_WATCHDOG as usize] != 0xFF;
+                            s.position = b.present_ticks[k];
+                            let units = b.velocity_ticks_s[k] * std::f64::consts::TAU
+                                / 4096.0
+                                / (0.229 * std::f64::consts::TAU / 60.0);
+                            s.set_u32(addr::PRESENT_VELOCITY, (units.round() as i32) as u32);
+                            s.set_u32(addr::PRESENT_POSITION, (s.position.round() as i32) as u32);
+                            let a = addr::PRESENT_CURRENT as usize;
+                            s.table[a..a + 2].copy_from_slice(&b.current[k].to_le_bytes());
+                        }
+                    }
                 }
                 if let Ok(mut p) = shared.lock() {
                     for (k, s) in servos.iter().enumerate() {

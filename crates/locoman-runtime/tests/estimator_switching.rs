@@ -2,12 +2,13 @@
 //! in the single-arm modes and the Kalman filter elsewhere, without jumps, and the gripper
 //! tracks its target to a millimetre on the estimate with Go1-like sensor noise.
 
-use locoman_commander::{FsmState, Mission, Mode, Side};
-use locoman_experiments::mission_run::MissionRunner;
+use locoman_commander::{Directive, FsmState, Mission, Mode, Side};
+use locoman_estimation::ActiveEstimator;
 use locoman_model::assets;
 use locoman_model::spatial::{quat_xyzw_to_matrix, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::scene_stand_command;
+use locoman_runtime::testkit::config_for;
+use locoman_runtime::{MissionOperator, Runtime};
 use locoman_sim::{Scene, SimRobot};
 
 #[test]
@@ -15,7 +16,6 @@ fn single_arm_modes_run_on_the_kinematic_estimate_and_track_within_a_millimetre(
     let model = assets::locoman();
     let scene = Scene::builtin("flat").unwrap();
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
-    let stand = scene_stand_command(&model, &scene);
     let mission = Mission::from_toml(
         r#"
 [[step]]
@@ -30,7 +30,8 @@ request = "stance"
 "#,
     )
     .unwrap();
-    let mut runner = MissionRunner::new(&model, mission).unwrap();
+    let mut runtime = Runtime::new(&model, config_for(&scene)).unwrap();
+    let mut operator = MissionOperator::new(mission);
     let dt = robot.control_dt();
     let (mut sum, mut n) = (0.0, 0usize);
     let (mut on_ke_in_mode, mut on_ke_outside) = (0usize, 0usize);
@@ -38,11 +39,10 @@ request = "stance"
     let mut worst_jump: f64 = 0.0;
     for k in 0..(16.0 / dt) as usize {
         let time = k as f64 * dt;
-        let cmd = runner.command(&model, &robot, &stand, time).unwrap();
-        robot.write(&cmd).unwrap();
-        robot.step().unwrap();
-        let in_mode = runner.commander().state() == FsmState::In(Mode::SingleGripper(Side::Right));
-        if runner.on_kinematic_estimate() {
+        runtime.tick(&mut robot, &mut operator).unwrap();
+        let record = runtime.record();
+        let in_mode = runtime.commander().state() == FsmState::In(Mode::SingleGripper(Side::Right));
+        if matches!(record.estimator, Some(ActiveEstimator::Kinematic { .. })) {
             if in_mode {
                 on_ke_in_mode += 1;
             } else {
@@ -50,7 +50,7 @@ request = "stance"
             }
         }
         // The estimate the controller runs on never jumps (switches included).
-        if let Some(q) = runner.estimate() {
+        if let Some(q) = record.estimate() {
             if let Some(p) = &previous {
                 let d =
                     ((q[0] - p[0]).powi(2) + (q[1] - p[1]).powi(2) + (q[2] - p[2]).powi(2)).sqrt();
@@ -62,10 +62,15 @@ request = "stance"
         // controller's world into the true one by the base offset.
         let t = time - 0.5;
         if in_mode && (7.0..9.0).contains(&t) {
-            let target = runner.last_command().unwrap().gripper_positions[0]
+            let target = record
+                .directive
+                .as_ref()
+                .and_then(Directive::whole_body)
+                .unwrap()
+                .gripper_positions[0]
                 .unwrap()
                 .position;
-            let e = runner.estimate().unwrap();
+            let e = record.estimate().unwrap();
             let g = robot.ground_truth();
             let (r_est, p_est) = (
                 quat_xyzw_to_matrix(e[3], e[4], e[5], e[6]),
@@ -85,13 +90,13 @@ request = "stance"
             "torso contact at {time}"
         );
     }
-    assert_eq!(runner.refused(), 0);
+    assert_eq!(runtime.refused(), 0);
     assert!(
         on_ke_in_mode > 1000,
         "{on_ke_in_mode} ticks on the kinematic estimate"
     );
     assert_eq!(on_ke_outside, 0, "the kinematic estimate outlived the mode");
-    assert_eq!(runner.commander().state(), FsmState::In(Mode::Stance));
+    assert_eq!(runtime.commander().state(), FsmState::In(Mode::Stance));
     let mae = sum / n as f64;
     println!(
         "gripper MAE on the kinematic estimate {:.3} mm; largest estimate step {:.2} mm",

@@ -1,16 +1,19 @@
-//! A PD stand: the joint targets of the reference standing pose, with the feed-forward torques
-//! that hold the robot's weight on its four feet. It is what `locoman sim` runs until the
-//! whole-body controller exists, and what the simulator's own tests hold the robot with.
+//! The joint PD side of every controller, for every backend alike: the gain sets of the
+//! reference (per mode, per joint), the joint-level command built from controller targets
+//! ([`pd_command`]), and the PD stand — the reference standing pose with the feed-forward
+//! torques that hold the robot's weight on its four feet ([`stand_command`]), what a run holds
+//! while it settles.
 
 use locoman_dynamics::algorithm::{frames, kinematics, rnea};
 use locoman_dynamics::{Data, ReferenceFrame};
 use locoman_model::Model;
-use locoman_robot::{JointCommand, Robot, RobotCommand, RobotError};
+use locoman_robot::{JointCommand, RobotCommand};
 use nalgebra::{DMatrix, DVector};
 
 /// Feed-forward joint torques (actuated order) that hold the robot static at `q` with the four
 /// feet (`*_foot` frames) in contact: `τ = g_j − J_jᵀ f`, with the smallest foot forces `f` that
-/// balance the base, `J_bᵀ f = g_b`.
+/// balance the base, `J_bᵀ f = g_b`. A model without a floating base or without feet gets
+/// plain gravity compensation, `τ = g_j`.
 pub fn standing_feedforward(model: &Model, q: &[f64]) -> Vec<f64> {
     let mut data = Data::new(model);
     let g = rnea::gravity(model, &mut data, q)
@@ -32,6 +35,9 @@ pub fn standing_feedforward(model: &Model, q: &[f64]) -> Vec<f64> {
         jc.rows_mut(3 * k, 3).copy_from(&jac.rows(0, 3));
     }
     let nb = model.nv - model.actuated_joints().count();
+    if nb == 0 || feet.is_empty() {
+        return model.actuated_joints().map(|j| g[j.idx_v]).collect();
+    }
     let jb = jc.columns(0, nb).transpose();
     let forces = jb
         .clone()
@@ -42,7 +48,8 @@ pub fn standing_feedforward(model: &Model, q: &[f64]) -> Vec<f64> {
     model.actuated_joints().map(|j| tau[j.idx_v]).collect()
 }
 
-/// The joint PD gain sets of spec §3.2, per leg `[hip, thigh, calf, arm_1, arm_2, arm_3]`.
+/// The joint PD gain sets of the reference (docs/controller.md), per leg
+/// `[hip, thigh, calf, arm_1, arm_2, arm_3]`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum GainSet {
     /// Reset / stand-up: legs 200 / 2.
@@ -79,7 +86,8 @@ pub fn is_leg_joint(name: &str) -> bool {
         .any(|s| name.ends_with(s))
 }
 
-/// The stand command for configuration `q` (targets = its joint angles).
+/// The stand command for configuration `q` (targets = its joint angles, the reset gains, the
+/// weight-holding feed-forward of [`standing_feedforward`]).
 pub fn stand_command(model: &Model, q: &[f64]) -> RobotCommand {
     let ff = standing_feedforward(model, q);
     let joints = model
@@ -100,34 +108,6 @@ pub fn stand_command(model: &Model, q: &[f64]) -> RobotCommand {
         joints,
         gripper_jaws: [0.02, 0.02],
     }
-}
-
-/// The stand command for a robot placed in `scene`: the standing configuration at the scene's
-/// initial base height (what a run holds while it settles).
-pub fn scene_stand_command(model: &Model, scene: &crate::Scene) -> RobotCommand {
-    stand_command(
-        model,
-        &locoman_model::assets::standing_configuration(model, scene.sim.initial_height),
-    )
-}
-
-/// Holds the PD stand at the standing configuration for a base at `base_height` (m) during
-/// `ticks` control ticks: lets a freshly placed robot settle onto its feet.
-pub fn hold_stand(
-    robot: &mut impl Robot,
-    model: &Model,
-    base_height: f64,
-    ticks: usize,
-) -> Result<(), RobotError> {
-    let hold = stand_command(
-        model,
-        &locoman_model::assets::standing_configuration(model, base_height),
-    );
-    for _ in 0..ticks {
-        robot.write(&hold)?;
-        robot.step()?;
-    }
-    Ok(())
 }
 
 /// Joint-level PD command for desired joint positions (rad), velocities (rad/s) and
@@ -157,5 +137,32 @@ pub fn pd_command(
     RobotCommand {
         joints,
         gripper_jaws: [0.02, 0.02],
+    }
+}
+
+/// The stand command at the standing configuration for a base at `base_height` (m): what a run
+/// holds while a freshly placed robot settles onto its feet.
+pub fn stand_command_at(model: &Model, base_height: f64) -> RobotCommand {
+    stand_command(
+        model,
+        &locoman_model::assets::standing_configuration(model, base_height),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fixed_base_model_gets_gravity_compensation_instead_of_a_panic() {
+        let model = locoman_model::urdf::load_urdf_str(
+            locoman_model::assets::LOCOMAN_URDF,
+            locoman_model::BaseKind::Fixed,
+        )
+        .unwrap();
+        let q = model.neutral_configuration();
+        let tau = standing_feedforward(&model, &q);
+        assert_eq!(tau.len(), model.actuated_joints().count());
+        assert!(tau.iter().all(|t| t.is_finite()));
     }
 }

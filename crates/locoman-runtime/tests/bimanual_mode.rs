@@ -1,14 +1,15 @@
-//! The bimanual mode end to end through the mission loop (issue #5), on the estimators with
+//! The bimanual mode end to end through the runtime, on the estimators with
 //! Go1-like sensor noise: stance → stand-up onto the rear legs → 10 s seated with both
 //! grippers tracking 6D offset targets and the jaws opening → sit-down → stance → a trot.
 //! The trunk never touches anything, and the robot ends on four feet at the stance height.
 
 use locoman_commander::{Directive, FsmState, Mission, Mode};
-use locoman_experiments::mission_run::MissionRunner;
+use locoman_estimation::ActiveEstimator;
 use locoman_model::assets;
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, tilt, Mat3, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::stand::scene_stand_command;
+use locoman_runtime::testkit::config_for;
+use locoman_runtime::{MissionOperator, Runtime};
 use locoman_sim::{Scene, SimRobot};
 
 fn pose_of(q: &[f64]) -> (Vec3, Mat3) {
@@ -23,7 +24,6 @@ fn stands_up_tracks_both_grippers_seated_for_10_s_and_sits_back_down() {
     let model = assets::locoman();
     let scene = Scene::builtin("flat").unwrap();
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
-    let stand = scene_stand_command(&model, &scene);
     let mission = Mission::from_toml(
         r#"
 [[step]]
@@ -56,7 +56,8 @@ request = "stance"
 "#,
     )
     .unwrap();
-    let mut runner = MissionRunner::new(&model, mission).unwrap();
+    let mut runtime = Runtime::new(&model, config_for(&scene)).unwrap();
+    let mut operator = MissionOperator::new(mission);
     let dt = robot.control_dt();
     let eefs = ["1_FR_eef", "2_FL_eef"];
     let (mut sum_p, mut sum_r, mut n) = (0.0, 0.0, 0usize);
@@ -71,30 +72,31 @@ request = "stance"
     let mut moved = [0.0f64; 2];
     for k in 0..(30.0 / dt) as usize {
         let time = k as f64 * dt;
-        let cmd = runner.command(&model, &robot, &stand, time).unwrap();
-        robot.write(&cmd).unwrap();
-        robot.step().unwrap();
+        runtime.tick(&mut robot, &mut operator).unwrap();
+        let record = runtime.record();
         let g = robot.ground_truth();
         assert!(
             !g.touching("trunk"),
             "the trunk touched something at {time:.2} s"
         );
-        if runner.commander().state() != FsmState::In(Mode::Bimanual) {
+        if runtime.commander().state() != FsmState::In(Mode::Bimanual) {
             continue;
         }
-        assert!(runner.on_seated_estimate() || seated_since.is_none());
+        assert!(
+            matches!(record.estimator, Some(ActiveEstimator::Seated)) || seated_since.is_none()
+        );
         let since = *seated_since.get_or_insert(time);
         seated_for += dt;
         let (pt, rt) = pose_of(&g.q);
         let t = tilt(&rt);
         seat_tilt = (seat_tilt.0.min(t), seat_tilt.1.max(t));
-        let (pe, re) = pose_of(runner.estimate().unwrap());
+        let (pe, re) = pose_of(record.estimate().unwrap());
         let (dp, dr) = *est_to_truth
             .get_or_insert_with(|| (pt - rt * re.transpose() * pe, rt * re.transpose()));
         if time - since < 1.0 {
             continue;
         }
-        let Some(Directive::Seated(s)) = runner.last_directive() else {
+        let Some(Directive::Seated(s)) = record.directive.as_ref() else {
             panic!("seated without seated targets at {time:.2} s")
         };
         let now = eefs.map(|e| robot.frame_pose(e).unwrap().translation);
@@ -121,7 +123,7 @@ request = "stance"
         mae_p * 1e3,
         mae_r,
         worst_p * 1e3,
-        runner.refused()
+        runtime.refused()
     );
     assert!(seated_for >= 10.0, "seated {seated_for} s");
     // The offsets moved both grippers by 6.7 cm at most (from 1 s after arrival).
@@ -134,9 +136,9 @@ request = "stance"
         "seat tilt {seat_tilt:?}"
     );
     assert!(mae_p < 0.003 && mae_r < 0.01, "{mae_p} m, {mae_r} rad");
-    assert_eq!(runner.refused(), 0);
+    assert_eq!(runtime.refused(), 0);
     // Back on four feet, level, at the stance height, after the trot.
-    assert_eq!(runner.commander().state(), FsmState::In(Mode::Stance));
+    assert_eq!(runtime.commander().state(), FsmState::In(Mode::Stance));
     let g = robot.ground_truth();
     let (p, r) = pose_of(&g.q);
     assert!(tilt(&r) < 0.05, "tilt {}", tilt(&r));

@@ -1,0 +1,404 @@
+//! The per-tick pipeline, over any backend: read → estimator policy → commander → controller
+//! (the whole-body controller, the seated controller, or joint targets straight to the joint
+//! PD) → command policy → write → step. The rate is the backend's (`Robot::control_dt`: 400 Hz
+//! in simulation, 500 Hz on the Go1); nothing here assumes one.
+//!
+//! A run first holds the PD stand for [`RuntimeConfig::settle_s`] (a freshly placed or freshly
+//! stood-up robot settles onto its feet), then starts the Kalman filter and hands over to the
+//! commander. Each tick fills one [`TickRecord`].
+
+use crate::command_policy::{damping, CommandPolicy, CommandSource};
+use crate::operator::{Clock, Control, Operator};
+use crate::record::TickRecord;
+use crate::state::StateSource;
+use locoman_commander::{Commander, Directive, FsmState, JointTargets, Mode, Side};
+use locoman_control::joint_pd::{stand_command_at, GainSet};
+use locoman_control::seated::SeatedBimanual;
+use locoman_control::wbic::WbcOutput;
+use locoman_control::wbic::{WbcConfig, WbcError, WholeBodyController};
+use locoman_estimation::{EstimatorError, EstimatorPolicy, KalmanConfig, Support};
+use locoman_model::Model;
+use locoman_robot::{GroundTruth, Robot, RobotError, SensorReadings};
+use std::time::Instant;
+
+/// Settings of a run.
+#[derive(Debug, Clone)]
+pub struct RuntimeConfig {
+    /// Time on the PD stand before the commander takes over, s (`f64::INFINITY`: the PD stand
+    /// throughout).
+    pub settle_s: f64,
+    /// Base height of the PD stand held while settling, m (a scene's initial height in
+    /// simulation; the stand-up's height on the real robot).
+    pub stand_height: f64,
+    /// The whole-body controller's settings.
+    pub wbc: WbcConfig,
+    /// The Kalman filter's noise settings.
+    pub kalman: KalmanConfig,
+    /// Whether the estimator follows the robot's support (Table III: the kinematic estimator
+    /// on three feet, the seated one in the seat); `false` keeps the Kalman filter throughout.
+    pub switch_estimators: bool,
+}
+
+/// Time on the PD stand before the commander takes over by default, s.
+pub const SETTLE_S: f64 = 0.5;
+
+impl Default for RuntimeConfig {
+    fn default() -> Self {
+        Self {
+            settle_s: SETTLE_S,
+            stand_height: 0.28,
+            wbc: WbcConfig::default(),
+            kalman: KalmanConfig::default(),
+            switch_estimators: true,
+        }
+    }
+}
+
+/// Why a run could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    /// The settings are not usable.
+    #[error("runtime settings: {0}")]
+    Config(String),
+    /// The controller could not be built.
+    #[error("whole-body controller: {0}")]
+    Controller(#[from] WbcError),
+    /// The estimator refused its readings.
+    #[error("estimator: {0}")]
+    Estimator(#[from] EstimatorError),
+    /// The backend refused a command or failed.
+    #[error("robot: {0}")]
+    Robot(#[from] RobotError),
+    /// The backend's control period is not a positive finite number.
+    #[error("the backend's control period {0} s is not positive and finite")]
+    ControlPeriod(f64),
+    /// The state source needs ground truth and the backend has none (a real robot).
+    #[error("this backend has no ground truth to run the controllers on")]
+    NoGroundTruth,
+}
+
+/// Whether a run goes on after a tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// Keep ticking.
+    Continue,
+    /// The operator asked to stop.
+    Stop,
+}
+
+/// The pipeline (see the module docs).
+pub struct Runtime {
+    model: Model,
+    config: RuntimeConfig,
+    commander: Commander,
+    state: Box<dyn StateSource>,
+    wbc: WholeBodyController,
+    /// Whether the whole-body controller's output is this tick's.
+    wbc_fresh: bool,
+    seated: Option<SeatedBimanual>,
+    seated_joints: Option<JointTargets>,
+    commands: CommandPolicy,
+    stand: locoman_robot::RobotCommand,
+    damping: locoman_robot::RobotCommand,
+    ticks: u64,
+    time: f64,
+    /// The control period in use: (tick it started at, period in s, time it started at).
+    rate: (u64, f64, f64),
+    /// Runtime time of the last (re)start, s.
+    started_at: f64,
+    record: TickRecord,
+}
+
+impl Runtime {
+    /// A runtime for `model`, on the estimator policy (Kalman filter, kinematic estimator in
+    /// the single-arm modes, seated estimator in bimanual mode).
+    pub fn new(model: &Model, config: RuntimeConfig) -> Result<Self, RuntimeError> {
+        let policy = EstimatorPolicy::new(model, config.kalman)?;
+        Self::with_state_source(model, config, Box::new(policy))
+    }
+
+    /// A runtime for `model` whose controllers run on `state` (e.g.
+    /// [`crate::state::GroundTruthState`], or an estimator under test).
+    pub fn with_state_source(
+        model: &Model,
+        config: RuntimeConfig,
+        state: Box<dyn StateSource>,
+    ) -> Result<Self, RuntimeError> {
+        if config.settle_s.is_nan() || config.settle_s < 0.0 {
+            return Err(RuntimeError::Config(format!(
+                "settle_s = {} must be non-negative (infinite: the PD stand throughout)",
+                config.settle_s
+            )));
+        }
+        if !(config.stand_height.is_finite() && config.stand_height > 0.0) {
+            return Err(RuntimeError::Config(format!(
+                "stand_height = {} m must be positive",
+                config.stand_height
+            )));
+        }
+        Ok(Self {
+            model: model.clone(),
+            commander: Commander::new(model),
+            state,
+            wbc: WholeBodyController::new(model, config.wbc.clone())?,
+            wbc_fresh: false,
+            seated: SeatedBimanual::new(model).ok(),
+            seated_joints: None,
+            commands: CommandPolicy::default(),
+            stand: stand_command_at(model, config.stand_height),
+            damping: damping(model.actuated_joints().count(), [0.0; 2]),
+            ticks: 0,
+            time: 0.0,
+            rate: (0, 0.0, 0.0),
+            started_at: 0.0,
+            record: TickRecord::new(model),
+            config,
+        })
+    }
+
+    /// Starts afresh at the current time: a new commander and estimators, settling on the PD
+    /// stand first (after an e-stop is reset).
+    pub fn restart(&mut self) -> Result<(), RuntimeError> {
+        self.commander = Commander::new(&self.model);
+        self.state.restart();
+        self.seated_joints = None;
+        self.commands = CommandPolicy::default();
+        self.started_at = self.time;
+        Ok(())
+    }
+
+    /// The model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The commander (its mode, velocity, jaw targets…).
+    pub fn commander(&self) -> &Commander {
+        &self.commander
+    }
+
+    /// The commander, to command it directly.
+    pub fn commander_mut(&mut self) -> &mut Commander {
+        &mut self.commander
+    }
+
+    /// The state the controllers run on.
+    pub fn state(&self) -> &dyn StateSource {
+        self.state.as_ref()
+    }
+
+    /// The whole-body controller's output of the last tick, if it ran and took the tick.
+    pub fn wbc_output(&self) -> Option<&WbcOutput> {
+        self.wbc_fresh.then(|| self.wbc.output())
+    }
+
+    /// The record of the last tick.
+    pub fn record(&self) -> &TickRecord {
+        &self.record
+    }
+
+    /// Ticks the controller refused so far (since the last restart).
+    pub fn refused(&self) -> usize {
+        self.commands.refused
+    }
+
+    /// Ticks sent as damping because the controller kept refusing (since the last restart).
+    pub fn damped(&self) -> usize {
+        self.commands.damped
+    }
+
+    /// Time since the runtime started, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The PD stand held while settling.
+    pub fn stand(&self) -> &locoman_robot::RobotCommand {
+        &self.stand
+    }
+
+    /// One tick on `robot`: the pipeline on its readings, the command written, the robot
+    /// stepped; then `operator` sees the record.
+    pub fn tick<R: Robot + ?Sized>(
+        &mut self,
+        robot: &mut R,
+        operator: &mut dyn Operator,
+    ) -> Result<Flow, RuntimeError> {
+        let dt = robot.control_dt();
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(RuntimeError::ControlPeriod(dt));
+        }
+        let flow = self.compute(robot.read(), robot.truth(), dt, operator)?;
+        robot.write(&self.record.command)?;
+        robot.step()?;
+        operator.observe(&self.record);
+        Ok(flow)
+    }
+
+    /// Runs up to `ticks` ticks (until the operator stops when `None`), calling `each` with the
+    /// robot and the record after every tick (logs, reports, metrics). Returns the ticks run.
+    pub fn run<R: Robot, E: From<RuntimeError>>(
+        &mut self,
+        robot: &mut R,
+        operator: &mut dyn Operator,
+        ticks: Option<usize>,
+        mut each: impl FnMut(&R, &TickRecord) -> Result<(), E>,
+    ) -> Result<usize, E> {
+        let mut k = 0;
+        while ticks.is_none_or(|n| k < n) {
+            let flow = self.tick(robot, operator)?;
+            k += 1;
+            each(robot, &self.record)?;
+            if flow == Flow::Stop {
+                break;
+            }
+        }
+        Ok(k)
+    }
+
+    /// Counts a tick of `dt` (s). The time is `ticks · dt` since the last change of rate,
+    /// exactly, not a running sum whose rounding would drift from the tick count.
+    fn advance(&mut self, dt: f64) {
+        if dt != self.rate.1 {
+            self.rate = (self.ticks, dt, self.time);
+        }
+        self.ticks += 1;
+        let (since, dt, at) = self.rate;
+        self.time = at + (self.ticks - since) as f64 * dt;
+    }
+
+    /// Time since the commander took over (settling ended), s; `None` while settling. Within
+    /// half a tick of the end counts as settled, as the ticks' sum of `dt` rounds.
+    fn mission_time(&self, dt: f64) -> Option<f64> {
+        let since = self.time - self.started_at;
+        (since + 0.5 * dt >= self.config.settle_s).then(|| (since - self.config.settle_s).max(0.0))
+    }
+
+    /// The pipeline for readings `r` with control period `dt` (s): fills the record, its
+    /// command included, and counts the tick. For callers that talk to the robot themselves
+    /// (write the record's command, then step).
+    pub fn compute(
+        &mut self,
+        r: &SensorReadings,
+        truth: Option<&GroundTruth>,
+        dt: f64,
+        operator: &mut dyn Operator,
+    ) -> Result<Flow, RuntimeError> {
+        let began = Instant::now();
+        let clock = Clock {
+            tick: self.ticks,
+            time: self.time,
+            dt,
+            mission_time: self.mission_time(dt),
+        };
+        let mut control = operator.command(&clock, &mut self.commander);
+        if control == Control::Restart {
+            self.restart()?;
+            control = Control::Run;
+        }
+        let mission_time = self.mission_time(dt);
+        let settled = mission_time.is_some();
+        let rec = &mut self.record;
+        rec.tick = self.ticks;
+        rec.time = self.time;
+        rec.dt = dt;
+        rec.mission_time = mission_time;
+        rec.readings.clone_from(r);
+        rec.directive = None;
+        rec.refusal = None;
+        self.wbc_fresh = false;
+        if control == Control::Damp {
+            self.damping.gripper_jaws = self.commander.jaws();
+            rec.command.clone_from(&self.damping);
+            rec.source = CommandSource::Damping;
+        } else if !settled {
+            rec.command.clone_from(&self.stand);
+            rec.source = CommandSource::Stand;
+        } else {
+            let support = match self.commander.state() {
+                _ if !self.config.switch_estimators => Support::Legs,
+                FsmState::In(Mode::Bimanual) => Support::Seated,
+                FsmState::In(Mode::SingleFoot(side) | Mode::SingleGripper(side)) => {
+                    let mut stance = [true; 4];
+                    stance[if side == Side::Right { 0 } else { 1 }] = false;
+                    Support::Kinematic { stance }
+                }
+                _ => Support::Legs,
+            };
+            let support = operator.support().unwrap_or(support);
+            self.state.update(r, truth, dt, support)?;
+            let (q, v) = (self.state.q(), self.state.v());
+            let directive = match operator.directive(&clock, q, v) {
+                Some(d) => d,
+                None => self.commander.tick(q, v, dt),
+            };
+            let set = if self.commander.state().trotting() {
+                GainSet::Locomotion
+            } else {
+                GainSet::Manipulation
+            };
+            let jaws = self.commander.jaws();
+            let time = self.time;
+            let model = &self.model;
+            let (command, source) = match &directive {
+                Directive::WholeBody(cmd) => {
+                    let result = self.wbc.compute(q, v, cmd);
+                    self.wbc_fresh = result.is_ok();
+                    if let Err(e) = &result {
+                        self.record.refusal = Some(e.clone());
+                    }
+                    let result = result
+                        .map(|o| (o.q_des.as_slice(), o.dq_des.as_slice(), o.tau_ff.as_slice()));
+                    self.commands
+                        .next(model, result, set, jaws, &self.stand, time)
+                }
+                Directive::Joints(j) => self.commands.joints(model, j, set, jaws),
+                Directive::Seated(s) => {
+                    let seated = self.seated.as_mut().ok_or(WbcError::BadInput {
+                        reason: "seated bimanual needs a LocoMan model".into(),
+                    });
+                    match seated.and_then(|c| c.compute(q, v, &s.grippers)) {
+                        Ok(o) => {
+                            let j = self.seated_joints.get_or_insert_with(|| s.hold.clone());
+                            j.clone_from(&s.hold);
+                            for (i, x) in o.q_des.iter().enumerate() {
+                                if !x.is_nan() {
+                                    j.q_des[i] = *x;
+                                    j.dq_des[i] = o.dq_des[i];
+                                    j.tau_ff[i] = o.tau_ff[i];
+                                }
+                            }
+                            self.commands.joints(model, j, set, jaws)
+                        }
+                        Err(e) => {
+                            self.record.refusal = Some(e.clone());
+                            self.commands
+                                .next(model, Err(e), set, jaws, &self.stand, time)
+                        }
+                    }
+                }
+            };
+            let rec = &mut self.record;
+            rec.command = command;
+            rec.source = source;
+            rec.directive = Some(directive);
+        }
+        let rec = &mut self.record;
+        if settled && control != Control::Damp {
+            rec.estimator = self.state.estimator();
+            rec.has_estimate = true;
+            rec.estimate_q.copy_from_slice(self.state.q());
+            rec.estimate_v.copy_from_slice(self.state.v());
+        }
+        rec.state = self.commander.state();
+        rec.velocity = self.commander.velocity();
+        rec.jaws = self.commander.jaws();
+        rec.compute_s = began.elapsed().as_secs_f64();
+        self.advance(dt);
+        Ok(if control == Control::Stop {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        })
+    }
+}
