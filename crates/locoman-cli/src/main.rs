@@ -8,6 +8,7 @@ mod model_summary;
 mod plan_standup;
 mod real;
 mod robot;
+mod run_log;
 mod scenario;
 mod sim;
 mod teleop;

@@ -1,23 +1,36 @@
-//! `locoman real`: the stack on the real robot, behind the safety layer.
+//! `locoman real`: the whole stack on the real robot, behind the safety layer.
 //!
-//! `--dry-run` runs everything against the Go1 emulator on loopback: the link at 500 Hz,
-//! pre-flight checks, the slow stand-up from lying, a stance hold, and an e-stop to damping,
-//! reporting what happened. Without `--dry-run` the command prints the pre-flight checklist and
-//! does nothing more unless `--confirm` is given as well.
+//! After the pre-flight checks and the slow stand-up from lying, the runtime
+//! (`locoman-runtime`) drives the robot: the commander, the estimators and the whole-body
+//! controller at the Go1's 500 Hz, with a mission (`--mission`) or holding stance (`--hold`),
+//! then an e-stop to damping. `--dry-run` runs all of it on loopback against the
+//! hardware-in-the-loop bench (`locoman-hil`: the Go1 and servo-bus emulators whose body is the
+//! MuJoCo robot) and writes a run folder like `locoman sim`'s; `--no-physics` uses the
+//! rotor-only emulators instead (protocol and loop only). Without `--dry-run` the command
+//! prints the pre-flight checklist and sends nothing unless `--confirm` is given as well.
 
+use crate::run_log::{RunLog, Summary};
 use anyhow::{bail, Context, Result};
+use locoman_commander::{FsmState, Mode};
+use locoman_hil::{HilBench, HilConfig};
 use locoman_real::go1::emulator::{EmulatorConfig, Go1Emulator};
 use locoman_real::{Go1Config, Go1Robot, SafetyConfig, SafetyLayer, Trip};
-use locoman_robot::{JointCommand, Robot, RobotCommand};
+use locoman_robot::Robot;
+use locoman_runtime::{Idle, MissionOperator, Operator, Runtime, RuntimeConfig};
 use std::net::SocketAddr;
+use std::path::PathBuf;
 use std::sync::atomic::Ordering;
 
 /// Arguments of `locoman real`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Run against the emulated Go1 on loopback instead of the robot.
+    /// Run against the emulated robot on loopback instead of the robot: the
+    /// hardware-in-the-loop bench (MuJoCo behind the Go1 and servo-bus protocols).
     #[arg(long)]
     dry_run: bool,
+    /// With `--dry-run`: the rotor-only emulators (no body dynamics) instead of the bench.
+    #[arg(long)]
+    no_physics: bool,
     /// Really drive the robot (after reading the checklist).
     #[arg(long)]
     confirm: bool,
@@ -27,10 +40,20 @@ pub struct Args {
     /// Our UDP address.
     #[arg(long, default_value = "0.0.0.0:8090")]
     local: SocketAddr,
-    /// Seconds of stance hold after standing up.
+    /// After the stand-up: a mission run by the commander and the whole-body controller, a
+    /// built-in one (`tour`, `under_bed`) or a mission TOML file (as `locoman sim --mission`).
+    #[arg(long, value_name = "NAME|FILE")]
+    mission: Option<String>,
+    /// Seconds of stance hold after standing up (without a mission).
     #[arg(long, default_value_t = 2.0)]
     hold: f64,
-    /// The arm servos' serial port (U2D2 adapter); in a dry run the servo-bus emulator's.
+    /// The bench's scene in a dry run (flat, bed, cabinet, objects or a scene file).
+    #[arg(long, default_value = "flat")]
+    scene: String,
+    /// Run folder (default: runs/real-<unix time>).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// The arm servos' serial port (U2D2 adapter); in a dry run the emulated bus's.
     #[arg(long)]
     servos: Option<std::path::PathBuf>,
     /// Where an e-stop is taken from the network (the teleop protocol's `estop`, JSON over UDP).
@@ -78,6 +101,27 @@ pre-flight checklist (real Go1):
       without --servos the arm joints are not driven
 then run again with --confirm";
 
+/// The safety envelope in bimanual mode (rising into, sitting in or leaving the seat): the
+/// seat leans about 1.77 rad on purpose and the stand-up passes 1.84, so a fall is a tilt past
+/// 2.3 rad; the stand-up is a hop whose joints peak at 1.4 kW of mechanical power in
+/// simulation (the sit-down at 0.5 kW), so power protection trips at 2 kW there.
+pub const SEATED_ENVELOPE: (f64, f64) = (2.3, 2000.0);
+
+/// The safety layer's fall limit (rad) and power limit (W) for the commander's state: the
+/// layer's defaults, or [`SEATED_ENVELOPE`] while bimanual.
+fn envelope(state: FsmState) -> (f64, f64) {
+    let seated = match state {
+        FsmState::In(m) => m == Mode::Bimanual,
+        FsmState::Switching { from, to } => from == Mode::Bimanual || to == Mode::Bimanual,
+    };
+    if seated {
+        SEATED_ENVELOPE
+    } else {
+        let d = SafetyConfig::default();
+        (d.max_tilt_rad, d.max_power_w)
+    }
+}
+
 /// Runs the command.
 pub fn run(args: Args) -> Result<()> {
     anyhow::ensure!(
@@ -85,15 +129,40 @@ pub fn run(args: Args) -> Result<()> {
         "--loss must be in [0, 1) and --latency non-negative"
     );
     anyhow::ensure!(
-        args.hold.is_finite() && args.hold >= 0.0,
-        "--hold must be non-negative"
+        args.hold.is_finite() && (0.0..=3600.0).contains(&args.hold),
+        "--hold must be in [0, 3600] s"
     );
     if !args.dry_run && !args.confirm {
         println!("{CHECKLIST}");
         bail!("not confirmed: nothing was sent to the robot");
     }
+    anyhow::ensure!(
+        !(args.no_physics && args.mission.is_some()),
+        "--mission needs a body to balance: the HIL bench (a dry run without --no-physics) or the robot"
+    );
+    // Every input is checked before anything moves.
+    let mission = args
+        .mission
+        .as_deref()
+        .map(crate::sim::load_mission)
+        .transpose()?;
+    let scene = crate::sim::load_scene(&args.scene)?;
     let model = locoman_model::assets::locoman();
-    let emulator = if args.dry_run {
+    let bench = if args.dry_run && !args.no_physics {
+        Some(
+            HilBench::start(HilConfig {
+                scene,
+                crc: args.crc.into(),
+                loss: args.loss,
+                latency_s: args.latency,
+                ..HilConfig::default()
+            })
+            .context("starting the hardware-in-the-loop bench")?,
+        )
+    } else {
+        None
+    };
+    let emulator = if args.dry_run && args.no_physics {
         Some(
             Go1Emulator::start(EmulatorConfig {
                 loss: args.loss,
@@ -106,8 +175,13 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         None
     };
+    let robot_addr = match (&bench, &emulator) {
+        (Some(b), _) => b.addr(),
+        (None, Some(e)) => e.addr(),
+        _ => args.robot,
+    };
     let config = Go1Config {
-        robot: emulator.as_ref().map_or(args.robot, |e| e.addr()),
+        robot: robot_addr,
         local: if args.dry_run {
             SocketAddr::from(([127, 0, 0, 1], 0))
         } else {
@@ -118,7 +192,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let mut robot = Go1Robot::connect(&model, config)?;
     // The arm servos: the emulated bus in a dry run, the given port otherwise.
-    let servo_emulator = if args.dry_run && args.servos.is_none() {
+    let servo_emulator = if args.dry_run && args.no_physics && args.servos.is_none() {
         Some(
             locoman_real::dynamixel::emulator::ServoBusEmulator::start(folded_servo_ticks())
                 .context("starting the servo-bus emulator")?,
@@ -126,10 +200,12 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         None
     };
-    let port = args
-        .servos
-        .clone()
-        .or_else(|| servo_emulator.as_ref().map(|e| e.path().to_path_buf()));
+    let port = args.servos.clone().or_else(|| {
+        servo_emulator
+            .as_ref()
+            .map(|e| e.path().to_path_buf())
+            .or_else(|| bench.as_ref().map(|b| b.servo_port().to_path_buf()))
+    });
     if let Some(port) = &port {
         let mut arms = locoman_real::dynamixel::ArmServos::open(port)?;
         arms.setup(100).context("setting up the arm servos")?;
@@ -148,13 +224,12 @@ pub fn run(args: Args) -> Result<()> {
         args.estop_listen
     );
     println!(
-        "{}: Go1 low-level link to {}",
-        if args.dry_run {
-            "dry run"
-        } else {
-            "REAL ROBOT"
-        },
-        emulator.as_ref().map_or(args.robot, |e| e.addr())
+        "{}: Go1 low-level link to {robot_addr}",
+        match (&bench, args.dry_run) {
+            (Some(_), _) => "dry run on the hardware-in-the-loop bench (MuJoCo)",
+            (None, true) => "dry run on the rotor-only emulators",
+            (None, false) => "REAL ROBOT",
+        }
     );
     safe.preflight(25).context("pre-flight check")?;
     println!("pre-flight: sensors plausible, link alive");
@@ -172,30 +247,81 @@ pub fn run(args: Args) -> Result<()> {
         .map(|(q, s)| (q - s).abs())
         .fold(0.0, f64::max);
     println!("stood up in 3 s: every joint within {off:.3} rad of the standing pose");
-    let hold = RobotCommand {
-        joints: standing
-            .iter()
-            .map(|&q_des| JointCommand {
-                q_des,
-                dq_des: 0.0,
-                tau_ff: 0.0,
-                kp: 60.0,
-                kd: 2.0,
-            })
-            .collect(),
-        gripper_jaws: [0.02; 2],
-    };
-    let ticks = (args.hold / safe.control_dt()).round() as usize;
-    let mut held = 0;
+
+    // The stack: the runtime drives the robot through the safety layer.
+    let mut runtime = Runtime::new(
+        &model,
+        RuntimeConfig {
+            stand_height: 0.28,
+            ..RuntimeConfig::default()
+        },
+    )?;
+    let dt = safe.control_dt();
+    // A mission runs until its last step is given and the commander has then been settled in
+    // a mode for a second (at most 30 s more); a hold for `--hold` seconds.
+    let (mut operator, last_step, seconds, phase): (Box<dyn Operator>, Option<f64>, f64, &str) =
+        match mission {
+            Some(m) => {
+                let end = locoman_runtime::SETTLE_S + m.steps.last().map_or(0.0, |s| s.at);
+                (
+                    Box::new(MissionOperator::new(m)),
+                    Some(end),
+                    end + 30.0,
+                    "the mission",
+                )
+            }
+            None => (Box::new(Idle), None, args.hold, "the hold"),
+        };
+    let mut settled_for = 0.0;
+    let out = args.out.clone().unwrap_or_else(|| {
+        let secs = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        PathBuf::from(format!("runs/real-{secs}"))
+    });
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let start_truth = bench.as_ref().map(|b| b.ground_truth());
+    let mut log = RunLog::create(&out, &model, &start_truth.clone().unwrap_or_default())?;
+    let ticks = (seconds / dt).round() as usize;
+    let began = std::time::Instant::now();
+    let mut ran = 0usize;
+    let mut tripped = None;
     for _ in 0..ticks {
-        safe.write(&hold)?;
-        safe.step()?;
-        held += 1;
+        let result = runtime.tick(&mut safe, operator.as_mut());
+        ran += 1;
+        let truth = bench.as_ref().map(|b| b.ground_truth());
+        log.record(truth.as_ref(), safe.read(), runtime.record().estimate())?;
+        if let Err(e) = result {
+            log.flush()?;
+            return Err(e).context(format!(
+                "the run stopped after {:.2} s (the safety layer damped the robot); the log is in {}",
+                ran as f64 * dt,
+                out.display()
+            ));
+        }
+        let state = runtime.record().state;
+        let (tilt, power) = envelope(state);
+        safe.set_max_tilt(tilt);
+        safe.set_max_power(power);
+        settled_for = if state.settled().is_some() {
+            settled_for + dt
+        } else {
+            0.0
+        };
+        // Past the tick that gave the last step, and settled since for a second.
+        if last_step.is_some_and(|end| runtime.record().time > end + 0.5 * dt && settled_for >= 1.0)
+        {
+            break;
+        }
         if let Some(t) = safe.tripped() {
-            println!("tripped during the hold: {t} (from {})", listener.source());
+            println!("tripped during {phase}: {t} (from {})", listener.source());
+            tripped = Some(t.clone());
             break;
         }
     }
+    log.flush()?;
+    let wall = began.elapsed().as_secs_f64();
     let worst = safe
         .read()
         .q
@@ -203,21 +329,53 @@ pub fn run(args: Args) -> Result<()> {
         .zip(&standing)
         .map(|(q, s)| (q - s).abs())
         .fold(0.0, f64::max);
-    println!(
-        "held stance {:.1} s: worst joint error {worst:.4} rad",
-        held as f64 * safe.control_dt()
-    );
+    let done = ran as f64 * dt;
+    match &args.mission {
+        Some(m) => println!(
+            "mission {m}: {done:.1} s through the runtime, final mode {}, refused ticks {}",
+            runtime.commander().state(),
+            runtime.refused()
+        ),
+        None => println!(
+            "held stance {done:.1} s through the runtime: worst joint error {worst:.4} rad, refused ticks {}",
+            runtime.refused()
+        ),
+    }
+    let summary = Summary {
+        robot: model.name.clone(),
+        scene: if bench.is_some() {
+            args.scene.clone()
+        } else {
+            "real".into()
+        },
+        simulated_s: done,
+        control_steps: ran,
+        physics_steps: bench.as_ref().map_or(0, |b| b.stats().periods as usize * 4),
+        wall_s: wall,
+        real_time_factor: done / wall,
+        min_base_height_m: log.min_base_height,
+        max_base_drift_m: log.max_base_drift,
+        body_contact: log.body_contact,
+        torso_contact: log.torso_contact,
+        controller: match &args.mission {
+            Some(m) => format!("mission {m} (real backend)"),
+            None => "stance hold (real backend)".into(),
+        },
+        refused_ticks: runtime.refused(),
+    };
+    std::fs::write(
+        out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)? + "\n",
+    )?;
     // The e-stop path, as any input would trigger it (already tripped if one came in).
     safe.estop_flag().store(true, Ordering::SeqCst);
-    safe.write(&hold)?;
-    safe.step()?;
+    for _ in 0..51 {
+        runtime.tick(&mut safe, &mut locoman_runtime::Damped)?;
+    }
     anyhow::ensure!(
-        safe.tripped() == Some(&Trip::Estop),
+        safe.tripped() == Some(&Trip::Estop) || tripped.is_some(),
         "the e-stop did not trip"
     );
-    for _ in 0..50 {
-        safe.step()?;
-    }
     let s = safe.inner().stats();
     println!(
         "e-stop: damping from the next tick; link: {} sent, {} received, {} missed, {} refused, {} from other senders ignored",
@@ -230,6 +388,18 @@ pub fn run(args: Args) -> Result<()> {
             b.packets, b.corrupt, b.watchdog_trips
         );
     }
+    if let Some(b) = &bench {
+        let bs = b.servos().stats();
+        println!(
+            "servo bus: {} packets, {} corrupt, {} watchdog trips",
+            bs.packets, bs.corrupt, bs.watchdog_trips
+        );
+        let hs = b.stats();
+        println!(
+            "bench: {} commands, {} refused, {} states sent, {} dropped; min base height {:.3} m, body contact after the stand-up: {}",
+            hs.commands, hs.refused, hs.sent, hs.dropped, summary.min_base_height_m, summary.body_contact
+        );
+    }
     if let Some(e) = &emulator {
         let es = e.stats();
         println!(
@@ -237,6 +407,7 @@ pub fn run(args: Args) -> Result<()> {
             es.commands, es.refused, es.sent, es.dropped
         );
     }
+    println!("run folder: {} (log.csv, summary.json)", out.display());
     Ok(())
 }
 

@@ -4,11 +4,10 @@
 //! model), `summary.json` and, with `--report`, `report.html`.
 
 use crate::robot::RobotArgs;
+use crate::run_log::{RunLog, Summary};
 use anyhow::{Context, Result};
 use locoman_robot::{GroundTruthSource, Robot};
 use locoman_sim::{Scene, SimRobot};
-use serde::Serialize;
-use std::io::Write;
 use std::path::PathBuf;
 
 /// Arguments of `locoman sim`.
@@ -60,7 +59,7 @@ const BUILTIN_MISSIONS: [(&str, &str); 2] = [
 ];
 
 /// Loads a mission by built-in name or path.
-fn load_mission(arg: &str) -> Result<locoman_commander::Mission> {
+pub fn load_mission(arg: &str) -> Result<locoman_commander::Mission> {
     let text = match BUILTIN_MISSIONS.iter().find(|(n, _)| *n == arg) {
         Some((_, t)) => t.to_string(),
         None => std::fs::read_to_string(arg).with_context(|| format!("reading mission {arg}"))?,
@@ -123,22 +122,6 @@ pub fn load_scene(arg: &str) -> Result<Scene> {
     Ok(Scene::from_file(arg)?)
 }
 
-#[derive(Serialize)]
-struct Summary {
-    robot: String,
-    scene: String,
-    simulated_s: f64,
-    control_steps: usize,
-    physics_steps: usize,
-    wall_s: f64,
-    real_time_factor: f64,
-    min_base_height_m: f64,
-    max_base_drift_m: f64,
-    body_contact: bool,
-    controller: String,
-    refused_ticks: usize,
-}
-
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
     anyhow::ensure!(
@@ -183,37 +166,7 @@ pub fn run(args: Args) -> Result<()> {
     std::fs::write(out.join("scene.mjcf"), &robot.mujoco().mjcf)?;
     let steps = (args.duration / robot.control_dt()).round() as usize;
 
-    let names: Vec<String> = model.actuated_joints().map(|j| j.name.clone()).collect();
-    let mut log = std::io::BufWriter::new(std::fs::File::create(out.join("log.csv"))?);
-    let mut header = vec!["time".to_string()];
-    for c in [
-        "x", "y", "z", "qx", "qy", "qz", "qw", "vx_b", "vy_b", "vz_b", "wx_b", "wy_b", "wz_b",
-    ] {
-        header.push(format!("true_base_{c}"));
-    }
-    header.extend(names.iter().map(|n| format!("true_q_{n}")));
-    header.extend(names.iter().map(|n| format!("q_{n}")));
-    header.extend(names.iter().map(|n| format!("dq_{n}")));
-    header.extend(names.iter().map(|n| format!("tau_{n}")));
-    for c in [
-        "imu_qx", "imu_qy", "imu_qz", "imu_qw", "gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y",
-        "acc_z",
-    ] {
-        header.push(c.to_string());
-    }
-    for leg in locoman_robot::LEGS {
-        header.push(format!("foot_force_{leg}"));
-    }
-    for leg in locoman_robot::LEGS {
-        header.push(format!("true_foot_force_{leg}"));
-    }
-    header.push("jaw_right".into());
-    header.push("jaw_left".into());
-    header.push("body_contact".into());
-    for c in ["x", "y", "z", "qx", "qy", "qz", "qw"] {
-        header.push(format!("est_base_{c}"));
-    }
-    writeln!(log, "{}", header.join(","))?;
+    let mut log = RunLog::create(&out, &model, robot.ground_truth())?;
 
     let bar = indicatif::ProgressBar::new(steps as u64).with_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} ticks ({eta})")
@@ -226,72 +179,9 @@ pub fn run(args: Args) -> Result<()> {
     if let (true, Some(rec)) = (args.rrd, recorder.as_mut()) {
         rec.record_rrd(&out.join("run.rrd"))?;
     }
-    let p0 = robot.ground_truth().q[..3].to_vec();
-    let (mut min_h, mut max_drift, mut touched) = (f64::INFINITY, 0.0f64, false);
-    let mut row = String::new();
     let mut k = 0usize;
     let mut each = |robot: &SimRobot, record: &TickRecord| -> Result<()> {
-        let (t, s) = (robot.ground_truth(), robot.read());
-        row.clear();
-        let mut push = |x: f64| {
-            use std::fmt::Write as _;
-            let _ = write!(row, "{x},");
-        };
-        push(t.time);
-        let nq_base = if model.free_flyers.is_empty() { 0 } else { 7 };
-        let nv_base = if model.free_flyers.is_empty() { 0 } else { 6 };
-        for x in t.q.iter().take(nq_base).chain(t.v.iter().take(nv_base)) {
-            push(*x);
-        }
-        if nq_base == 0 {
-            for _ in 0..13 {
-                push(0.0);
-            }
-        }
-        for j in model.actuated_joints() {
-            push(t.q[j.idx_q]);
-        }
-        for x in s.q.iter().chain(&s.dq).chain(&s.tau) {
-            push(*x);
-        }
-        for x in s
-            .imu
-            .orientation_xyzw
-            .iter()
-            .chain(&s.imu.gyro_b)
-            .chain(&s.imu.accelerometer_b)
-        {
-            push(*x);
-        }
-        for x in s
-            .foot_forces
-            .iter()
-            .chain(&t.foot_forces)
-            .chain(&s.gripper_jaws)
-        {
-            push(*x);
-        }
-        row.push_str(if t.body_contact { "1" } else { "0" });
-        {
-            use std::fmt::Write as _;
-            match record.estimate() {
-                Some(q) => {
-                    for x in &q[..7] {
-                        let _ = write!(row, ",{x}");
-                    }
-                }
-                None => row.push_str(",0,0,0,0,0,0,1"),
-            }
-        }
-        writeln!(log, "{row}")?;
-        if nq_base > 0 {
-            min_h = min_h.min(t.q[2]);
-            let d =
-                ((t.q[0] - p0[0]).powi(2) + (t.q[1] - p0[1]).powi(2) + (t.q[2] - p0[2]).powi(2))
-                    .sqrt();
-            max_drift = max_drift.max(d);
-        }
-        touched |= t.body_contact;
+        log.record(Some(robot.ground_truth()), robot.read(), record.estimate())?;
         if let Some(rec) = recorder.as_mut() {
             rec.record_tick(robot, Some(record))?;
         }
@@ -321,9 +211,10 @@ pub fn run(args: Args) -> Result<()> {
         physics_steps: steps * robot.substeps(),
         wall_s: wall,
         real_time_factor: simulated / wall,
-        min_base_height_m: min_h,
-        max_base_drift_m: max_drift,
-        body_contact: touched,
+        min_base_height_m: log.min_base_height,
+        max_base_drift_m: log.max_base_drift,
+        body_contact: log.body_contact,
+        torso_contact: log.torso_contact,
         controller: match &args.mission {
             Some(m) => format!("mission {m}"),
             None => format!("{:?}", args.controller).to_lowercase(),
@@ -354,7 +245,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     println!(
         "simulated {:.2} s of `{}` in scene `{}` with the {} controller ({:.1}× real time): base height ≥ {:.4} m, drift ≤ {:.2e} m, body contact: {}, refused ticks: {}",
-        simulated, model.name, args.scene, summary.controller, summary.real_time_factor, min_h, max_drift, touched, summary.refused_ticks
+        simulated, model.name, args.scene, summary.controller, summary.real_time_factor, summary.min_base_height_m, summary.max_base_drift_m, summary.body_contact, summary.refused_ticks
     );
     println!(
         "run folder: {} (log.csv, scene.mjcf, summary.json)",

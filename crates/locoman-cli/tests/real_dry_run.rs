@@ -17,6 +17,11 @@ fn the_dry_run_stands_up_holds_and_estops_on_the_emulator() {
             "0.003",
             "--estop-listen",
             "127.0.0.1:0",
+            "--out",
+            std::env::temp_dir()
+                .join(format!("locoman-real-dry-{}", std::process::id()))
+                .to_str()
+                .unwrap(),
         ])
         .env("RUST_BACKTRACE", "0")
         .output()
@@ -57,7 +62,16 @@ fn an_estop_from_the_network_damps_the_robot_during_the_hold() {
     let port = 30000 + (std::process::id() % 20000) as u16;
     let addr = format!("127.0.0.1:{port}");
     let child = Command::new(env!("CARGO_BIN_EXE_locoman"))
-        .args(["real", "--dry-run", "--hold", "20", "--estop-listen", &addr])
+        .args([
+            "real",
+            "--dry-run",
+            "--hold",
+            "20",
+            "--estop-listen",
+            &addr,
+            "--out",
+        ])
+        .arg(std::env::temp_dir().join(format!("locoman-real-estop-{}", std::process::id())))
         .env("RUST_BACKTRACE", "0")
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::null())
@@ -82,4 +96,59 @@ fn an_estop_from_the_network_damps_the_robot_during_the_hold() {
         text.contains("tripped during the hold: e-stop (from an operator input)"),
         "{text}"
     );
+}
+
+#[test]
+fn the_rotor_only_emulators_still_run_the_protocol_but_refuse_a_mission() {
+    let dir = std::env::temp_dir().join(format!("locoman-real-rotor-{}", std::process::id()));
+    let run = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_locoman"))
+            .args(["real", "--dry-run", "--no-physics", "--hold", "0.5"])
+            .args(["--estop-listen", "127.0.0.1:0", "--out"])
+            .arg(&dir)
+            .args(extra)
+            .env("RUST_BACKTRACE", "0")
+            .output()
+            .unwrap()
+    };
+    let out = run(&[]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("rotor-only emulators") && text.contains("e-stop: damping"));
+    let out = run(&["--mission", "tour"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("needs a body to balance"));
+}
+
+/// The demo tour — every mode, the bimanual stand-up and sit-down included — through the real
+/// backend's code (Go1 codec and UDP link at 500 Hz, servo bus, safety layer) on the
+/// hardware-in-the-loop bench.
+#[test]
+fn the_tour_runs_through_the_real_backend_on_the_hil_bench() {
+    let dir = std::env::temp_dir().join(format!("locoman-real-tour-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_locoman"))
+        .args(["real", "--dry-run", "--mission", "tour"])
+        .args(["--estop-listen", "127.0.0.1:0", "--out"])
+        .arg(&dir)
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("final mode stance"), "{text}");
+    assert!(!text.contains("tripped during"), "{text}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["refused_ticks"], 0, "{summary}");
+    assert_eq!(summary["torso_contact"], false, "{summary}");
+    assert!(
+        summary["min_base_height_m"].as_f64().unwrap() > 0.15,
+        "{summary}"
+    );
+    assert!(summary["simulated_s"].as_f64().unwrap() > 55.0, "{summary}");
+    assert!(std::fs::metadata(dir.join("log.csv")).unwrap().len() > 1_000_000);
 }

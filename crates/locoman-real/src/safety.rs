@@ -231,6 +231,28 @@ impl<R: Robot> SafetyLayer<R> {
         self.ticks_without_command = 0;
     }
 
+    /// Sets the tilt from upright that counts as a fall, rad: the fall check must follow the
+    /// mode (the bimanual seat leans about 1.77 rad on purpose). Not finite or not positive:
+    /// ignored.
+    pub fn set_max_tilt(&mut self, rad: f64) {
+        if rad.is_finite() && rad > 0.0 {
+            self.config.max_tilt_rad = rad;
+        }
+    }
+
+    /// Sets the mechanical power `Σ |τ q̇|` that trips damping, W (the bimanual stand-up's hop
+    /// needs more than stance). Not finite or not positive: ignored.
+    pub fn set_max_power(&mut self, watts: f64) {
+        if watts.is_finite() && watts > 0.0 {
+            self.config.max_power_w = watts;
+        }
+    }
+
+    /// The tilt from upright that counts as a fall now, rad.
+    pub fn max_tilt(&self) -> f64 {
+        self.config.max_tilt_rad
+    }
+
     /// The wrapped backend.
     pub fn inner(&self) -> &R {
         &self.inner

@@ -68,6 +68,16 @@ impl Operator for Idle {
     }
 }
 
+/// Every joint damped, the pipeline not run (an e-stop being held).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Damped;
+
+impl Operator for Damped {
+    fn command(&mut self, _clock: &Clock, _commander: &mut Commander) -> Control {
+        Control::Damp
+    }
+}
+
 /// A timed mission: each step handed to the commander when the mission clock reaches it. A
 /// refused step is logged and skipped (the robot keeps what it was doing).
 #[derive(Debug, Clone)]

@@ -1,0 +1,203 @@
+//! The run folder's `log.csv`, one row per control tick (ground truth, sensors, the estimate the
+//! controllers ran on), and the figures of `summary.json` that come from it: the same for
+//! `locoman sim` and for `locoman real` on the hardware-in-the-loop bench, whose ground truth
+//! is the bench's simulator.
+
+use anyhow::Result;
+use locoman_model::Model;
+use locoman_robot::{GroundTruth, SensorReadings};
+use std::io::Write;
+use std::path::Path;
+
+/// The log being written and its running figures.
+pub struct RunLog {
+    log: std::io::BufWriter<std::fs::File>,
+    row: String,
+    /// Actuated joints' configuration indices.
+    joints: Vec<usize>,
+    floating: bool,
+    /// Where the base started, m.
+    p0: [f64; 3],
+    /// Lowest true base height so far, m.
+    pub min_base_height: f64,
+    /// Farthest true base distance from the start so far, m.
+    pub max_base_drift: f64,
+    /// Whether the body touched anything (the bimanual seat's thighs on the floor included).
+    pub body_contact: bool,
+    /// Whether the trunk touched anything.
+    pub torso_contact: bool,
+}
+
+impl RunLog {
+    /// Creates `dir/log.csv` with its header, for `model` starting at the true state `start`.
+    pub fn create(dir: &Path, model: &Model, start: &GroundTruth) -> Result<Self> {
+        let names: Vec<String> = model.actuated_joints().map(|j| j.name.clone()).collect();
+        let mut log = std::io::BufWriter::new(std::fs::File::create(dir.join("log.csv"))?);
+        let mut header = vec!["time".to_string()];
+        for c in [
+            "x", "y", "z", "qx", "qy", "qz", "qw", "vx_b", "vy_b", "vz_b", "wx_b", "wy_b", "wz_b",
+        ] {
+            header.push(format!("true_base_{c}"));
+        }
+        header.extend(names.iter().map(|n| format!("true_q_{n}")));
+        header.extend(names.iter().map(|n| format!("q_{n}")));
+        header.extend(names.iter().map(|n| format!("dq_{n}")));
+        header.extend(names.iter().map(|n| format!("tau_{n}")));
+        for c in [
+            "imu_qx", "imu_qy", "imu_qz", "imu_qw", "gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y",
+            "acc_z",
+        ] {
+            header.push(c.to_string());
+        }
+        for leg in locoman_robot::LEGS {
+            header.push(format!("foot_force_{leg}"));
+        }
+        for leg in locoman_robot::LEGS {
+            header.push(format!("true_foot_force_{leg}"));
+        }
+        header.push("jaw_right".into());
+        header.push("jaw_left".into());
+        header.push("body_contact".into());
+        for c in ["x", "y", "z", "qx", "qy", "qz", "qw"] {
+            header.push(format!("est_base_{c}"));
+        }
+        writeln!(log, "{}", header.join(","))?;
+        let floating = !model.free_flyers.is_empty();
+        let p0 = if floating && start.q.len() >= 3 {
+            [start.q[0], start.q[1], start.q[2]]
+        } else {
+            [0.0; 3]
+        };
+        Ok(Self {
+            log,
+            row: String::new(),
+            joints: model.actuated_joints().map(|j| j.idx_q).collect(),
+            floating,
+            p0,
+            min_base_height: f64::INFINITY,
+            max_base_drift: 0.0,
+            body_contact: false,
+            torso_contact: false,
+        })
+    }
+
+    /// Appends the row of one tick: the true state `truth` (`None` on hardware: its columns
+    /// are NaN), the readings `s` and the estimate the controllers ran on (`None` while
+    /// settling).
+    pub fn record(
+        &mut self,
+        truth: Option<&GroundTruth>,
+        s: &SensorReadings,
+        estimate: Option<&[f64]>,
+    ) -> Result<()> {
+        use std::fmt::Write as _;
+        let Some(t) = truth.filter(|t| !t.q.is_empty()) else {
+            let row = &mut self.row;
+            row.clear();
+            let _ = write!(row, "{},", s.time);
+            for _ in 0..13 + self.joints.len() {
+                row.push_str("NaN,");
+            }
+            return self.finish_row(s, [f64::NAN; 4], "NaN", estimate);
+        };
+        let row = &mut self.row;
+        row.clear();
+        let mut push = |x: f64| {
+            let _ = write!(row, "{x},");
+        };
+        push(t.time);
+        if self.floating {
+            for x in t.q.iter().take(7).chain(t.v.iter().take(6)) {
+                push(*x);
+            }
+        } else {
+            for _ in 0..13 {
+                push(0.0);
+            }
+        }
+        for &i in &self.joints {
+            push(t.q[i]);
+        }
+        if self.floating {
+            self.min_base_height = self.min_base_height.min(t.q[2]);
+            let d = (0..3)
+                .map(|k| (t.q[k] - self.p0[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            self.max_base_drift = self.max_base_drift.max(d);
+        }
+        self.body_contact |= t.body_contact;
+        self.torso_contact |= t.touching("trunk");
+        let contact = if t.body_contact { "1" } else { "0" };
+        self.finish_row(s, t.foot_forces, contact, estimate)
+    }
+
+    /// The sensor, contact and estimate columns of a row, and the row written.
+    fn finish_row(
+        &mut self,
+        s: &SensorReadings,
+        true_foot_forces: [f64; 4],
+        contact: &str,
+        estimate: Option<&[f64]>,
+    ) -> Result<()> {
+        use std::fmt::Write as _;
+        let row = &mut self.row;
+        let mut push = |x: f64| {
+            let _ = write!(row, "{x},");
+        };
+        for x in s.q.iter().chain(&s.dq).chain(&s.tau) {
+            push(*x);
+        }
+        for x in s
+            .imu
+            .orientation_xyzw
+            .iter()
+            .chain(&s.imu.gyro_b)
+            .chain(&s.imu.accelerometer_b)
+        {
+            push(*x);
+        }
+        for x in s
+            .foot_forces
+            .iter()
+            .chain(&true_foot_forces)
+            .chain(&s.gripper_jaws)
+        {
+            push(*x);
+        }
+        row.push_str(contact);
+        match estimate {
+            Some(q) => {
+                for x in &q[..7.min(q.len())] {
+                    let _ = write!(row, ",{x}");
+                }
+            }
+            None => row.push_str(",0,0,0,0,0,0,1"),
+        }
+        writeln!(self.log, "{}", self.row)?;
+        Ok(())
+    }
+
+    /// Writes out what is buffered.
+    pub fn flush(&mut self) -> Result<()> {
+        Ok(self.log.flush()?)
+    }
+}
+
+/// `summary.json` of a run folder.
+#[derive(serde::Serialize)]
+pub struct Summary {
+    pub robot: String,
+    pub scene: String,
+    pub simulated_s: f64,
+    pub control_steps: usize,
+    pub physics_steps: usize,
+    pub wall_s: f64,
+    pub real_time_factor: f64,
+    pub min_base_height_m: f64,
+    pub max_base_drift_m: f64,
+    pub body_contact: bool,
+    pub torso_contact: bool,
+    pub controller: String,
+    pub refused_ticks: usize,
+}
