@@ -9,6 +9,20 @@ use locoman_robot::{GroundTruth, SensorReadings};
 use std::io::Write;
 use std::path::Path;
 
+/// The run folder `out`, or `runs/<prefix>-<unix time>`, created.
+pub fn run_folder(out: Option<std::path::PathBuf>, prefix: &str) -> Result<std::path::PathBuf> {
+    use anyhow::Context as _;
+    let out = out.unwrap_or_else(|| {
+        let secs = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_secs())
+            .unwrap_or(0);
+        std::path::PathBuf::from(format!("runs/{prefix}-{secs}"))
+    });
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    Ok(out)
+}
+
 /// The log being written and its running figures.
 pub struct RunLog {
     log: std::io::BufWriter<std::fs::File>,
@@ -200,4 +214,6 @@ pub struct Summary {
     pub torso_contact: bool,
     pub controller: String,
     pub refused_ticks: usize,
+    /// Ticks without a fresh reading (on a real link: states lost or late).
+    pub stale_ticks: usize,
 }

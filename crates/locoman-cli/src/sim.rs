@@ -155,14 +155,7 @@ pub fn run(args: Args) -> Result<()> {
         },
     )?;
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
-    let out = args.out.unwrap_or_else(|| {
-        let secs = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_secs())
-            .unwrap_or(0);
-        PathBuf::from(format!("runs/sim-{secs}"))
-    });
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let out = crate::run_log::run_folder(args.out, "sim")?;
     std::fs::write(out.join("scene.mjcf"), &robot.mujoco().mjcf)?;
     let steps = (args.duration / robot.control_dt()).round() as usize;
 
@@ -220,6 +213,7 @@ pub fn run(args: Args) -> Result<()> {
             None => format!("{:?}", args.controller).to_lowercase(),
         },
         refused_ticks: runtime.refused(),
+        stale_ticks: runtime.stale_ticks(),
     };
     std::fs::write(
         out.join("summary.json"),

@@ -119,36 +119,3 @@ fn the_rotor_only_emulators_still_run_the_protocol_but_refuse_a_mission() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("needs a body to balance"));
 }
-
-/// The demo tour — every mode, the bimanual stand-up and sit-down included — through the real
-/// backend's code (Go1 codec and UDP link at 500 Hz, servo bus, safety layer) on the
-/// hardware-in-the-loop bench.
-#[test]
-fn the_tour_runs_through_the_real_backend_on_the_hil_bench() {
-    let dir = std::env::temp_dir().join(format!("locoman-real-tour-{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_locoman"))
-        .args(["real", "--dry-run", "--mission", "tour"])
-        .args(["--estop-listen", "127.0.0.1:0", "--out"])
-        .arg(&dir)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{text}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    assert!(text.contains("final mode stance"), "{text}");
-    assert!(!text.contains("tripped during"), "{text}");
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["refused_ticks"], 0, "{summary}");
-    assert_eq!(summary["torso_contact"], false, "{summary}");
-    assert!(
-        summary["min_base_height_m"].as_f64().unwrap() > 0.15,
-        "{summary}"
-    );
-    assert!(summary["simulated_s"].as_f64().unwrap() > 55.0, "{summary}");
-    assert!(std::fs::metadata(dir.join("log.csv")).unwrap().len() > 1_000_000);
-}

@@ -89,25 +89,15 @@ pub fn is_leg_joint(name: &str) -> bool {
 /// The stand command for configuration `q` (targets = its joint angles, the reset gains, the
 /// weight-holding feed-forward of [`standing_feedforward`]).
 pub fn stand_command(model: &Model, q: &[f64]) -> RobotCommand {
-    let ff = standing_feedforward(model, q);
-    let joints = model
-        .actuated_joints()
-        .zip(ff)
-        .map(|(j, tau_ff)| {
-            let (kp, kd) = joint_gains(GainSet::Reset, &j.name);
-            JointCommand {
-                q_des: q[j.idx_q],
-                dq_des: 0.0,
-                tau_ff,
-                kp,
-                kd,
-            }
-        })
-        .collect();
-    RobotCommand {
-        joints,
-        gripper_jaws: [0.02, 0.02],
-    }
+    let q_des: Vec<f64> = model.actuated_joints().map(|j| q[j.idx_q]).collect();
+    let zeros = vec![0.0; q_des.len()];
+    pd_command(
+        model,
+        &q_des,
+        &zeros,
+        &standing_feedforward(model, q),
+        GainSet::Reset,
+    )
 }
 
 /// Joint-level PD command for desired joint positions (rad), velocities (rad/s) and

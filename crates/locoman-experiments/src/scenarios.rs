@@ -214,13 +214,7 @@ pub fn run_scenario(
     let scene = Scene::from_toml(s.scene)?;
     let mission = Mission::from_toml(s.mission)?;
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
-    let mut runtime = Runtime::new(
-        &model,
-        RuntimeConfig {
-            stand_height: scene.sim.initial_height,
-            ..RuntimeConfig::default()
-        },
-    )?;
+    let mut runtime = Runtime::new(&model, RuntimeConfig::standing_at(scene.sim.initial_height))?;
     let mut operator = MissionOperator::new(mission);
     let steps = (s.duration_s / robot.control_dt()).round() as usize;
     let (mut touched, mut worst_tilt) = (false, 0.0f64);

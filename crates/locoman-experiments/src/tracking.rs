@@ -464,14 +464,8 @@ pub fn run_task(
     let scene = &config.scene;
     let mut robot =
         SimRobot::new(&model, scene.sim.clone(), scene).map_err(|e| fail(0.0, e.to_string()))?;
-    let mut runtime = Runtime::new(
-        &model,
-        RuntimeConfig {
-            stand_height: scene.sim.initial_height,
-            ..RuntimeConfig::default()
-        },
-    )
-    .map_err(|e| fail(0.0, e.to_string()))?;
+    let mut runtime = Runtime::new(&model, RuntimeConfig::standing_at(scene.sim.initial_height))
+        .map_err(|e| fail(0.0, e.to_string()))?;
     let mut idle = Tracker {
         support: Support::Legs,
     };

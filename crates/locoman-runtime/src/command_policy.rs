@@ -33,6 +33,8 @@ pub enum CommandSource {
     LastSafe,
     /// The joints are damped (a controller that kept refusing, or an operator's e-stop).
     Damping,
+    /// No fresh reading this tick: the last command stood, the pipeline did not run.
+    Stale,
 }
 
 /// The command policy (see the module docs).

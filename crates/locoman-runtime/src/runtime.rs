@@ -6,6 +6,11 @@
 //! A run first holds the PD stand for [`RuntimeConfig::settle_s`] (a freshly placed or freshly
 //! stood-up robot settles onto its feet), then starts the Kalman filter and hands over to the
 //! commander. Each tick fills one [`TickRecord`].
+//!
+//! A tick whose readings are not fresh (their time stamp did not advance: a state packet lost
+//! or late on a real link) does not run the pipeline on the old readings again: the last command
+//! stands ([`CommandSource::Stale`]) and the next fresh reading is taken with the time elapsed
+//! since the last one, so the estimators and the commander's trajectories stay on the clock.
 
 use crate::command_policy::{damping, CommandPolicy, CommandSource};
 use crate::operator::{Clock, Control, Operator};
@@ -50,6 +55,17 @@ impl Default for RuntimeConfig {
             wbc: WbcConfig::default(),
             kalman: KalmanConfig::default(),
             switch_estimators: true,
+        }
+    }
+}
+
+impl RuntimeConfig {
+    /// The defaults, with the PD stand at base height `height` (m) while settling (a scene's
+    /// initial height).
+    pub fn standing_at(height: f64) -> Self {
+        Self {
+            stand_height: height,
+            ..Self::default()
         }
     }
 }
@@ -104,6 +120,12 @@ pub struct Runtime {
     time: f64,
     /// The control period in use: (tick it started at, period in s, time it started at).
     rate: (u64, f64, f64),
+    /// Time stamp of the last readings the pipeline ran on, s.
+    last_reading_time: Option<f64>,
+    /// Control time since those readings, s (ticks that had no fresh reading).
+    pending_dt: f64,
+    /// Ticks without a fresh reading.
+    stale: usize,
     /// Runtime time of the last (re)start, s.
     started_at: f64,
     record: TickRecord,
@@ -150,6 +172,9 @@ impl Runtime {
             ticks: 0,
             time: 0.0,
             rate: (0, 0.0, 0.0),
+            last_reading_time: None,
+            pending_dt: 0.0,
+            stale: 0,
             started_at: 0.0,
             record: TickRecord::new(model),
             config,
@@ -163,6 +188,8 @@ impl Runtime {
         self.state.restart();
         self.seated_joints = None;
         self.commands = CommandPolicy::default();
+        self.last_reading_time = None;
+        self.pending_dt = 0.0;
         self.started_at = self.time;
         Ok(())
     }
@@ -205,6 +232,11 @@ impl Runtime {
     /// Ticks sent as damping because the controller kept refusing (since the last restart).
     pub fn damped(&self) -> usize {
         self.commands.damped
+    }
+
+    /// Ticks that had no fresh reading (the last command stood), since the start.
+    pub fn stale_ticks(&self) -> usize {
+        self.stale
     }
 
     /// Time since the runtime started, s.
@@ -314,7 +346,16 @@ impl Runtime {
         } else if !settled {
             rec.command.clone_from(&self.stand);
             rec.source = CommandSource::Stand;
+        } else if self.last_reading_time == Some(r.time) && rec.has_estimate {
+            // No fresh reading this tick (a state packet lost or late): the pipeline does not
+            // run on the old one again; the last command stands and the next fresh reading is
+            // taken with the time since the last one.
+            self.pending_dt += dt;
+            self.stale += 1;
+            rec.source = CommandSource::Stale;
         } else {
+            let dt = dt + std::mem::take(&mut self.pending_dt);
+            self.last_reading_time = Some(r.time);
             let support = match self.commander.state() {
                 _ if !self.config.switch_estimators => Support::Legs,
                 FsmState::In(Mode::Bimanual) => Support::Seated,

@@ -32,8 +32,43 @@ pub fn standing_robot(scene: &Scene) -> Result<(Model, SimRobot), RigError> {
 /// The runtime settings for a robot placed in `scene`: the PD stand at the scene's initial
 /// height while settling.
 pub fn config_for(scene: &Scene) -> crate::RuntimeConfig {
-    crate::RuntimeConfig {
-        stand_height: scene.sim.initial_height,
-        ..crate::RuntimeConfig::default()
+    crate::RuntimeConfig::standing_at(scene.sim.initial_height)
+}
+
+/// A mission run from the start: LocoMan placed in the built-in `scene`, the runtime (which
+/// settles it on the PD stand first) and the operator of `mission` (TOML).
+pub struct MissionRig {
+    /// The model.
+    pub model: Model,
+    /// The simulated robot.
+    pub robot: SimRobot,
+    /// The runtime.
+    pub runtime: crate::Runtime,
+    /// The mission's operator.
+    pub operator: crate::MissionOperator,
+}
+
+impl MissionRig {
+    /// The rig (panics on a bad scene or mission: test set-up).
+    pub fn new(scene: &str, mission: &str) -> Self {
+        let model = assets::locoman();
+        let scene = Scene::builtin(scene).expect("a built-in scene");
+        let robot = SimRobot::new(&model, scene.sim.clone(), &scene).expect("the scene loads");
+        let runtime = crate::Runtime::new(&model, config_for(&scene)).expect("the runtime");
+        let mission = locoman_commander::Mission::from_toml(mission).expect("a valid mission");
+        Self {
+            model,
+            robot,
+            runtime,
+            operator: crate::MissionOperator::new(mission),
+        }
+    }
+
+    /// One tick of the runtime on the robot; the tick's record.
+    pub fn tick(&mut self) -> &crate::TickRecord {
+        self.runtime
+            .tick(&mut self.robot, &mut self.operator)
+            .expect("the runtime takes the tick");
+        self.runtime.record()
     }
 }

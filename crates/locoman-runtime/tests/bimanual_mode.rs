@@ -3,14 +3,11 @@
 //! grippers tracking 6D offset targets and the jaws opening → sit-down → stance → a trot.
 //! The trunk never touches anything, and the robot ends on four feet at the stance height.
 
-use locoman_commander::{Directive, FsmState, Mission, Mode};
+use locoman_commander::{Directive, FsmState, Mode};
 use locoman_estimation::ActiveEstimator;
-use locoman_model::assets;
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, tilt, Mat3, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_runtime::testkit::config_for;
-use locoman_runtime::{MissionOperator, Runtime};
-use locoman_sim::{Scene, SimRobot};
+use locoman_runtime::testkit::MissionRig;
 
 fn pose_of(q: &[f64]) -> (Vec3, Mat3) {
     (
@@ -21,10 +18,8 @@ fn pose_of(q: &[f64]) -> (Vec3, Mat3) {
 
 #[test]
 fn stands_up_tracks_both_grippers_seated_for_10_s_and_sits_back_down() {
-    let model = assets::locoman();
-    let scene = Scene::builtin("flat").unwrap();
-    let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
-    let mission = Mission::from_toml(
+    let mut rig = MissionRig::new(
+        "flat",
         r#"
 [[step]]
 at = 0.5
@@ -54,11 +49,8 @@ velocity = { vx = 0.0 }
 at = 26.0
 request = "stance"
 "#,
-    )
-    .unwrap();
-    let mut runtime = Runtime::new(&model, config_for(&scene)).unwrap();
-    let mut operator = MissionOperator::new(mission);
-    let dt = robot.control_dt();
+    );
+    let dt = rig.robot.control_dt();
     let eefs = ["1_FR_eef", "2_FL_eef"];
     let (mut sum_p, mut sum_r, mut n) = (0.0, 0.0, 0usize);
     let mut worst_p: f64 = 0.0;
@@ -72,8 +64,8 @@ request = "stance"
     let mut moved = [0.0f64; 2];
     for k in 0..(30.0 / dt) as usize {
         let time = k as f64 * dt;
-        runtime.tick(&mut robot, &mut operator).unwrap();
-        let record = runtime.record();
+        let record = rig.tick().clone();
+        let (robot, runtime) = (&rig.robot, &rig.runtime);
         let g = robot.ground_truth();
         assert!(
             !g.touching("trunk"),
@@ -123,7 +115,7 @@ request = "stance"
         mae_p * 1e3,
         mae_r,
         worst_p * 1e3,
-        runtime.refused()
+        rig.runtime.refused()
     );
     assert!(seated_for >= 10.0, "seated {seated_for} s");
     // The offsets moved both grippers by 6.7 cm at most (from 1 s after arrival).
@@ -136,10 +128,10 @@ request = "stance"
         "seat tilt {seat_tilt:?}"
     );
     assert!(mae_p < 0.003 && mae_r < 0.01, "{mae_p} m, {mae_r} rad");
-    assert_eq!(runtime.refused(), 0);
+    assert_eq!(rig.runtime.refused(), 0);
     // Back on four feet, level, at the stance height, after the trot.
-    assert_eq!(runtime.commander().state(), FsmState::In(Mode::Stance));
-    let g = robot.ground_truth();
+    assert_eq!(rig.runtime.commander().state(), FsmState::In(Mode::Stance));
+    let g = rig.robot.ground_truth();
     let (p, r) = pose_of(&g.q);
     assert!(tilt(&r) < 0.05, "tilt {}", tilt(&r));
     assert!((0.25..0.31).contains(&p.z), "height {}", p.z);

@@ -2,21 +2,16 @@
 //! in the single-arm modes and the Kalman filter elsewhere, without jumps, and the gripper
 //! tracks its target to a millimetre on the estimate with Go1-like sensor noise.
 
-use locoman_commander::{Directive, FsmState, Mission, Mode, Side};
+use locoman_commander::{Directive, FsmState, Mode, Side};
 use locoman_estimation::ActiveEstimator;
-use locoman_model::assets;
 use locoman_model::spatial::{quat_xyzw_to_matrix, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_runtime::testkit::config_for;
-use locoman_runtime::{MissionOperator, Runtime};
-use locoman_sim::{Scene, SimRobot};
+use locoman_runtime::testkit::MissionRig;
 
 #[test]
 fn single_arm_modes_run_on_the_kinematic_estimate_and_track_within_a_millimetre() {
-    let model = assets::locoman();
-    let scene = Scene::builtin("flat").unwrap();
-    let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
-    let mission = Mission::from_toml(
+    let mut rig = MissionRig::new(
+        "flat",
         r#"
 [[step]]
 at = 0.5
@@ -28,19 +23,16 @@ manipulation = { x = 0.03, z = 0.03, yaw = 0.2 }
 at = 9.0
 request = "stance"
 "#,
-    )
-    .unwrap();
-    let mut runtime = Runtime::new(&model, config_for(&scene)).unwrap();
-    let mut operator = MissionOperator::new(mission);
-    let dt = robot.control_dt();
+    );
+    let dt = rig.robot.control_dt();
     let (mut sum, mut n) = (0.0, 0usize);
     let (mut on_ke_in_mode, mut on_ke_outside) = (0usize, 0usize);
     let mut previous: Option<Vec<f64>> = None;
     let mut worst_jump: f64 = 0.0;
     for k in 0..(16.0 / dt) as usize {
         let time = k as f64 * dt;
-        runtime.tick(&mut robot, &mut operator).unwrap();
-        let record = runtime.record();
+        let record = rig.tick().clone();
+        let (robot, runtime) = (&rig.robot, &rig.runtime);
         let in_mode = runtime.commander().state() == FsmState::In(Mode::SingleGripper(Side::Right));
         if matches!(record.estimator, Some(ActiveEstimator::Kinematic { .. })) {
             if in_mode {
@@ -90,13 +82,13 @@ request = "stance"
             "torso contact at {time}"
         );
     }
-    assert_eq!(runtime.refused(), 0);
+    assert_eq!(rig.runtime.refused(), 0);
     assert!(
         on_ke_in_mode > 1000,
         "{on_ke_in_mode} ticks on the kinematic estimate"
     );
     assert_eq!(on_ke_outside, 0, "the kinematic estimate outlived the mode");
-    assert_eq!(runtime.commander().state(), FsmState::In(Mode::Stance));
+    assert_eq!(rig.runtime.commander().state(), FsmState::In(Mode::Stance));
     let mae = sum / n as f64;
     println!(
         "gripper MAE on the kinematic estimate {:.3} mm; largest estimate step {:.2} mm",

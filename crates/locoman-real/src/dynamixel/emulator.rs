@@ -136,9 +136,21 @@ impl ServoBusEmulator {
             let mut buf = [0u8; 512];
             let mut last = Instant::now();
             while !flag.load(Ordering::Relaxed) {
-                match rustix::io::read(&master, &mut buf) {
-                    Ok(n) if n > 0 => pending.extend_from_slice(&buf[..n]),
-                    _ => std::thread::sleep(Duration::from_micros(200)),
+                // Sleep until bytes arrive (or 1 ms passes, for the motion and the watchdog):
+                // woken by the data, the bus answers promptly even on a loaded host.
+                let mut fds = [rustix::event::PollFd::new(
+                    &master,
+                    rustix::event::PollFlags::IN,
+                )];
+                let wait = rustix::event::Timespec {
+                    tv_sec: 0,
+                    tv_nsec: 1_000_000,
+                };
+                let _ = rustix::event::poll(&mut fds, Some(&wait));
+                if let Ok(n) = rustix::io::read(&master, &mut buf) {
+                    if n > 0 {
+                        pending.extend_from_slice(&buf[..n]);
+                    }
                 }
                 loop {
                     match take_packet(&pending) {

@@ -1,0 +1,39 @@
+//! The demo tour through the real backend on the hardware-in-the-loop bench, in a test binary
+//! of its own: the bench runs in real time at 500 Hz, and sharing two cores with other tests'
+//! benches would starve its servo bus (on the robot, the servos are their own hardware).
+
+use std::process::Command;
+
+/// The demo tour — every mode, the bimanual stand-up and sit-down included — through the real
+/// backend's code (Go1 codec and UDP link at 500 Hz, servo bus, safety layer) on the
+/// hardware-in-the-loop bench.
+#[test]
+fn the_tour_runs_through_the_real_backend_on_the_hil_bench() {
+    let dir = std::env::temp_dir().join(format!("locoman-real-tour-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_locoman"))
+        .args(["real", "--dry-run", "--mission", "tour"])
+        .args(["--estop-listen", "127.0.0.1:0", "--out"])
+        .arg(&dir)
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("final mode stance"), "{text}");
+    assert!(!text.contains("tripped during"), "{text}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["refused_ticks"], 0, "{summary}");
+    println!("tour on the HIL bench: {summary}");
+    assert_eq!(summary["torso_contact"], false, "{summary}");
+    assert!(
+        summary["min_base_height_m"].as_f64().unwrap() > 0.15,
+        "{summary}"
+    );
+    assert!(summary["simulated_s"].as_f64().unwrap() > 55.0, "{summary}");
+    assert!(std::fs::metadata(dir.join("log.csv")).unwrap().len() > 1_000_000);
+}
