@@ -44,7 +44,22 @@ pub struct Args {
     /// built-in one (`tour`, `under_bed`) or a mission TOML file (as `locoman sim --mission`).
     #[arg(long, value_name = "NAME|FILE")]
     mission: Option<String>,
-    /// Seconds of stance hold after standing up (without a mission).
+    /// After the stand-up: teleoperation through the one checked command path (rate limits,
+    /// watchdog, e-stop), from the keyboard, a gamepad or the network stream (which also takes
+    /// human-motion frames), as `locoman teleop`. An e-stop from it latches the safety layer's
+    /// damping; its `reset_estop` stands the robot up slowly again before the runtime restarts.
+    #[arg(long, value_enum, conflicts_with = "mission")]
+    input: Option<crate::teleop::Input>,
+    /// The network stream's UDP address (with `--input net`).
+    #[arg(long, default_value_t = SocketAddr::from(([127, 0, 0, 1], locoman_teleop::net::DEFAULT_PORT)))]
+    listen: SocketAddr,
+    /// The command path's watchdog and rate settings (TOML, as `locoman teleop --config`).
+    #[arg(long, value_name = "FILE")]
+    teleop_config: Option<PathBuf>,
+    /// With `--input`: stop after this long, s (default: until the input quits).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Seconds of stance hold after standing up (without a mission or an input).
     #[arg(long, default_value_t = 2.0)]
     hold: f64,
     /// The bench's scene in a dry run (flat, bed, cabinet, objects or a scene file).
@@ -140,6 +155,12 @@ pub fn run(args: Args) -> Result<()> {
         !(args.no_physics && args.mission.is_some()),
         "--mission needs a body to balance: the HIL bench (a dry run without --no-physics) or the robot"
     );
+    if let Some(d) = args.duration {
+        anyhow::ensure!(
+            d.is_finite() && d > 0.0,
+            "--duration must be a positive number of seconds"
+        );
+    }
     // Every input is checked before anything moves.
     let mission = args
         .mission
@@ -215,7 +236,10 @@ pub fn run(args: Args) -> Result<()> {
     let mut safe = SafetyLayer::new(robot, &model, SafetyConfig::default());
     // E-stop from the network, the keyboard (Space, when this is a terminal) and a gamepad
     // (Start), on their own thread so that they work in every phase.
-    let keyboard = std::io::IsTerminal::is_terminal(&std::io::stdin());
+    // With the keyboard as the teleop input, its Space is the e-stop (through the command
+    // path); the listener then leaves the terminal to it.
+    let keyboard = std::io::IsTerminal::is_terminal(&std::io::stdin())
+        && args.input != Some(crate::teleop::Input::Keyboard);
     let listener = EstopListener::start(args.estop_listen, safe.estop_flag(), keyboard)
         .with_context(|| format!("listening for e-stops on {}", args.estop_listen))?;
     println!(
@@ -249,16 +273,19 @@ pub fn run(args: Args) -> Result<()> {
     println!("stood up in 3 s: every joint within {off:.3} rad of the standing pose");
 
     // The stack: the runtime drives the robot through the safety layer.
-    let mut runtime = Runtime::new(
-        &model,
-        RuntimeConfig {
-            stand_height: 0.28,
-            ..RuntimeConfig::default()
-        },
-    )?;
+    let mut runtime = Runtime::new(&model, RuntimeConfig::standing_at(0.28))?;
     let dt = safe.control_dt();
     // A mission runs until its last step is given and the commander has then been settled in
-    // a mode for a second (at most 30 s more); a hold for `--hold` seconds.
+    // a mode for a second (at most 30 s more); teleoperation until the input quits (or
+    // `--duration`); a hold for `--hold` seconds.
+    let mut teleop = match args.input {
+        Some(input) => Some(crate::teleop::Teleop::new(
+            input,
+            args.listen,
+            args.teleop_config.as_deref(),
+        )?),
+        None => None,
+    };
     let (mut operator, last_step, seconds, phase): (Box<dyn Operator>, Option<f64>, f64, &str) =
         match mission {
             Some(m) => {
@@ -270,25 +297,35 @@ pub fn run(args: Args) -> Result<()> {
                     "the mission",
                 )
             }
+            None if teleop.is_some() => (
+                Box::new(Idle),
+                None,
+                args.duration.unwrap_or(f64::INFINITY),
+                "teleoperation",
+            ),
             None => (Box::new(Idle), None, args.hold, "the hold"),
         };
     let mut settled_for = 0.0;
-    let out = args.out.clone().unwrap_or_else(|| {
-        let secs = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map(|d| d.as_secs())
-            .unwrap_or(0);
-        PathBuf::from(format!("runs/real-{secs}"))
-    });
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let out = crate::run_log::run_folder(args.out.clone(), "real")?;
     let start_truth = bench.as_ref().map(|b| b.ground_truth());
     let mut log = RunLog::create(&out, &model, &start_truth.clone().unwrap_or_default())?;
-    let ticks = (seconds / dt).round() as usize;
+    let ticks = if seconds.is_finite() {
+        (seconds / dt).round() as usize
+    } else {
+        usize::MAX
+    };
+    // Whether the damping latched in the safety layer came from the teleop path's e-stop (which
+    // its `reset_estop` may then lift).
+    let mut teleop_estop = false;
     let began = std::time::Instant::now();
     let mut ran = 0usize;
     let mut tripped = None;
     for _ in 0..ticks {
-        let result = runtime.tick(&mut safe, operator.as_mut());
+        let op: &mut dyn Operator = match teleop.as_mut() {
+            Some(t) => t,
+            None => operator.as_mut(),
+        };
+        let result = runtime.tick(&mut safe, op);
         ran += 1;
         let truth = bench.as_ref().map(|b| b.ground_truth());
         log.record(truth.as_ref(), safe.read(), runtime.record().estimate())?;
@@ -314,10 +351,33 @@ pub fn run(args: Args) -> Result<()> {
         {
             break;
         }
+        if let Some(t) = teleop.as_mut() {
+            if t.failed.is_some() {
+                break;
+            }
+            if t.path.estopped() && safe.tripped().is_none() {
+                // The command path's e-stop latches the safety layer's damping too.
+                safe.estop_flag().store(true, Ordering::SeqCst);
+                teleop_estop = true;
+            } else if teleop_estop && !t.path.estopped() {
+                // Reset by the operator: a slow stand-up from wherever the robot is, then the
+                // runtime starts afresh on the PD stand.
+                teleop_estop = false;
+                safe.reset();
+                t.say("e-stop reset: standing up slowly");
+                safe.preflight(5).context("pre-flight after the e-stop")?;
+                safe.stand_up(&standing, 3.0)
+                    .map_err(|t| anyhow::anyhow!("stand-up after the e-stop stopped: {t}"))?;
+                runtime.restart()?;
+            }
+        }
         if let Some(t) = safe.tripped() {
-            println!("tripped during {phase}: {t} (from {})", listener.source());
-            tripped = Some(t.clone());
-            break;
+            // Only an e-stop of the teleop path, which its operator may reset, is waited out.
+            if !(teleop_estop && *t == Trip::Estop) {
+                println!("tripped during {phase}: {t} (from {})", listener.source());
+                tripped = Some(t.clone());
+                break;
+            }
         }
     }
     log.flush()?;
@@ -332,7 +392,13 @@ pub fn run(args: Args) -> Result<()> {
     let done = ran as f64 * dt;
     match &args.mission {
         Some(m) => println!(
-            "mission {m}: {done:.1} s through the runtime, final mode {}, refused ticks {}",
+            "mission {m}: {done:.1} s through the runtime, final mode {}, refused ticks {}, ticks without a fresh state {}",
+            runtime.commander().state(),
+            runtime.refused(),
+            runtime.stale_ticks()
+        ),
+        None if teleop.is_some() => println!(
+            "teleoperation: {done:.1} s through the runtime, final mode {}, refused ticks {}",
             runtime.commander().state(),
             runtime.refused()
         ),
@@ -340,6 +406,15 @@ pub fn run(args: Args) -> Result<()> {
             "held stance {done:.1} s through the runtime: worst joint error {worst:.4} rad, refused ticks {}",
             runtime.refused()
         ),
+    }
+    if let Some(t) = teleop.as_mut() {
+        if let Some(e) = t.failed.take() {
+            return Err(e).context("the teleop input failed");
+        }
+        println!(
+            "teleop: {} commands accepted, {} refused",
+            t.path.counts.0, t.path.counts.1
+        );
     }
     let summary = Summary {
         robot: model.name.clone(),
@@ -357,11 +432,13 @@ pub fn run(args: Args) -> Result<()> {
         max_base_drift_m: log.max_base_drift,
         body_contact: log.body_contact,
         torso_contact: log.torso_contact,
-        controller: match &args.mission {
-            Some(m) => format!("mission {m} (real backend)"),
-            None => "stance hold (real backend)".into(),
+        controller: match (&args.mission, args.input) {
+            (Some(m), _) => format!("mission {m} (real backend)"),
+            (None, Some(i)) => format!("teleop {i:?} (real backend)").to_lowercase(),
+            (None, None) => "stance hold (real backend)".into(),
         },
         refused_ticks: runtime.refused(),
+        stale_ticks: runtime.stale_ticks(),
     };
     std::fs::write(
         out.join("summary.json"),

@@ -198,16 +198,90 @@ fn say(nl: &str, text: &str) {
 /// The teleoperation operator of the runtime: each tick it waits for the wall clock, polls the
 /// input, submits its commands through the command path, and turns an e-stop into damping (and
 /// its reset into a fresh start on the PD stand); after each tick it streams the state.
-struct Teleop {
+pub(crate) struct Teleop {
     source: Source,
-    path: CommandPath,
+    /// The checked command path every input goes through.
+    pub(crate) path: CommandPath,
     input: Input,
     start: Instant,
     nl: &'static str,
     was_estopped: bool,
     last_refusal: String,
     /// An error from the input, ending the run.
-    failed: Option<anyhow::Error>,
+    pub(crate) failed: Option<anyhow::Error>,
+}
+
+impl Teleop {
+    /// The operator for `input` (the network stream on `listen`) with the command path's
+    /// settings from `config` (a TOML file) or the defaults; prints how to use the input.
+    pub(crate) fn new(
+        input: Input,
+        listen: SocketAddr,
+        config: Option<&std::path::Path>,
+    ) -> Result<Self> {
+        let config = match config {
+            Some(f) => {
+                let text = std::fs::read_to_string(f)
+                    .with_context(|| format!("reading {}", f.display()))?;
+                toml::from_str::<TeleopConfig>(&text)
+                    .with_context(|| format!("in {}", f.display()))?
+            }
+            None => TeleopConfig::default(),
+        };
+        let path = CommandPath::new(config).map_err(anyhow::Error::msg)?;
+        let source = match input {
+            Input::Keyboard => Source::Keyboard {
+                keys: TerminalKeys::new().context("the keyboard input needs a terminal")?,
+                target: Target::Torso,
+                steps: KeySteps::default(),
+            },
+            Input::Gamepad => Source::Gamepad {
+                pad: GilrsPad::new().map_err(anyhow::Error::msg)?,
+                mapper: PadMapper::default(),
+                calibration: None,
+                rest: Vec::new(),
+                last: 0.0,
+            },
+            Input::Net => Source::Net {
+                server: NetServer::bind(listen)
+                    .with_context(|| format!("binding the network stream to {listen}"))?,
+                human: HumanMapper::new(HumanMapping::default()),
+            },
+        };
+        let nl = if input == Input::Keyboard {
+            "\r\n"
+        } else {
+            "\n"
+        };
+        match input {
+            Input::Keyboard => say(nl, HELP),
+            Input::Gamepad => say(
+                nl,
+                "gamepad: leave the sticks and triggers at rest for calibration",
+            ),
+            Input::Net => say(
+                nl,
+                &format!(
+                    "network stream: JSON over UDP on {listen} (protocol v1; send a heartbeat every 100 ms)"
+                ),
+            ),
+        }
+        Ok(Self {
+            source,
+            path,
+            input,
+            start: Instant::now(),
+            nl,
+            was_estopped: false,
+            last_refusal: String::new(),
+            failed: None,
+        })
+    }
+
+    /// Writes a line over the status line.
+    pub(crate) fn say(&self, text: &str) {
+        say(self.nl, text);
+    }
 }
 
 impl Operator for Teleop {
@@ -308,15 +382,6 @@ impl Operator for Teleop {
 
 /// Runs the teleoperation loop.
 pub fn run(args: Args) -> Result<()> {
-    let config = match &args.config {
-        Some(f) => {
-            let text =
-                std::fs::read_to_string(f).with_context(|| format!("reading {}", f.display()))?;
-            toml::from_str::<TeleopConfig>(&text).with_context(|| format!("in {}", f.display()))?
-        }
-        None => TeleopConfig::default(),
-    };
-    let path = CommandPath::new(config).map_err(anyhow::Error::msg)?;
     if let Some(d) = args.duration {
         anyhow::ensure!(
             d.is_finite() && d > 0.0,
@@ -326,32 +391,7 @@ pub fn run(args: Args) -> Result<()> {
     let model = locoman_model::assets::locoman();
     let scene = crate::sim::load_scene(&args.scene)?;
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
-    let mut runtime = Runtime::new(
-        &model,
-        RuntimeConfig {
-            stand_height: scene.sim.initial_height,
-            ..RuntimeConfig::default()
-        },
-    )?;
-    let source = match args.input {
-        Input::Keyboard => Source::Keyboard {
-            keys: TerminalKeys::new().context("the keyboard input needs a terminal")?,
-            target: Target::Torso,
-            steps: KeySteps::default(),
-        },
-        Input::Gamepad => Source::Gamepad {
-            pad: GilrsPad::new().map_err(anyhow::Error::msg)?,
-            mapper: PadMapper::default(),
-            calibration: None,
-            rest: Vec::new(),
-            last: 0.0,
-        },
-        Input::Net => Source::Net {
-            server: NetServer::bind(args.listen)
-                .with_context(|| format!("binding the network stream to {}", args.listen))?,
-            human: HumanMapper::new(HumanMapping::default()),
-        },
-    };
+    let mut runtime = Runtime::new(&model, RuntimeConfig::standing_at(scene.sim.initial_height))?;
     let recorder = Arc::new(Mutex::new(ReportRecorder::new(&model)));
     let _view = if args.no_view {
         None
@@ -364,39 +404,12 @@ pub fn run(args: Args) -> Result<()> {
         .with_context(|| format!("starting the live view on {}", args.view))?;
         Some(view)
     };
-    let nl = if args.input == Input::Keyboard {
-        "\r\n"
-    } else {
-        "\n"
-    };
+    let mut teleop = Teleop::new(args.input, args.listen, args.config.as_deref())?;
     if let Some(v) = &_view {
-        say(nl, &format!("live view: http://{}/", v.addr()));
-    }
-    match args.input {
-        Input::Keyboard => say(nl, HELP),
-        Input::Gamepad => say(
-            nl,
-            "gamepad: leave the sticks and triggers at rest for calibration",
-        ),
-        Input::Net => say(
-            nl,
-            &format!(
-                "network stream: JSON over UDP on {} (protocol v1; send a heartbeat every 100 ms)",
-                args.listen
-            ),
-        ),
+        teleop.say(&format!("live view: http://{}/", v.addr()));
     }
     let dt = robot.control_dt();
-    let mut teleop = Teleop {
-        source,
-        path,
-        input: args.input,
-        start: Instant::now(),
-        nl,
-        was_estopped: false,
-        last_refusal: String::new(),
-        failed: None,
-    };
+    teleop.start = Instant::now();
     let ticks = args.duration.map(|d| (d / dt).ceil() as usize);
     let ran = runtime.run(&mut robot, &mut teleop, ticks, |robot, record| {
         if let Ok(mut rec) = recorder.lock() {
@@ -407,14 +420,11 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(e) = teleop.failed {
         return Err(e);
     }
-    say(
-        nl,
-        &format!(
-            "teleoperation ended after {:.1} s: {} commands accepted, {} refused",
-            ran as f64 * dt,
-            teleop.path.counts.0,
-            teleop.path.counts.1
-        ),
-    );
+    teleop.say(&format!(
+        "teleoperation ended after {:.1} s: {} commands accepted, {} refused",
+        ran as f64 * dt,
+        teleop.path.counts.0,
+        teleop.path.counts.1
+    ));
     Ok(())
 }
