@@ -28,6 +28,54 @@ pub struct Args {
     /// Print the results as JSON on stdout instead of a table.
     #[arg(long)]
     json: bool,
+    /// Through the real backend on the hardware-in-the-loop bench: each task stands the robot
+    /// up from lying behind the safety layer and runs over the Go1 UDP link at 500 Hz and the
+    /// servo bus, measured against the bench's simulator.
+    #[arg(long)]
+    hil: bool,
+}
+
+/// One task through the real backend on a fresh bench (see `--hil`).
+fn run_task_on_bench(
+    task: &locoman_experiments::tracking::TrackTask,
+    config: &TrackConfig,
+    progress: &mut dyn FnMut(f64),
+) -> Result<TrackResult> {
+    use locoman_hil::{HilBench, HilConfig};
+    use locoman_real::{Go1Config, Go1Robot, SafetyConfig, SafetyLayer};
+    let model = locoman_model::assets::locoman();
+    let bench = HilBench::start(HilConfig {
+        scene: config.scene.clone(),
+        ..HilConfig::default()
+    })?;
+    let mut robot = Go1Robot::connect(
+        &model,
+        Go1Config {
+            robot: bench.addr(),
+            local: std::net::SocketAddr::from(([127, 0, 0, 1], 0)),
+            ..Go1Config::default()
+        },
+    )?;
+    let mut arms = locoman_real::dynamixel::ArmServos::open(bench.servo_port())?;
+    arms.setup(100)?;
+    robot.attach_arms(arms, 4);
+    let mut safe = SafetyLayer::new(robot, &model, SafetyConfig::default());
+    safe.preflight(25)?;
+    let q = locoman_model::assets::standing_configuration(&model, config.scene.sim.initial_height);
+    let standing: Vec<f64> = model.actuated_joints().map(|j| q[j.idx_q]).collect();
+    safe.stand_up(&standing, 3.0)
+        .map_err(|t| anyhow::anyhow!("stand-up stopped: {t}"))?;
+    let result = locoman_experiments::tracking::run_task_on(
+        task,
+        config,
+        &mut safe,
+        &|_| bench.ground_truth(),
+        progress,
+    )?;
+    if let Some(t) = safe.tripped() {
+        anyhow::bail!("{}: the safety layer tripped: {t}", task.name);
+    }
+    Ok(result)
 }
 
 /// Runs the tasks.
@@ -60,9 +108,12 @@ pub fn run(args: Args) -> Result<()> {
     let mut results: Vec<TrackResult> = Vec::new();
     for (k, task) in tasks.iter().enumerate() {
         bar.set_message(task.name.clone());
-        let result = run_task(task, &config, &mut |f| {
-            bar.set_position((k * 100) as u64 + (f * 100.0) as u64)
-        })?;
+        let mut progress = |f: f64| bar.set_position((k * 100) as u64 + (f * 100.0) as u64);
+        let result = if args.hil {
+            run_task_on_bench(task, &config, &mut progress)?
+        } else {
+            run_task(task, &config, &mut progress)?
+        };
         let png = args.out.join(format!("{}.png", file_name(&task.name)));
         tracking_png(&png, task, &result)?;
         results.push(result);

@@ -48,7 +48,7 @@ use locoman_dynamics::Data;
 use locoman_estimation::{ActiveEstimator, KinematicEstimator, Support};
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, tilt, Mat3, Vec3};
 use locoman_model::{assets, Model};
-use locoman_robot::{GroundTruthSource, Robot};
+use locoman_robot::{GroundTruth, GroundTruthSource, Robot};
 use locoman_runtime::{Clock, Control, Operator, Runtime, RuntimeConfig, SETTLE_S};
 use locoman_sim::{Scene, SimRobot};
 
@@ -455,6 +455,34 @@ pub fn run_task(
     progress: &mut dyn FnMut(f64),
 ) -> Result<TrackResult, TrackError> {
     task.validate()?;
+    let model = assets::locoman();
+    let scene = &config.scene;
+    let mut robot =
+        SimRobot::new(&model, scene.sim.clone(), scene).map_err(|e| TrackError::Run {
+            task: task.name.clone(),
+            time: 0.0,
+            reason: e.to_string(),
+        })?;
+    run_task_on(
+        task,
+        config,
+        &mut robot,
+        &|r: &SimRobot| r.ground_truth().clone(),
+        progress,
+    )
+}
+
+/// Runs one task on `robot`, any backend standing at `config`'s scene height (MuJoCo, or the
+/// real backend on the hardware-in-the-loop bench), measured against `true_state` — the true state
+/// after each tick, which only a simulator knows (frames from it by our kinematics).
+pub fn run_task_on<R: Robot>(
+    task: &TrackTask,
+    config: &TrackConfig,
+    robot: &mut R,
+    true_state: &dyn Fn(&R) -> GroundTruth,
+    progress: &mut dyn FnMut(f64),
+) -> Result<TrackResult, TrackError> {
+    task.validate()?;
     let fail = |time: f64, reason: String| TrackError::Run {
         task: task.name.clone(),
         time,
@@ -462,8 +490,6 @@ pub fn run_task(
     };
     let model = assets::locoman();
     let scene = &config.scene;
-    let mut robot =
-        SimRobot::new(&model, scene.sim.clone(), scene).map_err(|e| fail(0.0, e.to_string()))?;
     let mut runtime = Runtime::new(&model, RuntimeConfig::standing_at(scene.sim.initial_height))
         .map_err(|e| fail(0.0, e.to_string()))?;
     let mut idle = Tracker {
@@ -472,7 +498,7 @@ pub fn run_task(
     // The runtime settles the robot on the PD stand first.
     for _ in 0..(SETTLE_S / robot.control_dt()).round() as usize {
         runtime
-            .tick(&mut robot, &mut idle)
+            .tick(robot, &mut idle)
             .map_err(|e| fail(0.0, e.to_string()))?;
     }
     // The kinematics-based estimator as a measuring instrument (the paper's own measure),
@@ -513,7 +539,7 @@ pub fn run_task(
     for k in 0..budget {
         let t = k as f64 * dt;
         let s = robot.read().clone();
-        let truth = robot.ground_truth().clone();
+        let truth = true_state(robot);
         if let (Some(tr), None) = (&tracking, done_at) {
             // The state after the last tick's step answers the targets sampled then.
             ke.update(&s.q, &s.dq).map_err(|e| fail(t, e.to_string()))?;
@@ -526,15 +552,12 @@ pub fn run_task(
                     apply(&tr.truth_world, base(&truth.q)),
                     apply(&tr.ke_world, base(&ke.q)),
                 ];
-                let end_effector = match (&tr.ee_path, ee_frame, ee_name) {
-                    (Some(p), Some(f), Some(name)) => {
+                let end_effector = match (&tr.ee_path, ee_frame) {
+                    (Some(p), Some(f)) => {
                         let c = p.sample(tp);
-                        let real = robot
-                            .frame_pose(name)
-                            .ok_or_else(|| fail(t, format!("no frame {name}")))?;
                         Some([
                             (c.position.position, c.orientation.rotation),
-                            apply(&tr.truth_world, (real.translation, real.rotation)),
+                            apply(&tr.truth_world, fk.frame(&truth.q, f)),
                             apply(&tr.ke_world, fk.frame(&ke.q, f)),
                         ])
                     }
@@ -633,16 +656,18 @@ pub fn run_task(
             }
         }
         runtime
-            .tick(&mut robot, &mut idle)
+            .tick(robot, &mut idle)
             .map_err(|e| fail(t, e.to_string()))?;
         let record = runtime.record();
         if let Some(e) = &record.refusal {
             return Err(fail(t, e.to_string()));
         }
-        if !matches!(record.directive, Some(Directive::WholeBody(_))) {
+        // A tick without a fresh reading runs nothing (the last command stands).
+        let stale = record.source == locoman_runtime::CommandSource::Stale;
+        if !stale && !matches!(record.directive, Some(Directive::WholeBody(_))) {
             return Err(fail(t, "the commander left whole-body control".into()));
         }
-        let g = robot.ground_truth();
+        let g = true_state(robot);
         if g.body_contact {
             return Err(fail(t, "the torso touched something".into()));
         }

@@ -1,0 +1,55 @@
+//! The paper's Table IV through the real backend on the hardware-in-the-loop bench: each task
+//! stands the robot up from lying behind the safety layer, then tracks over the Go1 UDP link at
+//! 500 Hz and the servo bus (the arms as position servos at 125 Hz, as on the robot), measured
+//! against the bench's simulator. Every MAE stays at or below the paper's real-robot figure. A
+//! test binary of its own: the bench runs in real time.
+
+use std::process::Command;
+
+#[test]
+fn table_iv_through_the_real_backend_stays_within_the_papers_figures() {
+    let dir = std::env::temp_dir().join(format!("locoman-real-track-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_locoman"))
+        .args(["track", "--hil", "--json", "--out"])
+        .arg(&dir)
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    // The paper's Table IV (mm, rad): end effector t, R; torso t, R.
+    let paper = [
+        [1.67, 0.045, 1.92, 0.0075],
+        [1.89, 0.047, 2.38, 0.016],
+        [0.93, f64::NAN, 2.02, 0.0078],
+        [1.10, f64::NAN, 2.26, 0.017],
+        [f64::NAN, f64::NAN, 1.05, 0.014],
+    ];
+    let results = report["results"].as_array().unwrap();
+    assert_eq!(results.len(), 5);
+    for (r, p) in results.iter().zip(paper) {
+        let name = r["task"].as_str().unwrap();
+        assert_eq!(r["ticks"], 4000, "{name}: 8 s at 500 Hz");
+        assert_eq!(r["back_in_stance"], true, "{name}");
+        let t = |k: &str, f: &str| r[k][f].as_f64();
+        if let Some(e) = t("end_effector_truth", "translation_m") {
+            assert!(e * 1e3 <= p[0], "{name}: end effector {e} m");
+        }
+        if let (Some(e), false) = (t("end_effector_truth", "rotation_rad"), p[1].is_nan()) {
+            assert!(e <= p[1], "{name}: end effector {e} rad");
+        }
+        let torso = t("torso_truth", "translation_m").unwrap();
+        assert!(torso * 1e3 <= p[2], "{name}: torso {torso} m");
+        let torso_r = t("torso_truth", "rotation_rad").unwrap();
+        assert!(torso_r <= p[3], "{name}: torso {torso_r} rad");
+        println!(
+            "{name}: end effector {:?} m, torso {torso} m",
+            t("end_effector_truth", "translation_m")
+        );
+    }
+}
