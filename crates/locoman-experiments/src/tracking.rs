@@ -42,14 +42,14 @@
 //! controller's reason (a joint limit, the acceleration limit), never a silent failure.
 
 use locoman_commander::planners::PoseSpline;
-use locoman_commander::{Commander, Directive, FsmState, MissionMode, Mode};
+use locoman_commander::{Directive, FsmState, MissionMode, Mode};
 use locoman_dynamics::algorithm::kinematics::{forward_kinematics, update_frame_placements};
 use locoman_dynamics::Data;
 use locoman_estimation::{ActiveEstimator, KinematicEstimator, Support};
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, tilt, Mat3, Vec3};
 use locoman_model::{assets, Model};
 use locoman_robot::{GroundTruth, GroundTruthSource, Robot};
-use locoman_runtime::{Clock, Control, Operator, Runtime, RuntimeConfig, SETTLE_S};
+use locoman_runtime::{Runtime, RuntimeConfig, Scripted, SETTLE_S};
 use locoman_sim::{Scene, SimRobot};
 
 /// The paper's Table IV: `(e_eef_t mm, e_eef_R rad, e_torso_t mm, e_torso_R rad)`, `NaN` where
@@ -420,22 +420,6 @@ fn inverse(t: &Frame) -> Frame {
     (-(t.1.transpose() * t.0), t.1.transpose())
 }
 
-/// The runtime's operator while tracking: the commander is driven from the loop; the state
-/// follows the experiment's choice (the Kalman filter, or the kinematics-based estimator on the
-/// still feet while tracking).
-struct Tracker {
-    support: Support,
-}
-
-impl Operator for Tracker {
-    fn command(&mut self, _clock: &Clock, _commander: &mut Commander) -> Control {
-        Control::Run
-    }
-    fn support(&mut self) -> Option<Support> {
-        Some(self.support)
-    }
-}
-
 /// A tracking episode under way.
 struct Tracking {
     /// Tick at which it started.
@@ -492,8 +476,11 @@ pub fn run_task_on<R: Robot>(
     let scene = &config.scene;
     let mut runtime = Runtime::new(&model, RuntimeConfig::standing_at(scene.sim.initial_height))
         .map_err(|e| fail(0.0, e.to_string()))?;
-    let mut idle = Tracker {
-        support: Support::Legs,
+    // The commander is driven from this loop; the state follows the experiment's choice (the
+    // Kalman filter, or the kinematics-based estimator on the still feet while tracking).
+    let mut idle = Scripted {
+        next: None,
+        support: Some(Support::Legs),
     };
     // The runtime settles the robot on the PD stand first.
     for _ in 0..(SETTLE_S / robot.control_dt()).round() as usize {
@@ -580,7 +567,7 @@ pub fn run_task_on<R: Robot>(
                 });
                 if i == ticks {
                     done_at = Some(k);
-                    idle.support = Support::Legs;
+                    idle.support = Some(Support::Legs);
                     let commander = runtime.commander_mut();
                     commander.set_torso_path(None);
                     if task.mode != MissionMode::Stance {
@@ -650,7 +637,7 @@ pub fn run_task_on<R: Robot>(
                 if config.control_on == StateSource::Kinematic {
                     // The runtime's kinematics-based estimator, reset on the still feet at this
                     // tick, drives the controller while tracking.
-                    idle.support = Support::Kinematic { stance };
+                    idle.support = Some(Support::Kinematic { stance });
                 }
                 pending_start = Some((base(&truth.q), s.q.clone()));
             }

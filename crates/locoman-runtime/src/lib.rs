@@ -37,7 +37,7 @@ pub mod state;
 pub mod testkit;
 
 pub use command_policy::{CommandPolicy, CommandSource, MAX_REFUSING_S};
-pub use operator::{Clock, Control, Damped, Idle, MissionOperator, Operator};
+pub use operator::{Clock, Control, Damped, Idle, MissionOperator, Operator, Scripted};
 pub use record::TickRecord;
 pub use runtime::{Flow, Runtime, RuntimeConfig, RuntimeError, SETTLE_S};
 pub use state::{GroundTruthState, StateSource};

@@ -68,6 +68,29 @@ impl Operator for Idle {
     }
 }
 
+/// An operator driven from outside the loop, tick by tick: a script sets the directive the
+/// controllers run this tick (instead of the commander's) and, optionally, the support the
+/// estimator assumes. For experiments and tests that drive the controllers directly.
+#[derive(Debug, Clone, Default)]
+pub struct Scripted {
+    /// The directive for the next tick (taken by it); `None`: the commander's.
+    pub next: Option<Directive>,
+    /// The support to estimate for (kept until changed); `None`: the mode's.
+    pub support: Option<Support>,
+}
+
+impl Operator for Scripted {
+    fn command(&mut self, _clock: &Clock, _commander: &mut Commander) -> Control {
+        Control::Run
+    }
+    fn support(&mut self) -> Option<Support> {
+        self.support
+    }
+    fn directive(&mut self, _clock: &Clock, _q: &[f64], _v: &[f64]) -> Option<Directive> {
+        self.next.take()
+    }
+}
+
 /// Every joint damped, the pipeline not run (an e-stop being held).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Damped;

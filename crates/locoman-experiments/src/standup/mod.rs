@@ -29,15 +29,14 @@ pub mod cem;
 
 use cem::{CemSettings, Scored};
 use locoman_commander::bimanual::STANDING_LEG;
-use locoman_commander::mission::JAW_RESET;
 use locoman_commander::planners::{LegKeyframe, LegKeyframes};
 use locoman_commander::{BimanualCommander, BimanualTransitions, Directive, Progress};
-use locoman_control::joint_pd::{stand_command, GainSet};
+
 use locoman_model::assets;
 use locoman_model::spatial::quat_xyzw_to_matrix;
 use locoman_model::Model;
 use locoman_robot::{GroundTruthSource, Robot, RobotError};
-use locoman_runtime::CommandPolicy;
+use locoman_runtime::{GroundTruthState, Runtime, RuntimeConfig, RuntimeError, Scripted};
 use locoman_sim::{Scene, SimConfig, SimError, SimRobot};
 
 /// The searched parameters: name and range. Angles in rad, durations in s, `kp` in N·m/rad.
@@ -76,6 +75,9 @@ pub enum PlanError {
     /// The robot backend refused a command.
     #[error("robot: {0}")]
     Robot(#[from] RobotError),
+    /// The runtime stopped.
+    #[error("runtime: {0}")]
+    Runtime(#[from] RuntimeError),
     /// The model cannot do the bimanual mode.
     #[error("the model has no bimanual stand-up (legs, arms or grippers missing)")]
     NoBimanual,
@@ -174,14 +176,22 @@ pub fn rollout(
     let q0 = assets::standing_configuration(model, initial_height);
     robot.reset(&q0)?;
     let dt = robot.control_dt();
-    let stand = stand_command(model, &q0);
+    // The runtime, on the true state, holds the PD stand for STAND_S, then runs the joint
+    // targets this loop hands it from the bimanual commander.
+    let mut runtime = Runtime::with_state_source(
+        model,
+        RuntimeConfig {
+            settle_s: STAND_S,
+            ..RuntimeConfig::standing_at(initial_height)
+        },
+        Box::new(GroundTruthState::new(model)),
+    )?;
+    let mut script = Scripted::default();
     for _ in 0..(STAND_S / dt).round() as usize {
-        robot.write(&stand)?;
-        robot.step()?;
+        runtime.tick(robot, &mut script)?;
     }
     let mut commander =
         BimanualCommander::new(model, transitions.clone()).ok_or(PlanError::NoBimanual)?;
-    let mut send = CommandPolicy::default();
     commander.start_stand_up(&robot.ground_truth().q);
     let seat = &transitions.seat;
     let limit = transitions.stand_up.duration() + seat.settle_s + seat.unfold_s + 2.0;
@@ -212,9 +222,8 @@ pub fn rollout(
             Directive::Seated(s) => &s.hold,
             Directive::WholeBody(_) => break,
         };
-        let (cmd, _) = send.joints(model, joints, GainSet::Manipulation, [JAW_RESET; 2]);
-        robot.write(&cmd)?;
-        robot.step()?;
+        script.next = Some(Directive::Joints(joints.clone()));
+        runtime.tick(robot, &mut script)?;
         t += dt;
         let g = robot.ground_truth();
         let r = quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]);
@@ -242,12 +251,11 @@ pub fn rollout(
             // After the sit-down the commander holds the standing angles.
             let (directive, progress) = commander.tick(&q, dt);
             down |= progress == Progress::Down;
-            let Directive::Joints(j) = &directive else {
+            let Directive::Joints(_) = &directive else {
                 break;
             };
-            let (cmd, _) = send.joints(model, j, GainSet::Manipulation, [JAW_RESET; 2]);
-            robot.write(&cmd)?;
-            robot.step()?;
+            script.next = Some(directive);
+            runtime.tick(robot, &mut script)?;
             elapsed += dt;
             trunk_contact |= robot.ground_truth().touching("trunk");
         }
