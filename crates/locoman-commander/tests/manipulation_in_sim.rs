@@ -2,15 +2,11 @@
 //! state): enter from stance with the switch tables, move the foot / gripper by an offset, go
 //! back to stance — no fall, no torso contact, the targets reached, four feet down at the end.
 
-mod common;
-
 use locoman_commander::planners::PoseSpline;
-use locoman_commander::{Commander, FsmState, MissionMode, Mode, TorsoOffset};
-use locoman_control::joint_pd::GainSet;
-use locoman_control::wbic::{WbcConfig, WholeBodyController};
-use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator};
+use locoman_commander::{FsmState, MissionMode, Mode, TorsoOffset};
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3};
-use locoman_robot::{GroundTruthSource, Robot};
+use locoman_robot::GroundTruthSource;
+use locoman_runtime::testkit::Rig;
 use locoman_sim::Scene;
 
 /// What a run saw.
@@ -61,16 +57,13 @@ fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimat
     } else {
         Scene::default()
     };
-    let (model, mut robot) = common::standing_robot(&scene);
-    let mut kf = KalmanEstimator::new(&model, KalmanConfig::default()).unwrap();
-    {
-        let s = robot.read().clone();
-        kf.reset(&ImuLegReadings::from(&s)).unwrap();
-    }
-    let h0 = robot.ground_truth().q[2];
-    let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
-    let mut commander = Commander::new(&model);
-    let dt = robot.control_dt();
+    let mut rig = if estimated {
+        Rig::on_kalman_filter(&scene)
+    } else {
+        Rig::on_ground_truth(&scene)
+    };
+    let h0 = rig.robot.ground_truth().q[2];
+    let dt = rig.dt();
     let mut r = Run {
         entered: None,
         left: None,
@@ -94,6 +87,7 @@ fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimat
     let mut stance_requested = false;
     for k in 0..(duration / dt) as usize {
         let t = k as f64 * dt;
+        let (commander, robot) = (rig.runtime.commander_mut(), &rig.robot);
         if k == (0.5 / dt) as usize {
             commander.request(mode).unwrap();
             assert!(commander.request(MissionMode::Locomotion).is_err());
@@ -154,28 +148,14 @@ fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimat
         if stance_requested && r.left.is_none() && commander.state() == FsmState::In(Mode::Stance) {
             r.left = Some(t);
         }
-        let truth = robot.ground_truth().clone();
-        let (q, v) = if estimated {
-            let s = robot.read().clone();
-            kf.update(&ImuLegReadings::from(&s), dt).unwrap();
-            (kf.q.clone(), kf.v.clone())
-        } else {
-            (truth.q.clone(), truth.v.clone())
-        };
-        let directive = commander.tick(&q, &v, dt);
-        let cmd = directive.whole_body().expect("whole-body control");
-        let out = wbc
-            .compute(&q, &v, cmd)
-            .unwrap_or_else(|e| panic!("t = {t}: {e}"))
-            .clone();
-        common::send(&model, &mut robot, &out, GainSet::Manipulation);
-        let g = robot.ground_truth();
+        rig.tick();
+        let g = rig.robot.ground_truth();
         let rot = quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]);
         r.worst_tilt = r.worst_tilt.max(locoman_model::spatial::tilt(&rot));
         r.lowest = r.lowest.min(g.q[2]);
         assert!(!g.body_contact, "torso contact at t = {t}");
     }
-    let g = robot.ground_truth();
+    let g = rig.robot.ground_truth();
     r.error = (sum.0 / count.max(1) as f64, sum.1 / count.max(1) as f64);
     r.final_forces = g.foot_forces;
     r.final_height = g.q[2] - h0;

@@ -2,26 +2,23 @@
 //! the floor (lower than the standing torso) by lowering the locomotion height, without touching
 //! it, on ground-truth state.
 
-mod common;
-
-use locoman_commander::{Commander, FsmState, MissionMode, Mode, VelocityCommand};
-use locoman_control::wbic::{WbcConfig, WholeBodyController};
-use locoman_robot::{GroundTruthSource, Robot};
+use locoman_commander::{FsmState, MissionMode, Mode, VelocityCommand};
+use locoman_robot::GroundTruthSource;
+use locoman_runtime::testkit::Rig;
 use locoman_sim::Scene;
 
 #[test]
 fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
     let scene = Scene::builtin("bed").unwrap();
-    let (model, mut robot) = common::standing_robot(&scene);
-    let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
-    let mut commander = Commander::new(&model);
-    let dt = robot.control_dt();
+    let mut rig = Rig::on_ground_truth(&scene);
+    let dt = rig.dt();
     let (mut lowest_top, mut touched): (f64, Vec<(f64, [String; 2])>) = (f64::INFINITY, Vec::new());
     let (mut passed_at, mut stance_requested) = (None, false);
     let mut refused = 0usize;
     let bed_end = 1.3 + 0.19 + 0.19; // bed's far edge + trunk half-length + margin
     for k in 0..(22.0 / dt) as usize {
         let t = k as f64 * dt;
+        let commander = rig.runtime.commander_mut();
         if k == (0.5 / dt) as usize {
             commander.request(MissionMode::Locomotion).unwrap();
             commander.set_locomotion_height(Some(0.18)).unwrap();
@@ -35,7 +32,7 @@ fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
                 })
                 .unwrap();
         }
-        let x = robot.ground_truth().q[0];
+        let x = rig.robot.ground_truth().q[0];
         if passed_at.is_none() && x > bed_end {
             passed_at = Some(t);
             commander.set_velocity(VelocityCommand::default()).unwrap();
@@ -46,23 +43,16 @@ fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
                 stance_requested = true;
             }
         }
-        let truth = robot.ground_truth().clone();
-        let directive = commander.tick(&truth.q, &truth.v, dt);
-        let cmd = directive.whole_body().expect("whole-body control");
-        // As `locoman sim` does: a tick the controller refuses (a safety limit) repeats the last
-        // safe output, and is counted.
-        let out = match wbc.compute(&truth.q, &truth.v, cmd) {
-            Ok(out) => out.clone(),
-            Err(e) => {
-                refused += 1;
-                wbc.last_safe()
-                    .unwrap_or_else(|| panic!("t = {t}: {e} with no safe output"))
-                    .clone()
-            }
-        };
-        let set = common::gains_for(commander.state());
-        common::send(&model, &mut robot, &out, set);
-        let g = robot.ground_truth();
+        // As every run does: a tick the controller refuses (a safety limit) repeats the last
+        // safe command, and is counted.
+        if rig.try_tick().is_err() {
+            refused += 1;
+        }
+        assert!(
+            rig.runtime.record().directive.is_some(),
+            "whole-body control at t = {t}"
+        );
+        let g = rig.robot.ground_truth();
         for c in &g.contacts {
             if c.involves("bed") {
                 touched.push((t, c.shapes.clone()));
@@ -88,7 +78,11 @@ fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
         "touched the bed: {:?}",
         &touched[..touched.len().min(3)]
     );
-    assert_eq!(commander.state(), FsmState::In(Mode::Stance), "stopped");
-    let g = robot.ground_truth();
+    assert_eq!(
+        rig.runtime.commander().state(),
+        FsmState::In(Mode::Stance),
+        "stopped"
+    );
+    let g = rig.robot.ground_truth();
     assert!(g.foot_forces.iter().all(|f| *f > 5.0), "on four feet");
 }

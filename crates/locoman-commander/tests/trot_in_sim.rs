@@ -1,41 +1,40 @@
 //! Trotting in MuJoCo: the locomotion commander (gait scheduler, Raibert swing planner) driving
-//! the WBIC in locomotion mode, on ground-truth state.
-
-mod common;
+//! the WBIC in locomotion mode, on ground-truth state, through the runtime's test rig.
 
 use locoman_commander::planners::{GaitParams, RaibertParams};
-use locoman_commander::{LocomotionCommander, VelocityCommand};
+use locoman_commander::{Directive, LocomotionCommander, VelocityCommand};
 use locoman_control::joint_pd::GainSet;
 use locoman_control::wbic::{WbcConfig, WholeBodyController};
 use locoman_model::spatial::{log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3};
-use locoman_robot::{GroundTruthSource, Robot};
+use locoman_robot::GroundTruthSource;
+use locoman_runtime::testkit::{folded_arms, Rig};
 use locoman_sim::Scene;
 
 /// Trots for `duration` s; returns the mean body-frame velocity and yaw rate after 2 s.
 fn trot(command: VelocityCommand, duration: f64) -> (Vec3, f64) {
-    let (model, mut robot) = common::standing_robot(&Scene::default());
-    let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
+    let mut rig = Rig::on_ground_truth(&Scene::default());
+    // The locomotion commander on its own, with the locomotion gains.
+    rig.script.gains = Some(GainSet::Locomotion);
+    let mut wbc = WholeBodyController::new(&rig.model, WbcConfig::default()).unwrap();
     let mut commander =
-        LocomotionCommander::new(&model, GaitParams::default(), RaibertParams::default()).unwrap();
-    let dt = robot.control_dt();
+        LocomotionCommander::new(&rig.model, GaitParams::default(), RaibertParams::default())
+            .unwrap();
+    let dt = rig.dt();
     let mut marks = None;
     for k in 0..(duration / dt) as usize {
         let t = k as f64 * dt;
         let ramp = (t / 1.0).clamp(0.0, 1.0);
-        let truth = robot.ground_truth().clone();
+        let truth = rig.robot.ground_truth().clone();
         let scaled = VelocityCommand {
             vx: command.vx * ramp,
             vy: command.vy * ramp,
             yaw_rate: command.yaw_rate * ramp,
         };
-        let arms = common::folded_arms(&mut wbc, &truth.q);
+        let arms = folded_arms(&mut wbc, &truth.q);
         let cmd = commander.command(&truth.q, &truth.v, dt, scaled, arms);
-        let out = wbc
-            .compute(&truth.q, &truth.v, &cmd)
-            .unwrap_or_else(|e| panic!("t = {t}: {e}"))
-            .clone();
-        common::send(&model, &mut robot, &out, GainSet::Locomotion);
-        let g = robot.ground_truth();
+        rig.script.next = Some(Directive::WholeBody(cmd));
+        rig.tick();
+        let g = rig.robot.ground_truth();
         let (h, rot) = (g.q[2], quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]));
         let tilt =
             log_so3(&(rpy_to_matrix(0.0, 0.0, matrix_to_rpy(&rot).z) * rot.transpose())).norm();
@@ -48,7 +47,7 @@ fn trot(command: VelocityCommand, duration: f64) -> (Vec3, f64) {
             marks = Some((Vec3::new(g.q[0], g.q[1], 0.0), matrix_to_rpy(&rot).z, t));
         }
     }
-    let g = robot.ground_truth();
+    let g = rig.robot.ground_truth();
     let (p2, yaw2, t2) = marks.unwrap();
     let yaw_end = matrix_to_rpy(&quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6])).z;
     let elapsed = duration - t2;
@@ -102,14 +101,13 @@ fn turns_in_place() {
 
 #[test]
 fn commander_goes_from_stance_to_trotting_and_back() {
-    use locoman_commander::{Commander, FsmState, MissionMode, Mode};
-    let (model, mut robot) = common::standing_robot(&Scene::default());
-    let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
-    let mut commander = Commander::new(&model);
-    let dt = robot.control_dt();
+    use locoman_commander::{FsmState, MissionMode, Mode};
+    let mut rig = Rig::on_ground_truth(&Scene::default());
+    let dt = rig.dt();
     let mut back_in_stance_at = None;
     for k in 0..(8.0 / dt) as usize {
         let t = k as f64 * dt;
+        let commander = rig.commander();
         if k == (1.0 / dt) as usize {
             commander.request(MissionMode::Locomotion).unwrap();
             commander
@@ -131,16 +129,12 @@ fn commander_goes_from_stance_to_trotting_and_back() {
         {
             back_in_stance_at = Some(t);
         }
-        let truth = robot.ground_truth().clone();
-        let directive = commander.tick(&truth.q, &truth.v, dt);
-        let cmd = directive.whole_body().expect("whole-body control");
-        let out = wbc
-            .compute(&truth.q, &truth.v, cmd)
-            .unwrap_or_else(|e| panic!("t = {t}: {e}"))
-            .clone();
-        let set = common::gains_for(commander.state());
-        common::send(&model, &mut robot, &out, set);
-        let g = robot.ground_truth();
+        let record = rig.tick();
+        assert!(
+            matches!(record.directive, Some(Directive::WholeBody(_))),
+            "whole-body control"
+        );
+        let g = rig.robot.ground_truth();
         assert!(g.q[2] > 0.2 && !g.body_contact, "fell at t = {t}");
     }
     let stopped = back_in_stance_at.expect("back in stance");
@@ -149,7 +143,7 @@ fn commander_goes_from_stance_to_trotting_and_back() {
         stopped - 5.0
     );
     assert!(stopped - 5.0 < 1.5, "stops within 1.5 s");
-    let g = robot.ground_truth();
+    let g = rig.robot.ground_truth();
     assert!(
         g.foot_forces.iter().all(|f| *f > 5.0),
         "on four feet at the end: {:?}",
@@ -166,55 +160,45 @@ fn trot_holding_the_gripper(
     mode: locoman_commander::MissionMode,
     target: Option<locoman_model::spatial::Mat3>,
 ) -> (f64, bool) {
-    use locoman_commander::{Commander, FsmState, MissionMode, Mode};
-    let (model, mut robot) = common::standing_robot(&Scene::default());
-    let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
-    let mut commander = Commander::new(&model);
-    let dt = robot.control_dt();
-    commander.request(mode).unwrap();
+    use locoman_commander::{FsmState, MissionMode, Mode};
+    let mut rig = Rig::on_ground_truth(&Scene::default());
+    let dt = rig.dt();
+    rig.commander().request(mode).unwrap();
     let (mut trot_start, mut stance_requested) = (None, false);
     let mut reference = target;
     let (mut sum, mut count) = (0.0, 0usize);
     for k in 0..(12.0 / dt) as usize {
         let t = k as f64 * dt;
-        let state = commander.state();
+        let state = rig.commander().state();
         if trot_start.is_none() && matches!(state, FsmState::In(m) if m != Mode::Stance) {
             trot_start = Some(t);
-            commander
+            rig.commander()
                 .set_velocity(VelocityCommand {
                     vx: 0.15,
                     vy: 0.0,
                     yaw_rate: 0.0,
                 })
                 .unwrap();
-            reference.get_or_insert(robot.frame_pose("1_FR_eef").unwrap().rotation);
+            reference.get_or_insert(rig.robot.frame_pose("1_FR_eef").unwrap().rotation);
         }
         if let Some(t0) = trot_start {
             if t > t0 + 2.0 && t < t0 + 6.0 {
-                let r = robot.frame_pose("1_FR_eef").unwrap().rotation;
+                let r = rig.robot.frame_pose("1_FR_eef").unwrap().rotation;
                 sum += log_so3(&(reference.unwrap() * r.transpose())).norm();
                 count += 1;
             }
             if !stance_requested && t >= t0 + 6.0 {
-                commander.request(MissionMode::Stance).unwrap();
+                rig.commander().request(MissionMode::Stance).unwrap();
                 stance_requested = true;
             }
         }
-        let truth = robot.ground_truth().clone();
-        let directive = commander.tick(&truth.q, &truth.v, dt);
-        let cmd = directive.whole_body().expect("whole-body control");
-        let out = wbc
-            .compute(&truth.q, &truth.v, cmd)
-            .unwrap_or_else(|e| panic!("t = {t}: {e}"))
-            .clone();
-        let set = common::gains_for(commander.state());
-        common::send(&model, &mut robot, &out, set);
-        let g = robot.ground_truth();
+        rig.tick();
+        let g = rig.robot.ground_truth();
         assert!(g.q[2] > 0.2 && !g.body_contact, "fell at t = {t}");
     }
-    let g = robot.ground_truth();
-    let settled =
-        commander.state() == FsmState::In(Mode::Stance) && g.foot_forces.iter().all(|f| *f > 5.0);
+    let g = rig.robot.ground_truth();
+    let settled = rig.runtime.commander().state() == FsmState::In(Mode::Stance)
+        && g.foot_forces.iter().all(|f| *f > 5.0);
     (sum / count.max(1) as f64, settled)
 }
 

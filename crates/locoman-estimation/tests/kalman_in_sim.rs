@@ -1,18 +1,18 @@
 //! The Kalman-filter estimator against MuJoCo's ground truth: four-foot stance with the torso
-//! moving, then a front foot lifted and moved (contact weighting), with IMU noise and bias.
+//! moving, then a front foot lifted and moved (contact weighting), with IMU noise and bias; the
+//! controller on ground truth through the runtime's test rig.
 
-mod common;
-
+use locoman_commander::Directive;
 use locoman_control::wbic::{
     OrientationTarget, PointTarget, PoseTarget, WbcCommand, WbcConfig, WholeBodyController,
 };
 use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator};
-use locoman_model::assets;
 use locoman_model::spatial::{
     exp_so3, log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3,
 };
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::{Scene, SimConfig, SimRobot};
+use locoman_runtime::testkit::{go1_noise, Rig};
+use locoman_sim::Scene;
 
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 
@@ -35,14 +35,10 @@ fn smooth(t: f64, d: f64) -> (f64, f64, f64) {
 
 #[test]
 fn kalman_filter_tracks_ground_truth_in_stance_and_with_a_lifted_foot() {
-    let model = assets::locoman();
-    let noise = common::go1_noise(4);
-    let config = SimConfig {
-        noise,
-        ..SimConfig::default()
-    };
-    let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-    locoman_runtime::testkit::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
+    let mut scene = Scene::default();
+    scene.sim.noise = go1_noise(4);
+    let mut rig = Rig::on_ground_truth(&scene);
+    let (model, robot) = (rig.model.clone(), &rig.robot);
     let mut kf = KalmanEstimator::new(&model, KalmanConfig::default()).unwrap();
     let s = robot.read().clone();
     kf.reset(&ImuLegReadings::from(&s)).unwrap();
@@ -74,7 +70,7 @@ fn kalman_filter_tracks_ground_truth_in_stance_and_with_a_lifted_foot() {
     let total = (10.0 / dt) as usize;
     for k in 0..total {
         let t = k as f64 * dt;
-        let truth = robot.ground_truth().clone();
+        let truth = rig.robot.ground_truth().clone();
         let arms = [
             OrientationTarget::hold(
                 wbc.gripper_rotation_for_arm_angles(&truth.q, 0, FOLDED[0])
@@ -143,11 +139,9 @@ fn kalman_filter_tracks_ground_truth_in_stance_and_with_a_lifted_foot() {
                 arms,
             )
         };
-        let out = wbc
-            .compute(&truth.q, &truth.v, &cmd)
-            .unwrap_or_else(|e| panic!("t = {t}: {e}"))
-            .clone();
-        common::send(&model, &mut robot, &out);
+        rig.script.next = Some(Directive::WholeBody(cmd));
+        rig.tick();
+        let robot = &rig.robot;
         let s = robot.read().clone();
         kf.update(&ImuLegReadings::from(&s), dt).unwrap();
         if t < 0.5 {

@@ -1,17 +1,16 @@
 //! The Kalman filter during a 10 s trot (issue #6's numbers), first watching a controller on
-//! ground truth, then with the controller running on the filter's own estimate.
-
-mod common;
+//! ground truth, then with the controller running on the filter's own estimate, through the
+//! runtime's test rig.
 
 use locoman_commander::planners::{GaitParams, RaibertParams};
-use locoman_commander::{LocomotionCommander, VelocityCommand};
-use locoman_control::joint_pd::{pd_command, GainSet};
+use locoman_commander::{Directive, LocomotionCommander, VelocityCommand};
+use locoman_control::joint_pd::GainSet;
 use locoman_control::wbic::{OrientationTarget, WbcConfig, WholeBodyController};
 use locoman_estimation::{ImuLegReadings, KalmanConfig, KalmanEstimator};
-use locoman_model::assets;
 use locoman_model::spatial::{log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::{Scene, SimConfig, SimRobot};
+use locoman_runtime::testkit::{go1_noise, Rig};
+use locoman_sim::Scene;
 
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 
@@ -19,14 +18,12 @@ const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 /// `on_estimate`. Returns (velocity RMSE, worst height error, worst orientation error, mean
 /// true velocity).
 fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
-    let model = assets::locoman();
-    let noise = common::go1_noise(12);
-    let config = SimConfig {
-        noise,
-        ..SimConfig::default()
-    };
-    let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-    locoman_runtime::testkit::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
+    let mut scene = Scene::default();
+    scene.sim.noise = go1_noise(12);
+    let mut rig = Rig::on_ground_truth(&scene);
+    // The locomotion commander on its own, with the locomotion gains.
+    rig.script.gains = Some(GainSet::Locomotion);
+    let (model, robot) = (rig.model.clone(), &rig.robot);
     let mut kf = KalmanEstimator::new(&model, KalmanConfig::default()).unwrap();
     kf.reset(&ImuLegReadings::from(robot.read())).unwrap();
     let q0 = robot.ground_truth().q.clone();
@@ -45,7 +42,7 @@ fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
     for k in 0..(10.0 / dt) as usize {
         let t = k as f64 * dt;
         let ramp = (t / 1.0).clamp(0.0, 1.0);
-        let truth = robot.ground_truth().clone();
+        let truth = rig.robot.ground_truth().clone();
         let (q, v) = if on_estimate {
             (kf.q.clone(), kf.v.clone())
         } else {
@@ -72,20 +69,10 @@ fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
             },
             arms,
         );
-        let out = wbc
-            .compute(&q, &v, &cmd)
-            .unwrap_or_else(|e| panic!("t = {t}: {e}"))
-            .clone();
-        robot
-            .write(&pd_command(
-                &model,
-                &out.q_des,
-                &out.dq_des,
-                &out.tau_ff,
-                GainSet::Locomotion,
-            ))
-            .unwrap();
-        robot.step().unwrap();
+        rig.script.state = on_estimate.then(|| (q.clone(), v.clone()));
+        rig.script.next = Some(Directive::WholeBody(cmd));
+        rig.tick();
+        let robot = &rig.robot;
         kf.update(&ImuLegReadings::from(robot.read()), dt).unwrap();
         let g = robot.ground_truth();
         assert!(g.q[2] > 0.2 && !g.body_contact, "fell at t = {t}");
@@ -100,7 +87,7 @@ fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
         sq_v += (0..3).map(|a| (kf.v[a] - g.v[a]).powi(2)).sum::<f64>() / 3.0;
         n += 1;
     }
-    let g = robot.ground_truth();
+    let g = rig.robot.ground_truth();
     let mean_v = (Vec3::new(g.q[0], g.q[1], 0.0) - p_start) / 10.0;
     ((sq_v / n as f64).sqrt(), worst_h, worst_r, mean_v)
 }

@@ -1,16 +1,16 @@
 //! The kinematic estimator against MuJoCo's ground truth while the WBIC moves the torso on four
-//! feet, then with the controller closing its loop on the estimate (and noisy encoders).
+//! feet, then with the controller closing its loop on the estimate (and noisy encoders), through
+//! the runtime's test rig.
 
-mod common;
-
+use locoman_commander::Directive;
 use locoman_control::wbic::{
     OrientationTarget, PointTarget, PoseTarget, WbcCommand, WbcConfig, WholeBodyController,
 };
 use locoman_estimation::KinematicEstimator;
 use locoman_model::spatial::{exp_so3, log_so3, quat_xyzw_to_matrix, Mat3, Se3, Vec3};
-use locoman_model::{assets, Model};
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::{Scene, SensorNoise, SimConfig, SimRobot};
+use locoman_runtime::testkit::Rig;
+use locoman_sim::{Scene, SensorNoise, SimRobot};
 
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 
@@ -27,15 +27,19 @@ fn pose_of(q: &[f64]) -> Se3 {
     )
 }
 
-fn standing(noise: SensorNoise) -> (Model, SimRobot) {
-    let model = assets::locoman();
-    let config = SimConfig {
-        noise,
-        ..SimConfig::default()
-    };
-    let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-    locoman_runtime::testkit::hold_stand(&mut robot, &model, config.initial_height, 200).unwrap();
-    (model, robot)
+/// LocoMan settled in the default scene with `noise`, the runtime's rig on ground truth (the
+/// tests hand it their own state when the controller runs on the estimate).
+fn standing(noise: SensorNoise) -> Rig {
+    let mut scene = Scene::default();
+    scene.sim.noise = noise;
+    Rig::on_ground_truth(&scene)
+}
+
+/// One tick of the controller on `cmd`, on the state `(q, v)` (`None`: ground truth).
+fn drive(rig: &mut Rig, cmd: WbcCommand, state: Option<(&[f64], &[f64])>) {
+    rig.script.state = state.map(|(q, v)| (q.to_vec(), v.to_vec()));
+    rig.script.next = Some(Directive::WholeBody(cmd));
+    rig.tick();
 }
 
 /// Torso target at time t: sinusoids about (p0, r0), in whichever world p0, r0 are given.
@@ -59,7 +63,8 @@ fn torso_target(p0: Vec3, r0: Mat3, t: f64) -> PoseTarget {
 
 #[test]
 fn estimate_matches_ground_truth_while_the_torso_moves() {
-    let (model, mut robot) = standing(SensorNoise::default());
+    let mut rig = standing(SensorNoise::default());
+    let (model, robot) = (rig.model.clone(), &rig.robot);
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
     let mut est = KinematicEstimator::new(&model).unwrap();
     est.reset(&robot.read().q, [true; 4], Some(up(&robot)))
@@ -70,7 +75,7 @@ fn estimate_matches_ground_truth_while_the_torso_moves() {
     let (mut worst_p, mut worst_r, mut sq_v) = (0.0f64, 0.0f64, 0.0f64);
     let steps = (6.0 / dt) as usize;
     for k in 0..steps {
-        let truth = robot.ground_truth().clone();
+        let truth = rig.robot.ground_truth().clone();
         let arms = [
             OrientationTarget::hold(
                 wbc.gripper_rotation_for_arm_angles(&truth.q, 0, FOLDED[0])
@@ -82,8 +87,8 @@ fn estimate_matches_ground_truth_while_the_torso_moves() {
             ),
         ];
         let cmd = WbcCommand::stance(&torso_target(p0, r0, k as f64 * dt), arms);
-        let out = wbc.compute(&truth.q, &truth.v, &cmd).unwrap().clone();
-        common::send(&model, &mut robot, &out);
+        drive(&mut rig, cmd, None);
+        let robot = &rig.robot;
         let r = robot.read().clone();
         est.update(&r.q, &r.dq).unwrap();
         // Ground truth expressed in the estimator's world (the base frame at reset).
@@ -109,7 +114,8 @@ fn controller_closes_the_loop_on_the_estimate_with_noisy_encoders() {
         seed: 9,
         ..SensorNoise::default()
     };
-    let (model, mut robot) = standing(noise);
+    let mut rig = standing(noise);
+    let (model, robot) = (rig.model.clone(), &rig.robot);
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
     let mut est = KinematicEstimator::new(&model).unwrap();
     est.reset(&robot.read().q, [true; 4], Some(up(&robot)))
@@ -121,7 +127,7 @@ fn controller_closes_the_loop_on_the_estimate_with_noisy_encoders() {
     let steps = (8.0 / dt) as usize;
     let (mut sum_p, mut sum_r) = (0.0, 0.0);
     for k in 0..steps {
-        let r = robot.read().clone();
+        let r = rig.robot.read().clone();
         est.update(&r.q, &r.dq).unwrap();
         let arms = [
             OrientationTarget::hold(
@@ -135,11 +141,8 @@ fn controller_closes_the_loop_on_the_estimate_with_noisy_encoders() {
         ];
         let t = k as f64 * dt;
         let cmd = WbcCommand::stance(&torso_target(p0, r0, t), arms);
-        let out = wbc
-            .compute(&est.q, &est.v, &cmd)
-            .unwrap_or_else(|e| panic!("t = {t}: {e}"))
-            .clone();
-        common::send(&model, &mut robot, &out);
+        drive(&mut rig, cmd, Some((&est.q, &est.v)));
+        let robot = &rig.robot;
         let rel = world_m_base0.inverse() * pose_of(&robot.ground_truth().q);
         let want = torso_target(p0, r0, t + dt);
         sum_p += (rel.translation - want.position.position).norm();
@@ -166,7 +169,8 @@ fn lifted_foot_tracks_its_path_with_the_controller_on_the_estimate() {
         seed: 3,
         ..SensorNoise::default()
     };
-    let (model, mut robot) = standing(noise);
+    let mut rig = standing(noise);
+    let (model, robot) = (rig.model.clone(), &rig.robot);
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
     let mut est = KinematicEstimator::new(&model).unwrap();
     est.reset(&robot.read().q, [true; 4], Some(up(&robot)))
@@ -196,7 +200,7 @@ fn lifted_foot_tracks_its_path_with_the_controller_on_the_estimate() {
     let (radius, w) = (0.03, std::f64::consts::TAU / 4.0);
     for k in 0..(8.0 / dt) as usize {
         let t = k as f64 * dt;
-        let r = robot.read().clone();
+        let r = rig.robot.read().clone();
         let lifted = t >= 2.5;
         est.set_stance(&r.q, [!lifted, true, true, true]).unwrap();
         est.update(&r.q, &r.dq).unwrap();
@@ -248,17 +252,13 @@ fn lifted_foot_tracks_its_path_with_the_controller_on_the_estimate() {
                 // Score the true foot against its target (both in the estimator's world).
                 let truth_foot = world_m_base0
                     .inverse()
-                    .act_point(&robot.frame_pose("1_FR_foot").unwrap().translation);
+                    .act_point(&rig.robot.frame_pose("1_FR_foot").unwrap().translation);
                 sum += (truth_foot - foot.position).norm();
                 n += 1;
             }
             WbcCommand::single_foot(&torso, 0, foot, arms)
         };
-        let out = wbc
-            .compute(&est.q, &est.v, &cmd)
-            .unwrap_or_else(|e| panic!("t = {t}: {e}"))
-            .clone();
-        common::send(&model, &mut robot, &out);
+        drive(&mut rig, cmd, Some((&est.q, &est.v)));
     }
     let mae = sum / n as f64;
     println!(

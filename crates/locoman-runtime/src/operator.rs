@@ -5,6 +5,7 @@
 
 use crate::record::TickRecord;
 use locoman_commander::{Commander, Directive, Mission};
+use locoman_control::joint_pd::GainSet;
 use locoman_estimation::Support;
 
 /// The runtime's clock at a tick.
@@ -47,6 +48,18 @@ pub trait Operator {
         None
     }
 
+    /// The state `(q, v)` (model convention) the controllers run on this tick instead of the
+    /// state source's (an estimator under test); `None`, the default: the source's.
+    fn state(&self) -> Option<(&[f64], &[f64])> {
+        None
+    }
+
+    /// The joint PD gain set for this tick instead of the one the commander's mode implies (a
+    /// test of a mode commander driven on its own); `None`, the default: the mode's.
+    fn gains(&self) -> Option<GainSet> {
+        None
+    }
+
     /// A directive of the operator's own for this tick, on the state `(q, v)` the controllers
     /// run on, instead of the commander's (tests and experiments that drive the controllers
     /// directly); `None`, the default: the commander's.
@@ -77,6 +90,10 @@ pub struct Scripted {
     pub next: Option<Directive>,
     /// The support to estimate for (kept until changed); `None`: the mode's.
     pub support: Option<Support>,
+    /// The joint PD gain set (kept until changed); `None`: the mode's.
+    pub gains: Option<GainSet>,
+    /// The state the controllers run on (kept until changed); `None`: the state source's.
+    pub state: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 impl Operator for Scripted {
@@ -88,6 +105,14 @@ impl Operator for Scripted {
     }
     fn directive(&mut self, _clock: &Clock, _q: &[f64], _v: &[f64]) -> Option<Directive> {
         self.next.take()
+    }
+    fn gains(&self) -> Option<GainSet> {
+        self.gains
+    }
+    fn state(&self) -> Option<(&[f64], &[f64])> {
+        self.state
+            .as_ref()
+            .map(|(q, v)| (q.as_slice(), v.as_slice()))
     }
 }
 

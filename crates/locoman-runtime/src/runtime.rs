@@ -126,6 +126,10 @@ pub struct Runtime {
     pending_dt: f64,
     /// Ticks without a fresh reading.
     stale: usize,
+    /// An operator's own state for this tick (see `Operator::state`), and whether it is in use.
+    ext_q: Vec<f64>,
+    ext_v: Vec<f64>,
+    external: bool,
     /// Runtime time of the last (re)start, s.
     started_at: f64,
     record: TickRecord,
@@ -175,6 +179,9 @@ impl Runtime {
             last_reading_time: None,
             pending_dt: 0.0,
             stale: 0,
+            ext_q: model.neutral_configuration(),
+            ext_v: vec![0.0; model.nv],
+            external: false,
             started_at: 0.0,
             record: TickRecord::new(model),
             config,
@@ -368,16 +375,39 @@ impl Runtime {
             };
             let support = operator.support().unwrap_or(support);
             self.state.update(r, truth, dt, support)?;
-            let (q, v) = (self.state.q(), self.state.v());
+            self.external = match operator.state() {
+                Some((q, v)) if q.len() == self.ext_q.len() && v.len() == self.ext_v.len() => {
+                    self.ext_q.copy_from_slice(q);
+                    self.ext_v.copy_from_slice(v);
+                    true
+                }
+                Some((q, v)) => {
+                    return Err(RuntimeError::Config(format!(
+                        "an operator's state of {} / {} coordinates for a model of {} / {}",
+                        q.len(),
+                        v.len(),
+                        self.ext_q.len(),
+                        self.ext_v.len()
+                    )))
+                }
+                None => false,
+            };
+            let (q, v) = if self.external {
+                (self.ext_q.as_slice(), self.ext_v.as_slice())
+            } else {
+                (self.state.q(), self.state.v())
+            };
             let directive = match operator.directive(&clock, q, v) {
                 Some(d) => d,
                 None => self.commander.tick(q, v, dt),
             };
-            let set = if self.commander.state().trotting() {
-                GainSet::Locomotion
-            } else {
-                GainSet::Manipulation
-            };
+            let set = operator
+                .gains()
+                .unwrap_or(if self.commander.state().trotting() {
+                    GainSet::Locomotion
+                } else {
+                    GainSet::Manipulation
+                });
             let jaws = self.commander.jaws();
             let time = self.time;
             let model = &self.model;
@@ -426,10 +456,16 @@ impl Runtime {
         }
         let rec = &mut self.record;
         if settled && control != Control::Damp {
-            rec.estimator = self.state.estimator();
             rec.has_estimate = true;
-            rec.estimate_q.copy_from_slice(self.state.q());
-            rec.estimate_v.copy_from_slice(self.state.v());
+            if self.external {
+                rec.estimator = None;
+                rec.estimate_q.copy_from_slice(&self.ext_q);
+                rec.estimate_v.copy_from_slice(&self.ext_v);
+            } else {
+                rec.estimator = self.state.estimator();
+                rec.estimate_q.copy_from_slice(self.state.q());
+                rec.estimate_v.copy_from_slice(self.state.v());
+            }
         }
         rec.state = self.commander.state();
         rec.velocity = self.commander.velocity();

@@ -72,3 +72,129 @@ impl MissionRig {
         self.runtime.record()
     }
 }
+
+/// LocoMan in a scene, settled on the runtime's PD stand, the controllers then running on a
+/// state source of the test's choice: the closed-loop rig of the controller, commander and
+/// estimator tests. Drive it through [`Rig::commander`] (requests, commands) or hand it a
+/// directive of the test's own in [`Rig::script`].
+pub struct Rig {
+    /// The model.
+    pub model: Model,
+    /// The simulated robot.
+    pub robot: SimRobot,
+    /// The runtime.
+    pub runtime: crate::Runtime,
+    /// The operator: a directive, support or gain set for the next tick.
+    pub script: crate::Scripted,
+}
+
+impl Rig {
+    /// The rig in `scene` with `config`, on `state`, after the settle (panics on a bad scene:
+    /// test set-up).
+    pub fn new(
+        scene: &Scene,
+        config: crate::RuntimeConfig,
+        state: Box<dyn crate::StateSource>,
+    ) -> Self {
+        let model = assets::locoman();
+        let robot = SimRobot::new(&model, scene.sim.clone(), scene).expect("the scene loads");
+        use locoman_robot::Robot;
+        let settle = (config.settle_s / robot.control_dt()).round() as usize;
+        let runtime =
+            crate::Runtime::with_state_source(&model, config, state).expect("the runtime");
+        let mut rig = Self {
+            model,
+            robot,
+            runtime,
+            script: crate::Scripted::default(),
+        };
+        // The PD stand: the next tick is the commander's first.
+        for _ in 0..settle {
+            rig.tick();
+        }
+        rig
+    }
+
+    /// The rig in `scene` on the simulator's ground truth.
+    pub fn on_ground_truth(scene: &Scene) -> Self {
+        let model = assets::locoman();
+        Self::new(
+            scene,
+            config_for(scene),
+            Box::new(crate::GroundTruthState::new(&model)),
+        )
+    }
+
+    /// The rig in `scene` on the Kalman filter throughout (no estimator switching).
+    pub fn on_kalman_filter(scene: &Scene) -> Self {
+        let model = assets::locoman();
+        let config = crate::RuntimeConfig {
+            switch_estimators: false,
+            ..config_for(scene)
+        };
+        let policy = locoman_estimation::EstimatorPolicy::new(&model, config.kalman)
+            .expect("the estimators");
+        Self::new(scene, config, Box::new(policy))
+    }
+
+    /// The commander, to command it.
+    pub fn commander(&mut self) -> &mut locoman_commander::Commander {
+        self.runtime.commander_mut()
+    }
+
+    /// The control period, s.
+    pub fn dt(&self) -> f64 {
+        use locoman_robot::Robot;
+        self.robot.control_dt()
+    }
+
+    /// One tick; the tick's record, or why the controller refused it.
+    pub fn try_tick(&mut self) -> Result<&crate::TickRecord, String> {
+        let t = self.runtime.time();
+        self.runtime
+            .tick(&mut self.robot, &mut self.script)
+            .unwrap_or_else(|e| panic!("t = {t:.4} s: {e}"));
+        let record = self.runtime.record();
+        match &record.refusal {
+            Some(e) => Err(format!("t = {t:.4} s: {e}")),
+            None => Ok(record),
+        }
+    }
+
+    /// One tick, which the controller must take (panics otherwise).
+    pub fn tick(&mut self) -> &crate::TickRecord {
+        if let Err(e) = self.try_tick() {
+            panic!("the controller refused: {e}");
+        }
+        self.runtime.record()
+    }
+}
+
+/// Orientation targets that hold both arms folded (the reset angles) at configuration `q`.
+pub fn folded_arms(
+    wbc: &mut locoman_control::wbic::WholeBodyController,
+    q: &[f64],
+) -> [locoman_control::wbic::OrientationTarget; 2] {
+    [0, 1].map(|k| {
+        locoman_control::wbic::OrientationTarget::hold(
+            wbc.gripper_rotation_for_arm_angles(q, k, assets::ARM_RESET_Q[k])
+                .expect("LocoMan has both arms"),
+        )
+    })
+}
+
+/// Go1-like sensor imperfections (the built-in scenes' `[sim.noise]`) with random seed `seed`.
+pub fn go1_noise(seed: u64) -> locoman_sim::SensorNoise {
+    locoman_sim::SensorNoise {
+        gyro_std: 0.005,
+        gyro_bias: [0.002, -0.002, 0.001],
+        accel_std: 0.05,
+        accel_bias: [0.02, -0.02, 0.03],
+        encoder_resolution: 2e-4,
+        joint_velocity_std: 0.02,
+        foot_force_std: 1.0,
+        orientation_std: 0.002,
+        yaw_drift: 0.001,
+        seed,
+    }
+}
