@@ -67,7 +67,7 @@ fn estimate_matches_ground_truth_while_the_torso_moves() {
     let (model, robot) = (rig.model.clone(), &rig.robot);
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
     let mut est = KinematicEstimator::new(&model).unwrap();
-    est.reset(&robot.read().q, [true; 4], Some(up(&robot)))
+    est.reset(&robot.read().q, [true; 4], Some(up(robot)))
         .unwrap();
     let world_m_base0 = pose_of(&robot.ground_truth().q);
     let (p0, r0) = (world_m_base0.translation, world_m_base0.rotation);
@@ -118,7 +118,7 @@ fn controller_closes_the_loop_on_the_estimate_with_noisy_encoders() {
     let (model, robot) = (rig.model.clone(), &rig.robot);
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
     let mut est = KinematicEstimator::new(&model).unwrap();
-    est.reset(&robot.read().q, [true; 4], Some(up(&robot)))
+    est.reset(&robot.read().q, [true; 4], Some(up(robot)))
         .unwrap();
     let world_m_base0 = pose_of(&robot.ground_truth().q);
     // In the estimator's world the torso starts at the identity.
@@ -173,7 +173,7 @@ fn lifted_foot_tracks_its_path_with_the_controller_on_the_estimate() {
     let (model, robot) = (rig.model.clone(), &rig.robot);
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
     let mut est = KinematicEstimator::new(&model).unwrap();
-    est.reset(&robot.read().q, [true; 4], Some(up(&robot)))
+    est.reset(&robot.read().q, [true; 4], Some(up(robot)))
         .unwrap();
     let world_m_base0 = pose_of(&robot.ground_truth().q);
     let dt = robot.control_dt();

@@ -479,8 +479,8 @@ pub fn run_task_on<R: Robot>(
     // The commander is driven from this loop; the state follows the experiment's choice (the
     // Kalman filter, or the kinematics-based estimator on the still feet while tracking).
     let mut idle = Scripted {
-        next: None,
         support: Some(Support::Legs),
+        ..Scripted::default()
     };
     // The runtime settles the robot on the PD stand first.
     for _ in 0..(SETTLE_S / robot.control_dt()).round() as usize {
