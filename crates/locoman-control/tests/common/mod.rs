@@ -1,24 +1,17 @@
 //! Shared set-up of the closed-loop tests: LocoMan standing in MuJoCo, the WBIC in the loop on
-//! ground-truth state, and smooth target profiles.
+//! ground-truth state through the runtime's test rig, and smooth target profiles.
 #![allow(dead_code)]
 
 use locoman_control::wbic::{
     OrientationTarget, PointTarget, SafetyLimits, TaskGains, WbcCommand, WbcConfig, WbcError,
     WbcOutput, WholeBodyController,
 };
-use locoman_model::assets;
 use locoman_model::spatial::{quat_xyzw_to_matrix, Mat3, Vec3};
-use locoman_model::Model;
 use locoman_robot::{GroundTruthSource, Robot};
-use locoman_sim::{Scene, SimConfig, SimRobot};
+use locoman_sim::Scene;
 
 /// Folded arm angles (spec §2.9), right and left.
 pub const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
-
-/// Joint PD gains of the manipulation modes (spec §3.2, `*_stance_mani`).
-pub fn joint_gains(name: &str) -> (f64, f64) {
-    locoman_control::joint_pd::joint_gains(locoman_control::joint_pd::GainSet::Manipulation, name)
-}
 
 /// Quintic smooth step from 0 to 1 over `duration`: (s, ṡ, s̈) at time `t`.
 pub fn smooth(t: f64, duration: f64) -> (f64, f64, f64) {
@@ -42,29 +35,31 @@ pub fn blend(a: Vec3, b: Vec3, t: f64, duration: f64) -> PointTarget {
     }
 }
 
-/// The simulation and controller, standing after half a second of PD stand.
+/// The runtime's test rig on ground truth, standing after half a second of PD stand, and a
+/// controller of the test's own for direct calls (the loop runs the runtime's).
 pub struct Rig {
-    pub model: Model,
-    pub robot: SimRobot,
+    pub inner: locoman_runtime::testkit::Rig,
     pub wbc: WholeBodyController,
-    names: Vec<String>,
+}
+
+impl std::ops::Deref for Rig {
+    type Target = locoman_runtime::testkit::Rig;
+    fn deref(&self) -> &Self::Target {
+        &self.inner
+    }
+}
+
+impl std::ops::DerefMut for Rig {
+    fn deref_mut(&mut self) -> &mut Self::Target {
+        &mut self.inner
+    }
 }
 
 impl Rig {
     pub fn standing() -> Self {
-        let model = assets::locoman();
-        let config = SimConfig::default();
-        let mut robot = SimRobot::new(&model, config.clone(), &Scene::default()).unwrap();
-        locoman_runtime::testkit::hold_stand(&mut robot, &model, config.initial_height, 200)
-            .unwrap();
-        let wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
-        let names = model.actuated_joints().map(|j| j.name.clone()).collect();
-        Self {
-            model,
-            robot,
-            wbc,
-            names,
-        }
+        let inner = locoman_runtime::testkit::Rig::on_ground_truth(&Scene::default());
+        let wbc = WholeBodyController::new(&inner.model, WbcConfig::default()).unwrap();
+        Self { inner, wbc }
     }
 
     pub fn q(&self) -> Vec<f64> {
@@ -115,26 +110,28 @@ impl Rig {
         }
     }
 
-    /// One control tick: WBIC on the true state, its output through the joint PD.
+    /// One control tick through the runtime: the WBIC on the true state, its output through
+    /// the joint PD; the output, or the controller's refusal (the last safe command then went
+    /// out).
     pub fn tick(&mut self, cmd: &WbcCommand) -> Result<WbcOutput, WbcError> {
-        let truth = self.robot.ground_truth().clone();
-        let out = self.wbc.compute(&truth.q, &truth.v, cmd)?.clone();
-        self.robot
-            .write(&locoman_control::joint_pd::pd_command(
-                &self.model,
-                &out.q_des,
-                &out.dq_des,
-                &out.tau_ff,
-                locoman_control::joint_pd::GainSet::Manipulation,
-            ))
-            .unwrap();
-        self.robot.step().unwrap();
+        self.inner.script.next = Some(locoman_commander::Directive::WholeBody(cmd.clone()));
+        let refused = self.inner.try_tick().is_err();
         assert!(
-            !self.robot.ground_truth().body_contact,
+            !self.inner.robot.ground_truth().body_contact,
             "only feet touch at t = {}",
-            self.robot.ground_truth().time
+            self.inner.robot.ground_truth().time
         );
-        Ok(out)
+        let runtime = &self.inner.runtime;
+        match (refused, runtime.wbc_output()) {
+            (false, Some(out)) => Ok(out.clone()),
+            _ => Err(runtime
+                .record()
+                .refusal
+                .clone()
+                .unwrap_or(WbcError::BadInput {
+                    reason: "the runtime did not run the whole-body controller".into(),
+                })),
+        }
     }
 
     pub fn dt(&self) -> f64 {
