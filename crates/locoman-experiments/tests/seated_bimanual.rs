@@ -3,13 +3,14 @@
 //! controller drives both grippers along 6D paths for 10 s while the seat stays put and the
 //! trunk touches nothing.
 
-use locoman_control::joint_pd::{pd_command, GainSet};
-use locoman_control::seated::SeatedBimanual;
+use locoman_commander::{Directive, JointTargets, SeatedTargets};
+use locoman_control::joint_pd::GainSet;
 use locoman_control::wbic::{OrientationTarget, PointTarget, PoseTarget};
 use locoman_experiments::workspace::{posture_configuration, Posture};
 use locoman_model::assets;
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
+use locoman_runtime::{GroundTruthState, Runtime, RuntimeConfig, Scripted};
 use locoman_sim::{Scene, SimRobot};
 
 fn pitch_of(q: &[f64]) -> f64 {
@@ -47,12 +48,30 @@ fn both_grippers_track_6d_paths_for_10_s_while_seated() {
     robot.reset(&q).unwrap();
     let hold: Vec<f64> = model.actuated_joints().map(|j| q[j.idx_q]).collect();
     let zeros = vec![0.0; hold.len()];
+    // Every joint on the reset gains (legs 200 / 2), through the runtime on the true state.
+    let hold = JointTargets {
+        q_des: hold,
+        dq_des: zeros.clone(),
+        tau_ff: zeros,
+        leg_gains: (200.0, 2.0),
+    };
+    let mut runtime = Runtime::with_state_source(
+        &model,
+        RuntimeConfig {
+            settle_s: 0.0,
+            ..RuntimeConfig::default()
+        },
+        Box::new(GroundTruthState::new(&model)),
+    )
+    .unwrap();
+    let mut script = Scripted {
+        gains: Some(GainSet::Reset),
+        ..Scripted::default()
+    };
     let dt = robot.control_dt();
     for _ in 0..(2.0 / dt) as usize {
-        robot
-            .write(&pd_command(&model, &hold, &zeros, &zeros, GainSet::Reset))
-            .unwrap();
-        robot.step().unwrap();
+        script.next = Some(Directive::Joints(hold.clone()));
+        runtime.tick(&mut robot, &mut script).unwrap();
     }
     let seat_pitch = pitch_of(&robot.ground_truth().q);
     assert!(
@@ -67,13 +86,11 @@ fn both_grippers_track_6d_paths_for_10_s_while_seated() {
             (p.translation, p.rotation)
         })
         .collect();
-    let mut ctrl = SeatedBimanual::new(&model).unwrap();
     let (mut sum_p, mut sum_r, mut n) = (0.0, 0.0, 0usize);
     let mut worst_pitch: f64 = 0.0;
     let w = std::f64::consts::TAU / 4.0;
     for k in 0..(10.0 / dt) as usize {
         let t = k as f64 * dt;
-        let g = robot.ground_truth().clone();
         // Both grippers: 3 cm sideways and up to 6 cm up, turning ±0.1 rad about world x.
         let (sn, cs) = (w * t).sin_cos();
         let targets = [0, 1].map(|i| PoseTarget {
@@ -88,23 +105,17 @@ fn both_grippers_track_6d_paths_for_10_s_while_seated() {
                 angular_acceleration: Vec3::zeros(),
             },
         });
-        let out = ctrl.compute(&g.q, &g.v, &targets).unwrap().clone();
-        let q_des: Vec<f64> = out
-            .q_des
-            .iter()
-            .zip(&hold)
-            .map(|(d, h)| if d.is_nan() { *h } else { *d })
-            .collect();
-        robot
-            .write(&pd_command(
-                &model,
-                &q_des,
-                &out.dq_des,
-                &out.tau_ff,
-                GainSet::Reset,
-            ))
-            .unwrap();
-        robot.step().unwrap();
+        // The seated controller drives the front limbs; the other joints hold.
+        script.next = Some(Directive::Seated(SeatedTargets {
+            grippers: targets,
+            hold: hold.clone(),
+        }));
+        runtime.tick(&mut robot, &mut script).unwrap();
+        assert!(
+            runtime.record().refusal.is_none(),
+            "{:?}",
+            runtime.record().refusal
+        );
         let g = robot.ground_truth();
         worst_pitch = worst_pitch.max((pitch_of(&g.q) - seat_pitch).abs());
         assert!(
