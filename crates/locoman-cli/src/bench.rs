@@ -475,6 +475,7 @@ fn run_sim(args: &Args) -> Result<()> {
     }
     let mut rounds_raw: Vec<Row> = Vec::new();
     let mut rounds_pd: Vec<Row> = Vec::new();
+    let mut rounds_loop: Vec<Row> = Vec::new();
     for _ in 0..args.rounds.max(1) {
         let sim = robot.mujoco_mut();
         let mut t = Vec::with_capacity(samples);
@@ -514,6 +515,30 @@ fn run_sim(args: &Args) -> Result<()> {
             median_ns: percentile(&t, 0.5),
             p99_ns: percentile(&t, 0.99),
         });
+        // The closed loop: one runtime tick (estimator policy, commander, WBIC, joint PD) and
+        // its physics, in stance after the settle; per control tick.
+        let mut closed = locoman_sim::SimRobot::new(&model, config.clone(), &scene)?;
+        let mut runtime = locoman_runtime::Runtime::new(
+            &model,
+            locoman_runtime::RuntimeConfig::standing_at(config.initial_height),
+        )?;
+        let mut idle = locoman_runtime::Idle;
+        let settle = (locoman_runtime::SETTLE_S / closed.control_dt()).round() as usize;
+        for _ in 0..settle + 1 {
+            runtime.tick(&mut closed, &mut idle)?;
+        }
+        let mut t = Vec::with_capacity(ticks);
+        for _ in 0..ticks {
+            let start = Instant::now();
+            runtime.tick(&mut closed, &mut idle)?;
+            t.push((start.elapsed().as_nanos() as f64 - overhead).max(0.0));
+        }
+        t.sort_by(f64::total_cmp);
+        rounds_loop.push(Row {
+            name: "runtime_tick_closed_loop".into(),
+            median_ns: percentile(&t, 0.5),
+            p99_ns: percentile(&t, 0.99),
+        });
     }
     let best = |rows: Vec<Row>| {
         rows.into_iter()
@@ -527,7 +552,7 @@ fn run_sim(args: &Args) -> Result<()> {
         samples,
         rounds: args.rounds.max(1),
         timer_overhead_ns: overhead,
-        results: vec![best(rounds_raw), best(rounds_pd)],
+        results: vec![best(rounds_raw), best(rounds_pd), best(rounds_loop)],
     };
     if let Some(path) = &args.save {
         std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")?;
@@ -542,10 +567,15 @@ fn run_sim(args: &Args) -> Result<()> {
     Ok(())
 }
 
-/// Steps per second from per-step medians.
+/// Steps (or, for the closed loop, control ticks) per second from per-step medians.
 fn print_rates(report: &Report) {
     for r in &report.results {
-        println!("{:<24} {:>10.0} steps/s", r.name, 1e9 / r.median_ns);
+        let unit = if r.name.starts_with("runtime") {
+            "ticks/s"
+        } else {
+            "steps/s"
+        };
+        println!("{:<24} {:>10.0} {unit}", r.name, 1e9 / r.median_ns);
     }
 }
 
