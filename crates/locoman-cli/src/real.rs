@@ -440,10 +440,7 @@ pub fn run(args: Args) -> Result<()> {
         refused_ticks: runtime.refused(),
         stale_ticks: runtime.stale_ticks(),
     };
-    std::fs::write(
-        out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)? + "\n",
-    )?;
+    summary.write(&out)?;
     // The e-stop path, as any input would trigger it (already tripped if one came in).
     safe.estop_flag().store(true, Ordering::SeqCst);
     for _ in 0..51 {

@@ -217,3 +217,14 @@ pub struct Summary {
     /// Ticks without a fresh reading (on a real link: states lost or late).
     pub stale_ticks: usize,
 }
+
+impl Summary {
+    /// Writes `dir/summary.json`.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        std::fs::write(
+            dir.join("summary.json"),
+            serde_json::to_string_pretty(self)? + "\n",
+        )?;
+        Ok(())
+    }
+}

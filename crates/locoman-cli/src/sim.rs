@@ -215,10 +215,7 @@ pub fn run(args: Args) -> Result<()> {
         refused_ticks: runtime.refused(),
         stale_ticks: runtime.stale_ticks(),
     };
-    std::fs::write(
-        out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)? + "\n",
-    )?;
+    summary.write(&out)?;
     #[cfg(feature = "rerun")]
     if let (true, Some(rec)) = (args.rrd, &recorder) {
         rec.finish_rrd()?;

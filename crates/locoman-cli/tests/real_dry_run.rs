@@ -1,37 +1,29 @@
 //! `locoman real`: the dry run goes through pre-flight, stand-up, stance hold and e-stop against
-//! the Go1 emulator (with loss and latency); without `--dry-run` or `--confirm` nothing is sent.
+//! the hardware-in-the-loop bench (with loss and latency); without `--dry-run` or `--confirm`
+//! nothing is sent.
+
+mod common;
 
 use std::process::Command;
 
 #[test]
 fn the_dry_run_stands_up_holds_and_estops_on_the_emulator() {
-    let out = Command::new(env!("CARGO_BIN_EXE_locoman"))
-        .args([
-            "real",
-            "--dry-run",
-            "--hold",
-            "1",
-            "--loss",
-            "0.1",
-            "--latency",
-            "0.003",
-            "--estop-listen",
-            "127.0.0.1:0",
-            "--out",
-            std::env::temp_dir()
-                .join(format!("locoman-real-dry-{}", std::process::id()))
-                .to_str()
-                .unwrap(),
-        ])
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{text}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+    let dir = std::env::temp_dir().join(format!("locoman-real-dry-{}", std::process::id()));
+    let args = [
+        "real",
+        "--dry-run",
+        "--hold",
+        "1",
+        "--loss",
+        "0.1",
+        "--latency",
+        "0.003",
+    ];
+    let out = common::locoman_ok(
+        &[&args[..], &["--estop-listen", "127.0.0.1:0"]].concat(),
+        &dir,
     );
+    let text = String::from_utf8_lossy(&out.stdout);
     for needle in [
         "arm servos on",
         "servo bus:",

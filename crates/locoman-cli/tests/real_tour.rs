@@ -2,7 +2,7 @@
 //! of its own: the bench runs in real time at 500 Hz, and sharing two cores with other tests'
 //! benches would starve its servo bus (on the robot, the servos are their own hardware).
 
-use std::process::Command;
+mod common;
 
 /// The demo tour — every mode, the bimanual stand-up and sit-down included — through the real
 /// backend's code (Go1 codec and UDP link at 500 Hz, servo bus, safety layer) on the
@@ -10,19 +10,18 @@ use std::process::Command;
 #[test]
 fn the_tour_runs_through_the_real_backend_on_the_hil_bench() {
     let dir = std::env::temp_dir().join(format!("locoman-real-tour-{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_locoman"))
-        .args(["real", "--dry-run", "--mission", "tour"])
-        .args(["--estop-listen", "127.0.0.1:0", "--out"])
-        .arg(&dir)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{text}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = common::locoman_ok(
+        &[
+            "real",
+            "--dry-run",
+            "--mission",
+            "tour",
+            "--estop-listen",
+            "127.0.0.1:0",
+        ],
+        &dir,
     );
+    let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("final mode stance"), "{text}");
     assert!(!text.contains("tripped during"), "{text}");
     let summary: serde_json::Value =

@@ -4,23 +4,13 @@
 //! against the bench's simulator. Every MAE stays at or below the paper's real-robot figure. A
 //! test binary of its own: the bench runs in real time.
 
-use std::process::Command;
+mod common;
 
 #[test]
 fn table_iv_through_the_real_backend_stays_within_the_papers_figures() {
     let dir = std::env::temp_dir().join(format!("locoman-real-track-{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_locoman"))
-        .args(["track", "--hil", "--json", "--out"])
-        .arg(&dir)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .unwrap();
+    let out = common::locoman_ok(&["track", "--hil", "--json"], &dir);
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{text}\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let report: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
     // The paper's Table IV (mm, rad): end effector t, R; torso t, R.
     let paper = [

@@ -1,0 +1,23 @@
+//! Shared by the command's end-to-end tests.
+#![allow(dead_code)]
+
+use std::process::{Command, Output};
+
+/// Runs `locoman` with `args`, its run folder `--out dir`, without backtraces; asserts it
+/// succeeded and returns its output.
+pub fn locoman_ok(args: &[&str], dir: &std::path::Path) -> Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_locoman"))
+        .args(args)
+        .arg("--out")
+        .arg(dir)
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
