@@ -3,8 +3,8 @@
 //! per scenario with `report.html` (3D replay and plots) and `result.json`.
 
 use anyhow::{Context, Result};
-use locoman_experiments::report::ReportRecorder;
 use locoman_experiments::scenarios::{run_scenario, scenario, ScenarioResult, SCENARIOS};
+use locoman_viz::report::ReportRecorder;
 use std::path::PathBuf;
 
 /// Arguments of `locoman scenario`.

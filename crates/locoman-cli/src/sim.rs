@@ -167,7 +167,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     let start = std::time::Instant::now();
     let mut recorder =
-        (args.report || args.rrd).then(|| locoman_experiments::report::ReportRecorder::new(&model));
+        (args.report || args.rrd).then(|| locoman_viz::report::ReportRecorder::new(&model));
     #[cfg(feature = "rerun")]
     if let (true, Some(rec)) = (args.rrd, recorder.as_mut()) {
         rec.record_rrd(&out.join("run.rrd"))?;

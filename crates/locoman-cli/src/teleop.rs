@@ -10,8 +10,6 @@
 
 use anyhow::{Context, Result};
 use locoman_commander::Commander;
-use locoman_experiments::live::LiveView;
-use locoman_experiments::report::ReportRecorder;
 use locoman_robot::Robot;
 use locoman_runtime::{Clock, Control, Operator, Runtime, RuntimeConfig, TickRecord};
 use locoman_sim::SimRobot;
@@ -20,6 +18,8 @@ use locoman_teleop::human::{CurrentTargets, HumanMapper, HumanMapping};
 use locoman_teleop::keyboard::{key_action, KeyAction, KeySteps, TerminalKeys, HELP};
 use locoman_teleop::net::{BasePose, Incoming, NetServer, StateMessage, DEFAULT_PORT};
 use locoman_teleop::{CommandPath, OperatorCommand, Target, TeleopConfig};
+use locoman_viz::live::LiveView;
+use locoman_viz::report::ReportRecorder;
 use std::io::Write;
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex};

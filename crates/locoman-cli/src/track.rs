@@ -4,10 +4,10 @@
 //! axis, and in 3D) into the output folder.
 
 use anyhow::{Context, Result};
-use locoman_experiments::plot::tracking_png;
 use locoman_experiments::tracking::{
     parse_tasks, run_task, table_iv_tasks, StateSource, TrackConfig, TrackResult, PAPER_TABLE_IV,
 };
+use locoman_viz::plot::tracking_png;
 use std::path::PathBuf;
 
 /// Arguments of `locoman track`.

@@ -3,8 +3,8 @@
 //! `workspace.png` (the point clouds) and `workspace.json` into the output folder.
 
 use anyhow::{Context, Result};
-use locoman_experiments::plot::workspace_png;
 use locoman_experiments::workspace::{volume_table, RobotWorkspace, VolumeRow, WorkspaceConfig};
+use locoman_viz::plot::workspace_png;
 use std::path::PathBuf;
 
 /// Arguments of `locoman workspace`.

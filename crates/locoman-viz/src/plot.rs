@@ -4,8 +4,8 @@
 //! machine may not have, so DejaVu Sans (from the `dejavu` crate, bundled at build time) is
 //! registered as `sans-serif` before the first drawing.
 
-use crate::tracking::{TrackResult, TrackTask};
-use crate::workspace::{Posture, RobotWorkspace};
+use locoman_experiments::tracking::{TrackResult, TrackTask};
+use locoman_experiments::workspace::{Posture, RobotWorkspace};
 use locoman_model::spatial::Vec3;
 use plotters::prelude::*;
 use std::path::Path;

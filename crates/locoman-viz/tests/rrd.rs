@@ -3,10 +3,10 @@
 #![cfg(feature = "rerun")]
 
 use locoman_control::joint_pd::stand_command_at;
-use locoman_experiments::report::ReportRecorder;
 use locoman_model::assets;
 use locoman_robot::Robot;
 use locoman_sim::{Scene, SimRobot};
+use locoman_viz::report::ReportRecorder;
 
 fn record(seconds: f64, path: &std::path::Path) -> u64 {
     let model = assets::locoman();
