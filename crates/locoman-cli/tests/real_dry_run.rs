@@ -8,6 +8,7 @@ use std::process::Command;
 
 #[test]
 fn the_dry_run_stands_up_holds_and_estops_on_the_emulator() {
+    let _bench = common::one_bench_at_a_time();
     let dir = std::env::temp_dir().join(format!("locoman-real-dry-{}", std::process::id()));
     let args = [
         "real",
@@ -50,6 +51,7 @@ fn without_confirmation_nothing_is_sent() {
 
 #[test]
 fn an_estop_from_the_network_damps_the_robot_during_the_hold() {
+    let _bench = common::one_bench_at_a_time();
     use std::net::UdpSocket;
     let port = 30000 + (std::process::id() % 20000) as u16;
     let addr = format!("127.0.0.1:{port}");
@@ -92,6 +94,7 @@ fn an_estop_from_the_network_damps_the_robot_during_the_hold() {
 
 #[test]
 fn the_rotor_only_emulators_still_run_the_protocol_but_refuse_a_mission() {
+    let _bench = common::one_bench_at_a_time();
     let dir = std::env::temp_dir().join(format!("locoman-real-rotor-{}", std::process::id()));
     let run = |extra: &[&str]| {
         Command::new(env!("CARGO_BIN_EXE_locoman"))

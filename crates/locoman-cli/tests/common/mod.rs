@@ -21,3 +21,12 @@ pub fn locoman_ok(args: &[&str], dir: &std::path::Path) -> Output {
     );
     out
 }
+
+/// Held by each test that runs a hardware-in-the-loop bench: the bench runs in real time, and
+/// two at once on a two-core machine starve each other's servo bus.
+pub static BENCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Takes [`BENCH`] (a test that panicked while holding it does not block the others).
+pub fn one_bench_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    BENCH.lock().unwrap_or_else(|e| e.into_inner())
+}
