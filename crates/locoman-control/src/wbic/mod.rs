@@ -149,7 +149,13 @@ impl TaskGains {
     }
 }
 
-/// Limits checked before anything reaches the actuators (spec §6.7; per mode).
+/// How far past [`SafetyLimits::max_delta_q`] a joint's Δq is clamped to the limit instead of
+/// refusing the tick (a factor of the limit).
+pub const DELTA_Q_CLAMP_BAND: f64 = 1.5;
+
+/// Limits checked before anything reaches the actuators (spec §6.7; per mode). A Δq up to
+/// [`DELTA_Q_CLAMP_BAND`] times its limit is clamped to it; anything beyond a limit refuses the
+/// tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafetyLimits {
     /// Largest |Δq| of a joint, rad.
@@ -881,6 +887,18 @@ impl WholeBodyController {
         {
             let k = j.idx_v;
             let lim = &cmd.limits;
+            // A Δq just past its limit (up to DELTA_Q_CLAMP_BAND times it, e.g. a lagging arm
+            // on a lossy link) is clamped to the limit rather than refusing the whole tick: the
+            // target then lies as far from the joint as the limit allows, and a refused tick
+            // would only repeat an older target that lies further behind. Beyond the band the
+            // command is wild and the tick is refused.
+            let dq = self.dq[k];
+            if dq.is_finite()
+                && dq.abs() > lim.max_delta_q
+                && dq.abs() <= DELTA_Q_CLAMP_BAND * lim.max_delta_q
+            {
+                self.dq[k] = dq.signum() * lim.max_delta_q;
+            }
             for (what, value, limit) in [
                 ("|Δq|", self.dq[k], lim.max_delta_q),
                 ("|q̇_des|", self.qdot[k], lim.max_dq),
