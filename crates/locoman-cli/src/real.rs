@@ -68,6 +68,10 @@ pub struct Args {
     /// Run folder (default: runs/real-<unix time>).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+    /// Also write `report.html` (3D replay and plots, as `locoman sim --report`); needs the
+    /// bench's ground truth, so a dry run on the hardware-in-the-loop bench.
+    #[arg(long)]
+    report: bool,
     /// The arm servos' serial port (U2D2 adapter); in a dry run the emulated bus's.
     #[arg(long)]
     servos: Option<std::path::PathBuf>,
@@ -151,6 +155,10 @@ pub fn run(args: Args) -> Result<()> {
         println!("{CHECKLIST}");
         bail!("not confirmed: nothing was sent to the robot");
     }
+    anyhow::ensure!(
+        !args.report || (args.dry_run && !args.no_physics),
+        "--report needs the ground truth of the hardware-in-the-loop bench (a dry run without --no-physics)"
+    );
     anyhow::ensure!(
         !(args.no_physics && args.mission.is_some()),
         "--mission needs a body to balance: the HIL bench (a dry run without --no-physics) or the robot"
@@ -309,6 +317,14 @@ pub fn run(args: Args) -> Result<()> {
     let out = crate::run_log::run_folder(args.out.clone(), "real")?;
     let start_truth = bench.as_ref().map(|b| b.ground_truth());
     let mut log = RunLog::create(&out, &model, &start_truth.clone().unwrap_or_default())?;
+    let mut recorder = match (&bench, args.report) {
+        (Some(b), true) => {
+            let mut r = locoman_viz::report::ReportRecorder::new(&model);
+            r.set_scene(b.scene_shapes().to_vec());
+            Some(r)
+        }
+        _ => None,
+    };
     let ticks = if seconds.is_finite() {
         (seconds / dt).round() as usize
     } else {
@@ -329,6 +345,9 @@ pub fn run(args: Args) -> Result<()> {
         ran += 1;
         let truth = bench.as_ref().map(|b| b.ground_truth());
         log.record(truth.as_ref(), safe.read(), runtime.record().estimate())?;
+        if let (Some(rec), Some(t), Some(b)) = (recorder.as_mut(), truth.as_ref(), &bench) {
+            rec.record_state(t, &b.scene_poses(), Some(runtime.record()))?;
+        }
         if let Err(e) = result {
             log.flush()?;
             return Err(e).context(format!(
@@ -441,6 +460,19 @@ pub fn run(args: Args) -> Result<()> {
         stale_ticks: runtime.stale_ticks(),
     };
     summary.write(&out)?;
+    if let Some(rec) = &recorder {
+        let title = format!(
+            "{} through the real backend on the HIL bench — {}",
+            model.name, summary.controller
+        );
+        let page = rec.write_report(
+            &out,
+            &title,
+            &serde_json::to_value(&summary)?,
+            &["log.csv", "summary.json"],
+        )?;
+        println!("report: {} ({} frames)", page.display(), rec.frames());
+    }
     // The e-stop path, as any input would trigger it (already tripped if one came in).
     safe.estop_flag().store(true, Ordering::SeqCst);
     for _ in 0..51 {

@@ -16,6 +16,7 @@ fn the_tour_runs_through_the_real_backend_on_the_hil_bench() {
             "--dry-run",
             "--mission",
             "tour",
+            "--report",
             "--estop-listen",
             "127.0.0.1:0",
         ],
@@ -35,4 +36,7 @@ fn the_tour_runs_through_the_real_backend_on_the_hil_bench() {
     );
     assert!(summary["simulated_s"].as_f64().unwrap() > 55.0, "{summary}");
     assert!(std::fs::metadata(dir.join("log.csv")).unwrap().len() > 1_000_000);
+    // The report, from the bench's ground truth and the runtime's records.
+    let page = std::fs::read_to_string(dir.join("report.html")).unwrap();
+    assert!(page.contains("bimanual") && page.contains("real backend"));
 }

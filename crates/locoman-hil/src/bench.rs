@@ -2,6 +2,7 @@
 //! (see the crate docs).
 
 use locoman_control::joint_pd::{joint_gains, GainSet};
+use locoman_model::spatial::{Mat3, Vec3};
 use locoman_model::{assets, Model};
 use locoman_real::dynamixel::emulator::{ServoBody, ServoBusEmulator};
 use locoman_real::dynamixel::{OFFSET, RAD_PER_TICK, SCALE};
@@ -12,7 +13,7 @@ use locoman_real::go1::layout::MOTOR_SLOTS;
 use locoman_real::go1::motor_slot;
 use locoman_robot::{GroundTruth, GroundTruthSource, JointCommand, Robot, RobotCommand};
 use locoman_sim::mjcf::JAW_MAX_ANGLE;
-use locoman_sim::{Scene, SimError, SimRobot};
+use locoman_sim::{Scene, SceneGeom, SceneShape, SimError, SimRobot};
 use rand::{RngExt, SeedableRng};
 use std::collections::VecDeque;
 use std::net::{SocketAddr, UdpSocket};
@@ -95,12 +96,15 @@ pub struct HilStats {
 struct Shared {
     stats: HilStats,
     truth: GroundTruth,
+    /// Poses of the scene's geoms (world, m), in the order of [`HilBench::scene_shapes`].
+    scene_poses: Vec<(Vec3, Mat3)>,
     error: Option<String>,
 }
 
 /// The running bench; stops when dropped.
 pub struct HilBench {
     addr: SocketAddr,
+    scene_shapes: Vec<SceneShape>,
     servos: ServoBusEmulator,
     shared: Arc<Mutex<Shared>>,
     stop: Arc<AtomicBool>,
@@ -193,17 +197,20 @@ impl HilBench {
         let shared = Arc::new(Mutex::new(Shared {
             stats: HilStats::default(),
             truth: GroundTruth::default(),
+            scene_poses: Vec::new(),
             error: None,
         }));
-        let (ready_tx, ready_rx) = mpsc::channel::<Result<(), String>>();
+        let (ready_tx, ready_rx) = mpsc::channel::<Result<Vec<SceneShape>, String>>();
         let (flag, out) = (stop.clone(), shared.clone());
         let thread = std::thread::spawn(move || {
             let mut world = match World::new(&model, &scene, &q0, map, body, &config) {
                 Ok(w) => {
                     if let Ok(mut s) = out.lock() {
                         s.truth.clone_from(w.robot.ground_truth());
+                        w.scene_poses(&mut s.scene_poses);
                     }
-                    let _ = ready_tx.send(Ok(()));
+                    let shapes = w.scene.iter().map(|g| g.shape).collect();
+                    let _ = ready_tx.send(Ok(shapes));
                     w
                 }
                 Err(e) => {
@@ -218,13 +225,14 @@ impl HilBench {
                 tracing::error!("HIL bench stopped: {e}");
             }
         });
-        match ready_rx.recv() {
-            Ok(Ok(())) => {}
+        let scene_shapes = match ready_rx.recv() {
+            Ok(Ok(shapes)) => shapes,
             Ok(Err(e)) => return Err(HilError::Thread(e)),
             Err(e) => return Err(HilError::Thread(e.to_string())),
-        }
+        };
         Ok(Self {
             addr,
+            scene_shapes,
             servos,
             shared,
             stop,
@@ -260,6 +268,20 @@ impl HilBench {
             .unwrap_or_default()
     }
 
+    /// The scene's shapes (not the robot's), for a report.
+    pub fn scene_shapes(&self) -> &[SceneShape] {
+        &self.scene_shapes
+    }
+
+    /// Where the scene's shapes are after the last period (world, m), in the order of
+    /// [`HilBench::scene_shapes`].
+    pub fn scene_poses(&self) -> Vec<(Vec3, Mat3)> {
+        self.shared
+            .lock()
+            .map(|s| s.scene_poses.clone())
+            .unwrap_or_default()
+    }
+
     /// Why the physics thread stopped, if it did.
     pub fn error(&self) -> Option<String> {
         self.shared.lock().ok().and_then(|s| s.error.clone())
@@ -278,6 +300,8 @@ impl Drop for HilBench {
 /// The simulated world of the physics thread.
 struct World {
     robot: SimRobot,
+    /// The scene's geoms (not the robot's).
+    scene: Vec<SceneGeom>,
     model_joints: Vec<Joint>,
     map: ServoMap,
     body: Arc<Mutex<ServoBody>>,
@@ -323,8 +347,10 @@ impl World {
             }
         }
         let n = model_joints.len();
+        let scene_geoms = robot.mujoco().scene_geoms();
         let mut world = Self {
             robot,
+            scene: scene_geoms,
             model_joints,
             map,
             body,
@@ -387,6 +413,16 @@ impl World {
             };
         }
         self.command.gripper_jaws = [3, 7].map(|k| self.servo_targets[k].clamp(0.0, JAW_MAX_ANGLE));
+    }
+
+    /// The poses of the scene's geoms now, into `out`.
+    fn scene_poses(&self, out: &mut Vec<(Vec3, Mat3)>) {
+        out.clear();
+        out.extend(
+            self.scene
+                .iter()
+                .map(|g| self.robot.mujoco().geom_pose(g.id)),
+        );
     }
 
     /// Hands the simulated arm joints and jaws to the servo bus.
@@ -494,6 +530,7 @@ impl World {
             let state = self.state(stats.periods as u32);
             if let Ok(mut s) = shared.lock() {
                 s.truth.clone_from(self.robot.ground_truth());
+                self.scene_poses(&mut s.scene_poses);
                 s.stats = stats;
             }
             if self.rng.random::<f64>() < self.loss {

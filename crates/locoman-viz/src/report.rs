@@ -333,6 +333,23 @@ impl ReportRecorder {
                 .iter()
                 .map(|&g| robot.mujoco().geom_pose(g)),
         );
+        let result = self.record_state(truth, &poses, tick);
+        self.scene_poses = poses;
+        result
+    }
+
+    /// Records a true state `truth` (from any simulator: MuJoCo here, or the
+    /// hardware-in-the-loop bench behind the real backend) with the poses of the scene's shapes
+    /// of [`ReportRecorder::set_scene`] and the runtime's record of the tick.
+    pub fn record_state(
+        &mut self,
+        truth: &locoman_robot::GroundTruth,
+        scene_poses: &[(Vec3, Mat3)],
+        tick: Option<&TickRecord>,
+    ) -> Result<(), ReportError> {
+        if truth.time + 1e-9 < self.next_time {
+            return Ok(());
+        }
         let (mode, velocity_command, targets, gripper_targets) = match tick {
             Some(m) => {
                 let v = m.velocity;
@@ -358,7 +375,7 @@ impl ReportRecorder {
             }
             None => ("stance".to_string(), [0.0; 3], Vec::new(), [None; 2]),
         };
-        let result = self.record(&ReportSample {
+        self.record(&ReportSample {
             time: truth.time,
             q: &truth.q,
             v: &truth.v,
@@ -368,10 +385,8 @@ impl ReportRecorder {
             targets,
             gripper_targets,
             estimate_q: tick.and_then(|m| m.estimate()),
-            scene_poses: &poses,
-        });
-        self.scene_poses = poses;
-        result
+            scene_poses,
+        })
     }
 
     /// The replay's data: title, robot and scene shapes, mode names and the given frame
