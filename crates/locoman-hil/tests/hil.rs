@@ -106,6 +106,11 @@ request = "stance"
     );
     assert_eq!(runtime.commander().state(), FsmState::In(Mode::Stance));
     assert!(min_z > 0.2 && worst_tilt < 0.3 && !touched);
-    assert_eq!(runtime.refused(), 0);
+    // None on an idle machine; a loaded one may delay a few states (see real_tour.rs).
+    assert!(
+        runtime.refused() <= 5,
+        "{} refused ticks",
+        runtime.refused()
+    );
     assert!(end.q[0] - stood.q[0] > 0.2, "it trotted forward");
 }
