@@ -149,6 +149,16 @@ fn timer_overhead() -> f64 {
     percentile(&s, 0.5)
 }
 
+/// The row of timings `samples` (ns, any order): median and p99.
+fn row_of(name: &str, mut samples: Vec<f64>) -> Row {
+    samples.sort_by(f64::total_cmp);
+    Row {
+        name: name.to_string(),
+        median_ns: percentile(&samples, 0.5),
+        p99_ns: percentile(&samples, 0.99),
+    }
+}
+
 /// Times `f(k)` for `samples` calls with `k` cycling over the states.
 fn time<F: FnMut(usize)>(
     name: &str,
@@ -166,12 +176,7 @@ fn time<F: FnMut(usize)>(
         f(k % n_states);
         s.push((t.elapsed().as_nanos() as f64 - overhead).max(0.0));
     }
-    s.sort_by(f64::total_cmp);
-    Row {
-        name: name.to_string(),
-        median_ns: percentile(&s, 0.5),
-        p99_ns: percentile(&s, 0.99),
-    }
+    row_of(name, s)
 }
 
 /// The row of the round with the lowest median among `rounds` (at least one) runs of `one`.
@@ -489,12 +494,7 @@ fn run_sim(args: &Args) -> Result<()> {
             sim.data.step();
             t.push((start.elapsed().as_nanos() as f64 - overhead).max(0.0));
         }
-        t.sort_by(f64::total_cmp);
-        rounds_raw.push(Row {
-            name: "mj_step".into(),
-            median_ns: percentile(&t, 0.5),
-            p99_ns: percentile(&t, 0.99),
-        });
+        rounds_raw.push(row_of("mj_step", t));
         // The backend: PD evaluated every physics step, sensors and ground truth every tick.
         robot.reset(&target)?;
         let substeps = robot.substeps() as f64;
@@ -509,12 +509,7 @@ fn run_sim(args: &Args) -> Result<()> {
             robot.step()?;
             t.push((start.elapsed().as_nanos() as f64 - overhead).max(0.0) / substeps);
         }
-        t.sort_by(f64::total_cmp);
-        rounds_pd.push(Row {
-            name: "sim_robot_physics_step".into(),
-            median_ns: percentile(&t, 0.5),
-            p99_ns: percentile(&t, 0.99),
-        });
+        rounds_pd.push(row_of("sim_robot_physics_step", t));
         // The closed loop: one runtime tick (estimator policy, commander, WBIC, joint PD) and
         // its physics, in stance after the settle; per control tick.
         let mut closed = locoman_sim::SimRobot::new(&model, config.clone(), &scene)?;
@@ -533,12 +528,7 @@ fn run_sim(args: &Args) -> Result<()> {
             runtime.tick(&mut closed, &mut idle)?;
             t.push((start.elapsed().as_nanos() as f64 - overhead).max(0.0));
         }
-        t.sort_by(f64::total_cmp);
-        rounds_loop.push(Row {
-            name: "runtime_tick_closed_loop".into(),
-            median_ns: percentile(&t, 0.5),
-            p99_ns: percentile(&t, 0.99),
-        });
+        rounds_loop.push(row_of("runtime_tick_closed_loop", t));
     }
     let best = |rows: Vec<Row>| {
         rows.into_iter()

@@ -141,6 +141,14 @@ fn envelope(state: FsmState) -> (f64, f64) {
     }
 }
 
+/// The largest |q − target| over the joints, rad.
+fn largest_error(q: &[f64], target: &[f64]) -> f64 {
+    q.iter()
+        .zip(target)
+        .map(|(q, t)| (q - t).abs())
+        .fold(0.0, f64::max)
+}
+
 /// Runs the command.
 pub fn run(args: Args) -> Result<()> {
     anyhow::ensure!(
@@ -209,15 +217,18 @@ pub fn run(args: Args) -> Result<()> {
         (None, Some(e)) => e.addr(),
         _ => args.robot,
     };
-    let config = Go1Config {
-        robot: robot_addr,
-        local: if args.dry_run {
-            SocketAddr::from(([127, 0, 0, 1], 0))
-        } else {
-            args.local
+    let config = match &bench {
+        Some(b) => b.go1_config(),
+        None => Go1Config {
+            robot: robot_addr,
+            local: if args.dry_run {
+                SocketAddr::from(([127, 0, 0, 1], 0))
+            } else {
+                args.local
+            },
+            crc: args.crc.into(),
+            ..Go1Config::default()
         },
-        crc: args.crc.into(),
-        ..Go1Config::default()
     };
     let mut robot = Go1Robot::connect(&model, config)?;
     // The arm servos: the emulated bus in a dry run, the given port otherwise.
@@ -265,19 +276,10 @@ pub fn run(args: Args) -> Result<()> {
     );
     safe.preflight(25).context("pre-flight check")?;
     println!("pre-flight: sensors plausible, link alive");
-    let standing: Vec<f64> = {
-        let q = locoman_model::assets::standing_configuration(&model, 0.28);
-        model.actuated_joints().map(|j| q[j.idx_q]).collect()
-    };
+    let standing = locoman_model::assets::standing_joint_angles(&model);
     safe.stand_up(&standing, 3.0)
         .map_err(|t| anyhow::anyhow!("stand-up stopped: {t}"))?;
-    let off = safe
-        .read()
-        .q
-        .iter()
-        .zip(&standing)
-        .map(|(q, s)| (q - s).abs())
-        .fold(0.0, f64::max);
+    let off = largest_error(&safe.read().q, &standing);
     println!("stood up in 3 s: every joint within {off:.3} rad of the standing pose");
 
     // The stack: the runtime drives the robot through the safety layer.
@@ -387,7 +389,7 @@ pub fn run(args: Args) -> Result<()> {
                 safe.preflight(5).context("pre-flight after the e-stop")?;
                 safe.stand_up(&standing, 3.0)
                     .map_err(|t| anyhow::anyhow!("stand-up after the e-stop stopped: {t}"))?;
-                runtime.restart()?;
+                runtime.restart();
             }
         }
         if let Some(t) = safe.tripped() {
@@ -401,13 +403,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     log.flush()?;
     let wall = began.elapsed().as_secs_f64();
-    let worst = safe
-        .read()
-        .q
-        .iter()
-        .zip(&standing)
-        .map(|(q, s)| (q - s).abs())
-        .fold(0.0, f64::max);
+    let worst = largest_error(&safe.read().q, &standing);
     let done = ran as f64 * dt;
     match &args.mission {
         Some(m) => println!(

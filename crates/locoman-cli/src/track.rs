@@ -42,27 +42,17 @@ fn run_task_on_bench(
     progress: &mut dyn FnMut(f64),
 ) -> Result<TrackResult> {
     use locoman_hil::{HilBench, HilConfig};
-    use locoman_real::{Go1Config, Go1Robot, SafetyConfig, SafetyLayer};
+    use locoman_real::{Go1Robot, SafetyConfig, SafetyLayer};
     let model = locoman_model::assets::locoman();
     let bench = HilBench::start(HilConfig {
         scene: config.scene.clone(),
         ..HilConfig::default()
     })?;
-    let mut robot = Go1Robot::connect(
-        &model,
-        Go1Config {
-            robot: bench.addr(),
-            local: std::net::SocketAddr::from(([127, 0, 0, 1], 0)),
-            ..Go1Config::default()
-        },
-    )?;
-    let mut arms = locoman_real::dynamixel::ArmServos::open(bench.servo_port())?;
-    arms.setup(100)?;
-    robot.attach_arms(arms, 4);
+    let mut robot = Go1Robot::connect(&model, bench.go1_config())?;
+    robot.attach_arms(bench.arm_servos()?, 4);
     let mut safe = SafetyLayer::new(robot, &model, SafetyConfig::default());
     safe.preflight(25)?;
-    let q = locoman_model::assets::standing_configuration(&model, config.scene.sim.initial_height);
-    let standing: Vec<f64> = model.actuated_joints().map(|j| q[j.idx_q]).collect();
+    let standing = locoman_model::assets::standing_joint_angles(&model);
     safe.stand_up(&standing, 3.0)
         .map_err(|t| anyhow::anyhow!("stand-up stopped: {t}"))?;
     let result = locoman_experiments::tracking::run_task_on(

@@ -3,8 +3,9 @@
 //! safety layer latches damping) and resets the e-stop (a slow stand-up, then the runtime starts
 //! afresh). A test binary of its own: the bench runs in real time.
 
+mod common;
 use std::io::{BufRead, BufReader};
-use std::net::UdpSocket;
+
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -31,25 +32,10 @@ fn a_network_client_trots_estops_and_resets_the_real_backend() {
         .unwrap();
     let stderr = BufReader::new(child.stderr.take().unwrap());
     let said = std::thread::spawn(move || stderr.lines().map_while(Result::ok).collect::<Vec<_>>());
-    let client = UdpSocket::bind("127.0.0.1:0").unwrap();
-    client
-        .set_read_timeout(Some(Duration::from_millis(20)))
-        .unwrap();
-    let send = |text: &str| client.send_to(text.as_bytes(), &robot_addr).unwrap();
     // The stream opens after the pre-flight and the stand-up.
+    let client = common::answered_client(&robot_addr, Duration::from_secs(40));
+    let send = |text: &str| client.send_to(text.as_bytes(), &robot_addr).unwrap();
     let mut buf = [0u8; 4096];
-    let t0 = Instant::now();
-    loop {
-        send(r#"{"v":1,"seq":0,"cmd":{"type":"heartbeat"}}"#);
-        if client.recv(&mut buf).is_ok() {
-            break;
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(40),
-            "the robot never answered"
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
     send(r#"{"v":1,"seq":1,"subscribe":{"rate_hz":20}}"#);
     let mut states: Vec<serde_json::Value> = Vec::new();
     let mut replies: Vec<serde_json::Value> = Vec::new();

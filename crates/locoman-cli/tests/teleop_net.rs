@@ -3,8 +3,9 @@
 //! messages), reads the state stream, then goes silent and the watchdog brings the robot back
 //! to stance. The live view serves its page and frames meanwhile.
 
+mod common;
 use std::io::{BufRead, BufReader, Read, Write};
-use std::net::{TcpStream, UdpSocket};
+use std::net::TcpStream;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -49,24 +50,10 @@ fn a_network_client_drives_the_robot_and_the_watchdog_stops_it() {
         }
     };
     std::thread::spawn(move || for _ in stderr.lines() {});
-    let client = UdpSocket::bind("127.0.0.1:0").unwrap();
-    client
-        .set_read_timeout(Some(Duration::from_millis(20)))
-        .unwrap();
-    let send = |text: &str| client.send_to(text.as_bytes(), &robot_addr).unwrap();
     // Wait for the robot to listen (replies to a heartbeat).
+    let client = common::answered_client(&robot_addr, Duration::from_secs(20));
+    let send = |text: &str| client.send_to(text.as_bytes(), &robot_addr).unwrap();
     let mut buf = [0u8; 4096];
-    let t0 = Instant::now();
-    loop {
-        send(r#"{"v":1,"seq":0,"cmd":{"type":"heartbeat"}}"#);
-        if client.recv(&mut buf).is_ok() {
-            break;
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(20),
-            "the robot never answered"
-        );
-    }
     send(r#"{"v":1,"seq":1,"subscribe":{"rate_hz":20}}"#);
     send(r#"{"v":1,"seq":2,"cmd":{"type":"velocity","vx":9,"vy":0,"yaw_rate":0}}"#);
     send("{oops");

@@ -438,7 +438,7 @@ pub fn run_task(
     config: &TrackConfig,
     progress: &mut dyn FnMut(f64),
 ) -> Result<TrackResult, TrackError> {
-    task.validate()?;
+    // Validated by `run_task_on`, before anything moves.
     let model = assets::locoman();
     let scene = &config.scene;
     let mut robot =

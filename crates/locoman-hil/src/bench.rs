@@ -5,12 +5,13 @@ use locoman_control::joint_pd::{joint_gains, GainSet};
 use locoman_model::spatial::{Mat3, Vec3};
 use locoman_model::{assets, Model};
 use locoman_real::dynamixel::emulator::{ServoBody, ServoBusEmulator};
-use locoman_real::dynamixel::{OFFSET, RAD_PER_TICK, SCALE};
+use locoman_real::dynamixel::{ArmServos, ServoError, OFFSET, RAD_PER_TICK, SCALE};
 use locoman_real::go1::backend::servo_slot;
 use locoman_real::go1::codec::{CrcMode, LowCmd, LowState, MotorState, PacketError, MODE_SERVO};
 use locoman_real::go1::emulator::LYING_Q;
 use locoman_real::go1::layout::MOTOR_SLOTS;
 use locoman_real::go1::motor_slot;
+use locoman_real::Go1Config;
 use locoman_robot::{GroundTruth, GroundTruthSource, JointCommand, Robot, RobotCommand};
 use locoman_sim::mjcf::JAW_MAX_ANGLE;
 use locoman_sim::{Scene, SceneGeom, SceneShape, SimError, SimRobot};
@@ -104,6 +105,7 @@ struct Shared {
 /// The running bench; stops when dropped.
 pub struct HilBench {
     addr: SocketAddr,
+    crc: CrcMode,
     scene_shapes: Vec<SceneShape>,
     servos: ServoBusEmulator,
     shared: Arc<Mutex<Shared>>,
@@ -170,14 +172,11 @@ impl HilBench {
             assets::standing_configuration(&model, scene.sim.initial_height)
         };
         // The servos start where the simulated arm joints and jaws are.
-        let joints: Vec<(usize, usize)> = model
-            .actuated_joints()
-            .enumerate()
-            .filter_map(|(i, j)| servo_slot(&j.name).map(|k| (i, k)))
-            .collect();
         let mut sim0 = [0.02; 8];
-        for &(i, k) in &joints {
-            sim0[k] = q0[model.actuated_joints().nth(i).map_or(0, |j| j.idx_q)];
+        for j in model.actuated_joints() {
+            if let Some(k) = servo_slot(&j.name) {
+                sim0[k] = q0[j.idx_q];
+            }
         }
         let map = ServoMap::new(sim0);
         let body = Arc::new(Mutex::new(ServoBody::default()));
@@ -202,6 +201,7 @@ impl HilBench {
         }));
         let (ready_tx, ready_rx) = mpsc::channel::<Result<Vec<SceneShape>, String>>();
         let (flag, out) = (stop.clone(), shared.clone());
+        let crc = config.crc;
         let thread = std::thread::spawn(move || {
             let mut world = match World::new(&model, &scene, &q0, map, body, &config) {
                 Ok(w) => {
@@ -232,6 +232,7 @@ impl HilBench {
         };
         Ok(Self {
             addr,
+            crc,
             scene_shapes,
             servos,
             shared,
@@ -243,6 +244,25 @@ impl HilBench {
     /// The emulated Go1's UDP address.
     pub fn addr(&self) -> SocketAddr {
         self.addr
+    }
+
+    /// The real backend's link settings for this bench: the emulated Go1's address, a loopback
+    /// address of our own, the bench's command CRC; the rest the defaults.
+    pub fn go1_config(&self) -> Go1Config {
+        Go1Config {
+            robot: self.addr,
+            local: SocketAddr::from(([127, 0, 0, 1], 0)),
+            crc: self.crc,
+            ..Go1Config::default()
+        }
+    }
+
+    /// The real arm-servo driver on this bench's bus, set up as on the robot (100 ms bus
+    /// watchdog).
+    pub fn arm_servos(&self) -> Result<ArmServos, ServoError> {
+        let mut arms = ArmServos::open(self.servos.path())?;
+        arms.setup(100)?;
+        Ok(arms)
     }
 
     /// The servo bus's terminal (open it as the arms' serial port).

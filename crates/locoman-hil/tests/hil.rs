@@ -7,16 +7,12 @@ use locoman_commander::{FsmState, Mission, Mode};
 use locoman_hil::{HilBench, HilConfig};
 use locoman_model::assets;
 use locoman_model::spatial::{quat_xyzw_to_matrix, tilt};
-use locoman_real::dynamixel::ArmServos;
 use locoman_real::{Go1Config, Go1Robot, SafetyConfig, SafetyLayer};
 use locoman_robot::Robot;
 use locoman_runtime::{MissionOperator, Runtime, RuntimeConfig};
-use std::net::SocketAddr;
 
 fn standing() -> Vec<f64> {
-    let model = assets::locoman();
-    let q = assets::standing_configuration(&model, 0.28);
-    model.actuated_joints().map(|j| q[j.idx_q]).collect()
+    assets::standing_joint_angles(&assets::locoman())
 }
 
 /// The real backend (Go1 link and arm servos) behind the safety layer, on `bench`.
@@ -25,17 +21,13 @@ fn real_robot(bench: &HilBench) -> SafetyLayer<Go1Robot> {
     let mut robot = Go1Robot::connect(
         &model,
         Go1Config {
-            robot: bench.addr(),
-            local: SocketAddr::from(([127, 0, 0, 1], 0)),
             // Lenient for a loaded test machine.
             stale_after_s: 0.3,
-            ..Go1Config::default()
+            ..bench.go1_config()
         },
     )
     .unwrap();
-    let mut arms = ArmServos::open(bench.servo_port()).unwrap();
-    arms.setup(100).unwrap();
-    robot.attach_arms(arms, 4);
+    robot.attach_arms(bench.arm_servos().unwrap(), 4);
     SafetyLayer::new(robot, &model, SafetyConfig::default())
 }
 

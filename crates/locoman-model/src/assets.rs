@@ -54,6 +54,13 @@ pub const ARM_RESET_Q: [[f64; 3]; 2] = [
     [-std::f64::consts::PI, 0.05, 0.0],
 ];
 
+/// The actuated joints' angles of [`standing_configuration`] (model order), rad: the targets
+/// of a stand-up.
+pub fn standing_joint_angles(model: &Model) -> Vec<f64> {
+    let q = standing_configuration(model, 0.28);
+    model.actuated_joints().map(|j| q[j.idx_q]).collect()
+}
+
 /// The reference standing pose of LocoMan / Go1 (spec §2.9): legs `(0, 0.9, −1.8)` rad, arms
 /// folded along the calves (`joint_1 = −π`, `joint_2 = ∓0.05`, `joint_3 = 0`), base upright at
 /// `base_height` metres. Joints are recognised by name suffix; others stay at zero.

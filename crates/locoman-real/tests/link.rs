@@ -33,9 +33,7 @@ fn link_with(emulator: EmulatorConfig, crc: CrcMode) -> (Go1Emulator, Go1Robot) 
 }
 
 fn standing() -> Vec<f64> {
-    let model = assets::locoman();
-    let q = assets::standing_configuration(&model, 0.28);
-    model.actuated_joints().map(|j| q[j.idx_q]).collect()
+    assets::standing_joint_angles(&assets::locoman())
 }
 
 fn hold(q: &[f64], kp: f64) -> RobotCommand {

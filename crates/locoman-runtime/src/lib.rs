@@ -31,7 +31,6 @@ pub mod command_policy;
 pub mod operator;
 pub mod record;
 pub mod runtime;
-pub mod stand;
 pub mod state;
 #[cfg(feature = "testkit")]
 pub mod testkit;

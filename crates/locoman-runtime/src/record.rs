@@ -85,9 +85,4 @@ impl TickRecord {
     pub fn estimate(&self) -> Option<&[f64]> {
         self.has_estimate.then_some(self.estimate_q.as_slice())
     }
-
-    /// Whether the controller refused this tick (the last safe command or damping went out).
-    pub fn refused(&self) -> bool {
-        self.refusal.is_some()
-    }
 }

@@ -190,7 +190,7 @@ impl Runtime {
 
     /// Starts afresh at the current time: a new commander and estimators, settling on the PD
     /// stand first (after an e-stop is reset).
-    pub fn restart(&mut self) -> Result<(), RuntimeError> {
+    pub fn restart(&mut self) {
         self.commander = Commander::new(&self.model);
         self.state.restart();
         self.seated_joints = None;
@@ -198,7 +198,6 @@ impl Runtime {
         self.last_reading_time = None;
         self.pending_dt = 0.0;
         self.started_at = self.time;
-        Ok(())
     }
 
     /// The model.
@@ -332,7 +331,7 @@ impl Runtime {
         };
         let mut control = operator.command(&clock, &mut self.commander);
         if control == Control::Restart {
-            self.restart()?;
+            self.restart();
             control = Control::Run;
         }
         let mission_time = self.mission_time(dt);
@@ -453,9 +452,7 @@ impl Runtime {
             rec.command = command;
             rec.source = source;
             rec.directive = Some(directive);
-        }
-        let rec = &mut self.record;
-        if settled && control != Control::Damp {
+            // The state the controllers ran on (kept as it is on ticks that run nothing).
             rec.has_estimate = true;
             if self.external {
                 rec.estimator = None;
@@ -467,6 +464,7 @@ impl Runtime {
                 rec.estimate_v.copy_from_slice(self.state.v());
             }
         }
+        let rec = &mut self.record;
         rec.state = self.commander.state();
         rec.velocity = self.commander.velocity();
         rec.jaws = self.commander.jaws();

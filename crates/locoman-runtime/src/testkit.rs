@@ -2,31 +2,26 @@
 //! the PD stand, for the closed-loop tests of this crate and of the controller, estimator and
 //! commander crates. One copy instead of one per test folder.
 
-pub use crate::stand::hold_stand;
+use locoman_control::joint_pd::stand_command_at;
 use locoman_model::{assets, Model};
-use locoman_robot::RobotError;
-use locoman_sim::{Scene, SimError, SimRobot};
+use locoman_robot::{Robot, RobotError};
+use locoman_sim::{Scene, SimRobot};
 
-/// Control ticks on the PD stand that let a freshly placed robot settle (0.5 s at 400 Hz).
-pub const SETTLE_TICKS: usize = 200;
-
-/// Why a test rig could not be set up.
-#[derive(Debug, thiserror::Error)]
-pub enum RigError {
-    /// The simulator refused the scene.
-    #[error("simulator: {0}")]
-    Sim(#[from] SimError),
-    /// The robot refused the stand.
-    #[error("robot: {0}")]
-    Robot(#[from] RobotError),
-}
-
-/// LocoMan in `scene`, after [`SETTLE_TICKS`] of the PD stand at the scene's initial height.
-pub fn standing_robot(scene: &Scene) -> Result<(Model, SimRobot), RigError> {
-    let model = assets::locoman();
-    let mut robot = SimRobot::new(&model, scene.sim.clone(), scene)?;
-    hold_stand(&mut robot, &model, scene.sim.initial_height, SETTLE_TICKS)?;
-    Ok((model, robot))
+/// Holds the PD stand at the standing configuration for a base at `base_height` (m) during
+/// `ticks` control ticks, outside the runtime: for the simulator's own tests, which test the
+/// backend below the pipeline.
+pub fn hold_stand(
+    robot: &mut impl Robot,
+    model: &Model,
+    base_height: f64,
+    ticks: usize,
+) -> Result<(), RobotError> {
+    let hold = stand_command_at(model, base_height);
+    for _ in 0..ticks {
+        robot.write(&hold)?;
+        robot.step()?;
+    }
+    Ok(())
 }
 
 /// The runtime settings for a robot placed in `scene`: the PD stand at the scene's initial
@@ -98,7 +93,6 @@ impl Rig {
     ) -> Self {
         let model = assets::locoman();
         let robot = SimRobot::new(&model, scene.sim.clone(), scene).expect("the scene loads");
-        use locoman_robot::Robot;
         let settle = (config.settle_s / robot.control_dt()).round() as usize;
         let runtime =
             crate::Runtime::with_state_source(&model, config, state).expect("the runtime");
@@ -144,7 +138,6 @@ impl Rig {
 
     /// The control period, s.
     pub fn dt(&self) -> f64 {
-        use locoman_robot::Robot;
         self.robot.control_dt()
     }
 

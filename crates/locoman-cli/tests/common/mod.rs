@@ -30,3 +30,23 @@ pub static BENCH: std::sync::Mutex<()> = std::sync::Mutex::new(());
 pub fn one_bench_at_a_time() -> std::sync::MutexGuard<'static, ()> {
     BENCH.lock().unwrap_or_else(|e| e.into_inner())
 }
+
+/// A UDP client of the teleop network stream at `robot` (20 ms read timeout), once the robot
+/// answers a heartbeat; panics if it has not within `within`.
+pub fn answered_client(robot: &str, within: std::time::Duration) -> std::net::UdpSocket {
+    let client = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    client
+        .set_read_timeout(Some(std::time::Duration::from_millis(20)))
+        .unwrap();
+    let mut buf = [0u8; 4096];
+    let t0 = std::time::Instant::now();
+    loop {
+        client
+            .send_to(br#"{"v":1,"seq":0,"cmd":{"type":"heartbeat"}}"#, robot)
+            .unwrap();
+        if client.recv(&mut buf).is_ok() {
+            return client;
+        }
+        assert!(t0.elapsed() < within, "the robot never answered");
+    }
+}
