@@ -1,17 +1,21 @@
 //! The paper's Table IV through the real backend on the hardware-in-the-loop bench: each task
 //! stands the robot up from lying behind the safety layer, then tracks over the Go1 UDP link at
 //! 500 Hz and the servo bus (the arms as position servos at 125 Hz, as on the robot), measured
-//! against the bench's simulator. Every MAE stays at or below the paper's real-robot figure. A
-//! test binary of its own: the bench runs in real time.
+//! against the bench's simulator. Every MAE stays at or below the paper's real-robot figure, and
+//! the end effector's within 2× of the same task in pure simulation (`locoman track`, the same
+//! scene and sensors). A test binary of its own: the bench runs in real time.
 
 mod common;
 
 #[test]
 fn table_iv_through_the_real_backend_stays_within_the_papers_figures() {
     let dir = std::env::temp_dir().join(format!("locoman-real-track-{}", std::process::id()));
-    let out = common::locoman_ok(&["track", "--hil", "--json"], &dir);
-    let text = String::from_utf8_lossy(&out.stdout);
-    let report: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    let report = |args: &[&str]| -> serde_json::Value {
+        let out = common::locoman_ok(args, &dir);
+        serde_json::from_str(String::from_utf8_lossy(&out.stdout).trim()).unwrap()
+    };
+    let report_sim = report(&["track", "--json"]);
+    let report = report(&["track", "--hil", "--json"]);
     // The paper's Table IV (mm, rad): end effector t, R; torso t, R.
     let paper = [
         [1.67, 0.045, 1.92, 0.0075],
@@ -21,12 +25,22 @@ fn table_iv_through_the_real_backend_stays_within_the_papers_figures() {
         [f64::NAN, f64::NAN, 1.05, 0.014],
     ];
     let results = report["results"].as_array().unwrap();
+    let results_sim = report_sim["results"].as_array().unwrap();
     assert_eq!(results.len(), 5);
-    for (r, p) in results.iter().zip(paper) {
+    assert_eq!(results_sim.len(), 5);
+    for ((r, p), sim) in results.iter().zip(paper).zip(results_sim) {
         let name = r["task"].as_str().unwrap();
         assert_eq!(r["ticks"], 4000, "{name}: 8 s at 500 Hz");
         assert_eq!(r["back_in_stance"], true, "{name}");
         let t = |k: &str, f: &str| r[k][f].as_f64();
+        for f in ["translation_m", "rotation_rad"] {
+            if let (Some(real), Some(pure)) = (
+                t("end_effector_truth", f),
+                sim["end_effector_truth"][f].as_f64(),
+            ) {
+                assert!(real <= 2.0 * pure, "{name}: end effector {f} {real} through the real backend, {pure} in pure simulation");
+            }
+        }
         if let Some(e) = t("end_effector_truth", "translation_m") {
             assert!(e * 1e3 <= p[0], "{name}: end effector {e} m");
         }

@@ -81,9 +81,7 @@ pub fn joint_gains(set: GainSet, name: &str) -> (f64, f64) {
 /// Whether an actuated joint is a leg joint, the joints whose gains differ between the sets of
 /// [`joint_gains`] (every joint but a manipulator's `joint_1..3`).
 pub fn is_leg_joint(name: &str) -> bool {
-    !["joint_1", "joint_2", "joint_3"]
-        .iter()
-        .any(|s| name.ends_with(s))
+    !locoman_model::assets::is_manipulator_joint(name)
 }
 
 /// The stand command for configuration `q` (targets = its joint angles, the reset gains, the

@@ -339,6 +339,9 @@ struct Joint {
     motor: Option<usize>,
     servo: Option<usize>,
     gains: (f64, f64),
+    /// Its position in the configuration and the velocity vector.
+    idx_q: usize,
+    idx_v: usize,
 }
 
 impl World {
@@ -358,6 +361,8 @@ impl World {
                 motor: motor_slot(&j.name),
                 servo: servo_slot(&j.name),
                 gains: joint_gains(GainSet::Manipulation, &j.name),
+                idx_q: j.idx_q,
+                idx_v: j.idx_v,
             })
             .collect();
         let mut servo_targets = [0.02; 8];
@@ -445,16 +450,18 @@ impl World {
         );
     }
 
-    /// Hands the simulated arm joints and jaws to the servo bus.
+    /// Hands the simulated arm joints (their true angles and rates: the servos' own encoders
+    /// quantise them) and jaws to the servo bus.
     fn publish_servos(&self) {
         let r = self.robot.read();
+        let truth = self.robot.ground_truth();
         let Ok(mut b) = self.body.lock() else {
             return;
         };
         for (i, j) in self.model_joints.iter().enumerate() {
             if let Some(k) = j.servo {
-                b.present_ticks[k] = self.map.ticks(k, r.q[i]);
-                b.velocity_ticks_s[k] = r.dq[i] * SCALE[k] / RAD_PER_TICK;
+                b.present_ticks[k] = self.map.ticks(k, truth.q[j.idx_q]);
+                b.velocity_ticks_s[k] = truth.v[j.idx_v] * SCALE[k] / RAD_PER_TICK;
                 b.current[k] = (r.tau[i] * 1000.0).clamp(-900.0, 900.0) as i16;
             }
         }

@@ -54,6 +54,14 @@ pub const ARM_RESET_Q: [[f64; 3]; 2] = [
     [-std::f64::consts::PI, 0.05, 0.0],
 ];
 
+/// Whether a joint (by name) is one of a loco-manipulator's `joint_1..3`, driven by an arm
+/// servo (a Dynamixel XC330 on the robot) rather than a Go1 motor.
+pub fn is_manipulator_joint(name: &str) -> bool {
+    ["joint_1", "joint_2", "joint_3"]
+        .iter()
+        .any(|s| name.ends_with(s))
+}
+
 /// The actuated joints' angles of [`standing_configuration`] (model order), rad: the targets
 /// of a stand-up.
 pub fn standing_joint_angles(model: &Model) -> Vec<f64> {

@@ -176,18 +176,12 @@ pub fn folded_arms(
     })
 }
 
-/// Go1-like sensor imperfections (the built-in scenes' `[sim.noise]`) with random seed `seed`.
+/// The sensor imperfections of the built-in flat scene's `[sim.noise]` (Go1-like, the arms at
+/// the XC330 servos' resolution) with random seed `seed`.
 pub fn go1_noise(seed: u64) -> locoman_sim::SensorNoise {
+    let flat = locoman_sim::Scene::builtin("flat").expect("the built-in flat scene exists");
     locoman_sim::SensorNoise {
-        gyro_std: 0.005,
-        gyro_bias: [0.002, -0.002, 0.001],
-        accel_std: 0.05,
-        accel_bias: [0.02, -0.02, 0.03],
-        encoder_resolution: 2e-4,
-        joint_velocity_std: 0.02,
-        foot_force_std: 1.0,
-        orientation_std: 0.002,
-        yaw_drift: 0.001,
         seed,
+        ..flat.sim.noise
     }
 }

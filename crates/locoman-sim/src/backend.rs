@@ -33,6 +33,12 @@ pub struct SensorNoise {
     pub encoder_resolution: f64,
     /// Joint velocity white noise, rad/s.
     pub joint_velocity_std: f64,
+    /// Position resolution of the arm servos' encoders, rad (0: as `encoder_resolution`); the
+    /// manipulator joints' positions are rounded to it instead.
+    pub servo_encoder_resolution: f64,
+    /// Velocity resolution of the arm servos, rad/s (0: as the legs, with
+    /// `joint_velocity_std`); the manipulator joints' velocities are rounded to it instead.
+    pub servo_velocity_resolution: f64,
     /// Foot force white noise, N.
     pub foot_force_std: f64,
     /// IMU attitude white noise, rad per axis (a small random rotation in the base frame).
@@ -53,6 +59,8 @@ impl Default for SensorNoise {
             accel_bias: [0.0; 3],
             encoder_resolution: 0.0,
             joint_velocity_std: 0.0,
+            servo_encoder_resolution: 0.0,
+            servo_velocity_resolution: 0.0,
             foot_force_std: 0.0,
             orientation_std: 0.0,
             yaw_drift: 0.0,
@@ -108,7 +116,7 @@ impl SimConfig {
             ));
         }
         let ratio = self.control_dt / self.physics_dt;
-        if self.control_dt.is_nan()
+        if !(self.control_dt.is_finite() && self.control_dt <= 1.0)
             || self.control_dt < self.physics_dt
             || (ratio - ratio.round()).abs() > 1e-6
         {
@@ -138,11 +146,27 @@ impl SimConfig {
             ("sim.noise.accel_std", n.accel_std),
             ("sim.noise.encoder_resolution", n.encoder_resolution),
             ("sim.noise.joint_velocity_std", n.joint_velocity_std),
+            (
+                "sim.noise.servo_encoder_resolution",
+                n.servo_encoder_resolution,
+            ),
+            (
+                "sim.noise.servo_velocity_resolution",
+                n.servo_velocity_resolution,
+            ),
             ("sim.noise.foot_force_std", n.foot_force_std),
             ("sim.noise.orientation_std", n.orientation_std),
         ] {
             if !(x.is_finite() && x >= 0.0) {
                 return bad(format!("{key} = {x} must be ≥ 0"));
+            }
+        }
+        for (key, b) in [
+            ("sim.noise.gyro_bias", n.gyro_bias),
+            ("sim.noise.accel_bias", n.accel_bias),
+        ] {
+            if let Some(x) = b.iter().find(|x| !(x.is_finite() && x.abs() <= 10.0)) {
+                return bad(format!("{key} has {x}: each axis must be within ±10"));
             }
         }
         if !n.yaw_drift.is_finite() {
@@ -176,6 +200,8 @@ pub struct SimRobot {
     delay_steps: usize,
     imu: Option<(usize, usize, usize)>,
     feet: Vec<Option<usize>>,
+    /// Per actuated joint: a manipulator joint (an arm servo, not a Go1 motor).
+    arm_servo: Vec<bool>,
     body_geom: Vec<bool>,
     readings: SensorReadings,
     truth: GroundTruth,
@@ -288,6 +314,10 @@ impl SimRobot {
             delay_steps,
             imu,
             feet,
+            arm_servo: model
+                .actuated_joints()
+                .map(|j| locoman_model::assets::is_manipulator_joint(&j.name))
+                .collect(),
             body_geom,
             readings: SensorReadings {
                 q: vec![0.0; n],
@@ -400,13 +430,23 @@ impl SimRobot {
         }
         let r = &mut self.readings;
         r.time = time;
-        for (k, j) in model.actuated_joints().enumerate() {
-            let mut qk = q[j.idx_q];
-            if noise.encoder_resolution > 0.0 {
-                qk = (qk / noise.encoder_resolution).round() * noise.encoder_resolution;
+        let round = |x: f64, step: f64| {
+            if step > 0.0 {
+                (x / step).round() * step
+            } else {
+                x
             }
-            r.q[k] = qk;
-            r.dq[k] = v[j.idx_v] + gauss(&mut self.rng, noise.joint_velocity_std);
+        };
+        for (k, j) in model.actuated_joints().enumerate() {
+            let servo = self.arm_servo[k];
+            r.q[k] = match servo && noise.servo_encoder_resolution > 0.0 {
+                true => round(q[j.idx_q], noise.servo_encoder_resolution),
+                false => round(q[j.idx_q], noise.encoder_resolution),
+            };
+            r.dq[k] = match servo && noise.servo_velocity_resolution > 0.0 {
+                true => round(v[j.idx_v], noise.servo_velocity_resolution),
+                false => v[j.idx_v] + gauss(&mut self.rng, noise.joint_velocity_std),
+            };
             r.tau[k] = tau[k];
         }
         if let Some((iq, ig, ia)) = self.imu {

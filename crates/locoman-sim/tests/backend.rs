@@ -1,5 +1,5 @@
 //! The backend's timing and sensor models: the actuation delay shifts when a command takes
-//! effect, sensor noise has the configured spread and bias, bad commands are refused.
+//! effect, sensor noise has the configured spread and bias, the arm joints read at their servos' resolution, bad commands are refused.
 
 use locoman_control::joint_pd::stand_command;
 use locoman_model::assets;
@@ -44,6 +44,55 @@ fn actuation_delay_shifts_the_response() {
             "delay of {delay_ticks} ticks"
         );
     }
+}
+
+#[test]
+fn arm_servo_readings_have_the_servos_resolution() {
+    // The arms' XC330s: 4096 ticks per turn, velocity in 0.229 rpm; the legs keep the Go1's
+    // encoder resolution and velocity noise.
+    let (tick, rpm) = (
+        std::f64::consts::TAU / 4096.0,
+        0.229 * std::f64::consts::TAU / 60.0,
+    );
+    let noise = SensorNoise {
+        encoder_resolution: 0.001,
+        joint_velocity_std: 0.05,
+        servo_encoder_resolution: tick,
+        servo_velocity_resolution: rpm,
+        seed: 3,
+        ..SensorNoise::default()
+    };
+    let (model, mut robot, cmd) = standing(SimConfig {
+        noise,
+        ..SimConfig::default()
+    });
+    let arm: Vec<bool> = model
+        .actuated_joints()
+        .map(|j| assets::is_manipulator_joint(&j.name))
+        .collect();
+    assert_eq!(arm.iter().filter(|a| **a).count(), 6);
+    let on_grid = |x: f64, step: f64| ((x / step) - (x / step).round()).abs() < 1e-6;
+    let mut leg_velocity_off_grid = 0;
+    for _ in 0..100 {
+        robot.write(&cmd).unwrap();
+        robot.step().unwrap();
+        let r = robot.read();
+        let truth = robot.ground_truth();
+        for (k, j) in model.actuated_joints().enumerate() {
+            if arm[k] {
+                assert!(on_grid(r.q[k], tick), "{}: {}", j.name, r.q[k]);
+                assert!(on_grid(r.dq[k], rpm), "{}: {}", j.name, r.dq[k]);
+                assert!((r.q[k] - truth.q[j.idx_q]).abs() <= tick / 2.0 + 1e-12);
+            } else {
+                assert!(on_grid(r.q[k], 0.001), "{}: {}", j.name, r.q[k]);
+                leg_velocity_off_grid += usize::from(!on_grid(r.dq[k], rpm));
+            }
+        }
+    }
+    assert!(
+        leg_velocity_off_grid > 1000,
+        "the legs' velocities stay noisy"
+    );
 }
 
 #[test]

@@ -16,7 +16,7 @@ use super::codec::{CrcMode, LowCmd, LowState, MotorCmd, MODE_SERVO};
 use super::motor_slot;
 use crate::dynamixel::{ArmServos, ServoReading};
 use locoman_model::Model;
-use locoman_robot::{Imu, Robot, RobotCommand, RobotError, SensorReadings};
+use locoman_robot::{Imu, JointCommand, Robot, RobotCommand, RobotError, SensorReadings};
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
@@ -36,6 +36,10 @@ pub struct Go1Config {
     /// The CRC our commands carry (see [`CrcMode`]: a robot that sends states but does not
     /// follow our commands may expect the other one).
     pub crc: CrcMode,
+    /// The largest position offset, rad, by which an arm servo's goal carries the command's
+    /// torque and velocity feed-forward (see [`arm_goal`]); 0: the goal is `q_des` alone, as
+    /// the reference drives its arms.
+    pub arm_feedforward_limit_rad: f64,
 }
 
 impl Default for Go1Config {
@@ -47,6 +51,7 @@ impl Default for Go1Config {
             stale_after_s: 0.05,
             foot_force_scale: 0.1,
             crc: CrcMode::Plain,
+            arm_feedforward_limit_rad: 0.1,
         }
     }
 }
@@ -151,6 +156,22 @@ impl Drop for ArmLink {
             let _ = t.join();
         }
     }
+}
+
+/// The goal position, rad, of an arm servo for a joint command: `q_des + (τ_ff + kd·q̇_des)/kp`,
+/// the offset clipped to `±limit_rad`. A position servo whose loop acts as `kp(goal − q) − kd·q̇`
+/// then applies the command's whole PD law `kp(q_des − q) + kd(q̇_des − q̇) + τ_ff`; a goal of
+/// `q_des` alone would drop the feed-forward (the gravity torque of the arm and the velocity
+/// term the controller asked for). The offset assumes the servo's position loop is as stiff as
+/// the command's `kp` (the servo emulator's is; on the robot, set the XC330's position gains to
+/// match, or the limit to 0).
+pub fn arm_goal(j: &JointCommand, limit_rad: f64) -> f64 {
+    let positive = |x: f64| x > 0.0;
+    if !positive(j.kp) || !positive(limit_rad) {
+        return j.q_des;
+    }
+    let offset = (j.tau_ff + j.kd * j.dq_des) / j.kp;
+    j.q_des + offset.clamp(-limit_rad, limit_rad)
 }
 
 /// The arm servo of a model joint: right `joint_1..3` → 0–2, left → 4–6 (3 and 7 are the jaws).
@@ -372,7 +393,7 @@ impl Robot for Go1Robot {
                 // position servo has no "limp but damped" mode, and sending its q_des (0) would
                 // swing the arm.
                 None if j.kp == 0.0 => self.arm_targets[i] = self.readings.q[i],
-                None => self.arm_targets[i] = j.q_des,
+                None => self.arm_targets[i] = arm_goal(j, self.config.arm_feedforward_limit_rad),
             }
         }
         self.jaws = command.gripper_jaws;
