@@ -155,59 +155,99 @@ fn evaluate<'a>(
     })
 }
 
-/// Parses the states given on stdin.
-fn read_states(text: &str, model: &Model) -> Result<Vec<State>> {
-    let mut out = Vec::new();
-    for (k, value) in serde_json::Deserializer::from_str(text)
+/// The states given on `input` (JSON values, objects or arrays of them), one at a time as
+/// they are parsed: a long stream is answered line by line, never held whole.
+fn read_states<'m>(
+    input: impl Read + 'm,
+    model: &'m Model,
+) -> impl Iterator<Item = Result<State>> + 'm {
+    let mut n = 0usize;
+    serde_json::Deserializer::from_reader(input)
         .into_iter::<serde_json::Value>()
         .enumerate()
-    {
-        let value = value.with_context(|| format!("stdin: JSON value {} is malformed", k + 1))?;
-        let items = match value {
-            serde_json::Value::Array(items) => items,
-            other => vec![other],
-        };
-        for item in items {
-            let n = out.len();
-            let s: StateIn = serde_json::from_value(item).with_context(|| {
+        .flat_map(move |(k, value)| -> Vec<Result<serde_json::Value>> {
+            match value {
+                Ok(serde_json::Value::Array(items)) => items.into_iter().map(Ok).collect(),
+                Ok(other) => vec![Ok(other)],
+                Err(e) => vec![Err(anyhow::Error::new(e)
+                    .context(format!("stdin: JSON value {} is malformed", k + 1)))],
+            }
+        })
+        .map(move |item| {
+            let k = n;
+            n += 1;
+            let s: StateIn = serde_json::from_value(item?).with_context(|| {
                 format!(
-                    "state {n}: expected {{\"q\": [...], \"v\": [...], \"a\": [...]}} with numbers"
+                    "state {k}: expected {{\"q\": [...], \"v\": [...], \"a\": [...]}} with numbers"
                 )
             })?;
             let v = s.v.unwrap_or_else(|| vec![0.0; model.nv]);
             let a = s.a.unwrap_or_else(|| vec![0.0; model.nv]);
-            out.push((s.q, v, a));
-        }
-    }
-    if out.is_empty() {
-        bail!("no state on stdin: give JSON objects {{\"q\": [...], \"v\": [...], \"a\": [...]}} or use --random N");
-    }
-    Ok(out)
+            Ok((s.q, v, a))
+        })
+}
+
+/// The first non-finite number of an evaluated state, by quantity name.
+fn non_finite(r: &StateOut) -> Option<&'static str> {
+    let bad = |v: &[f64]| v.iter().any(|x| !x.is_finite());
+    let quantities: [(&str, bool); 6] = [
+        ("M", r.mass_matrix.iter().any(|row| bad(row))),
+        ("h", bad(&r.h)),
+        ("g", bad(&r.g)),
+        ("tau", bad(&r.tau)),
+        ("ddq", r.ddq.as_deref().is_some_and(bad)),
+        ("com", bad(&r.com)),
+    ];
+    let frames = r
+        .frames
+        .iter()
+        .any(|f| bad(&f.position) || bad(&f.jdot_qdot) || f.jacobian.iter().any(|row| bad(row)));
+    quantities
+        .into_iter()
+        .find(|(_, b)| *b)
+        .map(|(name, _)| name)
+        .or(frames.then_some("a frame's placement, Jacobian or drift"))
 }
 
 /// Runs the subcommand.
 pub fn run(args: Args) -> Result<()> {
     let model = args.robot.load()?;
-    let states = match args.random {
+    let stdin = std::io::stdin();
+    let states: Box<dyn Iterator<Item = Result<State>>> = match args.random {
         Some(n) => {
             let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(args.seed);
-            (0..n).map(|_| random_state(&model, &mut rng)).collect()
+            let model = &model;
+            Box::new((0..n).map(move |_| Ok(random_state(model, &mut rng))))
         }
-        None => {
-            let mut text = String::new();
-            std::io::stdin()
-                .read_to_string(&mut text)
-                .context("reading stdin")?;
-            read_states(&text, &model)?
-        }
+        None => Box::new(read_states(stdin.lock(), &model)),
     };
     let mut data = Data::new(&model);
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
-    for (k, (q, v, a)) in states.iter().enumerate() {
-        let report = evaluate(&model, &mut data, q, v, a).with_context(|| format!("state {k}"))?;
+    let mut count = 0usize;
+    for (k, state) in states.enumerate() {
+        let (q, v, a) = state?;
+        if let Some(x) = q.iter().chain(&v).chain(&a).find(|x| !x.is_finite()) {
+            bail!("state {k}: {x} in q, v or a: every value must be finite");
+        }
+        let report =
+            evaluate(&model, &mut data, &q, &v, &a).with_context(|| format!("state {k}"))?;
+        if let Some(what) = non_finite(&report) {
+            bail!(
+                "state {k}: {what} is not finite at this state (values too large for \
+                 floating point, e.g. a base position of 1e155 m)"
+            );
+        }
         serde_json::to_writer(&mut out, &report)?;
         out.write_all(b"\n")?;
+        if args.random.is_some() {
+            // Random states stream at once, so a long run shows its first lines immediately.
+            out.flush()?;
+        }
+        count += 1;
+    }
+    if count == 0 && args.random.is_none() {
+        bail!("no state on stdin: give JSON objects {{\"q\": [...], \"v\": [...], \"a\": [...]}} or use --random N");
     }
     out.flush()?;
     Ok(())

@@ -443,8 +443,8 @@ pub fn run(args: Args) -> Result<()> {
         physics_steps: bench.as_ref().map_or(0, |b| b.stats().periods as usize * 4),
         wall_s: wall,
         real_time_factor: done / wall,
-        min_base_height_m: log.min_base_height,
-        max_base_drift_m: log.max_base_drift,
+        min_base_height_m: log.floating.then_some(log.min_base_height),
+        max_base_drift_m: log.floating.then_some(log.max_base_drift),
         body_contact: log.body_contact,
         torso_contact: log.torso_contact,
         controller: match (&args.mission, args.input) {
@@ -453,6 +453,7 @@ pub fn run(args: Args) -> Result<()> {
             (None, None) => "stance hold (real backend)".into(),
         },
         refused_ticks: runtime.refused(),
+        damped_ticks: runtime.damped(),
         stale_ticks: runtime.stale_ticks(),
     };
     summary.write(&out)?;
@@ -498,8 +499,8 @@ pub fn run(args: Args) -> Result<()> {
         );
         let hs = b.stats();
         println!(
-            "bench: {} commands, {} refused, {} states sent, {} dropped; min base height {:.3} m, body contact after the stand-up: {}",
-            hs.commands, hs.refused, hs.sent, hs.dropped, summary.min_base_height_m, summary.body_contact
+            "bench: {} commands, {} refused, {} states sent, {} dropped; {}, body contact after the stand-up: {}",
+            hs.commands, hs.refused, hs.sent, hs.dropped, summary.base_text(), summary.body_contact
         );
     }
     if let Some(e) = &emulator {

@@ -29,7 +29,8 @@ pub struct RunLog {
     row: String,
     /// Actuated joints' configuration indices.
     joints: Vec<usize>,
-    floating: bool,
+    /// Whether the model has a floating base (base height and drift are tracked).
+    pub floating: bool,
     /// Where the base started, m.
     p0: [f64; 3],
     /// Lowest true base height so far, m.
@@ -208,17 +209,31 @@ pub struct Summary {
     pub physics_steps: usize,
     pub wall_s: f64,
     pub real_time_factor: f64,
-    pub min_base_height_m: f64,
-    pub max_base_drift_m: f64,
+    /// Lowest true base height, m (`None`, and left out, for a fixed base).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_base_height_m: Option<f64>,
+    /// Largest true base displacement from the start, m (`None` for a fixed base).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_base_drift_m: Option<f64>,
     pub body_contact: bool,
     pub torso_contact: bool,
     pub controller: String,
     pub refused_ticks: usize,
     /// Ticks without a fresh reading (on a real link: states lost or late).
     pub stale_ticks: usize,
+    /// Ticks sent as damping because the controller kept refusing (the robot went limp).
+    pub damped_ticks: usize,
 }
 
 impl Summary {
+    /// The base's lowest height and largest drift, for a line of text.
+    pub fn base_text(&self) -> String {
+        match (self.min_base_height_m, self.max_base_drift_m) {
+            (Some(h), Some(d)) => format!("base height ≥ {h:.4} m, drift ≤ {d:.2e} m"),
+            _ => "fixed base".into(),
+        }
+    }
+
     /// Writes `dir/summary.json`.
     pub fn write(&self, dir: &Path) -> Result<()> {
         std::fs::write(

@@ -141,19 +141,25 @@ pub fn run(args: Args) -> Result<()> {
         (None, Controller::Wbc) => Box::new(Sway),
         (None, Controller::Stand) => Box::new(locoman_runtime::Idle),
     };
-    let mut runtime = Runtime::new(
-        &model,
-        RuntimeConfig {
-            stand_height: scene.sim.initial_height,
-            // The PD stand throughout when it is the controller.
-            settle_s: if args.mission.is_none() && args.controller == Controller::Stand {
-                f64::INFINITY
-            } else {
-                locoman_runtime::SETTLE_S
-            },
-            ..RuntimeConfig::default()
-        },
-    )?;
+    let config = RuntimeConfig {
+        stand_height: scene.sim.initial_height,
+        ..RuntimeConfig::default()
+    };
+    // The PD stand throughout when it is the controller: any model (a fixed base, a robot other
+    // than LocoMan); the commander and the WBIC need a floating-base LocoMan or Go1.
+    let stand_only = args.mission.is_none() && args.controller == Controller::Stand;
+    let mut runtime = if stand_only {
+        Runtime::stand_only(&model, config)?
+    } else {
+        Runtime::new(&model, config).with_context(|| {
+            format!(
+                "the {} controller needs a floating-base LocoMan or Go1 (`{}`, {:?} base); --controller stand holds any model",
+                if args.mission.is_some() { "mission" } else { "wbc" },
+                model.name,
+                model.base
+            )
+        })?
+    };
     let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
     let out = crate::run_log::run_folder(args.out, "sim")?;
     std::fs::write(out.join("scene.mjcf"), &robot.mujoco().mjcf)?;
@@ -204,8 +210,8 @@ pub fn run(args: Args) -> Result<()> {
         physics_steps: steps * robot.substeps(),
         wall_s: wall,
         real_time_factor: simulated / wall,
-        min_base_height_m: log.min_base_height,
-        max_base_drift_m: log.max_base_drift,
+        min_base_height_m: log.floating.then_some(log.min_base_height),
+        max_base_drift_m: log.floating.then_some(log.max_base_drift),
         body_contact: log.body_contact,
         torso_contact: log.torso_contact,
         controller: match &args.mission {
@@ -213,6 +219,7 @@ pub fn run(args: Args) -> Result<()> {
             None => format!("{:?}", args.controller).to_lowercase(),
         },
         refused_ticks: runtime.refused(),
+        damped_ticks: runtime.damped(),
         stale_ticks: runtime.stale_ticks(),
     };
     summary.write(&out)?;
@@ -235,11 +242,17 @@ pub fn run(args: Args) -> Result<()> {
         println!("report: {} ({} frames)", page.display(), rec.frames());
     }
     println!(
-        "simulated {:.2} s of `{}` in scene `{}` with the {} controller ({:.1}× real time): base height ≥ {:.4} m, drift ≤ {:.2e} m, body contact: {}, refused ticks: {}",
-        simulated, model.name, args.scene, summary.controller, summary.real_time_factor, summary.min_base_height_m, summary.max_base_drift_m, summary.body_contact, summary.refused_ticks
+        "simulated {:.2} s of `{}` in scene `{}` with the {} controller ({:.1}× real time): {}, body contact: {}, refused ticks: {}",
+        simulated, model.name, args.scene, summary.controller, summary.real_time_factor, summary.base_text(), summary.body_contact, summary.refused_ticks
     );
     println!(
         "run folder: {} (log.csv, scene.mjcf, summary.json)",
+        out.display()
+    );
+    anyhow::ensure!(
+        summary.damped_ticks == 0,
+        "the controller kept refusing and the robot was put in damping for {} ticks: the run failed (see summary.json and log.csv in {})",
+        summary.damped_ticks,
         out.display()
     );
     Ok(())

@@ -149,6 +149,32 @@ fn dynamics_from_stdin_matches_the_pinocchio_reference() {
 }
 
 #[test]
+fn random_states_stream_line_by_line() {
+    // Ten million states would take hours and gigabytes if built before printing: the first
+    // line arrives while the command is still running.
+    use std::io::BufRead;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_locoman"))
+        .args(["dynamics", "--random", "10000000"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let still_running = child.try_wait().unwrap().is_none();
+    child.kill().ok();
+    child.wait().ok();
+    let first: serde_json::Value = serde_json::from_str(&line).unwrap();
+    assert!(first["M"].is_array(), "{line}");
+    assert!(
+        still_running,
+        "the first state printed before the others were made"
+    );
+}
+
+#[test]
 fn bad_input_is_a_clear_error() {
     let (ok, _, err) = locoman(&["dynamics"], Some(r#"{"q": [0, 0, 0]}"#));
     assert!(
@@ -161,6 +187,18 @@ fn bad_input_is_a_clear_error() {
     assert!(!ok && err.contains("state 0"), "{err}");
     let (ok, _, err) = locoman(&["dynamics"], Some(""));
     assert!(!ok && err.contains("no state"), "{err}");
+    // A base 1e155 m away: the squares overflow, so the dynamics are not finite. An error, not
+    // `null`s in the JSON.
+    let mut far = vec![0.0; 25];
+    far[0] = 1e155;
+    far[6] = 1.0;
+    let state = format!(r#"{{"q": {far:?}}}"#);
+    let (ok, out, err) = locoman(&["dynamics"], Some(&state));
+    assert!(
+        !ok && err.contains("state 0") && err.contains("not finite"),
+        "{err}"
+    );
+    assert!(!out.contains("null"), "{out}");
     let bad = std::env::temp_dir().join(format!("locoman-bad-{}.urdf", std::process::id()));
     std::fs::write(&bad, r#"<robot name="r"><link name="a"/><link name="b"/><joint name="j" type="revolute"><parent link="a"/><child link="zzz"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint></robot>"#).unwrap();
     let (ok, _, err) = locoman(&["model", "--urdf", bad.to_str().unwrap()], None);
@@ -254,6 +292,39 @@ fn sim_writes_a_run_folder_and_refuses_bad_scenes() {
     assert!(!ok && err.contains("bounciness"), "{err}");
     let (ok, _, err) = locoman(&["sim", "--duration", "NaN"], None);
     assert!(!ok && err.contains("duration"), "{err}");
+}
+
+#[test]
+fn sim_holds_any_model_on_the_pd_stand_and_says_what_the_wbc_needs() {
+    // A fixed-base LocoMan and a two-link arm: held on the PD stand (these panicked in an SVD
+    // of an empty matrix once, then were refused).
+    let arm = std::env::temp_dir().join(format!("locoman-arm-{}.urdf", std::process::id()));
+    let inertial = r#"<inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
+    std::fs::write(&arm, format!(r#"<robot name="arm"><link name="a">{inertial}</link><link name="b">{inertial}</link><joint name="j" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0 0 0.5"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="10" velocity="5"/></joint></robot>"#)).unwrap();
+    let arm_path = arm.to_str().unwrap().to_string();
+    for args in [
+        vec!["--base", "fixed"],
+        vec!["--urdf", arm_path.as_str(), "--base", "fixed"],
+    ] {
+        let dir = std::env::temp_dir().join(format!("locoman-sim-stand-{}", std::process::id()));
+        let mut all = vec!["sim", "--controller", "stand", "--duration", "0.2", "--out"];
+        all.push(dir.to_str().unwrap());
+        all.extend(args.iter().copied());
+        let (ok, out, err) = locoman(&all, None);
+        assert!(ok, "{args:?}: {err}");
+        assert!(out.contains("stand controller"), "{args:?}: {out}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["control_steps"], 80, "{args:?}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+    let (ok, _, err) = locoman(&["sim", "--base", "fixed", "--duration", "0.1"], None);
+    assert!(
+        !ok && err.contains("floating-base") && err.contains("--controller stand"),
+        "{err}"
+    );
+    std::fs::remove_file(&arm).ok();
 }
 
 #[test]

@@ -18,6 +18,23 @@ pub enum ModelError {
         /// What the parser said.
         message: String,
     },
+    /// The XML nests deeper than any URDF does (a hostile or broken file; a parser recursing
+    /// into it could overflow its stack).
+    #[error("the URDF nests elements {depth} deep; at most {limit} is accepted")]
+    TooDeep {
+        /// Depth reached (stops counting at the first excess).
+        depth: usize,
+        /// The accepted depth.
+        limit: usize,
+    },
+    /// More links than we model (the model's support tables grow with links × depth).
+    #[error("the URDF has {links} links; at most {limit} are accepted")]
+    TooManyLinks {
+        /// Links counted.
+        links: usize,
+        /// The accepted number.
+        limit: usize,
+    },
     /// The description holds no link.
     #[error("the URDF has no link")]
     NoLinks,

@@ -30,6 +30,7 @@ pub fn load_urdf_file(path: impl AsRef<Path>, base: BaseKind) -> Result<Model, M
 
 /// Parses URDF text into a [`Model`].
 pub fn load_urdf_str(text: &str, base: BaseKind) -> Result<Model, ModelError> {
+    check_size(text)?;
     let robot = match urdf_rs::read_from_string(text) {
         Ok(robot) => robot,
         Err(err) => {
@@ -52,6 +53,47 @@ pub fn load_urdf_str(text: &str, base: BaseKind) -> Result<Model, ModelError> {
         }
     };
     build(&robot, base)
+}
+
+/// The deepest element nesting accepted: a URDF's deepest path (`robot/link/visual/geometry/
+/// mesh`) is 5 deep; the margin is for vendor extensions.
+pub const MAX_XML_DEPTH: usize = 64;
+
+/// The most links accepted. The model keeps each joint's supporting chain, so memory grows
+/// with links × depth: a 2,048-link chain takes about 40 MB, a 30,000-link one 14 GB.
+pub const MAX_LINKS: usize = 2048;
+
+/// Refuses, before the XML is parsed into a tree, a description nested deeper than
+/// [`MAX_XML_DEPTH`] or with more than [`MAX_LINKS`] links (one streaming pass, no recursion).
+fn check_size(text: &str) -> Result<(), ModelError> {
+    use quick_xml::events::Event;
+    let mut reader = quick_xml::Reader::from_str(text);
+    let (mut depth, mut links) = (0usize, 0usize);
+    loop {
+        match reader.read_event() {
+            Ok(Event::Start(e)) => {
+                depth += 1;
+                if depth > MAX_XML_DEPTH {
+                    return Err(ModelError::TooDeep {
+                        depth,
+                        limit: MAX_XML_DEPTH,
+                    });
+                }
+                links += usize::from(e.name().as_ref() == b"link");
+            }
+            Ok(Event::Empty(e)) => links += usize::from(e.name().as_ref() == b"link"),
+            Ok(Event::End(_)) => depth = depth.saturating_sub(1),
+            // Malformed XML is the parser's to report.
+            Ok(Event::Eof) | Err(_) => return Ok(()),
+            _ => {}
+        }
+        if links > MAX_LINKS {
+            return Err(ModelError::TooManyLinks {
+                links,
+                limit: MAX_LINKS,
+            });
+        }
+    }
 }
 
 /// The description without its `<visual>`, `<collision>` and top-level `<material>` elements.

@@ -324,3 +324,37 @@ fn real_world_quirks_still_load() {
     assert_eq!(m.nv, 7);
     assert!((m.total_mass() - 2.0).abs() < 1e-12);
 }
+
+#[test]
+fn deeply_nested_xml_is_refused_before_parsing() {
+    // 20,000 nested elements overflowed the stack of the tree parser; the depth is checked in
+    // one streaming pass first.
+    let deep = "<x>".repeat(20_000) + &"</x>".repeat(20_000);
+    let e = err(&robot(&(link("a") + &deep)));
+    assert!(matches!(e, ModelError::TooDeep { limit: 64, .. }), "{e:?}");
+    assert!(e.to_string().contains("at most 64"), "{e}");
+}
+
+#[test]
+fn too_many_links_are_refused_and_a_long_chain_below_the_limit_loads() {
+    let chain = |n: usize| {
+        let mut body = link("l0");
+        for k in 1..n {
+            body += &link(&format!("l{k}"));
+            body += &joint(
+                &format!("j{k}"),
+                "revolute",
+                &format!("l{}", k - 1),
+                &format!("l{k}"),
+            );
+        }
+        robot(&body)
+    };
+    let e = err(&chain(30_000));
+    assert!(
+        matches!(e, ModelError::TooManyLinks { limit: 2048, .. }),
+        "{e:?}"
+    );
+    let model = load_urdf_str(&chain(2048), BaseKind::Fixed).unwrap();
+    assert_eq!(model.nv, 2047);
+}

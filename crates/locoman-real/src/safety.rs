@@ -13,7 +13,9 @@
 //! * the base tilts more than [`SafetyConfig::max_tilt_rad`] from upright (a fall);
 //! * the controller missed its deadline: no command was written for
 //!   [`SafetyConfig::deadline_ticks`] ticks;
-//! * the readings are stale or not finite (the backend's error is passed on after damping).
+//! * a reading is NaN or infinite (a joint's position, velocity or torque, the IMU), which every
+//!   limit check would be blind to;
+//! * the backend fails, e.g. on stale readings (its error is passed on after damping).
 //!
 //! [`SafetyLayer::preflight`] refuses to start on implausible sensors, and
 //! [`SafetyLayer::stand_up`] rises slowly from lying to standing.
@@ -87,6 +89,15 @@ pub enum Trip {
     Fall {
         /// Tilt, rad.
         tilt: f64,
+    },
+    /// A reading is NaN or infinite (a sensor or link fault): every check that compares it
+    /// with a limit would be blind to it.
+    #[error("{what} reads {value} (not finite)")]
+    NotFinite {
+        /// Which reading (`joint `FR_calf_joint` velocity`, `IMU orientation`…).
+        what: String,
+        /// The value.
+        value: f64,
     },
     /// The controller missed its deadline.
     #[error("no command for {ticks} ticks: controller deadline missed")]
@@ -280,10 +291,11 @@ impl<R: Robot> SafetyLayer<R> {
         c
     }
 
-    /// Checks the readings of the last tick; trips on velocity, power or tilt.
+    /// Checks the readings of the last tick; trips on a non-finite reading, velocity, power or
+    /// tilt.
     fn check_readings(&mut self) {
         let r = self.inner.read();
-        let mut why = None;
+        let mut why = non_finite_reading(r, &self.limits);
         let mut power = 0.0;
         for (i, l) in self.limits.iter().enumerate() {
             let (dq, tau) = (
@@ -291,7 +303,7 @@ impl<R: Robot> SafetyLayer<R> {
                 r.tau.get(i).copied().unwrap_or(0.0),
             );
             let limit = self.config.velocity_fraction * l.velocity;
-            if l.leg && l.velocity.is_finite() && dq.abs() > limit {
+            if why.is_none() && l.leg && l.velocity.is_finite() && dq.abs() > limit {
                 why = Some(Trip::Velocity {
                     joint: l.name.clone(),
                     speed: dq.abs(),
@@ -400,6 +412,32 @@ impl<R: Robot> SafetyLayer<R> {
         }
         Ok(())
     }
+}
+
+/// The first reading of `r` that is NaN or infinite, as a trip: joint positions, velocities
+/// and torques (by joint), the IMU.
+fn non_finite_reading(r: &SensorReadings, limits: &[JointLimit]) -> Option<Trip> {
+    for (i, l) in limits.iter().enumerate() {
+        for (what, v) in [("position", &r.q), ("velocity", &r.dq), ("torque", &r.tau)] {
+            if let Some(x) = v.get(i).filter(|x| !x.is_finite()) {
+                return Some(Trip::NotFinite {
+                    what: format!("joint `{}` {what}", l.name),
+                    value: *x,
+                });
+            }
+        }
+    }
+    let imu = [
+        ("IMU orientation", &r.imu.orientation_xyzw[..]),
+        ("IMU gyro", &r.imu.gyro_b[..]),
+        ("IMU accelerometer", &r.imu.accelerometer_b[..]),
+    ];
+    imu.into_iter().find_map(|(what, v)| {
+        v.iter().find(|x| !x.is_finite()).map(|x| Trip::NotFinite {
+            what: what.into(),
+            value: *x,
+        })
+    })
 }
 
 /// Tilt from upright of an orientation quaternion `x y z w`, rad.

@@ -108,7 +108,8 @@ pub struct Runtime {
     config: RuntimeConfig,
     commander: Commander,
     state: Box<dyn StateSource>,
-    wbc: WholeBodyController,
+    /// `None` in a [`Runtime::stand_only`] runtime (a model the WBIC cannot control).
+    wbc: Option<WholeBodyController>,
     /// Whether the whole-body controller's output is this tick's.
     wbc_fresh: bool,
     seated: Option<SeatedBimanual>,
@@ -150,6 +151,16 @@ impl Runtime {
         config: RuntimeConfig,
         state: Box<dyn StateSource>,
     ) -> Result<Self, RuntimeError> {
+        let wbc = WholeBodyController::new(model, config.wbc.clone())?;
+        Self::build(model, config, state, Some(wbc))
+    }
+
+    fn build(
+        model: &Model,
+        config: RuntimeConfig,
+        state: Box<dyn StateSource>,
+        wbc: Option<WholeBodyController>,
+    ) -> Result<Self, RuntimeError> {
         if config.settle_s.is_nan() || config.settle_s < 0.0 {
             return Err(RuntimeError::Config(format!(
                 "settle_s = {} must be non-negative (infinite: the PD stand throughout)",
@@ -166,7 +177,7 @@ impl Runtime {
             model: model.clone(),
             commander: Commander::new(model),
             state,
-            wbc: WholeBodyController::new(model, config.wbc.clone())?,
+            wbc,
             wbc_fresh: false,
             seated: SeatedBimanual::new(model).ok(),
             seated_joints: None,
@@ -186,6 +197,20 @@ impl Runtime {
             record: TickRecord::new(model),
             config,
         })
+    }
+
+    /// A runtime that holds any model on the PD stand throughout (its joints at
+    /// [`locoman_model::assets::standing_configuration`]'s angles, with weight feed-forward):
+    /// for a fixed base or a robot other than LocoMan / Go1, which the estimators and the
+    /// whole-body controller do not model. `config.settle_s` is taken as infinite.
+    pub fn stand_only(model: &Model, config: RuntimeConfig) -> Result<Self, RuntimeError> {
+        let config = RuntimeConfig {
+            settle_s: f64::INFINITY,
+            ..config
+        };
+        let wbc = WholeBodyController::new(model, config.wbc.clone()).ok();
+        let state = Box::new(crate::GroundTruthState::new(model));
+        Self::build(model, config, state, wbc)
     }
 
     /// Starts afresh at the current time: a new commander and estimators, settling on the PD
@@ -222,7 +247,10 @@ impl Runtime {
 
     /// The whole-body controller's output of the last tick, if it ran and took the tick.
     pub fn wbc_output(&self) -> Option<&WbcOutput> {
-        self.wbc_fresh.then(|| self.wbc.output())
+        self.wbc
+            .as_ref()
+            .filter(|_| self.wbc_fresh)
+            .map(|w| w.output())
     }
 
     /// The record of the last tick.
@@ -412,7 +440,12 @@ impl Runtime {
             let model = &self.model;
             let (command, source) = match &directive {
                 Directive::WholeBody(cmd) => {
-                    let result = self.wbc.compute(q, v, cmd);
+                    let Some(wbc) = self.wbc.as_mut() else {
+                        return Err(RuntimeError::Config(
+                            "a whole-body directive for a runtime without the whole-body controller (stand only)".into(),
+                        ));
+                    };
+                    let result = wbc.compute(q, v, cmd);
                     self.wbc_fresh = result.is_ok();
                     if let Err(e) = &result {
                         self.record.refusal = Some(e.clone());

@@ -287,6 +287,16 @@ impl Scene {
         self.sim.validate()?;
         let mut names = std::collections::HashSet::new();
         let mut unique = |kind: &str, name: &str| {
+            // Names become MuJoCo names inside the generated MJCF: plain identifiers only, so
+            // that no name can close an attribute or inject an element.
+            let plain = |c: char| c.is_ascii_alphanumeric() || c == '_' || c == '-';
+            if name.len() > 64 || !name.chars().all(plain) {
+                return Err(SimError::Config {
+                    reason: format!(
+                        "{kind} name {name:?} must be 1–64 letters, digits, `_` or `-`"
+                    ),
+                });
+            }
             if name.is_empty() || !names.insert(name.to_string()) {
                 return Err(SimError::Config {
                     reason: format!("{kind} name `{name}` is empty or used twice"),

@@ -64,6 +64,18 @@ fn bad_scenes_name_the_problem() {
     assert!(e.contains("drawer `d` travel"), "{e}");
     let e = config_error("[sim]\ncontrol_dt = 0.0013\n");
     assert!(e.contains("sim.control_dt"), "{e}");
+    let e = config_error("[sim]\ncontrol_dt = inf\n");
+    assert!(e.contains("sim.control_dt"), "{e}");
+    let e = config_error("[sim.noise]\ngyro_bias = [0.0, nan, 0.0]\n");
+    assert!(e.contains("sim.noise.gyro_bias"), "{e}");
+    let e = config_error("[sim.noise]\naccel_bias = [1e300, 0.0, 0.0]\n");
+    assert!(e.contains("sim.noise.accel_bias"), "{e}");
+    // A name that would close the MJCF attribute and inject an element.
+    let e = config_error("[[obstacle]]\nname = 'w\"/><include file=\"/etc/passwd\"/><geom name=\"x'\nsize = [1, 1, 1]\npos = [0, 0, 0]\n");
+    assert!(
+        e.contains("obstacle name") && e.contains("letters, digits"),
+        "{e}"
+    );
     assert!(matches!(
         Scene::builtin("moon"),
         Err(SimError::Config { .. })
