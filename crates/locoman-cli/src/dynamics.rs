@@ -156,7 +156,7 @@ fn evaluate<'a>(
 }
 
 /// The states given on `input` (JSON values, objects or arrays of them), one at a time as
-/// they are parsed: a long stream is answered line by line, never held whole.
+/// they are parsed: a long stream is never held whole.
 fn read_states<'m>(
     input: impl Read + 'm,
     model: &'m Model,
@@ -240,10 +240,8 @@ pub fn run(args: Args) -> Result<()> {
         }
         serde_json::to_writer(&mut out, &report)?;
         out.write_all(b"\n")?;
-        if args.random.is_some() {
-            // Random states stream at once, so a long run shows its first lines immediately.
-            out.flush()?;
-        }
+        // Each state's line goes out as it is done: a long run shows its first lines at once.
+        out.flush()?;
         count += 1;
     }
     if count == 0 && args.random.is_none() {

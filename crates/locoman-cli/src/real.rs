@@ -443,8 +443,8 @@ pub fn run(args: Args) -> Result<()> {
         physics_steps: bench.as_ref().map_or(0, |b| b.stats().periods as usize * 4),
         wall_s: wall,
         real_time_factor: done / wall,
-        min_base_height_m: log.floating.then_some(log.min_base_height),
-        max_base_drift_m: log.floating.then_some(log.max_base_drift),
+        min_base_height_m: log.min_base_height(),
+        max_base_drift_m: log.max_base_drift(),
         body_contact: log.body_contact,
         torso_contact: log.torso_contact,
         controller: match (&args.mission, args.input) {

@@ -30,13 +30,13 @@ pub struct RunLog {
     /// Actuated joints' configuration indices.
     joints: Vec<usize>,
     /// Whether the model has a floating base (base height and drift are tracked).
-    pub floating: bool,
+    floating: bool,
     /// Where the base started, m.
     p0: [f64; 3],
     /// Lowest true base height so far, m.
-    pub min_base_height: f64,
+    min_base_height: f64,
     /// Farthest true base distance from the start so far, m.
-    pub max_base_drift: f64,
+    max_base_drift: f64,
     /// Whether the body touched anything (the bimanual seat's thighs on the floor included).
     pub body_contact: bool,
     /// Whether the trunk touched anything.
@@ -44,6 +44,16 @@ pub struct RunLog {
 }
 
 impl RunLog {
+    /// The lowest true base height so far, m (`None` for a fixed base).
+    pub fn min_base_height(&self) -> Option<f64> {
+        self.floating.then_some(self.min_base_height)
+    }
+
+    /// The largest true base displacement from the start so far, m (`None` for a fixed base).
+    pub fn max_base_drift(&self) -> Option<f64> {
+        self.floating.then_some(self.max_base_drift)
+    }
+
     /// Creates `dir/log.csv` with its header, for `model` starting at the true state `start`.
     pub fn create(dir: &Path, model: &Model, start: &GroundTruth) -> Result<Self> {
         let names: Vec<String> = model.actuated_joints().map(|j| j.name.clone()).collect();

@@ -210,8 +210,8 @@ pub fn run(args: Args) -> Result<()> {
         physics_steps: steps * robot.substeps(),
         wall_s: wall,
         real_time_factor: simulated / wall,
-        min_base_height_m: log.floating.then_some(log.min_base_height),
-        max_base_drift_m: log.floating.then_some(log.max_base_drift),
+        min_base_height_m: log.min_base_height(),
+        max_base_drift_m: log.max_base_drift(),
         body_contact: log.body_contact,
         torso_contact: log.torso_contact,
         controller: match &args.mission {

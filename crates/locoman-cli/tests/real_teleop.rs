@@ -35,7 +35,6 @@ fn a_network_client_trots_estops_and_resets_the_real_backend() {
     // The stream opens after the pre-flight and the stand-up.
     let client = common::answered_client(&robot_addr, Duration::from_secs(40));
     let send = |text: &str| client.send_to(text.as_bytes(), &robot_addr).unwrap();
-    let mut buf = [0u8; 4096];
     send(r#"{"v":1,"seq":1,"subscribe":{"rate_hz":20}}"#);
     let mut states: Vec<serde_json::Value> = Vec::new();
     let mut replies: Vec<serde_json::Value> = Vec::new();
@@ -57,17 +56,12 @@ fn a_network_client_trots_estops_and_resets_the_real_backend() {
             _ => r#"{"type":"heartbeat"}"#,
         };
         send(&format!(r#"{{"v":1,"seq":{seq},"cmd":{cmd}}}"#));
-        let until = Instant::now() + Duration::from_millis(50);
-        while Instant::now() < until {
-            if let Ok(n) = client.recv(&mut buf) {
-                let v: serde_json::Value = serde_json::from_slice(&buf[..n]).unwrap();
-                if v["type"] == "state" {
-                    states.push(v);
-                } else {
-                    replies.push(v);
-                }
-            }
-        }
+        common::receive_for(
+            &client,
+            Duration::from_millis(50),
+            &mut states,
+            &mut replies,
+        );
     }
     let out = child.wait_with_output().unwrap();
     let said = said.join().unwrap().join("\n");

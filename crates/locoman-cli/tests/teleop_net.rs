@@ -53,7 +53,6 @@ fn a_network_client_drives_the_robot_and_the_watchdog_stops_it() {
     // Wait for the robot to listen (replies to a heartbeat).
     let client = common::answered_client(&robot_addr, Duration::from_secs(20));
     let send = |text: &str| client.send_to(text.as_bytes(), &robot_addr).unwrap();
-    let mut buf = [0u8; 4096];
     send(r#"{"v":1,"seq":1,"subscribe":{"rate_hz":20}}"#);
     send(r#"{"v":1,"seq":2,"cmd":{"type":"velocity","vx":9,"vy":0,"yaw_rate":0}}"#);
     send("{oops");
@@ -73,28 +72,21 @@ fn a_network_client_drives_the_robot_and_the_watchdog_stops_it() {
             r#"{"type":"velocity","vx":0.15,"vy":0,"yaw_rate":0}"#.to_string()
         };
         send(&format!(r#"{{"v":1,"seq":{seq},"cmd":{cmd}}}"#));
-        let until = Instant::now() + Duration::from_millis(50);
-        while Instant::now() < until {
-            if let Ok(n) = client.recv(&mut buf) {
-                let v: serde_json::Value = serde_json::from_slice(&buf[..n]).unwrap();
-                if v["type"] == "state" {
-                    states.push(v);
-                } else {
-                    replies.push(v);
-                }
-            }
-        }
+        common::receive_for(
+            &client,
+            Duration::from_millis(50),
+            &mut states,
+            &mut replies,
+        );
     }
     // Silence: the watchdog holds, then settles to stance.
-    let silent = Instant::now();
-    while silent.elapsed() < Duration::from_millis(3000) {
-        if let Ok(n) = client.recv(&mut buf) {
-            let v: serde_json::Value = serde_json::from_slice(&buf[..n]).unwrap();
-            if v["type"] == "state" {
-                states.push(v);
-            }
-        }
-    }
+    // (Replies in the silence are not looked at.)
+    common::receive_for(
+        &client,
+        Duration::from_millis(3000),
+        &mut states,
+        &mut Vec::new(),
+    );
     let page = http_get(&view, "/");
     let frames = http_get(&view, "/frames?from=0");
     child.wait().unwrap();

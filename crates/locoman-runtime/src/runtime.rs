@@ -208,9 +208,9 @@ impl Runtime {
             settle_s: f64::INFINITY,
             ..config
         };
-        let wbc = WholeBodyController::new(model, config.wbc.clone()).ok();
+        // Never settled, so the pipeline never runs: no controller and no estimate are needed.
         let state = Box::new(crate::GroundTruthState::new(model));
-        Self::build(model, config, state, wbc)
+        Self::build(model, config, state, None)
     }
 
     /// Starts afresh at the current time: a new commander and estimators, settling on the PD

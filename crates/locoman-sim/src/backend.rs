@@ -121,7 +121,7 @@ impl SimConfig {
             || (ratio - ratio.round()).abs() > 1e-6
         {
             return bad(format!(
-                "sim.control_dt = {} s must be a whole multiple of sim.physics_dt = {} s",
+                "sim.control_dt = {} s must be a whole multiple of sim.physics_dt = {} s, at most 1 s",
                 self.control_dt, self.physics_dt
             ));
         }
@@ -439,13 +439,15 @@ impl SimRobot {
         };
         for (k, j) in model.actuated_joints().enumerate() {
             let servo = self.arm_servo[k];
-            r.q[k] = match servo && noise.servo_encoder_resolution > 0.0 {
-                true => round(q[j.idx_q], noise.servo_encoder_resolution),
-                false => round(q[j.idx_q], noise.encoder_resolution),
+            r.q[k] = if servo && noise.servo_encoder_resolution > 0.0 {
+                round(q[j.idx_q], noise.servo_encoder_resolution)
+            } else {
+                round(q[j.idx_q], noise.encoder_resolution)
             };
-            r.dq[k] = match servo && noise.servo_velocity_resolution > 0.0 {
-                true => round(v[j.idx_v], noise.servo_velocity_resolution),
-                false => v[j.idx_v] + gauss(&mut self.rng, noise.joint_velocity_std),
+            r.dq[k] = if servo && noise.servo_velocity_resolution > 0.0 {
+                round(v[j.idx_v], noise.servo_velocity_resolution)
+            } else {
+                v[j.idx_v] + gauss(&mut self.rng, noise.joint_velocity_std)
             };
             r.tau[k] = tau[k];
         }

@@ -50,3 +50,25 @@ pub fn answered_client(robot: &str, within: std::time::Duration) -> std::net::Ud
         assert!(t0.elapsed() < within, "the robot never answered");
     }
 }
+
+/// Receives on a teleop stream `client` for `period`, sorting what arrives: state messages
+/// into `states`, everything else (replies to commands) into `replies`.
+pub fn receive_for(
+    client: &std::net::UdpSocket,
+    period: std::time::Duration,
+    states: &mut Vec<serde_json::Value>,
+    replies: &mut Vec<serde_json::Value>,
+) {
+    let mut buf = [0u8; 4096];
+    let until = std::time::Instant::now() + period;
+    while std::time::Instant::now() < until {
+        if let Ok(n) = client.recv(&mut buf) {
+            let v: serde_json::Value = serde_json::from_slice(&buf[..n]).unwrap();
+            if v["type"] == "state" {
+                states.push(v);
+            } else {
+                replies.push(v);
+            }
+        }
+    }
+}
