@@ -259,8 +259,9 @@ pub fn run(args: Args) -> Result<()> {
     // path); the listener then leaves the terminal to it.
     let keyboard = std::io::IsTerminal::is_terminal(&std::io::stdin())
         && args.input != Some(crate::teleop::Input::Keyboard);
-    let listener = EstopListener::start(args.estop_listen, safe.estop_flag(), keyboard)
-        .with_context(|| format!("listening for e-stops on {}", args.estop_listen))?;
+    let listener =
+        locoman_teleop::estop::EstopListener::start(args.estop_listen, safe.estop_flag(), keyboard)
+            .with_context(|| format!("listening for e-stops on {}", args.estop_listen))?;
     println!(
         "e-stop: {}gamepad Start, or {{\"v\":1,\"cmd\":{{\"type\":\"estop\"}}}} to udp://{}",
         if keyboard { "Space, " } else { "" },
@@ -453,7 +454,7 @@ pub fn run(args: Args) -> Result<()> {
             (None, None) => "stance hold (real backend)".into(),
         },
         refused_ticks: runtime.refused(),
-        damped_ticks: runtime.damped(),
+        sat_down_ticks: runtime.sat_down(),
         stale_ticks: runtime.stale_ticks(),
     };
     summary.write(&out)?;
@@ -525,93 +526,4 @@ fn folded_servo_ticks() -> [i32; 8] {
         t[k] = (real / RAD_PER_TICK).round() as i32;
     }
     t
-}
-
-/// A thread that takes e-stops from every input: the network (protocol v1 of
-/// `locoman_teleop::net`: an `estop` raises the safety layer's flag, everything else is refused
-/// with a reason), the keyboard's Space (when `keyboard`, in raw mode) and a gamepad's Start.
-struct EstopListener {
-    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
-    heard: std::sync::Arc<std::sync::atomic::AtomicBool>,
-    thread: Option<std::thread::JoinHandle<()>>,
-}
-
-impl EstopListener {
-    fn start(
-        addr: SocketAddr,
-        flag: std::sync::Arc<std::sync::atomic::AtomicBool>,
-        keyboard: bool,
-    ) -> std::io::Result<Self> {
-        use locoman_teleop::net::{Incoming, NetServer};
-        use locoman_teleop::OperatorCommand;
-        let mut server = NetServer::bind(addr)?;
-        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-        let heard = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-        let (quit, got) = (stop.clone(), heard.clone());
-        let start = std::time::Instant::now();
-        let thread = std::thread::spawn(move || {
-            let mut keys = if keyboard {
-                locoman_teleop::keyboard::TerminalKeys::new().ok()
-            } else {
-                None
-            };
-            let mut pad = locoman_teleop::gamepad::GilrsPad::new().ok();
-            let mut tick: u64 = 0;
-            let raise = |why: &str| {
-                if !flag.swap(true, Ordering::SeqCst) {
-                    eprint!("\r\ne-stop ({why})\r\n");
-                }
-                got.store(true, Ordering::SeqCst);
-            };
-            while !quit.load(Ordering::Relaxed) {
-                tick += 1;
-                if let Some(k) = keys.as_mut() {
-                    if k.poll().unwrap_or_default().iter().any(|(c, _)| *c == ' ') {
-                        raise("keyboard");
-                    }
-                }
-                if tick % 20 == 0 {
-                    if let Some(state) = pad.as_mut().and_then(|p| p.read()) {
-                        if state.buttons.start {
-                            raise("gamepad");
-                        }
-                    }
-                }
-                for (from, seq, incoming) in server.poll(start.elapsed().as_secs_f64()) {
-                    let result = match incoming {
-                        Incoming::Command(OperatorCommand::Estop) => {
-                            raise("network");
-                            Ok(())
-                        }
-                        Incoming::Command(OperatorCommand::Heartbeat) => Ok(()),
-                        _ => Err("locoman real takes only estop and heartbeat here".to_string()),
-                    };
-                    server.reply(from, seq, result);
-                }
-                std::thread::sleep(std::time::Duration::from_millis(1));
-            }
-        });
-        Ok(Self {
-            stop,
-            heard,
-            thread: Some(thread),
-        })
-    }
-
-    fn source(&self) -> &'static str {
-        if self.heard.load(Ordering::SeqCst) {
-            "an operator input"
-        } else {
-            "a safety check"
-        }
-    }
-}
-
-impl Drop for EstopListener {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
 }

@@ -231,8 +231,9 @@ pub struct Summary {
     pub refused_ticks: usize,
     /// Ticks without a fresh reading (on a real link: states lost or late).
     pub stale_ticks: usize,
-    /// Ticks sent as damping because the controller kept refusing (the robot went limp).
-    pub damped_ticks: usize,
+    /// Ticks of the controlled sit-down because the controller kept refusing (the robot sat
+    /// down and stayed down).
+    pub sat_down_ticks: usize,
 }
 
 impl Summary {

@@ -219,7 +219,7 @@ pub fn run(args: Args) -> Result<()> {
             None => format!("{:?}", args.controller).to_lowercase(),
         },
         refused_ticks: runtime.refused(),
-        damped_ticks: runtime.damped(),
+        sat_down_ticks: runtime.sat_down(),
         stale_ticks: runtime.stale_ticks(),
     };
     summary.write(&out)?;
@@ -250,9 +250,9 @@ pub fn run(args: Args) -> Result<()> {
         out.display()
     );
     anyhow::ensure!(
-        summary.damped_ticks == 0,
-        "the controller kept refusing and the robot was put in damping for {} ticks: the run failed (see summary.json and log.csv in {})",
-        summary.damped_ticks,
+        summary.sat_down_ticks == 0,
+        "the controller kept refusing and the robot sat down ({} ticks down): the run failed (see summary.json and log.csv in {})",
+        summary.sat_down_ticks,
         out.display()
     );
     Ok(())

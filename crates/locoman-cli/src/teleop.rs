@@ -4,24 +4,29 @@
 //! Every input goes through one `CommandPath` (checks, rate limit, e-stop, watchdog). The
 //! keyboard and the gamepad send a heartbeat each cycle while they are attached, so the
 //! watchdog stops the robot when the gamepad is unplugged. A network client must send a command
-//! or a heartbeat at least every 100 ms to keep the robot moving. An e-stop sends every joint to
-//! damping at once; after `reset_estop` the robot stands up on the PD stand and the controller
-//! takes over again.
+//! or a heartbeat at least every 100 ms to keep the robot moving. The first network client to
+//! send anything holds the operator's lease (or the configured `operator`); others may read the
+//! state stream and e-stop, nothing else. The e-stop also has a socket and thread of its own
+//! (`--estop-listen`). An e-stop sends every joint to damping at once, the estimator still
+//! running; after the operator's `reset_estop` the robot stands up slowly from where it is
+//! (3 s, `JointRamp::stand_up`), and the controller takes over again in stance.
 
 use anyhow::{Context, Result};
 use locoman_commander::Commander;
 use locoman_robot::Robot;
 use locoman_runtime::{Clock, Control, Operator, Runtime, RuntimeConfig, TickRecord};
 use locoman_sim::SimRobot;
+use locoman_teleop::estop::EstopListener;
 use locoman_teleop::gamepad::{Calibration, GilrsPad, PadMapper, PadState};
 use locoman_teleop::human::{CurrentTargets, HumanMapper, HumanMapping};
 use locoman_teleop::keyboard::{key_action, KeyAction, KeySteps, TerminalKeys, HELP};
 use locoman_teleop::net::{BasePose, Incoming, NetServer, StateMessage, DEFAULT_PORT};
-use locoman_teleop::{CommandPath, OperatorCommand, Target, TeleopConfig};
+use locoman_teleop::{Client, CommandPath, OperatorCommand, Target, TeleopConfig};
 use locoman_viz::live::LiveView;
 use locoman_viz::report::ReportRecorder;
 use std::io::Write;
 use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -54,12 +59,17 @@ pub struct Args {
     /// No live view.
     #[arg(long)]
     no_view: bool,
-    /// Watchdog and rate settings (TOML: hold_after_s, settle_after_s, max_rate_hz, burst).
+    /// Command-path settings (TOML: hold_after_s, settle_after_s, max_rate_hz, burst, lease_s,
+    /// operator).
     #[arg(long, value_name = "FILE")]
     config: Option<std::path::PathBuf>,
     /// Stop after this much simulated time, s (default: until quit).
     #[arg(long)]
     duration: Option<f64>,
+    /// UDP address of the e-stop's own socket (`{"v":1,"cmd":{"type":"estop"}}`, on a thread
+    /// of its own; also a gamepad's Start); port 0 picks a free one.
+    #[arg(long, default_value = "127.0.0.1:7448")]
+    estop_listen: SocketAddr,
 }
 
 /// An input source, polled once per control tick.
@@ -84,10 +94,14 @@ enum Source {
     },
 }
 
+/// Where to answer a network message: its sender and sequence number.
+type ReplyTo = Option<(SocketAddr, u64)>;
+
 /// What an input asks of the loop besides commands.
 #[derive(Default)]
 struct Poll {
-    commands: Vec<(Option<(SocketAddr, u64)>, OperatorCommand)>,
+    /// Each command with its sender and, for a network message, where to reply.
+    commands: Vec<(Client, ReplyTo, OperatorCommand)>,
     quit: bool,
     notes: Vec<String>,
 }
@@ -102,10 +116,11 @@ impl Source {
                 target,
                 steps,
             } => {
-                out.commands.push((None, OperatorCommand::Heartbeat));
+                out.commands
+                    .push((Client::Local, None, OperatorCommand::Heartbeat));
                 for (key, ctrl) in keys.poll()? {
                     match key_action(key, ctrl, state, *target, steps) {
-                        KeyAction::Command(c) => out.commands.push((None, c)),
+                        KeyAction::Command(c) => out.commands.push((Client::Local, None, c)),
                         KeyAction::ToggleTarget => {
                             *target = match target {
                                 Target::Torso => Target::EndEffector,
@@ -152,9 +167,10 @@ impl Source {
                         }
                     }
                     Some(c) => {
-                        out.commands.push((None, OperatorCommand::Heartbeat));
+                        out.commands
+                            .push((Client::Local, None, OperatorCommand::Heartbeat));
                         for cmd in mapper.commands(&c.apply(&reading), dt, state) {
-                            out.commands.push((None, cmd));
+                            out.commands.push((Client::Local, None, cmd));
                         }
                     }
                 }
@@ -162,19 +178,23 @@ impl Source {
             Source::Net { server, human } => {
                 for (from, seq, incoming) in server.poll(now) {
                     match incoming {
-                        Incoming::Command(c) => out.commands.push((Some((from, seq)), c)),
+                        Incoming::Command(c) => {
+                            out.commands.push((Client::Net(from), Some((from, seq)), c))
+                        }
                         Incoming::Human(frame) => {
                             let current = CurrentTargets::of(commander);
                             match human.commands(&frame, state, &current) {
-                                Ok(cmds) if cmds.is_empty() => out
-                                    .commands
-                                    .push((Some((from, seq)), OperatorCommand::Heartbeat)),
+                                Ok(cmds) if cmds.is_empty() => out.commands.push((
+                                    Client::Net(from),
+                                    Some((from, seq)),
+                                    OperatorCommand::Heartbeat,
+                                )),
                                 Ok(cmds) => {
                                     let n = cmds.len();
                                     for (k, c) in cmds.into_iter().enumerate() {
                                         // Reply once, for the last command of the frame.
                                         let reply = (k + 1 == n).then_some((from, seq));
-                                        out.commands.push((reply, c));
+                                        out.commands.push((Client::Net(from), reply, c));
                                     }
                                 }
                                 Err(e) => server.reply(from, seq, Err(e)),
@@ -197,7 +217,7 @@ fn say(nl: &str, text: &str) {
 
 /// The teleoperation operator of the runtime: each tick it waits for the wall clock, polls the
 /// input, submits its commands through the command path, and turns an e-stop into damping (and
-/// its reset into a fresh start on the PD stand); after each tick it streams the state.
+/// its reset into a fresh start with a slow stand-up); after each tick it streams the state.
 pub(crate) struct Teleop {
     source: Source,
     /// The checked command path every input goes through.
@@ -209,6 +229,8 @@ pub(crate) struct Teleop {
     last_refusal: String,
     /// An error from the input, ending the run.
     pub(crate) failed: Option<anyhow::Error>,
+    /// Raised by the e-stop's own thread ([`EstopListener`]); taken into the path each tick.
+    pub(crate) estop_flag: Arc<AtomicBool>,
 }
 
 impl Teleop {
@@ -275,6 +297,7 @@ impl Teleop {
             was_estopped: false,
             last_refusal: String::new(),
             failed: None,
+            estop_flag: Arc::new(AtomicBool::new(false)),
         })
     }
 
@@ -292,7 +315,14 @@ impl Operator for Teleop {
         if !ahead.is_zero() {
             std::thread::sleep(ahead);
         }
-        let polled = match self.source.poll(now, commander) {
+        // The command path's clock is monotonic wall time: a loop that falls behind and
+        // catches up must not age the operator's commands (simulated time would jump).
+        let wall = self.start.elapsed().as_secs_f64();
+        self.path.set_ready(clock.mission_time.is_some());
+        if self.estop_flag.swap(false, Ordering::SeqCst) {
+            self.path.estop();
+        }
+        let polled = match self.source.poll(wall, commander) {
             Ok(p) => p,
             Err(e) => {
                 self.failed = Some(e);
@@ -302,8 +332,8 @@ impl Operator for Teleop {
         for note in &polled.notes {
             say(self.nl, note);
         }
-        for (reply_to, cmd) in &polled.commands {
-            let result = self.path.submit(cmd, now, commander);
+        for (from, reply_to, cmd) in &polled.commands {
+            let result = self.path.submit_from(cmd, *from, wall, commander);
             if let Err(e) = &result {
                 self.last_refusal = e.to_string();
             }
@@ -311,7 +341,7 @@ impl Operator for Teleop {
                 server.reply(*to, *seq, result.map_err(|e| e.to_string()));
             }
         }
-        self.path.tick(now, commander);
+        self.path.tick(wall, commander);
         if polled.quit {
             return Control::Stop;
         }
@@ -319,9 +349,10 @@ impl Operator for Teleop {
             self.was_estopped = true;
             Control::Damp
         } else if self.was_estopped {
-            // Back from an e-stop: a fresh controller, starting on the PD stand.
+            // Back from an e-stop: a fresh controller, after a slow stand-up from where the
+            // robot is.
             self.was_estopped = false;
-            say(self.nl, "e-stop reset: standing up on the PD stand");
+            say(self.nl, "e-stop reset: standing up slowly");
             Control::Restart
         } else {
             Control::Run
@@ -330,6 +361,7 @@ impl Operator for Teleop {
 
     fn observe(&mut self, record: &TickRecord) {
         let now = record.time;
+        let wall = self.start.elapsed().as_secs_f64();
         let watchdog = format!("{:?}", self.path.watchdog()).to_lowercase();
         if let Source::Net { server, .. } = &mut self.source {
             // The estimate the controller runs on (before the first one: the model's neutral
@@ -337,7 +369,7 @@ impl Operator for Teleop {
             let q = &record.estimate_q;
             let v = record.velocity;
             server.publish(
-                now,
+                wall,
                 &StateMessage {
                     v: locoman_teleop::net::PROTOCOL_VERSION,
                     kind: "state".into(),
@@ -405,6 +437,14 @@ pub fn run(args: Args) -> Result<()> {
         Some(view)
     };
     let mut teleop = Teleop::new(args.input, args.listen, args.config.as_deref())?;
+    // The keyboard input's Space goes through the command path; the listener leaves the
+    // terminal to it.
+    let estop = EstopListener::start(args.estop_listen, teleop.estop_flag.clone(), false)
+        .with_context(|| format!("listening for e-stops on {}", args.estop_listen))?;
+    teleop.say(&format!(
+        "e-stop: {{\"v\":1,\"cmd\":{{\"type\":\"estop\"}}}} to udp://{} (its own socket and thread)",
+        estop.local_addr()
+    ));
     if let Some(v) = &_view {
         teleop.say(&format!("live view: http://{}/", v.addr()));
     }

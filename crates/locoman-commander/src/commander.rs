@@ -668,7 +668,7 @@ impl Commander {
 
     /// Locomotion or loco-manipulation → stance, after `stopping_for` was advanced: trots on the
     /// spot at zero velocity with the arms at `held`; once `ready`, at least [`STOP_SETTLE_S`]
-    /// in and at an instant with four feet down, anchors stance at the gait's torso target (no
+    /// in, the tracked velocity ramped down to rest and at an instant with four feet down, anchors stance at the gait's torso target (no
     /// jump) and returns the stance command with `arms`.
     fn stop_trotting(
         &mut self,
@@ -685,7 +685,8 @@ impl Commander {
             return self.stance_command(q, dt, arms);
         };
         let cmd = l.command(q, v, dt, VelocityCommand::default(), held);
-        if ready && self.stopping_for >= STOP_SETTLE_S && l.all_feet_down() {
+        let at_rest = l.tracked_velocity() == VelocityCommand::default();
+        if ready && self.stopping_for >= STOP_SETTLE_S && at_rest && l.all_feet_down() {
             let (p, yaw) = l.torso_target();
             self.anchor_stance(p, yaw);
             self.locomotion = None;

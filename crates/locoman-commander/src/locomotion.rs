@@ -3,6 +3,11 @@
 //! (level, at a fixed height); the trot scheduler sets the contacts and the Raibert planner the
 //! swing feet. Works on any state (ground truth or estimated): foot positions come from forward
 //! kinematics of the given configuration.
+//!
+//! The commanded velocity is shaped before it is tracked: it approaches the operator's command
+//! at no more than [`MAX_ACCELERATION`] (per axis), so that a legal command step (0 → the full
+//! 0.5 m/s of `MAX_SPEED`) is a ramp of about a second, not a jump the trot cannot follow. The
+//! torso target carries the ramp's acceleration as feed-forward.
 
 use crate::planners::{GaitParams, LegPhase, RaibertParams, SwingPlanner, TrotGait};
 use locoman_control::wbic::{OrientationTarget, PointTarget, PoseTarget, WbcCommand};
@@ -34,7 +39,19 @@ pub struct LocomotionCommander {
     started: bool,
     height_target: Option<f64>,
     nominal_foot_height: f64,
+    nominal_frequency: f64,
+    /// The velocity being tracked: the command after shaping.
+    shaped: VelocityCommand,
+    acceleration: VelocityCommand,
 }
+
+/// The default largest rates of change of the tracked velocity: forward m/s², leftward m/s²,
+/// yaw rad/s² (0 → 0.5 m/s in 1.25 s, 0 → 0.3 m/s sideways in 1 s).
+pub const MAX_ACCELERATION: VelocityCommand = VelocityCommand {
+    vx: 0.4,
+    vy: 0.3,
+    yaw_rate: 1.0,
+};
 
 /// Range of the commanded torso height in locomotion, m above the ground (spec §5.2).
 pub const HEIGHT_RANGE: (f64, f64) = (0.15, 0.40);
@@ -43,6 +60,19 @@ pub const HEIGHT_RATE: f64 = 0.05;
 /// Torso height at which the swing apex is the planner's nominal one, m; the apex scales with
 /// the height (spec §5.2: apex = h / 0.28 · 0.08).
 pub const NOMINAL_HEIGHT: f64 = 0.28;
+
+/// How much faster the trot steps at torso height `z` (m) than at [`NOMINAL_HEIGHT`]:
+/// `√(NOMINAL_HEIGHT / z)` below it, 1 at or above it. A lower torso falls sideways faster
+/// (an inverted pendulum's time constant goes as `√(z/g)`), so the diagonal pairs must swap
+/// sooner: at 0.18 m the 2 Hz trot rocks the trunk by ±0.15 rad and bobs it by 14 mm, at the
+/// scaled 2.5 Hz by ±0.01 rad and 3 mm (MuJoCo, flat floor of friction 0.8).
+pub fn crouch_frequency_scale(z: f64) -> f64 {
+    if z.is_finite() && z > 0.0 {
+        (NOMINAL_HEIGHT / z).sqrt().max(1.0)
+    } else {
+        1.0
+    }
+}
 
 const FEET: [&str; 4] = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"];
 
@@ -66,7 +96,44 @@ impl LocomotionCommander {
             started: false,
             height_target: None,
             nominal_foot_height: raibert.foot_height,
+            nominal_frequency: gait.frequency,
+            shaped: VelocityCommand::default(),
+            acceleration: MAX_ACCELERATION,
         })
+    }
+
+    /// Sets the largest rates of change of the tracked velocity (see [`MAX_ACCELERATION`]);
+    /// each must be positive and finite, or the call changes nothing and returns `false`.
+    pub fn set_max_acceleration(&mut self, limits: VelocityCommand) -> bool {
+        let ok = [limits.vx, limits.vy, limits.yaw_rate]
+            .iter()
+            .all(|a| a.is_finite() && *a > 0.0);
+        if ok {
+            self.acceleration = limits;
+        }
+        ok
+    }
+
+    /// The velocity being tracked now: the last command after shaping.
+    pub fn tracked_velocity(&self) -> VelocityCommand {
+        self.shaped
+    }
+
+    /// Moves the tracked velocity towards `cmd` by at most the acceleration limits over `dt`;
+    /// returns the acceleration taken (forward, leftward, yaw), per s.
+    fn shape(&mut self, cmd: VelocityCommand, dt: f64) -> [f64; 3] {
+        let step = |now: &mut f64, goal: f64, limit: f64| {
+            let next = *now + (goal - *now).clamp(-limit * dt, limit * dt);
+            let a = if dt > 0.0 { (next - *now) / dt } else { 0.0 };
+            *now = next;
+            a
+        };
+        let l = self.acceleration;
+        [
+            step(&mut self.shaped.vx, cmd.vx, l.vx),
+            step(&mut self.shaped.vy, cmd.vy, l.vy),
+            step(&mut self.shaped.yaw_rate, cmd.yaw_rate, l.yaw_rate),
+        ]
     }
 
     /// Sets the torso height target, m above the ground (world z = 0), clamped to
@@ -78,7 +145,8 @@ impl LocomotionCommander {
     }
 
     /// The next controller command for state `(q, v)` (model convention), `dt` after the last,
-    /// with the arms held by `arms`. The first call latches the torso target at the current pose.
+    /// with the arms held by `arms`. The first call latches the torso target at the current pose
+    /// and starts the tracked velocity from rest; `cmd` is shaped (see the module docs).
     pub fn command(
         &mut self,
         q: &[f64],
@@ -95,7 +163,10 @@ impl LocomotionCommander {
             self.position = tp;
             self.yaw = matrix_to_rpy(&tr).z;
             self.started = true;
+            self.shaped = VelocityCommand::default();
         }
+        let [ax, ay, ayaw] = self.shape(cmd, dt.max(0.0));
+        let cmd = self.shaped;
         let r_des = rpy_to_matrix(0.0, 0.0, self.yaw);
         let vz = match self.height_target {
             Some(h) => ((h - self.position.z) / dt.max(1e-6)).clamp(-HEIGHT_RATE, HEIGHT_RATE),
@@ -104,6 +175,8 @@ impl LocomotionCommander {
         self.swing.set_foot_height(
             self.nominal_foot_height * (self.position.z / NOMINAL_HEIGHT).min(1.0),
         );
+        self.gait
+            .set_frequency(self.nominal_frequency * crouch_frequency_scale(self.position.z));
         let v_des = r_des * Vec3::new(cmd.vx, cmd.vy, 0.0) + Vec3::new(0.0, 0.0, vz);
         let w_des = Vec3::new(0.0, 0.0, cmd.yaw_rate);
         self.gait.advance(dt);
@@ -139,12 +212,12 @@ impl LocomotionCommander {
             position: PointTarget {
                 position: self.position,
                 velocity: v_des,
-                acceleration: Vec3::zeros(),
+                acceleration: r_des * Vec3::new(ax, ay, 0.0),
             },
             orientation: OrientationTarget {
                 rotation: r_des,
                 angular_velocity: w_des,
-                angular_acceleration: Vec3::zeros(),
+                angular_acceleration: Vec3::new(0.0, 0.0, ayaw),
             },
         };
         self.position += v_des * dt;

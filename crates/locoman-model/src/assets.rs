@@ -69,6 +69,34 @@ pub fn standing_joint_angles(model: &Model) -> Vec<f64> {
     model.actuated_joints().map(|j| q[j.idx_q]).collect()
 }
 
+/// A Go1's leg angles `(hip, thigh, calf)` lying down, rad: legs folded under the trunk as the
+/// robot is switched on, and where the controlled sit-down ends.
+pub const LYING_LEG_Q: [f64; 3] = [0.0, 1.2, -2.7];
+
+/// The actuated joints' angles of a robot lying down (model order), rad: legs at
+/// [`LYING_LEG_Q`], arms folded as in [`standing_configuration`].
+pub fn lying_joint_angles(model: &Model) -> Vec<f64> {
+    let q = lying_configuration(model, 0.12);
+    model.actuated_joints().map(|j| q[j.idx_q]).collect()
+}
+
+/// [`standing_configuration`] with the legs at [`LYING_LEG_Q`] and the base at `base_height`
+/// metres.
+pub fn lying_configuration(model: &Model, base_height: f64) -> Vec<f64> {
+    let mut q = standing_configuration(model, base_height);
+    for j in model.actuated_joints() {
+        for (suffix, angle) in ["hip_joint", "thigh_joint", "calf_joint"]
+            .iter()
+            .zip(LYING_LEG_Q)
+        {
+            if j.name.ends_with(suffix) {
+                q[j.idx_q] = angle;
+            }
+        }
+    }
+    q
+}
+
 /// The reference standing pose of LocoMan / Go1 (spec §2.9): legs `(0, 0.9, −1.8)` rad, arms
 /// folded along the calves (`joint_1 = −π`, `joint_2 = ∓0.05`, `joint_3 = 0`), base upright at
 /// `base_height` metres. Joints are recognised by name suffix; others stay at zero.

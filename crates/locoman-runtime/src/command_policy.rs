@@ -1,18 +1,22 @@
 //! What is sent when: the joint commands built from the controllers' outputs, and the one
 //! policy for a tick the controller refused — the last safe command stands (the PD stand before
-//! any) for up to [`MAX_REFUSING_S`] of refused ticks in a row, then damping until the
-//! controller takes a tick again. Refusals are logged once in a while, not every tick.
+//! any) for up to [`MAX_REFUSING_S`] of refused ticks in a row; then the robot sits down under
+//! control ([`JointRamp::sit_down`]: from the joint angles it has to the lying pose in
+//! [`SIT_DOWN_S`](locoman_control::joint_ramp::SIT_DOWN_S), then held there) and stays down
+//! whatever the controllers do, until the operator restarts the run. Refusals are logged once
+//! in a while, not every tick.
 
 use locoman_commander::JointTargets;
 use locoman_control::joint_pd::{is_leg_joint, pd_command, GainSet};
+use locoman_control::joint_ramp::JointRamp;
 use locoman_control::wbic::WbcError;
 use locoman_model::Model;
 use locoman_robot::{JointCommand, RobotCommand};
 
 /// How long the controller may refuse tick after tick before the last safe command is no longer
-/// repeated and the joints go to damping, s (100 ticks at 400 Hz, 125 at 500 Hz): a controller
-/// that keeps refusing has lost the robot, and holding stale position targets could drive it
-/// somewhere bad.
+/// repeated and the robot sits down, s (100 ticks at 400 Hz, 125 at 500 Hz): a controller that
+/// keeps refusing has lost the robot, and holding stale position targets could drive it
+/// somewhere bad. (Damping instead lets a standing robot collapse.)
 pub const MAX_REFUSING_S: f64 = 0.25;
 
 /// Damping gain of the fallback, N·m·s/rad.
@@ -31,8 +35,10 @@ pub enum CommandSource {
     Controller,
     /// The controller refused; the last safe command (or the stand) was repeated.
     LastSafe,
-    /// The joints are damped (a controller that kept refusing, or an operator's e-stop).
+    /// The joints are damped (an operator's e-stop).
     Damping,
+    /// The controlled sit-down (the controller kept refusing), or held down after it.
+    SitDown,
     /// No fresh reading this tick: the last command stood, the pipeline did not run.
     Stale,
 }
@@ -43,14 +49,33 @@ pub struct CommandPolicy {
     last: Option<RobotCommand>,
     /// Time of the first refusal of the current run of refusals, s.
     refusing_since: Option<f64>,
-    /// Ticks on which the controller refused (the last safe command or damping was sent).
+    /// Ticks on which the controller refused (the last safe command or the sit-down was sent).
     pub refused: usize,
-    /// Ticks sent as damping because the controller kept refusing.
-    pub damped: usize,
-    last_damped_at: f64,
+    /// Ticks sent from the controlled sit-down (sitting down, then held down).
+    pub sat_down: usize,
+    sit_down: Option<JointRamp>,
 }
 
 impl CommandPolicy {
+    /// Whether the robot is sitting down (or held down) after the controller kept refusing:
+    /// every tick then sends [`Self::sit_down_command`] until the run restarts.
+    pub fn sitting_down(&self) -> bool {
+        self.sit_down.is_some()
+    }
+
+    /// The sit-down's command at `time` (s), jaws at `jaws`; `None` unless
+    /// [`Self::sitting_down`].
+    pub fn sit_down_command(
+        &mut self,
+        model: &Model,
+        time: f64,
+        jaws: [f64; 2],
+    ) -> Option<(RobotCommand, CommandSource)> {
+        let ramp = self.sit_down.as_mut()?;
+        self.sat_down += 1;
+        Some((ramp.command(model, time, jaws), CommandSource::SitDown))
+    }
+
     /// The command for joint-level targets `j` (the bimanual stand-up and sit-down, or the
     /// seated stance): the leg joints take `j.leg_gains`, the arm joints their gains in `set`.
     pub fn joints(
@@ -74,7 +99,9 @@ impl CommandPolicy {
 
     /// The command for a controller's joint targets (rad, rad/s, N·m, actuated order) with the
     /// gain set `set` and jaw targets `jaws` (rad), or, for a refusal `Err(e)` at `time` (s),
-    /// the fallback of the module docs (`stand` before any safe command).
+    /// the fallback of the module docs (`stand` before any safe command; the sit-down starts
+    /// from the measured joint angles `measured`, rad, actuated order).
+    #[allow(clippy::too_many_arguments)]
     pub fn next(
         &mut self,
         model: &Model,
@@ -82,8 +109,15 @@ impl CommandPolicy {
         set: GainSet,
         jaws: [f64; 2],
         stand: &RobotCommand,
+        measured: &[f64],
         time: f64,
     ) -> (RobotCommand, CommandSource) {
+        if let Some(c) = self.sit_down_command(model, time, jaws) {
+            if result.is_err() {
+                self.refused += 1;
+            }
+            return c;
+        }
         match result {
             Ok((q_des, dq_des, tau_ff)) => {
                 let mut c = pd_command(model, q_des, dq_des, tau_ff, set);
@@ -97,14 +131,13 @@ impl CommandPolicy {
                 let since = *self.refusing_since.get_or_insert(time);
                 // Half a microsecond of slack for the rounding of tick times.
                 if time - since >= MAX_REFUSING_S - 5e-7 {
-                    if self.damped == 0 || self.last_damped_at < since {
-                        tracing::error!(
-                            "the controller refused every tick for {MAX_REFUSING_S} s (since t = {since:.3} s; at t = {time:.3} s: {e}): damping"
-                        );
+                    tracing::error!(
+                        "the controller refused every tick for {MAX_REFUSING_S} s (since t = {since:.3} s; at t = {time:.3} s: {e}): sitting down; restart the run to stand again"
+                    );
+                    self.sit_down = Some(JointRamp::sit_down(model, measured, time));
+                    if let Some(c) = self.sit_down_command(model, time, jaws) {
+                        return c;
                     }
-                    self.damped += 1;
-                    self.last_damped_at = time;
-                    return (damping(stand.joints.len(), jaws), CommandSource::Damping);
                 }
                 if self.refused % 400 == 1 {
                     tracing::warn!("whole-body controller refused a tick at t = {time:.3} s: {e}");
@@ -132,17 +165,22 @@ mod tests {
     use locoman_control::joint_pd::stand_command_at;
 
     #[test]
-    fn a_controller_that_keeps_refusing_ends_in_damping_until_it_recovers() {
+    fn a_controller_that_keeps_refusing_ends_in_a_sit_down_that_only_a_restart_ends() {
         let model = locoman_model::assets::locoman();
         let stand = stand_command_at(&model, 0.28);
         let n = stand.joints.len();
         let (q, z) = (vec![0.1; n], vec![0.0; n]);
+        let measured = locoman_model::assets::standing_joint_angles(&model);
+        let lying = locoman_model::assets::lying_joint_angles(&model);
         let good = || Ok((q.as_slice(), z.as_slice(), z.as_slice()));
         let set = GainSet::Manipulation;
-        // At 400 and 500 Hz alike: damping after 0.25 s of refusals, not after a tick count.
+        // At 400 and 500 Hz alike: the sit-down after 0.25 s of refusals, not a tick count.
         for dt in [0.0025, 0.002] {
             let mut policy = CommandPolicy::default();
-            let (first, source) = policy.next(&model, good(), set, [0.02; 2], &stand, 0.0);
+            let next = |p: &mut CommandPolicy, r, t| {
+                p.next(&model, r, set, [0.02; 2], &stand, &measured, t)
+            };
+            let (first, source) = next(&mut policy, good(), 0.0);
             assert_eq!(source, CommandSource::Controller);
             let refusal = || {
                 Err(WbcError::BadInput {
@@ -151,24 +189,25 @@ mod tests {
             };
             let ticks = (MAX_REFUSING_S / dt).round() as usize;
             for k in 1..=ticks {
-                let (c, source) =
-                    policy.next(&model, refusal(), set, [0.02; 2], &stand, k as f64 * dt);
+                let (c, source) = next(&mut policy, refusal(), k as f64 * dt);
                 assert_eq!(c, first, "the last safe command stands at first");
                 assert_eq!(source, CommandSource::LastSafe);
             }
+            // The sit-down starts where the joints are, at rest, and ends at the lying pose.
             let t = (ticks + 1) as f64 * dt;
-            let (c, source) = policy.next(&model, refusal(), set, [0.02; 2], &stand, t);
-            assert!(
-                c.joints.iter().all(|j| j.kp == 0.0 && j.kd > 0.0)
-                    && source == CommandSource::Damping,
-                "then damping"
-            );
-            assert_eq!((policy.refused, policy.damped), (ticks + 1, 1));
-            let (back, _) = policy.next(&model, good(), set, [0.02; 2], &stand, t + dt);
-            assert_eq!(back, first);
-            // A new run of refusals starts the clock again.
-            let (_, source) = policy.next(&model, refusal(), set, [0.02; 2], &stand, t + 2.0 * dt);
-            assert_eq!(source, CommandSource::LastSafe);
+            let (c, source) = next(&mut policy, refusal(), t);
+            assert_eq!(source, CommandSource::SitDown);
+            for (j, m) in c.joints.iter().zip(&measured) {
+                assert!((j.q_des - m).abs() < 1e-12 && j.dq_des == 0.0 && j.kp > 0.0);
+            }
+            assert_eq!((policy.refused, policy.sat_down), (ticks + 1, 1));
+            // A controller that takes ticks again does not end it (the robot is down).
+            let (c, source) = next(&mut policy, good(), t + 5.0);
+            assert_eq!(source, CommandSource::SitDown);
+            for (j, l) in c.joints.iter().zip(&lying) {
+                assert!((j.q_des - l).abs() < 1e-12 && j.dq_des == 0.0);
+            }
+            assert!(policy.sitting_down());
         }
     }
 
@@ -177,6 +216,7 @@ mod tests {
         let model = locoman_model::assets::locoman();
         let stand = stand_command_at(&model, 0.28);
         let mut policy = CommandPolicy::default();
+        let measured = locoman_model::assets::standing_joint_angles(&model);
         let (c, source) = policy.next(
             &model,
             Err(WbcError::BadInput {
@@ -185,6 +225,7 @@ mod tests {
             GainSet::Manipulation,
             [0.02; 2],
             &stand,
+            &measured,
             0.0,
         );
         assert_eq!((c, source), (stand, CommandSource::LastSafe));

@@ -18,6 +18,7 @@ use crate::record::TickRecord;
 use crate::state::StateSource;
 use locoman_commander::{Commander, Directive, FsmState, JointTargets, Mode, Side};
 use locoman_control::joint_pd::{stand_command_at, GainSet};
+use locoman_control::joint_ramp::{JointRamp, STAND_UP_S};
 use locoman_control::seated::SeatedBimanual;
 use locoman_control::wbic::WbcOutput;
 use locoman_control::wbic::{WbcConfig, WbcError, WholeBodyController};
@@ -133,6 +134,11 @@ pub struct Runtime {
     external: bool,
     /// Runtime time of the last (re)start, s.
     started_at: f64,
+    /// After a restart: the slow stand-up from where the joints are (made at the first tick),
+    /// and the settle time it adds, s.
+    stand_up: Option<JointRamp>,
+    stand_up_pending: bool,
+    settle_extra: f64,
     record: TickRecord,
 }
 
@@ -194,6 +200,9 @@ impl Runtime {
             ext_v: vec![0.0; model.nv],
             external: false,
             started_at: 0.0,
+            stand_up: None,
+            stand_up_pending: false,
+            settle_extra: 0.0,
             record: TickRecord::new(model),
             config,
         })
@@ -223,6 +232,11 @@ impl Runtime {
         self.last_reading_time = None;
         self.pending_dt = 0.0;
         self.started_at = self.time;
+        // Never a jump back onto the PD stand (a lying robot was thrown 0.9 m up): the joints
+        // first move from where they are to the stand in STAND_UP_S, then settle.
+        self.stand_up = None;
+        self.stand_up_pending = true;
+        self.settle_extra = STAND_UP_S;
     }
 
     /// The model.
@@ -263,9 +277,16 @@ impl Runtime {
         self.commands.refused
     }
 
-    /// Ticks sent as damping because the controller kept refusing (since the last restart).
-    pub fn damped(&self) -> usize {
-        self.commands.damped
+    /// Whether the robot is sitting down (or held down) after the controller kept refusing;
+    /// only [`Self::restart`] ends it.
+    pub fn sitting_down(&self) -> bool {
+        self.commands.sitting_down()
+    }
+
+    /// Ticks sent from the controlled sit-down because the controller kept refusing (since the
+    /// last restart; see [`crate::command_policy`]).
+    pub fn sat_down(&self) -> usize {
+        self.commands.sat_down
     }
 
     /// Ticks that had no fresh reading (the last command stood), since the start.
@@ -333,11 +354,28 @@ impl Runtime {
         self.time = at + (self.ticks - since) as f64 * dt;
     }
 
+    /// The state the controllers ran on into the record (kept as it is on ticks that run
+    /// nothing).
+    fn copy_estimate(&mut self) {
+        let rec = &mut self.record;
+        rec.has_estimate = true;
+        if self.external {
+            rec.estimator = None;
+            rec.estimate_q.copy_from_slice(&self.ext_q);
+            rec.estimate_v.copy_from_slice(&self.ext_v);
+        } else {
+            rec.estimator = self.state.estimator();
+            rec.estimate_q.copy_from_slice(self.state.q());
+            rec.estimate_v.copy_from_slice(self.state.v());
+        }
+    }
+
     /// Time since the commander took over (settling ended), s; `None` while settling. Within
     /// half a tick of the end counts as settled, as the ticks' sum of `dt` rounds.
     fn mission_time(&self, dt: f64) -> Option<f64> {
         let since = self.time - self.started_at;
-        (since + 0.5 * dt >= self.config.settle_s).then(|| (since - self.config.settle_s).max(0.0))
+        let settle = self.config.settle_s + self.settle_extra;
+        (since + 0.5 * dt >= settle).then(|| (since - settle).max(0.0))
     }
 
     /// The pipeline for readings `r` with control period `dt` (s): fills the record, its
@@ -377,8 +415,24 @@ impl Runtime {
             self.damping.gripper_jaws = self.commander.jaws();
             rec.command.clone_from(&self.damping);
             rec.source = CommandSource::Damping;
+            // The estimator keeps running, so that what is streamed is where the robot is
+            // (a falling robot, not the last standing pose).
+            if self.last_reading_time != Some(r.time) {
+                self.last_reading_time = Some(r.time);
+                let dt = dt + std::mem::take(&mut self.pending_dt);
+                self.state.update(r, truth, dt, Support::Legs)?;
+                self.copy_estimate();
+            }
         } else if !settled {
-            rec.command.clone_from(&self.stand);
+            if std::mem::take(&mut self.stand_up_pending) {
+                self.stand_up = Some(JointRamp::stand_up(&self.model, &r.q, self.time));
+            }
+            let jaws = self.commander.jaws();
+            let rec = &mut self.record;
+            match self.stand_up.as_mut() {
+                Some(ramp) => rec.command = ramp.command(&self.model, self.time, jaws),
+                None => rec.command.clone_from(&self.stand),
+            }
             rec.source = CommandSource::Stand;
         } else if self.last_reading_time == Some(r.time) && rec.has_estimate {
             // No fresh reading this tick (a state packet lost or late): the pipeline does not
@@ -438,45 +492,60 @@ impl Runtime {
             let jaws = self.commander.jaws();
             let time = self.time;
             let model = &self.model;
-            let (command, source) = match &directive {
-                Directive::WholeBody(cmd) => {
-                    let Some(wbc) = self.wbc.as_mut() else {
-                        return Err(RuntimeError::Config(
-                            "a whole-body directive for a runtime without the whole-body controller (stand only)".into(),
-                        ));
-                    };
-                    let result = wbc.compute(q, v, cmd);
-                    self.wbc_fresh = result.is_ok();
-                    if let Err(e) = &result {
-                        self.record.refusal = Some(e.clone());
-                    }
-                    let result = result
-                        .map(|o| (o.q_des.as_slice(), o.dq_des.as_slice(), o.tau_ff.as_slice()));
-                    self.commands
-                        .next(model, result, set, jaws, &self.stand, time)
-                }
-                Directive::Joints(j) => self.commands.joints(model, j, set, jaws),
-                Directive::Seated(s) => {
-                    let seated = self.seated.as_mut().ok_or(WbcError::BadInput {
-                        reason: "seated bimanual needs a LocoMan model".into(),
-                    });
-                    match seated.and_then(|c| c.compute(q, v, &s.grippers)) {
-                        Ok(o) => {
-                            let j = self.seated_joints.get_or_insert_with(|| s.hold.clone());
-                            j.clone_from(&s.hold);
-                            for (i, x) in o.q_des.iter().enumerate() {
-                                if !x.is_nan() {
-                                    j.q_des[i] = *x;
-                                    j.dq_des[i] = o.dq_des[i];
-                                    j.tau_ff[i] = o.tau_ff[i];
-                                }
-                            }
-                            self.commands.joints(model, j, set, jaws)
-                        }
-                        Err(e) => {
+            // Sitting down after the controller kept refusing: that stands, whatever the
+            // controllers would say, until the operator restarts the run.
+            let sitting = self.commands.sit_down_command(model, time, jaws);
+            let (command, source) = if let Some(c) = sitting {
+                c
+            } else {
+                match &directive {
+                    Directive::WholeBody(cmd) => {
+                        let Some(wbc) = self.wbc.as_mut() else {
+                            return Err(RuntimeError::Config(
+                                "a whole-body directive for a runtime without the whole-body controller (stand only)".into(),
+                            ));
+                        };
+                        let result = wbc.compute(q, v, cmd);
+                        self.wbc_fresh = result.is_ok();
+                        if let Err(e) = &result {
                             self.record.refusal = Some(e.clone());
-                            self.commands
-                                .next(model, Err(e), set, jaws, &self.stand, time)
+                        }
+                        let result = result.map(|o| {
+                            (o.q_des.as_slice(), o.dq_des.as_slice(), o.tau_ff.as_slice())
+                        });
+                        self.commands
+                            .next(model, result, set, jaws, &self.stand, &r.q, time)
+                    }
+                    Directive::Joints(j) => self.commands.joints(model, j, set, jaws),
+                    Directive::Seated(s) => {
+                        let seated = self.seated.as_mut().ok_or(WbcError::BadInput {
+                            reason: "seated bimanual needs a LocoMan model".into(),
+                        });
+                        match seated.and_then(|c| c.compute(q, v, &s.grippers)) {
+                            Ok(o) => {
+                                let j = self.seated_joints.get_or_insert_with(|| s.hold.clone());
+                                j.clone_from(&s.hold);
+                                for (i, x) in o.q_des.iter().enumerate() {
+                                    if !x.is_nan() {
+                                        j.q_des[i] = *x;
+                                        j.dq_des[i] = o.dq_des[i];
+                                        j.tau_ff[i] = o.tau_ff[i];
+                                    }
+                                }
+                                self.commands.joints(model, j, set, jaws)
+                            }
+                            Err(e) => {
+                                self.record.refusal = Some(e.clone());
+                                self.commands.next(
+                                    model,
+                                    Err(e),
+                                    set,
+                                    jaws,
+                                    &self.stand,
+                                    &r.q,
+                                    time,
+                                )
+                            }
                         }
                     }
                 }
@@ -485,17 +554,7 @@ impl Runtime {
             rec.command = command;
             rec.source = source;
             rec.directive = Some(directive);
-            // The state the controllers ran on (kept as it is on ticks that run nothing).
-            rec.has_estimate = true;
-            if self.external {
-                rec.estimator = None;
-                rec.estimate_q.copy_from_slice(&self.ext_q);
-                rec.estimate_v.copy_from_slice(&self.ext_v);
-            } else {
-                rec.estimator = self.state.estimator();
-                rec.estimate_q.copy_from_slice(self.state.q());
-                rec.estimate_v.copy_from_slice(self.state.v());
-            }
+            self.copy_estimate();
         }
         let rec = &mut self.record;
         rec.state = self.commander.state();

@@ -27,7 +27,8 @@ pub struct MjcfOptions {
     pub integrator: Integrator,
     /// Add the URDF collision shapes as geoms (meshes are skipped).
     pub collision_geoms: bool,
-    /// Add a ground plane at z = 0 with this friction coefficient.
+    /// Add a ground plane at z = 0 with this friction coefficient, which the robot's collision
+    /// shapes (not the jaw pads) get too, so that it is the robot–floor coefficient.
     pub floor_friction: Option<f64>,
     /// Contacts on (they are off for pure rigid-body comparisons).
     pub contacts: bool,
@@ -49,7 +50,7 @@ impl Default for MjcfOptions {
             timestep: 0.0005,
             integrator: Integrator::ImplicitFast,
             collision_geoms: true,
-            floor_friction: Some(0.8),
+            floor_friction: Some(1.0),
             contacts: true,
             actuators: true,
             gripper_jaws: true,
@@ -188,7 +189,7 @@ fn body_name(model: &Model, joint: JointIndex) -> String {
         .unwrap_or_else(|| format!("body_{joint}"))
 }
 
-fn geoms(model: &Model, joint: JointIndex, out: &mut String, indent: usize) {
+fn geoms(model: &Model, joint: JointIndex, options: &MjcfOptions, out: &mut String, indent: usize) {
     let pad = " ".repeat(indent);
     for (k, c) in model
         .collisions
@@ -208,9 +209,16 @@ fn geoms(model: &Model, joint: JointIndex, out: &mut String, indent: usize) {
             Shape::Sphere { radius } => ("sphere", format!("{radius}")),
             Shape::Mesh { .. } => continue,
         };
+        // The robot's shapes carry the floor's friction: MuJoCo takes the larger coefficient of
+        // a contact pair, so with its default 1.0 on the feet a floor below 1.0 had no effect.
+        // (The jaw pads keep their own; objects keep theirs against the floor and the robot.)
+        let friction = options
+            .floor_friction
+            .map(|mu| format!(r#" friction="{mu} 0.005 0.0001""#))
+            .unwrap_or_default();
         let _ = writeln!(
             out,
-            r#"{pad}<geom name="{}_collision_{k}" type="{kind}" size="{size}" {}/>"#,
+            r#"{pad}<geom name="{}_collision_{k}" type="{kind}" size="{size}"{friction} {}/>"#,
             c.link,
             pose_attrs(&c.placement)
         );
@@ -270,7 +278,7 @@ fn body(model: &Model, joint: JointIndex, options: &MjcfOptions, out: &mut Strin
         m[(1, 2)]
     );
     if options.collision_geoms {
-        geoms(model, joint, out, indent + 2);
+        geoms(model, joint, options, out, indent + 2);
     }
     extras(model, joint, options, out, indent + 2);
     for (k, child) in model.joints.iter().enumerate() {
@@ -314,7 +322,7 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
         );
     }
     if options.collision_geoms {
-        geoms(model, 0, &mut out, 4);
+        geoms(model, 0, options, &mut out, 4);
     }
     for (k, j) in model.joints.iter().enumerate() {
         if j.parent == 0 {

@@ -4,7 +4,7 @@
 //!
 //! ```toml
 //! [floor]
-//! friction = 0.8
+//! friction = 1.0          # the robot–floor coefficient
 //!
 //! [[obstacle]]            # static box; size = full side lengths, m
 //! name = "bed_top"
@@ -43,13 +43,17 @@ use std::fmt::Write;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Floor {
-    /// Sliding friction coefficient.
+    /// Sliding friction coefficient of the floor, and of the robot's collision shapes, so that
+    /// it is the robot–floor coefficient (MuJoCo takes the larger of a pair; an object on the
+    /// floor gets the larger of its own and this).
     pub friction: f64,
 }
 
 impl Default for Floor {
+    /// Friction 1.0: rubber feet on a dry floor, and what every scene ran on while the robot's
+    /// shapes kept MuJoCo's default 1.0 whatever the floor said.
     fn default() -> Self {
-        Self { friction: 0.8 }
+        Self { friction: 1.0 }
     }
 }
 

@@ -1,5 +1,6 @@
 //! The backend's timing and sensor models: the actuation delay shifts when a command takes
-//! effect, sensor noise has the configured spread and bias, the arm joints read at their servos' resolution, bad commands are refused.
+//! effect, sensor noise has the configured spread and bias, the arm joints read at their
+//! servos' resolution, bad commands are refused, the floor friction takes effect.
 
 use locoman_control::joint_pd::stand_command;
 use locoman_model::assets;
@@ -175,4 +176,43 @@ fn bad_commands_are_refused_and_change_nothing() {
         ..SimConfig::default()
     };
     assert!(SimRobot::new(&assets::locoman(), bad, &Scene::default()).is_err());
+}
+
+#[test]
+fn the_floor_friction_of_a_scene_takes_effect() {
+    // The robot holds its stand while a 60 N forward push acts on the trunk for 1 s. The feet
+    // can hold at most μ·m·g ≈ 0.3 × 137 N = 41 N on a floor of friction 0.3, so they slide;
+    // on 1.0 they hold and the trunk moves only by the legs' compliance. (The robot's geoms
+    // have friction 1.0, and MuJoCo takes the larger of a pair unless one has priority.)
+    let mut moved = Vec::new();
+    for friction in [0.3, 1.0] {
+        let model = assets::locoman();
+        let mut scene = Scene::default();
+        scene.floor.friction = friction;
+        let config = SimConfig::default();
+        let mut robot = SimRobot::new(&model, config.clone(), &scene).unwrap();
+        let q = assets::standing_configuration(&model, config.initial_height);
+        let cmd = stand_command(&model, &q);
+        for _ in 0..200 {
+            robot.write(&cmd).unwrap();
+            robot.step().unwrap();
+        }
+        let x0 = robot.ground_truth().q[0];
+        let push = locoman_model::spatial::Vec3::new(60.0, 0.0, 0.0);
+        let none = locoman_model::spatial::Vec3::zeros();
+        robot
+            .mujoco_mut()
+            .set_external_wrench("base", push, none)
+            .unwrap();
+        for _ in 0..400 {
+            robot.write(&cmd).unwrap();
+            robot.step().unwrap();
+        }
+        moved.push(robot.ground_truth().q[0] - x0);
+    }
+    assert!(
+        moved[0] > 0.2,
+        "on friction 0.3 the feet slide: {moved:?} m"
+    );
+    assert!(moved[1] < 0.05, "on friction 1.0 they hold: {moved:?} m");
 }

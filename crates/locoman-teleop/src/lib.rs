@@ -18,6 +18,7 @@
 #![warn(missing_docs)]
 
 pub mod command;
+pub mod estop;
 pub mod gamepad;
 pub mod human;
 pub mod keyboard;
@@ -25,4 +26,4 @@ pub mod net;
 pub mod path;
 
 pub use command::{OperatorCommand, Target};
-pub use path::{CommandPath, Refused, TeleopConfig, Watchdog};
+pub use path::{Client, CommandPath, Refused, TeleopConfig, Watchdog};

@@ -22,7 +22,9 @@
 //! `{"v": 1, "type": "state", "t": …, "mode": "…", "estop": false, "watchdog": "fresh",
 //! "base": {"p": [x, y, z], "q": [x, y, z, w]}, "velocity": [vx, vy, yaw_rate], "jaws": [r, l]}`.
 //! A subscription lapses after [`SUBSCRIPTION_S`] without any message from that client; send
-//! `subscribe` (or `heartbeat`) again to keep it. `rate_hz: 0` unsubscribes.
+//! `subscribe` (or `heartbeat`) again to keep it. `rate_hz: 0` unsubscribes. At most
+//! [`MAX_SUBSCRIBERS`] subscriptions live at once. Any client may subscribe; only the operator
+//! holding the lease may command (`locoman_teleop::path`).
 //!
 //! Malformed JSON, an unknown field, a wrong version, a message over [`MAX_MESSAGE_BYTES`] or an
 //! out-of-range value is answered with `ok: false` and never moves the robot.
@@ -42,6 +44,8 @@ pub const MAX_MESSAGE_BYTES: usize = 8192;
 pub const MAX_STATE_HZ: f64 = 100.0;
 /// A subscription lapses after this long without a message from the client, s.
 pub const SUBSCRIPTION_S: f64 = 10.0;
+/// Most live subscriptions; a new one beyond it is refused (state messages cost a send each).
+pub const MAX_SUBSCRIBERS: usize = 32;
 
 /// A subscription request.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -236,6 +240,13 @@ impl NetServer {
             return Err(format!("rate_hz = {rate} must be a non-negative number"));
         }
         self.subscribers.retain(|s| s.addr != addr);
+        // Lapsed subscriptions do not count against the cap.
+        self.subscribers.retain(|s| now - s.heard <= SUBSCRIPTION_S);
+        if rate > 0.0 && self.subscribers.len() >= MAX_SUBSCRIBERS {
+            return Err(format!(
+                "too many subscribers ({MAX_SUBSCRIBERS}): try again later"
+            ));
+        }
         if rate > 0.0 {
             self.subscribers.push(Subscriber {
                 addr,

@@ -1,16 +1,27 @@
 //! The one command path every input goes through before it reaches the commander.
 //!
 //! Each command is checked, in order:
-//! 1. **e-stop**: while an e-stop is latched only `reset_estop` and `heartbeat` pass;
-//! 2. **rate**: a token bucket per path ([`TeleopConfig::max_rate_hz`], burst
-//!    [`TeleopConfig::burst`]) refuses floods;
-//! 3. **finite**: NaN or ±inf anywhere is refused;
-//! 4. **range**: absolute targets beyond the commander's limits are refused (not clamped, so that
+//! 0. **e-stop first**: `estop` from anyone latches the e-stop at once, before any other check;
+//! 1. **authority**: one operator holds the lease ([`Client`]; the configured
+//!    [`TeleopConfig::operator`], else the first client to send anything, until it is silent
+//!    for [`TeleopConfig::lease_s`]). Anyone may e-stop; only the holder may command, send the
+//!    heartbeats that feed the watchdog, or reset an e-stop ([`Refused::NotOperator`]);
+//! 2. **e-stop**: while an e-stop is latched only the holder's `reset_estop` and `heartbeat`
+//!    pass; after the reset the robot stands up slowly and nothing but `estop` and
+//!    `heartbeat` passes until it stands ([`CommandPath::set_ready`], [`Refused::NotReady`]);
+//! 3. **rate**: a token bucket per client ([`TeleopConfig::max_rate_hz`], burst
+//!    [`TeleopConfig::burst`]) refuses floods, so a second client's flood never starves the
+//!    operator's bucket;
+//! 4. **finite**: NaN or ±inf anywhere is refused;
+//! 5. **range**: absolute targets beyond the commander's limits are refused (not clamped, so that
 //!    an operator program learns of its mistake); increments are clamped by the commander;
-//! 5. **mode**: the command must mean something in the current mode (velocity in locomotion, a
+//! 6. **mode**: the command must mean something in the current mode (velocity in locomotion, a
 //!    manipulation offset in a single-arm mode…); a mode request must pass the FSM.
 //!
 //! A refused command changes nothing and returns a [`Refused`] with the reason.
+//!
+//! Times are the caller's clock, in seconds; a real-time run passes monotonic wall time, so a
+//! control loop that falls behind and catches up does not age the operator's commands.
 //!
 //! **Watchdog** ([`CommandPath::tick`], every control tick): once an operator has sent anything,
 //! if no command has been accepted for [`TeleopConfig::hold_after_s`] (100 ms) the robot holds
@@ -24,7 +35,39 @@ use locoman_commander::locomotion::HEIGHT_RANGE;
 use locoman_commander::mission::{JAW_RANGE, MAX_SPEED, MAX_TORSO_OFFSET};
 use locoman_commander::{Commander, FsmState, MissionMode, Mode, TorsoOffset, VelocityCommand};
 
-/// Watchdog and rate settings of the command path.
+/// Who sent a command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Client {
+    /// The input at the machine (keyboard, gamepad).
+    Local,
+    /// A network client, by address.
+    Net(std::net::SocketAddr),
+}
+
+impl std::fmt::Display for Client {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Client::Local => write!(f, "the local input"),
+            Client::Net(a) => write!(f, "{a}"),
+        }
+    }
+}
+
+/// Most clients whose rate buckets are kept; beyond it the longest-silent one is forgotten.
+pub const MAX_CLIENTS: usize = 64;
+
+/// Upper bounds of the settings: a watchdog that waits longer, or a rate limit higher, is no
+/// watchdog or limit at all (s, s, Hz, commands, s).
+pub const CONFIG_BOUNDS: TeleopConfig = TeleopConfig {
+    hold_after_s: 1.0,
+    settle_after_s: 10.0,
+    max_rate_hz: 2000.0,
+    burst: 200.0,
+    lease_s: 60.0,
+    operator: None,
+};
+
+/// Watchdog, rate and authority settings of the command path.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TeleopConfig {
@@ -32,10 +75,16 @@ pub struct TeleopConfig {
     pub hold_after_s: f64,
     /// No fresh command for this long → settle to a stance hold, s.
     pub settle_after_s: f64,
-    /// Sustained command rate accepted, Hz.
+    /// Sustained command rate accepted from each client, Hz.
     pub max_rate_hz: f64,
-    /// Commands accepted in a burst above the sustained rate.
+    /// Commands accepted from each client in a burst above the sustained rate.
     pub burst: f64,
+    /// The operator's lease lapses after this long without a message from it, s (another
+    /// client may then take it). Unused with a configured `operator`.
+    pub lease_s: f64,
+    /// The one network client that may operate (`"127.0.0.1:9000"`); without it the first
+    /// client to send anything takes the lease.
+    pub operator: Option<std::net::SocketAddr>,
 }
 
 impl Default for TeleopConfig {
@@ -45,20 +94,29 @@ impl Default for TeleopConfig {
             settle_after_s: 0.5,
             max_rate_hz: 200.0,
             burst: 20.0,
+            lease_s: 2.0,
+            operator: None,
         }
     }
 }
 
 impl TeleopConfig {
-    /// Checks the settings (positive, finite, hold before settle).
+    /// Checks the settings: positive and finite, at most [`CONFIG_BOUNDS`], hold before
+    /// settle.
     pub fn validate(&self) -> Result<(), String> {
-        let ok = |x: f64| x.is_finite() && x > 0.0;
-        if !(ok(self.hold_after_s)
-            && ok(self.settle_after_s)
-            && ok(self.max_rate_hz)
-            && ok(self.burst))
-        {
-            return Err("watchdog times, rate and burst must be positive numbers".into());
+        let b = CONFIG_BOUNDS;
+        for (name, x, max) in [
+            ("hold_after_s", self.hold_after_s, b.hold_after_s),
+            ("settle_after_s", self.settle_after_s, b.settle_after_s),
+            ("max_rate_hz", self.max_rate_hz, b.max_rate_hz),
+            ("burst", self.burst, b.burst),
+            ("lease_s", self.lease_s, b.lease_s),
+        ] {
+            if !(x.is_finite() && x > 0.0 && x <= max) {
+                return Err(format!(
+                    "{name} = {x} must be a positive number up to {max}"
+                ));
+            }
         }
         if self.settle_after_s < self.hold_after_s {
             return Err(format!(
@@ -73,9 +131,18 @@ impl TeleopConfig {
 /// Why a command was refused (nothing changed).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Refused {
+    /// Another client holds the operator's lease: this one may only e-stop.
+    #[error("{holder} is the operator: this client may e-stop, nothing else")]
+    NotOperator {
+        /// The lease holder.
+        holder: Client,
+    },
     /// An e-stop is latched.
-    #[error("e-stopped: send reset_estop first")]
+    #[error("e-stopped: the operator must send reset_estop first")]
     Estopped,
+    /// The robot is standing up after an e-stop reset (or a restart).
+    #[error("standing up: wait until the robot stands")]
+    NotReady,
     /// Commands arrive faster than the path accepts.
     #[error("rate limit: more than {rate} commands/s")]
     RateLimited {
@@ -123,14 +190,24 @@ pub enum Watchdog {
     Settling,
 }
 
+/// One client's token bucket: tokens and the time they were counted at, s.
+#[derive(Debug, Clone, Copy)]
+struct Bucket {
+    client: Client,
+    tokens: f64,
+    at: f64,
+}
+
 /// The command path (see the module docs).
 #[derive(Debug, Clone)]
 pub struct CommandPath {
     config: TeleopConfig,
     last_fresh: Option<f64>,
-    tokens: f64,
-    tokens_at: f64,
+    buckets: Vec<Bucket>,
+    /// The lease holder and when it was last heard from, s.
+    lease: Option<(Client, f64)>,
     estopped: bool,
+    ready: bool,
     watchdog: Watchdog,
     /// Commands accepted and refused so far.
     pub counts: (usize, usize),
@@ -189,9 +266,10 @@ impl CommandPath {
         Ok(Self {
             config,
             last_fresh: None,
-            tokens: config.burst,
-            tokens_at: 0.0,
+            buckets: Vec::with_capacity(MAX_CLIENTS),
+            lease: config.operator.map(|a| (Client::Net(a), f64::INFINITY)),
             estopped: false,
+            ready: true,
             watchdog: Watchdog::Fresh,
             counts: (0, 0),
         })
@@ -200,6 +278,30 @@ impl CommandPath {
     /// True while an e-stop is latched: the robot backend must command damping.
     pub fn estopped(&self) -> bool {
         self.estopped
+    }
+
+    /// Latches the e-stop (from a path of its own: a dedicated socket, a hardware button).
+    pub fn estop(&mut self) {
+        if !self.estopped {
+            tracing::warn!("e-stop");
+        }
+        self.estopped = true;
+    }
+
+    /// Tells the path whether the robot is ready for commands: `false` while it stands up
+    /// after an e-stop reset or a restart (then only `estop` and `heartbeat` pass).
+    pub fn set_ready(&mut self, ready: bool) {
+        self.ready = ready;
+    }
+
+    /// The lease holder at time `now` (s), if any: the configured operator, or the last client
+    /// to take the lease and heard from within [`TeleopConfig::lease_s`].
+    pub fn operator(&self, now: f64) -> Option<Client> {
+        match self.lease {
+            Some((c, _)) if self.config.operator.is_some() => Some(c),
+            Some((c, seen)) if now - seen <= self.config.lease_s => Some(c),
+            _ => None,
+        }
     }
 
     /// What the watchdog is doing.
@@ -212,14 +314,27 @@ impl CommandPath {
         &self.config
     }
 
-    /// Checks `cmd` at time `now` (s) and, if it passes, applies it to `commander`.
+    /// Checks `cmd` from the local input at time `now` (s) and, if it passes, applies it to
+    /// `commander` (see [`Self::submit_from`]).
     pub fn submit(
         &mut self,
         cmd: &OperatorCommand,
         now: f64,
         commander: &mut Commander,
     ) -> Result<(), Refused> {
-        let result = self.check_and_apply(cmd, now, commander);
+        self.submit_from(cmd, Client::Local, now, commander)
+    }
+
+    /// Checks `cmd` from client `from` at time `now` (s) and, if it passes, applies it to
+    /// `commander`.
+    pub fn submit_from(
+        &mut self,
+        cmd: &OperatorCommand,
+        from: Client,
+        now: f64,
+        commander: &mut Commander,
+    ) -> Result<(), Refused> {
+        let result = self.check_and_apply(cmd, from, now, commander);
         match &result {
             Ok(()) => {
                 self.counts.0 += 1;
@@ -234,42 +349,81 @@ impl CommandPath {
         result
     }
 
+    /// Takes one token from `from`'s bucket at `now`; false when it is empty.
+    fn take_token(&mut self, from: Client, now: f64) -> bool {
+        let (rate, burst) = (self.config.max_rate_hz, self.config.burst);
+        let k = match self.buckets.iter().position(|b| b.client == from) {
+            Some(k) => k,
+            None => {
+                if self.buckets.len() == MAX_CLIENTS {
+                    // Forget the client heard from longest ago (its bucket would be full).
+                    let oldest = (0..self.buckets.len())
+                        .min_by(|&a, &b| self.buckets[a].at.total_cmp(&self.buckets[b].at))
+                        .unwrap_or(0);
+                    self.buckets.swap_remove(oldest);
+                }
+                self.buckets.push(Bucket {
+                    client: from,
+                    tokens: burst,
+                    at: now,
+                });
+                self.buckets.len() - 1
+            }
+        };
+        let b = &mut self.buckets[k];
+        b.tokens = (b.tokens + (now - b.at).max(0.0) * rate).min(burst);
+        b.at = now;
+        if b.tokens < 1.0 {
+            return false;
+        }
+        b.tokens -= 1.0;
+        true
+    }
+
     fn check_and_apply(
         &mut self,
         cmd: &OperatorCommand,
+        from: Client,
         now: f64,
         commander: &mut Commander,
     ) -> Result<(), Refused> {
         use OperatorCommand as C;
-        // 1. e-stop.
+        // 0. An e-stop from anyone, before anything else.
+        if *cmd == C::Estop {
+            self.estop();
+            return Ok(());
+        }
+        // 1. Authority: a free lease goes to the sender; only the holder goes on.
+        match self.operator(now) {
+            Some(holder) if holder != from => return Err(Refused::NotOperator { holder }),
+            Some(_) if self.config.operator.is_some() => {}
+            _ => self.lease = Some((from, now)),
+        }
+        // 2. E-stop and stand-up.
         match cmd {
-            C::Estop => {
-                self.estopped = true;
-                return Ok(());
-            }
             C::ResetEstop => {
+                if self.estopped {
+                    tracing::info!("e-stop reset by {from}");
+                }
                 self.estopped = false;
                 return Ok(());
             }
             C::Heartbeat => return Ok(()),
             _ if self.estopped => return Err(Refused::Estopped),
+            _ if !self.ready => return Err(Refused::NotReady),
             _ => {}
         }
-        // 2. rate.
-        let dt = (now - self.tokens_at).max(0.0);
-        self.tokens = (self.tokens + dt * self.config.max_rate_hz).min(self.config.burst);
-        self.tokens_at = now;
-        if self.tokens < 1.0 {
+        // 3. rate.
+        if !self.take_token(from, now) {
             return Err(Refused::RateLimited {
                 rate: self.config.max_rate_hz,
             });
         }
-        self.tokens -= 1.0;
-        // 3. finite.
+        // 4. finite.
         if let Some(&value) = cmd.numbers().iter().find(|x| !x.is_finite()) {
             return Err(Refused::NotFinite { value });
         }
-        // 4 and 5: range and mode, then apply.
+        // 5 and 6: range and mode, then apply.
         let state = commander.state();
         let mode = state.settled();
         let not_in = |command: &'static str| Refused::NotInMode {

@@ -1,7 +1,9 @@
 //! The network protocol on loopback: commands answered, malformed and out-of-version messages
-//! refused with a reason, subscriptions streamed at their rate and lapsing.
+//! refused with a reason, subscriptions streamed at their rate, lapsing and capped.
 
-use locoman_teleop::net::{parse_message, BasePose, Incoming, NetServer, Reply, StateMessage};
+use locoman_teleop::net::{
+    parse_message, BasePose, Incoming, NetServer, Reply, StateMessage, MAX_SUBSCRIBERS,
+};
 use locoman_teleop::OperatorCommand;
 use std::net::UdpSocket;
 use std::time::Duration;
@@ -117,4 +119,34 @@ fn the_server_answers_and_streams_state_on_loopback() {
     // Silence for longer than a subscription lasts: it lapses.
     server.publish(20.0, &state(20.0));
     assert_eq!(server.subscribers(), 0);
+}
+
+#[test]
+fn subscribers_are_capped() {
+    let mut server = NetServer::bind("127.0.0.1:0".parse().unwrap()).unwrap();
+    let addr = server.local_addr().unwrap();
+    let clients: Vec<UdpSocket> = (0..MAX_SUBSCRIBERS + 1)
+        .map(|_| UdpSocket::bind("127.0.0.1:0").unwrap())
+        .collect();
+    for c in &clients {
+        c.send_to(br#"{"v":1,"seq":1,"subscribe":{"rate_hz":10}}"#, addr)
+            .unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(50));
+    assert!(server.poll(0.0).is_empty());
+    assert_eq!(server.subscribers(), MAX_SUBSCRIBERS);
+    // The one beyond the cap is told so.
+    let last = clients.last().unwrap();
+    last.set_read_timeout(Some(Duration::from_millis(500)))
+        .unwrap();
+    let mut buf = [0u8; 4096];
+    let n = last.recv(&mut buf).unwrap();
+    let reply: Reply = serde_json::from_slice(&buf[..n]).unwrap();
+    assert!(!reply.ok && reply.error.unwrap().contains("too many subscribers"));
+    // Once the others lapse, a new subscription is taken again.
+    last.send_to(br#"{"v":1,"seq":2,"subscribe":{"rate_hz":10}}"#, addr)
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(50));
+    server.poll(20.0);
+    assert_eq!(server.subscribers(), 1);
 }

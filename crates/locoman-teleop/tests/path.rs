@@ -1,8 +1,11 @@
-//! The command path: every refusal reason, legality per mode, the rate limit, the e-stop latch
-//! and the watchdog's two stages, against a real commander.
+//! The command path: every refusal reason, legality per mode, the rate limit per client, the
+//! e-stop latch, the operator's lease, the stand-up gate, the settings' bounds and the
+//! watchdog's two stages, against a real commander.
 
 use locoman_commander::{Commander, FsmState, MissionMode, Mode, TorsoOffset};
-use locoman_teleop::{CommandPath, OperatorCommand as C, Refused, Target, TeleopConfig, Watchdog};
+use locoman_teleop::{
+    Client, CommandPath, OperatorCommand as C, Refused, Target, TeleopConfig, Watchdog,
+};
 
 fn setup() -> (Commander, CommandPath, Vec<f64>, Vec<f64>) {
     let model = locoman_model::assets::locoman();
@@ -295,4 +298,136 @@ fn bimanual_offsets_are_taken_only_in_bimanual_mode_and_move_each_gripper() {
         offset: TorsoOffset::default(),
     };
     assert!(path.submit(&torso, 0.05, &mut c).is_err());
+}
+
+fn net(port: u16) -> Client {
+    Client::Net(std::net::SocketAddr::from(([127, 0, 0, 1], port)))
+}
+
+#[test]
+fn one_operator_holds_the_lease_and_anyone_may_only_estop() {
+    let (mut c, mut path, _, _) = setup();
+    let (operator, other) = (net(9000), net(9001));
+    let jaws = C::Jaws { jaws: [0.1, 0.1] };
+    // The first client to send anything takes the lease.
+    path.submit_from(&C::Heartbeat, operator, 0.0, &mut c)
+        .unwrap();
+    assert_eq!(path.operator(0.0), Some(operator));
+    let not_operator = Err(Refused::NotOperator { holder: operator });
+    assert_eq!(path.submit_from(&jaws, other, 0.1, &mut c), not_operator);
+    // Another client's heartbeats do not feed the watchdog.
+    assert_eq!(
+        path.submit_from(&C::Heartbeat, other, 0.2, &mut c),
+        not_operator
+    );
+    // Anyone may e-stop; only the operator may reset it.
+    path.submit_from(&C::Estop, other, 0.3, &mut c).unwrap();
+    assert!(path.estopped());
+    assert_eq!(
+        path.submit_from(&C::ResetEstop, other, 0.4, &mut c),
+        not_operator
+    );
+    assert!(path.estopped());
+    path.submit_from(&C::ResetEstop, operator, 0.5, &mut c)
+        .unwrap();
+    assert!(!path.estopped());
+    path.submit_from(&jaws, operator, 0.6, &mut c).unwrap();
+    // The lease lapses after lease_s (2 s) of silence; then another client may take it.
+    assert_eq!(path.operator(2.7), None);
+    path.submit_from(&jaws, other, 2.7, &mut c).unwrap();
+    assert_eq!(path.operator(2.7), Some(other));
+    assert_eq!(
+        path.submit_from(&jaws, operator, 2.8, &mut c),
+        Err(Refused::NotOperator { holder: other })
+    );
+}
+
+#[test]
+fn a_configured_operator_is_the_only_one_and_its_lease_never_lapses() {
+    let (mut c, _, _, _) = setup();
+    let operator = net(9000);
+    let Client::Net(addr) = operator else {
+        unreachable!()
+    };
+    let mut path = CommandPath::new(TeleopConfig {
+        operator: Some(addr),
+        ..TeleopConfig::default()
+    })
+    .unwrap();
+    let jaws = C::Jaws { jaws: [0.1, 0.1] };
+    assert_eq!(
+        path.submit_from(&jaws, net(9001), 0.0, &mut c),
+        Err(Refused::NotOperator { holder: operator })
+    );
+    path.submit_from(&jaws, operator, 100.0, &mut c).unwrap();
+    assert_eq!(path.operator(1e6), Some(operator));
+}
+
+#[test]
+fn a_second_clients_flood_does_not_starve_the_operator() {
+    let (mut c, mut path, _, _) = setup();
+    let (operator, other) = (net(9000), net(9001));
+    let jaws = C::Jaws { jaws: [0.1, 0.1] };
+    path.submit_from(&C::Heartbeat, operator, 0.0, &mut c)
+        .unwrap();
+    // 200 operator commands in 1 s (its rate), among 10,000 of another client's.
+    let mut refused = 0;
+    for k in 0..10_000 {
+        let t = k as f64 * 1e-4;
+        let _ = path.submit_from(&jaws, other, t, &mut c);
+        if k % 50 == 0 && path.submit_from(&jaws, operator, t, &mut c).is_err() {
+            refused += 1;
+        }
+    }
+    assert_eq!(refused, 0, "the operator's commands all pass");
+    // And one client's own flood is limited per client (as `floods_are_rate_limited`).
+    let refused = (0..200)
+        .filter(|k| {
+            path.submit_from(&jaws, operator, 2.0 + *k as f64 * 0.0005, &mut c)
+                .is_err()
+        })
+        .count();
+    assert!((150..=165).contains(&refused), "{refused}");
+}
+
+#[test]
+fn while_standing_up_only_estop_and_heartbeat_pass() {
+    let (mut c, mut path, _, _) = setup();
+    path.set_ready(false);
+    let walk = C::Request {
+        mode: MissionMode::Locomotion,
+    };
+    assert_eq!(path.submit(&walk, 0.0, &mut c), Err(Refused::NotReady));
+    path.submit(&C::Heartbeat, 0.1, &mut c).unwrap();
+    path.submit(&C::Estop, 0.2, &mut c).unwrap();
+    assert!(path.estopped());
+    path.submit(&C::ResetEstop, 0.3, &mut c).unwrap();
+    path.set_ready(true);
+    path.submit(&walk, 0.4, &mut c).unwrap();
+}
+
+#[test]
+fn settings_beyond_their_bounds_are_refused() {
+    for bad in [
+        TeleopConfig {
+            hold_after_s: 1e9,
+            settle_after_s: 1e9,
+            ..TeleopConfig::default()
+        },
+        TeleopConfig {
+            max_rate_hz: 1e12,
+            ..TeleopConfig::default()
+        },
+        TeleopConfig {
+            burst: 1e12,
+            ..TeleopConfig::default()
+        },
+        TeleopConfig {
+            lease_s: f64::INFINITY,
+            ..TeleopConfig::default()
+        },
+    ] {
+        let e = CommandPath::new(bad).unwrap_err();
+        assert!(e.contains("must be a positive number up to"), "{e}");
+    }
 }

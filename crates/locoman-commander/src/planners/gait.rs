@@ -67,6 +67,14 @@ impl TrotGait {
         self.params.swing_fraction / self.params.frequency
     }
 
+    /// Sets the cycle frequency, Hz (positive and finite, else unchanged); the phase goes on
+    /// from where it is, so each leg's progress through stance or swing stays continuous.
+    pub fn set_frequency(&mut self, frequency: f64) {
+        if frequency.is_finite() && frequency > 0.0 {
+            self.params.frequency = frequency;
+        }
+    }
+
     /// Advances the clock by `dt` seconds.
     pub fn advance(&mut self, dt: f64) {
         self.phase = (self.phase + std::f64::consts::TAU * self.params.frequency * dt)

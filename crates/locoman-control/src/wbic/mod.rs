@@ -15,6 +15,11 @@
 //! 4. torques by Eq. 8, `τ = M q̈ + h − J_cᵀ f`, clipped to the actuator limits, and joint PD
 //!    targets `q_des = q + Δq`, `q̇_des = q̇_cmd` for Eq. 9.
 //!
+//! Joint position limits: a joint whose target `q + Δq` leaves its range joins a joint-limit task
+//! ahead of all the others (`Δq = q_limit − q`, `q̇ = 0`; targets only, not `q̈`) and the
+//! hierarchy is solved again; what remains outside is clamped. So no tick is refused for a
+//! position limit, and every `q_des` lies inside its range (docs/controller.md).
+//!
 //! Where we differ from the public reference code (spec §6.9), and why:
 //! * Kd terms of swing-foot and gripper tasks have the paper's sign (the code anti-damps).
 //! * `J̇q̇` is taken in LOCAL_WORLD_ALIGNED like the Jacobians (the code mixes in LOCAL).
@@ -26,6 +31,8 @@
 //!   multiplies in the projector of each task against the previous one alone; swing-foot and
 //!   gripper tasks use their full Jacobians (the code zeroes the base columns).
 //! * Torques are clipped to the actuator limits (the code never clips).
+//! * Joint position limits are held by a task, in every mode (the code refuses a target past a
+//!   limit in the manipulation modes and does not look in locomotion).
 //!
 //! Nothing allocates per tick: every matrix is sized once for the largest stack, and the
 //! pseudo-inverses run on preallocated buffers ([`pinv`] module doc).
@@ -155,7 +162,8 @@ pub const DELTA_Q_CLAMP_BAND: f64 = 1.5;
 
 /// Limits checked before anything reaches the actuators (spec §6.7; per mode). A Δq up to
 /// [`DELTA_Q_CLAMP_BAND`] times its limit is clamped to it; anything beyond a limit refuses the
-/// tick.
+/// tick. Joint position limits are not among them: the joint-limit task holds a joint whose
+/// target leaves its range at the limit, in every mode (see [`WholeBodyController::compute`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SafetyLimits {
     /// Largest |Δq| of a joint, rad.
@@ -164,18 +172,15 @@ pub struct SafetyLimits {
     pub max_dq: f64,
     /// Largest |q̈_cmd| of a joint (before clipping), rad/s².
     pub max_ddq: f64,
-    /// Reject `q_des` outside the joint position limits.
-    pub check_position_limits: bool,
 }
 
 impl SafetyLimits {
-    /// Manipulation modes: 0.5 rad, 100 rad/s, 60 rad/s², position limits checked.
+    /// Manipulation modes: 0.5 rad, 100 rad/s, 60 rad/s².
     pub fn manipulation() -> Self {
         Self {
             max_delta_q: 0.5,
             max_dq: 100.0,
             max_ddq: 60.0,
-            check_position_limits: true,
         }
     }
 
@@ -185,7 +190,6 @@ impl SafetyLimits {
             max_delta_q: 3.0,
             max_dq: 1000.0,
             max_ddq: 1000.0,
-            check_position_limits: false,
         }
     }
 }
@@ -422,6 +426,11 @@ const MAX_TASK_ROWS: usize = 24;
 /// Most tasks: torso position, torso orientation, stacked points, two gripper orientations.
 const MAX_TASKS: usize = 5;
 
+/// First row of the joint-limit task in the task stack (after the regular tasks' rows).
+const LIMIT_ROW: usize = MAX_TASK_ROWS;
+/// Most hierarchy passes that add joints to the joint-limit task in one tick.
+const MAX_LIMIT_PASSES: usize = 3;
+
 /// Preallocated buffers of the contact QP for one number of stance feet.
 #[derive(Debug, Clone)]
 struct QpBuffers {
@@ -477,6 +486,8 @@ pub struct WholeBodyController {
     task_acc: DVector<f64>,
     task_drift: DVector<f64>,
     task_rows: [(usize, usize); MAX_TASKS],
+    // Joints held at a limit this tick: velocity index, configuration index, the limit (rad).
+    limit_joints: Vec<(usize, usize, f64)>,
     // Hierarchy.
     n_kin: DMatrix<f64>,
     n_dyn: DMatrix<f64>,
@@ -529,7 +540,8 @@ impl WholeBodyController {
             contact_forces: Vec::with_capacity(4),
             ddq: Vec::with_capacity(n),
         };
-        let k = MAX_TASK_ROWS.max(12);
+        // The largest level: a task level, the contacts (12) or the joint-limit task (n − 6).
+        let k = MAX_TASK_ROWS.max(12).max(n);
         Ok(Self {
             model: model.clone(),
             data: Data::new(model),
@@ -547,12 +559,13 @@ impl WholeBodyController {
             q_scratch: vec![0.0; model.nq],
             jc: DMatrix::zeros(12, n),
             jc_drift: DVector::zeros(12),
-            task_j: DMatrix::zeros(MAX_TASK_ROWS, n),
-            task_err: DVector::zeros(MAX_TASK_ROWS),
-            task_vel: DVector::zeros(MAX_TASK_ROWS),
-            task_acc: DVector::zeros(MAX_TASK_ROWS),
-            task_drift: DVector::zeros(MAX_TASK_ROWS),
+            task_j: DMatrix::zeros(LIMIT_ROW + n, n),
+            task_err: DVector::zeros(LIMIT_ROW + n),
+            task_vel: DVector::zeros(LIMIT_ROW + n),
+            task_acc: DVector::zeros(LIMIT_ROW + n),
+            task_drift: DVector::zeros(LIMIT_ROW + n),
             task_rows: [(0, 0); MAX_TASKS],
+            limit_joints: Vec::with_capacity(n),
             n_kin: DMatrix::zeros(n, n),
             n_dyn: DMatrix::zeros(n, n),
             j_pre: DMatrix::zeros(k, n),
@@ -755,51 +768,47 @@ impl WholeBodyController {
         Ok(count)
     }
 
-    /// The output of the last [`WholeBodyController::compute`] that succeeded (all zero
-    /// before the first).
-    pub fn output(&self) -> &WbcOutput {
-        &self.output
-    }
-
-    /// Runs one tick. On error nothing new is returned: keep [`Self::last_safe`].
-    pub fn compute(
-        &mut self,
-        q: &[f64],
-        v: &[f64],
-        cmd: &WbcCommand,
-    ) -> Result<&WbcOutput, WbcError> {
-        let nv = self.model.nv;
-        validate_command(cmd)?;
-        // Rigid-body terms at (q, v); FK with a = 0 makes frame accelerations the drifts.
-        crba::crba(&self.model, &mut self.data, q)?;
-        cholesky::decompose(&self.model, &mut self.data)?;
-        rnea::nonlinear_effects(&self.model, &mut self.data, q, v)?;
-        kinematics::forward_kinematics_acceleration(
-            &self.model,
-            &mut self.data,
-            q,
-            v,
-            &self.zero_v,
-        )?;
-
-        // Contact Jacobian and drift of the stance feet, in FR, FL, RR, RL order.
-        let mut nc = 0;
-        for leg in 0..4 {
-            if !cmd.contacts[leg] {
+    /// Adds the joints whose target `q + Δq` leaves their position range to the joint-limit
+    /// task, keeping its first `held` rows; returns how many rows it has now. A joint's row
+    /// selects it and asks `Δq = q_limit − q` and `q̇ = 0`, so the other tasks' targets work in
+    /// what the held joints leave free.
+    fn hold_joints_at_limits(&mut self, q: &[f64], held: usize) -> usize {
+        self.limit_joints.truncate(held);
+        for j in self
+            .model
+            .joints
+            .iter()
+            .filter(|j| j.kind != locoman_model::JointKind::FreeFlyer)
+        {
+            let k = j.idx_v;
+            let (lower, upper) = (j.limits.lower, j.limits.upper);
+            let target = q[j.idx_q] + self.dq[k];
+            let limit = if target < lower {
+                lower
+            } else if target > upper {
+                upper
+            } else {
+                continue;
+            };
+            if !limit.is_finite() || self.limit_joints.iter().any(|&(i, _, _)| i == k) {
                 continue;
             }
-            let (drift, _) = self.frame_rows(self.feet[leg], 0, 0)?;
-            self.jc
-                .rows_mut(3 * nc, 3)
-                .copy_from(&self.task_j.rows(0, 3));
-            for a in 0..3 {
-                self.jc_drift[3 * nc + a] = drift[a];
-            }
-            nc += 1;
+            self.limit_joints.push((k, j.idx_q, limit));
         }
-        let tasks = self.build_tasks(cmd)?;
+        for (r, &(k, iq, limit)) in self.limit_joints.iter().enumerate().skip(held) {
+            let row = LIMIT_ROW + r;
+            self.task_j.row_mut(row).fill(0.0);
+            self.task_j[(row, k)] = 1.0;
+            self.task_err[row] = limit - q[iq];
+            self.task_vel[row] = 0.0;
+        }
+        self.limit_joints.len()
+    }
 
-        // Hierarchy (Eq. 1, 5, 6) inside the contact null space.
+    /// The prioritised hierarchy (Eq. 1, 5, 6) inside the contact null space of the first `nc`
+    /// rows of `jc`: `Δq`, `q̇_cmd` and `q̈_cmd` from the first `tasks` tasks, led by the
+    /// joint-limit task's first `limited` rows (at [`LIMIT_ROW`] of the task stack) if any.
+    fn solve_hierarchy(&mut self, nc: usize, tasks: usize, limited: usize) {
         self.n_kin.fill_with_identity();
         self.n_dyn.fill_with_identity();
         self.dq.fill(0.0);
@@ -837,7 +846,15 @@ impl WholeBodyController {
                 0.0,
             );
         }
-        for &(start, k) in &self.task_rows[..tasks] {
+        // The joint-limit task (rows from LIMIT_ROW) leads, when joints are held at limits.
+        let levels = tasks + usize::from(limited > 0);
+        for level in 0..levels {
+            let (start, k) = match (limited > 0, level) {
+                (true, 0) => (LIMIT_ROW, limited),
+                (true, l) => self.task_rows[l - 1],
+                (false, l) => self.task_rows[l],
+            };
+            let limit_level = limited > 0 && level == 0;
             let j = self.task_j.rows(start, k);
             // Kinematic levels: J_pre = J N, Δq += J_pre⁺ (e − J Δq), q̇ += J_pre⁺ (ẋ − J q̇).
             gemm(&mut self.j_pre.rows_mut(0, k), 1.0, &j, &self.n_kin, 0.0);
@@ -850,6 +867,13 @@ impl WholeBodyController {
             t.copy_from(&self.task_vel.rows(start, k));
             t.gemv(-1.0, &j, &self.qdot, 1.0);
             self.qdot.gemv(1.0, &pinv_k, &t, 1.0);
+            gemm(&mut self.n_kin, -1.0, &pinv_k, &self.j_pre.rows(0, k), 1.0);
+            if limit_level {
+                // The joint-limit task shapes the joint targets only: q̈ and the torques
+                // stay those of the tasks (a held joint's PD does the holding), so a joint
+                // that touches its limit and leaves it again does not jolt the torques.
+                continue;
+            }
             // Dynamic level: q̈ += J̄_pre (ẍ − J̇q̇ − J q̈).
             gemm(&mut self.j_dyn.rows_mut(0, k), 1.0, &j, &self.n_dyn, 0.0);
             dynamically_consistent_pinv_into(
@@ -868,7 +892,6 @@ impl WholeBodyController {
             // symmetric idempotent projector and J_pre = J N_{i−1} (so N_{i−1} J_pre⁺ = J_pre⁺);
             // likewise for the dynamically consistent projector, which is idempotent and
             // M⁻¹-symmetric. This costs O(k n²) per task instead of O(n³).
-            gemm(&mut self.n_kin, -1.0, &pinv_k, &self.j_pre.rows(0, k), 1.0);
             gemm(
                 &mut self.n_dyn,
                 -1.0,
@@ -876,6 +899,67 @@ impl WholeBodyController {
                 &self.j_dyn.rows(0, k),
                 1.0,
             );
+        }
+    }
+
+    /// The output of the last [`WholeBodyController::compute`] that succeeded (all zero
+    /// before the first).
+    pub fn output(&self) -> &WbcOutput {
+        &self.output
+    }
+
+    /// Runs one tick. On error nothing new is returned: keep [`Self::last_safe`]. Position
+    /// targets are kept inside the joint limits (the joint-limit task, see the module docs),
+    /// never refused for them.
+    pub fn compute(
+        &mut self,
+        q: &[f64],
+        v: &[f64],
+        cmd: &WbcCommand,
+    ) -> Result<&WbcOutput, WbcError> {
+        let nv = self.model.nv;
+        validate_command(cmd)?;
+        // Rigid-body terms at (q, v); FK with a = 0 makes frame accelerations the drifts.
+        crba::crba(&self.model, &mut self.data, q)?;
+        cholesky::decompose(&self.model, &mut self.data)?;
+        rnea::nonlinear_effects(&self.model, &mut self.data, q, v)?;
+        kinematics::forward_kinematics_acceleration(
+            &self.model,
+            &mut self.data,
+            q,
+            v,
+            &self.zero_v,
+        )?;
+
+        // Contact Jacobian and drift of the stance feet, in FR, FL, RR, RL order.
+        let mut nc = 0;
+        for leg in 0..4 {
+            if !cmd.contacts[leg] {
+                continue;
+            }
+            let (drift, _) = self.frame_rows(self.feet[leg], 0, 0)?;
+            self.jc
+                .rows_mut(3 * nc, 3)
+                .copy_from(&self.task_j.rows(0, 3));
+            for a in 0..3 {
+                self.jc_drift[3 * nc + a] = drift[a];
+            }
+            nc += 1;
+        }
+        let tasks = self.build_tasks(cmd)?;
+
+        // Hierarchy (Eq. 1, 5, 6) inside the contact null space; then joints whose targets
+        // leave their range are held at the limit by a task ahead of all others and the
+        // hierarchy is solved again (at most MAX_LIMIT_PASSES times, each adding joints).
+        self.solve_hierarchy(nc, tasks, 0);
+        let mut limited = 0;
+        for _ in 0..MAX_LIMIT_PASSES {
+            let added = self.hold_joints_at_limits(q, limited);
+            if added == limited {
+                break;
+            }
+            limited = added;
+            self.solve_hierarchy(nc, tasks, limited);
         }
 
         // Safety checks on the raw commands.
@@ -913,21 +997,12 @@ impl WholeBodyController {
                     });
                 }
             }
-            if lim.check_position_limits {
+            // What the joint-limit task leaves outside the range (where it conflicts with the
+            // contacts) is clamped: the joint PD then pulls the joint to the limit.
+            let (lower, upper) = (j.limits.lower, j.limits.upper);
+            if lower <= upper {
                 let target = q[j.idx_q] + self.dq[k];
-                if target < j.limits.lower || target > j.limits.upper {
-                    let limit = if target < j.limits.lower {
-                        j.limits.lower
-                    } else {
-                        j.limits.upper
-                    };
-                    return Err(WbcError::Unsafe {
-                        joint: j.name.clone(),
-                        what: "q_des",
-                        value: target,
-                        limit,
-                    });
-                }
+                self.dq[k] = target.clamp(lower, upper) - q[j.idx_q];
             }
         }
 
