@@ -2,6 +2,7 @@
 //! inside the physics loop at the physics rate, commands taken at the control rate, optional
 //! actuation delay, sensor noise and bias, and ground truth on the side.
 
+use crate::faults::Fault;
 use crate::mjcf::{
     foot_sensor_name, jaw_joint_names, Integrator, MjcfOptions, JAW_MAX_ANGLE, JAW_TRAVEL,
 };
@@ -207,12 +208,24 @@ pub struct SimRobot {
     truth: GroundTruth,
     rng: rand::rngs::Xoshiro256PlusPlus,
     steps: u64,
+    /// The scene's faults, the MuJoCo body of each push, and each encoder bias's joint.
+    faults: Vec<Fault>,
+    push_bodies: Vec<Option<usize>>,
+    encoder_bias: Vec<f64>,
+    /// Bodies a push acted on at the last physics step (their applied wrench is cleared).
+    pushed: Vec<usize>,
 }
 
 impl SimRobot {
     /// Builds the simulation of `model` in `scene`, standing at the reference pose.
     pub fn new(model: &Model, config: SimConfig, scene: &Scene) -> Result<Self, SimError> {
         let substeps = config.validate()?;
+        for f in &scene.faults {
+            f.validate(model)?;
+        }
+        let nominal = model;
+        let simulated = crate::faults::simulated_model(model, &scene.faults);
+        let model = &simulated;
         let options = MjcfOptions {
             timestep: config.physics_dt,
             integrator: config.integrator,
@@ -303,6 +316,25 @@ impl SimRobot {
             gripper_jaws: [0.02, 0.02],
         };
         let rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(config.noise.seed);
+        let mut push_bodies = Vec::new();
+        let mut encoder_bias = vec![0.0; n];
+        for f in &scene.faults {
+            match f {
+                Fault::Push { body, .. } => {
+                    let b = id(MjtObjBase::mjOBJ_BODY, body).ok_or_else(|| SimError::Config {
+                        reason: format!("fault `push`: no body `{body}` in the simulation"),
+                    })?;
+                    push_bodies.push(Some(b));
+                }
+                Fault::EncoderBias { joint, bias } => {
+                    if let Some(k) = nominal.actuated_joints().position(|j| &j.name == joint) {
+                        encoder_bias[k] += bias;
+                    }
+                    push_bodies.push(None);
+                }
+                _ => push_bodies.push(None),
+            }
+        }
         let mut robot = Self {
             sim,
             config,
@@ -328,6 +360,10 @@ impl SimRobot {
             truth: GroundTruth::default(),
             rng,
             steps: 0,
+            faults: scene.faults.clone(),
+            push_bodies,
+            encoder_bias,
+            pushed: Vec::new(),
         };
         robot.reset(&stand)?;
         Ok(robot)
@@ -380,8 +416,16 @@ impl SimRobot {
         *self.sim.data.energy()
     }
 
-    /// One physics step with the joint PD; returns the applied torques.
+    /// One physics step with the joint PD and the faults acting now; returns the applied
+    /// torques.
     fn physics_step(&mut self, cmd: &RobotCommand, tau: &mut [f64]) {
+        let time = self.steps as f64 * self.config.physics_dt;
+        let mut derate = 1.0;
+        for f in self.faults.iter().filter(|f| f.active(time)) {
+            if let Fault::TorqueDerate { factor, .. } = f {
+                derate *= factor;
+            }
+        }
         {
             let qpos = self.sim.data.qpos();
             let qvel = self.sim.data.qvel();
@@ -389,7 +433,29 @@ impl SimRobot {
                 let q = qpos[a.address.qpos];
                 let dq = qvel[a.address.dof];
                 let t = c.kp * (c.q_des - q) + c.kd * (c.dq_des - dq) + c.tau_ff;
-                tau[k] = t.clamp(-a.effort, a.effort);
+                let limit = if self.arm_servo[k] {
+                    a.effort
+                } else {
+                    a.effort * derate
+                };
+                tau[k] = t.clamp(-limit, limit);
+            }
+        }
+        // Pushes: the wrench of every push acting now, summed per body; cleared when over.
+        {
+            let applied = self.sim.data.xfrc_applied_mut();
+            for b in self.pushed.drain(..) {
+                applied[b] = [0.0; 6];
+            }
+            for (f, b) in self.faults.iter().zip(&self.push_bodies) {
+                if let (Fault::Push { force, .. }, Some(b)) = (f, b) {
+                    if f.active(time) {
+                        for a in 0..3 {
+                            applied[*b][a] += force[a];
+                        }
+                        self.pushed.push(*b);
+                    }
+                }
             }
         }
         let ctrl = self.sim.data.ctrl_mut();
@@ -439,10 +505,11 @@ impl SimRobot {
         };
         for (k, j) in model.actuated_joints().enumerate() {
             let servo = self.arm_servo[k];
+            let reads = q[j.idx_q] + self.encoder_bias[k];
             r.q[k] = if servo && noise.servo_encoder_resolution > 0.0 {
-                round(q[j.idx_q], noise.servo_encoder_resolution)
+                round(reads, noise.servo_encoder_resolution)
             } else {
-                round(q[j.idx_q], noise.encoder_resolution)
+                round(reads, noise.encoder_resolution)
             };
             r.dq[k] = if servo && noise.servo_velocity_resolution > 0.0 {
                 round(v[j.idx_v], noise.servo_velocity_resolution)
@@ -451,7 +518,11 @@ impl SimRobot {
             };
             r.tau[k] = tau[k];
         }
-        if let Some((iq, ig, ia)) = self.imu {
+        let imu_frozen = self
+            .faults
+            .iter()
+            .any(|f| matches!(f, Fault::ImuDropout { .. }) && f.active(time));
+        if let (Some((iq, ig, ia)), false) = (self.imu, imu_frozen) {
             let s = &sensordata;
             let mut imu = Imu {
                 orientation_xyzw: [s[iq + 1], s[iq + 2], s[iq + 3], s[iq]],
@@ -481,6 +552,11 @@ impl SimRobot {
         }
         for (k, f) in feet.iter().enumerate() {
             r.foot_forces[k] = (f + gauss(&mut self.rng, noise.foot_force_std)).max(0.0);
+        }
+        for f in self.faults.iter().filter(|f| f.active(time)) {
+            if let Fault::FootSensor { foot, .. } = f {
+                r.foot_forces[*foot] = 0.0;
+            }
         }
         let qpos = self.sim.data.qpos();
         for (k, pair) in self.jaws.iter().enumerate() {

@@ -18,12 +18,14 @@
 
 pub mod backend;
 pub mod collision;
+pub mod faults;
 pub mod mjcf;
 pub mod mujoco;
 pub mod scene;
 
 pub use backend::{SensorNoise, SimConfig, SimRobot};
 pub use collision::CollisionQuery;
+pub use faults::Fault;
 pub use mjcf::{model_to_mjcf, Integrator, MjcfOptions};
 pub use mujoco::{MujocoModel, SceneGeom, SceneShape, SimError};
 pub use scene::Scene;

@@ -162,6 +162,9 @@ pub struct Scene {
     /// Simulation settings.
     #[serde(default)]
     pub sim: crate::backend::SimConfig,
+    /// Faults injected into the run ([`crate::faults`]).
+    #[serde(default, rename = "fault")]
+    pub faults: Vec<crate::faults::Fault>,
 }
 
 fn positive(key: String, values: &[f64]) -> Result<(), SimError> {

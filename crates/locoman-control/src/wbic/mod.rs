@@ -774,12 +774,7 @@ impl WholeBodyController {
     /// what the held joints leave free.
     fn hold_joints_at_limits(&mut self, q: &[f64], held: usize) -> usize {
         self.limit_joints.truncate(held);
-        for j in self
-            .model
-            .joints
-            .iter()
-            .filter(|j| j.kind != locoman_model::JointKind::FreeFlyer)
-        {
+        for j in self.model.actuated_joints() {
             let k = j.idx_v;
             let (lower, upper) = (j.limits.lower, j.limits.upper);
             let target = q[j.idx_q] + self.dq[k];
@@ -963,12 +958,7 @@ impl WholeBodyController {
         }
 
         // Safety checks on the raw commands.
-        for j in self
-            .model
-            .joints
-            .iter()
-            .filter(|j| j.kind != locoman_model::JointKind::FreeFlyer)
-        {
+        for j in self.model.actuated_joints() {
             let k = j.idx_v;
             let lim = &cmd.limits;
             // A Δq just past its limit (up to DELTA_Q_CLAMP_BAND times it, e.g. a lagging arm
@@ -1097,12 +1087,7 @@ impl WholeBodyController {
         out.tau_ff.clear();
         out.contact_forces.clear();
         out.ddq.clear();
-        for j in self
-            .model
-            .joints
-            .iter()
-            .filter(|j| j.kind != locoman_model::JointKind::FreeFlyer)
-        {
+        for j in self.model.actuated_joints() {
             let k = j.idx_v;
             out.q_des.push(q[j.idx_q] + self.dq[k]);
             out.dq_des.push(self.qdot[k]);
