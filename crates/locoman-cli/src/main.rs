@@ -8,6 +8,7 @@ mod model_summary;
 mod plan_standup;
 mod real;
 mod robot;
+mod robustness;
 mod run_log;
 mod scenario;
 mod sim;
@@ -46,6 +47,8 @@ enum Command {
     Track(track::Args),
     /// The paper's real-world tasks in simulation (drawer, door, grasp under a cabinet, carrying), with reports.
     Scenario(scenario::Args),
+    /// The robustness sweep: every mode under pushes, friction, mass errors, latency and IMU dropout.
+    Robustness(robustness::Args),
     /// Plan the bimanual stand-up's leg keyframes by simulating the whole robot (writes a transitions file).
     PlanStandup(plan_standup::Args),
     /// Drive LocoMan in the simulator from the keyboard, a gamepad or a network stream, with a live view.
@@ -71,6 +74,7 @@ fn main() -> Result<()> {
         Command::Workspace(args) => workspace::run(args),
         Command::Track(args) => track::run(args),
         Command::Scenario(args) => scenario::run(args),
+        Command::Robustness(args) => robustness::run(args),
         Command::Teleop(args) => teleop::run(args),
         Command::PlanStandup(args) => plan_standup::run(args),
         Command::Real(args) => real::run(args),

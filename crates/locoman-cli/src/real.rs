@@ -265,7 +265,7 @@ pub fn run(args: Args) -> Result<()> {
     println!(
         "e-stop: {}gamepad Start, or {{\"v\":1,\"cmd\":{{\"type\":\"estop\"}}}} to udp://{}",
         if keyboard { "Space, " } else { "" },
-        args.estop_listen
+        listener.local_addr()
     );
     println!(
         "{}: Go1 low-level link to {robot_addr}",

@@ -7,7 +7,9 @@
 //! The commanded velocity is shaped before it is tracked: it approaches the operator's command
 //! at no more than [`MAX_ACCELERATION`] (per axis), so that a legal command step (0 → the full
 //! 0.5 m/s of `MAX_SPEED`) is a ramp of about a second, not a jump the trot cannot follow. The
-//! torso target carries the ramp's acceleration as feed-forward.
+//! torso target carries the ramp's acceleration as feed-forward. The torso's horizontal target
+//! is held within [`TORSO_LEASH_M`] of the torso (velocity tracking after a push, not a return
+//! to the old path).
 
 use crate::planners::{GaitParams, LegPhase, RaibertParams, SwingPlanner, TrotGait};
 use locoman_control::wbic::{OrientationTarget, PointTarget, PoseTarget, WbcCommand};
@@ -52,6 +54,14 @@ pub const MAX_ACCELERATION: VelocityCommand = VelocityCommand {
     vy: 0.3,
     yaw_rate: 1.0,
 };
+
+/// Largest horizontal distance between the torso's position target and the torso in
+/// locomotion, m. The target integrates the commanded velocity; beyond this it is dragged along
+/// with the robot. The trot tracks velocity, not a path: with an unbounded target, a 5 N·s
+/// sideways push at 0.3 m/s tipped the robot over in 3 of 4 directions×seeds as the torso task
+/// hauled it back; with the 2 cm leash every push of the sweep is survived (`locoman
+/// robustness`, docs/robustness.md).
+pub const TORSO_LEASH_M: f64 = 0.02;
 
 /// Range of the commanded torso height in locomotion, m above the ground (spec §5.2).
 pub const HEIGHT_RANGE: (f64, f64) = (0.15, 0.40);
@@ -164,6 +174,14 @@ impl LocomotionCommander {
             self.yaw = matrix_to_rpy(&tr).z;
             self.started = true;
             self.shaped = VelocityCommand::default();
+        }
+        // The torso's horizontal target stays within TORSO_LEASH_M of the torso: after a push
+        // the trot goes on from where the robot is instead of hauling it back to the old path.
+        let lead = Vec3::new(self.position.x - tp.x, self.position.y - tp.y, 0.0);
+        if lead.norm() > TORSO_LEASH_M {
+            let keep = lead * (TORSO_LEASH_M / lead.norm());
+            self.position.x = tp.x + keep.x;
+            self.position.y = tp.y + keep.y;
         }
         let [ax, ay, ayaw] = self.shape(cmd, dt.max(0.0));
         let cmd = self.shaped;

@@ -6,6 +6,7 @@
 //! * [`tracking`]: 6D trajectory tracking of the end effector and torso (§V-C, Table IV, Fig. 5);
 //! * [`scenarios`]: the paper's real-world tasks in simulation, each judged by a physical criterion;
 //! * [`standup`]: planning the bimanual stand-up by a search over simulated rollouts;
+//! * [`robustness`]: every mode under pushes, friction, mass errors, latency and IMU dropout;
 //!
 //! Their figures, the run report and the live view are in `locoman-viz`.
 //!
@@ -14,6 +15,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod robustness;
 pub mod scenarios;
 pub mod standup;
 pub mod tracking;

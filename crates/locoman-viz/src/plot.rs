@@ -273,3 +273,72 @@ pub fn tracking_png(path: &Path, task: &TrackTask, result: &TrackResult) -> Resu
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }
+
+/// A heat map of survival rates: one row per `rows` label, one column per `columns` label,
+/// `rate[r][c]` in [0, 1] (`None`: not run), red (0) to green (1), each cell labelled.
+pub fn survival_png(
+    path: &Path,
+    title: &str,
+    rows: &[String],
+    columns: &[String],
+    rate: &[Vec<Option<f64>>],
+) -> Result<(), PlotError> {
+    register_font();
+    let err = |e: &dyn std::fmt::Display| PlotError {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    };
+    if rows.is_empty() || columns.is_empty() {
+        return Err(err(&"nothing to plot"));
+    }
+    let (label_w, cell_w, cell_h, head_h, title_h) = (190u32, 150u32, 44u32, 60u32, 44u32);
+    let width = label_w + cell_w * columns.len() as u32 + 10;
+    let height = title_h + head_h + cell_h * rows.len() as u32 + 10;
+    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    root.draw_text(title, &("sans-serif", 22).into_text_style(&root), (10, 10))
+        .map_err(|e| err(&e))?;
+    let small = ("sans-serif", 15).into_text_style(&root);
+    for (c, name) in columns.iter().enumerate() {
+        let x = (label_w + cell_w * c as u32 + 6) as i32;
+        root.draw_text(name, &small, (x, (title_h + head_h / 2) as i32))
+            .map_err(|e| err(&e))?;
+    }
+    for (r, name) in rows.iter().enumerate() {
+        let y = (title_h + head_h + cell_h * r as u32) as i32;
+        root.draw_text(name, &small, (6, y + cell_h as i32 / 2 - 8))
+            .map_err(|e| err(&e))?;
+        for c in 0..columns.len() {
+            let x = (label_w + cell_w * c as u32) as i32;
+            let v = rate.get(r).and_then(|row| row.get(c)).copied().flatten();
+            let colour = match v {
+                Some(v) => {
+                    let v = v.clamp(0.0, 1.0);
+                    RGBColor(
+                        (220.0 * (1.0 - v) + 40.0 * v) as u8,
+                        (60.0 * (1.0 - v) + 170.0 * v) as u8,
+                        60,
+                    )
+                }
+                None => RGBColor(225, 225, 225),
+            };
+            root.draw(&Rectangle::new(
+                [
+                    (x + 2, y + 2),
+                    (x + cell_w as i32 - 2, y + cell_h as i32 - 2),
+                ],
+                colour.filled(),
+            ))
+            .map_err(|e| err(&e))?;
+            let text = v.map_or("–".to_string(), |v| format!("{:.0} %", v * 100.0));
+            root.draw_text(
+                &text,
+                &("sans-serif", 17).into_text_style(&root).color(&WHITE),
+                (x + cell_w as i32 / 2 - 18, y + cell_h as i32 / 2 - 9),
+            )
+            .map_err(|e| err(&e))?;
+        }
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
