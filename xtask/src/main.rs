@@ -9,6 +9,8 @@
 //!   `runs/demo/` (report.html, log.csv, scene.mjcf, summary.json).
 //! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`, and all
 //!   tests in release mode (one build, shared by the tests).
+//! * `fuzz`   — `locoman-fuzz`: 1,000,000 generated inputs per parser and protocol decoder
+//!   (`--cases N`, `--target NAME`); CI runs 10,000 each among the tests.
 //! * `oracle` — regenerate the Pinocchio reference data (installs PyPI `pin` if missing).
 //! * `bench`  — `locoman bench dynamics`, beside Pinocchio's C++ when it can be built here.
 //! * `setup`  — only the set-up every task does first (idempotent): libmujoco from PyPI's
@@ -192,6 +194,18 @@ fn test() -> Result<(), String> {
     run("cargo test --workspace --release", tests)
 }
 
+/// `cargo xtask fuzz [--cases N] [--target NAME]…`: generated inputs against every parser and
+/// protocol decoder (`locoman-fuzz`, 1,000,000 per target by default); fails on any panic or
+/// broken promise, and writes those inputs to `target/fuzz-crashes/`. CI runs the bounded
+/// version (10,000 each) among the tests.
+fn fuzz(args: &[String]) -> Result<(), String> {
+    let mut run_fuzz = cargo();
+    run_fuzz
+        .args(["run", "--release", "-q", "-p", "locoman-fuzz", "--"])
+        .args(args);
+    run("locoman-fuzz", run_fuzz)
+}
+
 fn oracle() -> Result<(), String> {
     let have_pin = Command::new("python3")
         .args(["-c", "import pinocchio, numpy"])
@@ -325,8 +339,9 @@ fn main() -> ExitCode {
         Some("demo") => demo(&args[1..]),
         Some("test") => test(),
         Some("oracle") => oracle(),
+        Some("fuzz") => fuzz(&args[1..]),
         Some("bench") => bench(),
-        _ => Err("usage: cargo xtask <demo|test|oracle|bench|setup>".to_string()),
+        _ => Err("usage: cargo xtask <demo|test|fuzz|oracle|bench|setup>".to_string()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -84,6 +84,13 @@ pub struct Args {
     /// Reply latency of the emulator (dry run), s.
     #[arg(long, default_value_t = 0.0)]
     latency: f64,
+    /// Share of state replies the bench corrupts (one byte flipped; dry run with physics), 0–1.
+    #[arg(long, default_value_t = 0.0)]
+    corrupt: f64,
+    /// Share of state replies the bench holds back behind the next one (dry run with physics),
+    /// 0–1.
+    #[arg(long, default_value_t = 0.0)]
+    reorder: f64,
     /// The CRC our commands carry: `plain` (CRC-32/MPEG-2 of the packet's words) or the
     /// manufacturer's `encrypted` variant. Which one a Go1 firmware accepts is not settled on
     /// public record: if states arrive but the joints do not follow (the stand-up stops with a
@@ -152,8 +159,12 @@ fn largest_error(q: &[f64], target: &[f64]) -> f64 {
 /// Runs the command.
 pub fn run(args: Args) -> Result<()> {
     anyhow::ensure!(
-        (0.0..1.0).contains(&args.loss) && args.latency.is_finite() && args.latency >= 0.0,
-        "--loss must be in [0, 1) and --latency non-negative"
+        (0.0..1.0).contains(&args.loss)
+            && (0.0..1.0).contains(&args.corrupt)
+            && (0.0..1.0).contains(&args.reorder)
+            && args.latency.is_finite()
+            && args.latency >= 0.0,
+        "--loss, --corrupt and --reorder must be in [0, 1) and --latency non-negative"
     );
     anyhow::ensure!(
         args.hold.is_finite() && (0.0..=3600.0).contains(&args.hold),
@@ -192,6 +203,8 @@ pub fn run(args: Args) -> Result<()> {
                 crc: args.crc.into(),
                 loss: args.loss,
                 latency_s: args.latency,
+                corrupt: args.corrupt,
+                reorder: args.reorder,
                 ..HilConfig::default()
             })
             .context("starting the hardware-in-the-loop bench")?,
@@ -482,8 +495,8 @@ pub fn run(args: Args) -> Result<()> {
     );
     let s = safe.inner().stats();
     println!(
-        "e-stop: damping from the next tick; link: {} sent, {} received, {} missed, {} refused, {} from other senders ignored",
-        s.sent, s.received, s.missed, s.refused, s.foreign
+        "e-stop: damping from the next tick; link: {} sent, {} received, {} missed, {} refused, {} out of order dropped, {} from other senders ignored",
+        s.sent, s.received, s.missed, s.refused, s.out_of_order, s.foreign
     );
     if let Some(e) = &servo_emulator {
         let b = e.stats();
@@ -500,8 +513,8 @@ pub fn run(args: Args) -> Result<()> {
         );
         let hs = b.stats();
         println!(
-            "bench: {} commands, {} refused, {} states sent, {} dropped; {}, body contact after the stand-up: {}",
-            hs.commands, hs.refused, hs.sent, hs.dropped, summary.base_text(), summary.body_contact
+            "bench: {} commands, {} refused, {} states sent, {} dropped, {} corrupted, {} reordered; {}, body contact after the stand-up: {}",
+            hs.commands, hs.refused, hs.sent, hs.dropped, hs.corrupted, hs.reordered, summary.base_text(), summary.body_contact
         );
     }
     if let Some(e) = &emulator {

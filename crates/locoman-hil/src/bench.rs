@@ -40,7 +40,11 @@ pub struct HilConfig {
     pub loss: f64,
     /// Reply latency, s.
     pub latency_s: f64,
-    /// Seed of the loss.
+    /// Probability that a state reply has one byte flipped on the way (its CRC then fails).
+    pub corrupt: f64,
+    /// Probability that a state reply is held back and arrives after the next one.
+    pub reorder: f64,
+    /// Seed of the loss, corruption and reordering.
     pub seed: u64,
     /// Start lying on the belly, legs folded (as a Go1 is switched on); otherwise standing.
     pub start_lying: bool,
@@ -55,6 +59,8 @@ impl Default for HilConfig {
             foot_force_scale: 0.1,
             loss: 0.0,
             latency_s: 0.0,
+            corrupt: 0.0,
+            reorder: 0.0,
             seed: 1,
             start_lying: true,
         }
@@ -89,6 +95,10 @@ pub struct HilStats {
     pub sent: u64,
     /// States dropped on purpose.
     pub dropped: u64,
+    /// States sent with a byte flipped on purpose.
+    pub corrupted: u64,
+    /// States held back to arrive after the next one, on purpose.
+    pub reordered: u64,
     /// Physics periods simulated.
     pub periods: u64,
 }
@@ -152,14 +162,16 @@ impl HilBench {
     /// Starts the bench: the physics thread with its UDP endpoint, and the servo bus.
     pub fn start(config: HilConfig) -> Result<Self, HilError> {
         let valid = (0.0..1.0).contains(&config.loss)
+            && (0.0..1.0).contains(&config.corrupt)
+            && (0.0..1.0).contains(&config.reorder)
             && config.latency_s.is_finite()
             && config.latency_s >= 0.0
             && config.foot_force_scale.is_finite()
             && config.foot_force_scale > 0.0;
         if !valid {
             return Err(HilError::Config(format!(
-                "loss {} must be in [0, 1), latency {} s ≥ 0, foot-force scale {} > 0",
-                config.loss, config.latency_s, config.foot_force_scale
+                "loss {}, corruption {} and reordering {} must be in [0, 1), latency {} s ≥ 0, foot-force scale {} > 0",
+                config.loss, config.corrupt, config.reorder, config.latency_s, config.foot_force_scale
             )));
         }
         let model = assets::locoman();
@@ -331,6 +343,10 @@ struct World {
     foot_force_scale: f64,
     loss: f64,
     latency_s: f64,
+    corrupt: f64,
+    reorder: f64,
+    /// A reply held back to arrive after the next (reordering).
+    held: Option<(SocketAddr, Vec<u8>)>,
     rng: rand::rngs::StdRng,
 }
 
@@ -388,6 +404,9 @@ impl World {
             foot_force_scale: config.foot_force_scale,
             loss: config.loss,
             latency_s: config.latency_s,
+            corrupt: config.corrupt,
+            reorder: config.reorder,
+            held: None,
             rng: rand::rngs::StdRng::seed_from_u64(config.seed),
         };
         if config.start_lying {
@@ -565,7 +584,21 @@ impl World {
                 continue;
             }
             let due = Instant::now() + Duration::from_secs_f64(self.latency_s);
-            queue.push_back((due, from, state.encode().to_vec()));
+            let mut bytes = state.encode().to_vec();
+            if self.rng.random::<f64>() < self.corrupt {
+                let at = self.rng.random_range(0..bytes.len());
+                bytes[at] ^= 1 << self.rng.random_range(0..8u8);
+                stats.corrupted += 1;
+            }
+            if self.held.is_none() && self.rng.random::<f64>() < self.reorder {
+                self.held = Some((from, bytes));
+                stats.reordered += 1;
+                continue;
+            }
+            queue.push_back((due, from, bytes));
+            if let Some((to, late)) = self.held.take() {
+                queue.push_back((due, to, late));
+            }
         }
         Ok(())
     }

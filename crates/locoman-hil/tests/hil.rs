@@ -1,7 +1,9 @@
 //! The real backend's code on the hardware-in-the-loop bench: the Go1 UDP link, the servo bus
 //! and the safety layer against emulators whose bodies are the MuJoCo robot. The robot stands
 //! up from lying behind the safety layer, then the runtime drives it through a mission with the
-//! commander, the estimators and the whole-body controller, as `locoman real` does.
+//! commander, the estimators and the whole-body controller, as `locoman real` does. And with a
+//! tenth of the state replies corrupted and a fifth reordered, the backend refuses and drops them
+//! and the robot trots on.
 
 use locoman_commander::{FsmState, Mission, Mode};
 use locoman_hil::{HilBench, HilConfig};
@@ -105,4 +107,52 @@ request = "stance"
         runtime.refused()
     );
     assert!(end.q[0] - stood.q[0] > 0.2, "it trotted forward");
+}
+
+#[test]
+fn corrupted_and_reordered_states_are_refused_and_dropped_and_the_robot_trots_on() {
+    // A tenth of the state replies with a byte flipped, a fifth held back behind the next one.
+    let bench = HilBench::start(HilConfig {
+        corrupt: 0.1,
+        reorder: 0.2,
+        ..HilConfig::default()
+    })
+    .unwrap();
+    let mut robot = real_robot(&bench);
+    robot.preflight(25).unwrap();
+    robot.stand_up(&standing(), 3.0).unwrap();
+    let model = assets::locoman();
+    let mission = Mission::from_toml(
+        "[[step]]\nat = 0.5\nrequest = \"locomotion\"\n\n[[step]]\nat = 1.0\nvelocity = { vx = 0.15 }\n\n[[step]]\nat = 3.5\nvelocity = { vx = 0.0 }\n\n[[step]]\nat = 4.0\nrequest = \"stance\"\n",
+    )
+    .unwrap();
+    let mut runtime = Runtime::new(&model, RuntimeConfig::default()).unwrap();
+    let mut operator = MissionOperator::new(mission);
+    let (mut min_z, mut worst_tilt) = (f64::INFINITY, 0.0f64);
+    let ticks = (6.0 / robot.control_dt()) as usize;
+    runtime
+        .run(&mut robot, &mut operator, Some(ticks), |robot, _record| {
+            let g = bench.ground_truth();
+            min_z = min_z.min(g.q[2]);
+            worst_tilt = worst_tilt.max(tilt(&quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6])));
+            assert!(robot.tripped().is_none(), "{:?}", robot.tripped());
+            Ok::<(), locoman_runtime::RuntimeError>(())
+        })
+        .unwrap();
+    let (link, sent) = (robot.inner().stats(), bench.stats());
+    println!(
+        "link {link:?}, bench {sent:?}, min base {min_z:.3} m, worst tilt {worst_tilt:.3} rad"
+    );
+    assert!(sent.corrupted > 100 && sent.reordered > 100, "{sent:?}");
+    // Every corrupted state fails its CRC; every held-back one arrives after a newer one.
+    assert!(
+        link.refused >= sent.corrupted / 2,
+        "{link:?} against {sent:?}"
+    );
+    assert!(
+        link.out_of_order >= sent.reordered / 2,
+        "{link:?} against {sent:?}"
+    );
+    assert!(min_z > 0.2 && worst_tilt < 0.3, "stayed up");
+    assert_eq!(runtime.commander().state(), FsmState::In(Mode::Stance));
 }

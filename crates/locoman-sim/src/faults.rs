@@ -39,8 +39,9 @@
 //! ```
 //!
 //! Sensor noise, the actuation delay (`[sim] actuation_delay`) and the floor's friction are
-//! faults of their own kind, set where they are. Packet loss and latency on the real link are
-//! the hardware-in-the-loop bench's (`locoman real --hil --loss --latency`).
+//! faults of their own kind, set where they are. Packet loss, latency, corruption and reordering
+//! on the real link are the hardware-in-the-loop bench's (`locoman real --dry-run --loss
+//! --latency --corrupt --reorder`).
 
 use crate::mujoco::SimError;
 use locoman_model::spatial::Vec3;

@@ -69,6 +69,9 @@ pub struct LinkStats {
     pub refused: u64,
     /// Packets from an address other than the robot's, ignored.
     pub foreign: u64,
+    /// States older than one already applied (their tick not after its), dropped: a reordered
+    /// datagram must not take the robot back in time.
+    pub out_of_order: u64,
 }
 
 /// The Go1 over UDP.
@@ -83,6 +86,8 @@ pub struct Go1Robot {
     readings: SensorReadings,
     start: Instant,
     next_tick: Instant,
+    /// The tick of the newest state applied (out-of-order ones are dropped).
+    newest_tick: Option<u32>,
     last_state: Option<Instant>,
     stats: LinkStats,
     buf: Vec<u8>,
@@ -224,6 +229,7 @@ impl Go1Robot {
             },
             start: now,
             next_tick: now,
+            newest_tick: None,
             last_state: None,
             stats: LinkStats::default(),
             buf: vec![0; 2048],
@@ -428,7 +434,19 @@ impl Robot for Go1Robot {
                     }
                 }
                 Ok((n, _)) => match LowState::decode(&self.buf[..n]) {
-                    Ok(s) => fresh = Some(s),
+                    // The firmware's tick counts up (wrapping): a state whose tick is not
+                    // after the newest one seen arrived out of order.
+                    Ok(s)
+                        if self
+                            .newest_tick
+                            .is_some_and(|t| (s.tick.wrapping_sub(t) as i32) <= 0) =>
+                    {
+                        self.stats.out_of_order += 1;
+                    }
+                    Ok(s) => {
+                        self.newest_tick = Some(s.tick);
+                        fresh = Some(s);
+                    }
                     Err(e) => {
                         self.stats.refused += 1;
                         tracing::debug!("Go1 state refused: {e}");
