@@ -403,7 +403,8 @@ pub fn run(args: Args) -> Result<()> {
                 safe.preflight(5).context("pre-flight after the e-stop")?;
                 safe.stand_up(&standing, 3.0)
                     .map_err(|t| anyhow::anyhow!("stand-up after the e-stop stopped: {t}"))?;
-                runtime.restart();
+                // The safety layer's stand-up checked the pose: no second, slow one.
+                runtime.restart_standing();
             }
         }
         if let Some(t) = safe.tripped() {

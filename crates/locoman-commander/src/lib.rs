@@ -23,5 +23,5 @@ pub use bimanual::{BimanualCommander, BimanualTransitions, Progress, Transitions
 pub use commander::{CommandError, Commander};
 pub use directive::{Directive, JointTargets, SeatedTargets};
 pub use fsm::{Fsm, FsmState, Mode, Refusal, Side};
-pub use locomotion::{LocomotionCommander, VelocityCommand, MAX_ACCELERATION};
+pub use locomotion::{LocomotionCommander, VelocityCommand, MAX_ACCELERATION, MAX_JERK};
 pub use mission::{Mission, MissionError, MissionMode, TorsoOffset};

@@ -5,12 +5,14 @@
 //! kinematics of the given configuration.
 //!
 //! The commanded velocity is shaped before it is tracked: it approaches the operator's command
-//! at no more than [`MAX_ACCELERATION`] (per axis), so that a legal command step (0 → the full
-//! 0.5 m/s of `MAX_SPEED`) is a ramp of about a second, not a jump the trot cannot follow. The
-//! torso target carries the ramp's acceleration as feed-forward. The torso's horizontal target
+//! at no more than [`MAX_ACCELERATION`], that acceleration itself changing at no more than
+//! [`MAX_JERK`] (per axis), so that a legal command step (0 → the full 0.5 m/s of `MAX_SPEED`)
+//! is a smooth ramp of about 1.5 s, not a jump the trot cannot follow. The torso target carries
+//! the ramp's acceleration as feed-forward. The torso's horizontal target
 //! is held within [`TORSO_LEASH_M`] of the torso (velocity tracking after a push, not a return
 //! to the old path).
 
+use crate::planners::shaping::JerkLimited;
 use crate::planners::{GaitParams, LegPhase, RaibertParams, SwingPlanner, TrotGait};
 use locoman_control::wbic::{OrientationTarget, PointTarget, PoseTarget, WbcCommand};
 use locoman_dynamics::algorithm::kinematics;
@@ -42,9 +44,11 @@ pub struct LocomotionCommander {
     height_target: Option<f64>,
     nominal_foot_height: f64,
     nominal_frequency: f64,
-    /// The velocity being tracked: the command after shaping.
-    shaped: VelocityCommand,
+    /// The velocity being tracked, per axis (forward, leftward, yaw): the command after
+    /// shaping.
+    shaped: [JerkLimited; 3],
     acceleration: VelocityCommand,
+    jerk: VelocityCommand,
 }
 
 /// The default largest rates of change of the tracked velocity: forward m/s², leftward m/s²,
@@ -53,6 +57,15 @@ pub const MAX_ACCELERATION: VelocityCommand = VelocityCommand {
     vx: 0.4,
     vy: 0.3,
     yaw_rate: 1.0,
+};
+
+/// The default largest rates of change of the tracked acceleration (jerk): forward m/s³,
+/// leftward m/s³, yaw rad/s³. The acceleration builds up in 0.2 s (0.15 s sideways, 0.2 s in
+/// yaw) instead of jumping.
+pub const MAX_JERK: VelocityCommand = VelocityCommand {
+    vx: 2.0,
+    vy: 2.0,
+    yaw_rate: 5.0,
 };
 
 /// Largest horizontal distance between the torso's position target and the torso in
@@ -107,43 +120,46 @@ impl LocomotionCommander {
             height_target: None,
             nominal_foot_height: raibert.foot_height,
             nominal_frequency: gait.frequency,
-            shaped: VelocityCommand::default(),
+            shaped: [JerkLimited::default(); 3],
             acceleration: MAX_ACCELERATION,
+            jerk: MAX_JERK,
         })
     }
 
-    /// Sets the largest rates of change of the tracked velocity (see [`MAX_ACCELERATION`]);
-    /// each must be positive and finite, or the call changes nothing and returns `false`.
-    pub fn set_max_acceleration(&mut self, limits: VelocityCommand) -> bool {
-        let ok = [limits.vx, limits.vy, limits.yaw_rate]
+    /// Sets the largest rates of change of the tracked velocity (see [`MAX_ACCELERATION`]) and
+    /// of its acceleration (see [`MAX_JERK`]); each must be positive and finite, or the call
+    /// changes nothing and returns `false`.
+    pub fn set_limits(&mut self, acceleration: VelocityCommand, jerk: VelocityCommand) -> bool {
+        let ok = [acceleration, jerk]
             .iter()
-            .all(|a| a.is_finite() && *a > 0.0);
+            .flat_map(|l| [l.vx, l.vy, l.yaw_rate])
+            .all(|a| a.is_finite() && a > 0.0);
         if ok {
-            self.acceleration = limits;
+            (self.acceleration, self.jerk) = (acceleration, jerk);
         }
         ok
     }
 
     /// The velocity being tracked now: the last command after shaping.
     pub fn tracked_velocity(&self) -> VelocityCommand {
-        self.shaped
+        let [vx, vy, yaw_rate] = self.shaped.map(|s| s.value);
+        VelocityCommand { vx, vy, yaw_rate }
     }
 
-    /// Moves the tracked velocity towards `cmd` by at most the acceleration limits over `dt`;
-    /// returns the acceleration taken (forward, leftward, yaw), per s.
+    /// Moves the tracked velocity towards `cmd` within the acceleration and jerk limits over
+    /// `dt` ([`JerkLimited`]); returns the acceleration taken (forward, leftward, yaw), per s.
     fn shape(&mut self, cmd: VelocityCommand, dt: f64) -> [f64; 3] {
-        let step = |now: &mut f64, goal: f64, limit: f64| {
-            let next = *now + (goal - *now).clamp(-limit * dt, limit * dt);
-            let a = if dt > 0.0 { (next - *now) / dt } else { 0.0 };
-            *now = next;
-            a
-        };
-        let l = self.acceleration;
-        [
-            step(&mut self.shaped.vx, cmd.vx, l.vx),
-            step(&mut self.shaped.vy, cmd.vy, l.vy),
-            step(&mut self.shaped.yaw_rate, cmd.yaw_rate, l.yaw_rate),
-        ]
+        let (a, j) = (self.acceleration, self.jerk);
+        let goals = [
+            (cmd.vx, a.vx, j.vx),
+            (cmd.vy, a.vy, j.vy),
+            (cmd.yaw_rate, a.yaw_rate, j.yaw_rate),
+        ];
+        let mut out = [0.0; 3];
+        for ((s, (goal, max_a, max_j)), o) in self.shaped.iter_mut().zip(goals).zip(&mut out) {
+            *o = s.step(goal, max_a, max_j, dt);
+        }
+        out
     }
 
     /// Sets the torso height target, m above the ground (world z = 0), clamped to
@@ -173,7 +189,7 @@ impl LocomotionCommander {
             self.position = tp;
             self.yaw = matrix_to_rpy(&tr).z;
             self.started = true;
-            self.shaped = VelocityCommand::default();
+            self.shaped = [JerkLimited::default(); 3];
         }
         // The torso's horizontal target stays within TORSO_LEASH_M of the torso: after a push
         // the trot goes on from where the robot is instead of hauling it back to the old path.
@@ -184,7 +200,7 @@ impl LocomotionCommander {
             self.position.y = tp.y + keep.y;
         }
         let [ax, ay, ayaw] = self.shape(cmd, dt.max(0.0));
-        let cmd = self.shaped;
+        let cmd = self.tracked_velocity();
         let r_des = rpy_to_matrix(0.0, 0.0, self.yaw);
         let vz = match self.height_target {
             Some(h) => ((h - self.position.z) / dt.max(1e-6)).clamp(-HEIGHT_RATE, HEIGHT_RATE),

@@ -96,7 +96,7 @@ fn velocity_steps_to_the_maximum_keep_the_robot_up() {
             grazes <= 20,
             "{command:?}: {grazes} ticks with a self-contact"
         );
-        // The ramp is over after 1.25 s: the last second trots at about the command.
+        // The ramp is over after about 1.5 s: the last second trots at about the command.
         assert!(
             (fx - vx).abs() < 0.1 + 0.25 * vx.abs(),
             "{command:?}: vx {fx}"

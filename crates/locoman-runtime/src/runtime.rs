@@ -239,6 +239,14 @@ impl Runtime {
         self.settle_extra = STAND_UP_S;
     }
 
+    /// [`Self::restart`] for a robot known to stand at the standing pose already (a backend's
+    /// own checked stand-up just put it there): no slow stand-up, only the settle.
+    pub fn restart_standing(&mut self) {
+        self.restart();
+        self.stand_up_pending = false;
+        self.settle_extra = 0.0;
+    }
+
     /// The model.
     pub fn model(&self) -> &Model {
         &self.model
