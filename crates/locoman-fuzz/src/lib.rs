@@ -91,7 +91,7 @@ impl Target {
                 include_str!("../../../assets/scenarios/drawer.scene.toml"),
                 include_str!("../../../assets/scenarios/door.scene.toml"),
                 include_str!("../../../assets/scenarios/bimanual_grasp.scene.toml"),
-                FAULT_SCENE,
+                locoman_sim::faults::EXAMPLE,
             ]
             .map(text)
             .to_vec(),
@@ -270,34 +270,6 @@ const SMALL_URDF: &str = r#"<?xml version="1.0"?>
   <joint name="tip" type="fixed"><parent link="shank"/><child link="foot"/><origin xyz="0 0 -0.2"/></joint>
   <link name="foot"/>
 </robot>
-"#;
-
-/// A scene with every fault kind.
-const FAULT_SCENE: &str = r#"
-[floor]
-friction = 0.8
-
-[[fault]]
-kind = "push"
-body = "base"
-at = 2.0
-duration = 0.1
-force = [0.0, 50.0, 0.0]
-
-[[fault]]
-kind = "imu_dropout"
-at = 3.0
-duration = 0.1
-
-[[fault]]
-kind = "mass"
-scale = 1.2
-base_com_offset = [0.02, 0.0, 0.0]
-
-[[fault]]
-kind = "encoder_bias"
-joint = "1_FR_calf_joint"
-bias = 0.02
 "#;
 
 /// Track tasks of both kinds.

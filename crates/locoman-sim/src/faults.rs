@@ -48,6 +48,43 @@ use locoman_model::spatial::Vec3;
 use locoman_model::Model;
 use serde::{Deserialize, Serialize};
 
+/// A scene with one fault of every kind (the module docs' tables): for tests and tools.
+pub const EXAMPLE: &str = r#"
+[[fault]]
+kind = "push"
+body = "base"
+at = 2.0
+duration = 0.1
+force = [0.0, 50.0, 0.0]
+
+[[fault]]
+kind = "imu_dropout"
+at = 3.0
+duration = 0.1
+
+[[fault]]
+kind = "foot_sensor"
+foot = 1
+at = 0.0
+duration = 1e9
+
+[[fault]]
+kind = "torque_derate"
+factor = 0.7
+at = 0.0
+duration = 1e9
+
+[[fault]]
+kind = "mass"
+scale = 1.2
+base_com_offset = [0.02, 0.0, 0.0]
+
+[[fault]]
+kind = "encoder_bias"
+joint = "1_FR_calf_joint"
+bias = 0.02
+"#;
+
 /// One fault (see the module docs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]

@@ -28,41 +28,7 @@ fn with(faults: Vec<Fault>) -> Scene {
 
 #[test]
 fn the_documented_fault_tables_parse_and_bad_ones_are_refused() {
-    let text = r#"
-[[fault]]
-kind = "push"
-body = "base"
-at = 2.0
-duration = 0.1
-force = [0.0, 50.0, 0.0]
-
-[[fault]]
-kind = "imu_dropout"
-at = 3.0
-duration = 0.1
-
-[[fault]]
-kind = "foot_sensor"
-foot = 1
-at = 0.0
-duration = 1e9
-
-[[fault]]
-kind = "torque_derate"
-factor = 0.7
-at = 0.0
-duration = 1e9
-
-[[fault]]
-kind = "mass"
-scale = 1.2
-base_com_offset = [0.02, 0.0, 0.0]
-
-[[fault]]
-kind = "encoder_bias"
-joint = "1_FR_calf_joint"
-bias = 0.02
-"#;
+    let text = locoman_sim::faults::EXAMPLE;
     let scene = Scene::from_toml(text).unwrap();
     assert_eq!(scene.faults.len(), 6);
     SimRobot::new(&assets::locoman(), scene.sim.clone(), &scene).unwrap();
