@@ -134,10 +134,17 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     let model = args.robot.load()?;
-    let scene = load_scene(&args.scene)?;
+    let mut scene = load_scene(&args.scene)?;
     // Validate every input before anything is written: a bad mission leaves no run folder.
-    let mut operator: Box<dyn Operator> = match (&args.mission, args.controller) {
-        (Some(m), _) => Box::new(MissionOperator::new(load_mission(m)?)),
+    let mission = args.mission.as_deref().map(load_mission).transpose()?;
+    if let Some(m) = &mission {
+        // The mission's faults, in mission time, join the scene's.
+        let faults = locoman_sim::faults::mission_faults(&m.faults, locoman_runtime::SETTLE_S)
+            .with_context(|| format!("mission {}", args.mission.as_deref().unwrap_or("")))?;
+        scene.faults.extend(faults);
+    }
+    let mut operator: Box<dyn Operator> = match (mission, args.controller) {
+        (Some(m), _) => Box::new(MissionOperator::new(m)),
         (None, Controller::Wbc) => Box::new(Sway),
         (None, Controller::Stand) => Box::new(locoman_runtime::Idle),
     };

@@ -376,6 +376,66 @@ fn sim_runs_a_mission_and_refuses_a_bad_one() {
     );
 }
 
+#[test]
+fn a_missions_faults_act_on_the_simulation_and_bad_ones_are_refused() {
+    // A 5 N·s sideways push 1 s into the mission: the stance holds but the trunk drifts.
+    let tmp = std::env::temp_dir();
+    let pid = std::process::id();
+    let mission = tmp.join(format!("locoman-fault-mission-{pid}.toml"));
+    std::fs::write(
+        &mission,
+        "[[fault]]\nkind = \"push\"\nbody = \"base\"\nat = 1.0\nduration = 0.1\nforce = [0.0, 50.0, 0.0]\n",
+    )
+    .unwrap();
+    let drift = |mission: &str, tag: &str| {
+        let dir = tmp.join(format!("locoman-fault-run-{tag}-{pid}"));
+        let (ok, _, err) = locoman(
+            &[
+                "sim",
+                "--mission",
+                mission,
+                "--duration",
+                "2.5",
+                "--out",
+                dir.to_str().unwrap(),
+            ],
+            None,
+        );
+        assert!(ok, "{err}");
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
+                .unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+        summary["max_base_drift_m"].as_f64().unwrap()
+    };
+    let pushed = drift(mission.to_str().unwrap(), "pushed");
+    let calm_file = tmp.join(format!("locoman-calm-mission-{pid}.toml"));
+    std::fs::write(&calm_file, "").unwrap();
+    let calm = drift(calm_file.to_str().unwrap(), "calm");
+    println!("drift pushed {pushed:.4} m, calm {calm:.4} m");
+    assert!(
+        pushed > calm + 0.005,
+        "pushed: {pushed:.4} m, calm: {calm:.4} m"
+    );
+    std::fs::write(&mission, "[[fault]]\nkind = \"quake\"\n").unwrap();
+    let (ok, _, err) = locoman(
+        &[
+            "sim",
+            "--mission",
+            mission.to_str().unwrap(),
+            "--duration",
+            "1",
+        ],
+        None,
+    );
+    std::fs::remove_file(&mission).ok();
+    std::fs::remove_file(&calm_file).ok();
+    assert!(
+        !ok && err.contains("mission fault 1") && err.contains("quake"),
+        "{err}"
+    );
+}
+
 #[cfg(not(feature = "rerun"))]
 #[test]
 fn a_rerun_recording_without_the_feature_is_a_clear_error_and_writes_nothing() {

@@ -234,6 +234,11 @@ pub struct Mission {
     /// The steps, in time order.
     #[serde(rename = "step", default)]
     pub steps: Vec<Step>,
+    /// Faults to inject (`[[fault]]` tables, as a scene's, with times in s of mission time),
+    /// for a simulating backend to read (`locoman_sim::faults::mission_faults`); the commander
+    /// does not.
+    #[serde(rename = "fault", default)]
+    pub faults: Vec<toml::Table>,
 }
 
 /// Why a mission file was refused.

@@ -38,6 +38,9 @@
 //! bias = 0.02               # rad
 //! ```
 //!
+//! A mission file may carry `[[fault]]` tables too, timed in mission time
+//! ([`mission_faults`]; `locoman sim --mission` adds them to the scene's).
+//!
 //! Sensor noise, the actuation delay (`[sim] actuation_delay`) and the floor's friction are
 //! faults of their own kind, set where they are. Packet loss, latency, corruption and reordering
 //! on the real link are the hardware-in-the-loop bench's (`locoman real --dry-run --loss
@@ -257,4 +260,30 @@ pub fn simulated_model(model: &Model, faults: &[Fault]) -> Model {
         }
     }
     m
+}
+
+/// A mission's `[[fault]]` tables (times in s of mission time) as faults of the simulation,
+/// whose clock runs `settle_s` ahead of the mission's (the runtime's settle); a table that is
+/// not a fault is refused with its number and the reason.
+pub fn mission_faults(tables: &[toml::Table], settle_s: f64) -> Result<Vec<Fault>, SimError> {
+    tables
+        .iter()
+        .enumerate()
+        .map(|(k, t)| {
+            let mut f: Fault =
+                toml::Value::Table(t.clone())
+                    .try_into()
+                    .map_err(|e| SimError::Config {
+                        reason: format!("mission fault {}: {e}", k + 1),
+                    })?;
+            match &mut f {
+                Fault::Push { at, .. }
+                | Fault::ImuDropout { at, .. }
+                | Fault::FootSensor { at, .. }
+                | Fault::TorqueDerate { at, .. } => *at += settle_s,
+                Fault::Mass { .. } | Fault::EncoderBias { .. } => {}
+            }
+            Ok(f)
+        })
+        .collect()
 }

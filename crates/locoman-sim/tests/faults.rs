@@ -181,3 +181,36 @@ fn torque_derating_caps_the_leg_torques_and_mass_errors_weigh() {
         "{carried:.1} N against {weight:.1} N"
     );
 }
+
+#[test]
+fn a_missions_fault_tables_run_on_the_simulations_clock() {
+    let doc: toml::Table = toml::from_str(
+        "[[fault]]\nkind = \"imu_dropout\"\nat = 1.0\nduration = 0.1\n\n[[fault]]\nkind = \"mass\"\nscale = 1.1\n",
+    )
+    .unwrap();
+    let tables: Vec<toml::Table> = doc["fault"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_table().unwrap().clone())
+        .collect();
+    let faults = locoman_sim::faults::mission_faults(&tables, 0.5).unwrap();
+    assert_eq!(
+        faults,
+        vec![
+            Fault::ImuDropout {
+                at: 1.5,
+                duration: 0.1
+            },
+            Fault::Mass {
+                scale: 1.1,
+                base_com_offset: [0.0; 3]
+            }
+        ]
+    );
+    let bad: toml::Table = toml::from_str("kind = \"quake\"\n").unwrap();
+    let e = locoman_sim::faults::mission_faults(&[bad], 0.5)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("mission fault 1") && e.contains("quake"), "{e}");
+}
