@@ -166,6 +166,11 @@ impl SweepFault {
             _ => 0.0,
         }
     }
+
+    /// Whether the fault ends (a push, a dropout): only those have a recovery time.
+    fn ends(&self) -> bool {
+        self.duration() > 0.0
+    }
 }
 
 /// The faults of issue #15's goals: 5 N·s pushes from four directions, friction 0.3, ±20 % link
@@ -276,7 +281,7 @@ pub fn run_case(case: &Case) -> Result<CaseResult, RobustnessError> {
     let end = fault_at + AFTER_FAULT_S;
     let seated = case.mode.seated();
     let (mut failure, mut worst_tilt, mut stumbled) = (None::<String>, 0.0f64, false);
-    let timed = case.fault.duration() > 0.0;
+    let timed = case.fault.ends();
     let (mut tilt_before, mut xy_before) = (0.0, [0.0; 2]);
     let (mut still_since, mut recovered) = (None::<f64>, None::<f64>);
     let (mut drift, mut speed_error, mut speed_samples) = (0.0f64, 0.0, 0usize);
@@ -483,7 +488,7 @@ pub fn summarise(results: &[CaseResult]) -> Vec<SummaryRow> {
         row.cases += 1;
         row.survived += usize::from(r.survived);
         row.stumbled += usize::from(r.stumbled);
-        let timed = r.case.fault.duration() > 0.0;
+        let timed = r.case.fault.ends();
         row.worst_tilt_rad = row.worst_tilt_rad.max(r.worst_tilt_rad);
         match r.recovery_s {
             Some(s) => row.recovery_s = Some(row.recovery_s.map_or(s, |x: f64| x.max(s))),

@@ -8,7 +8,6 @@ use locoman_real::dynamixel::emulator::{ServoBody, ServoBusEmulator};
 use locoman_real::dynamixel::{ArmServos, ServoError, OFFSET, RAD_PER_TICK, SCALE};
 use locoman_real::go1::backend::servo_slot;
 use locoman_real::go1::codec::{CrcMode, LowCmd, LowState, MotorState, PacketError, MODE_SERVO};
-use locoman_real::go1::emulator::LYING_Q;
 use locoman_real::go1::layout::MOTOR_SLOTS;
 use locoman_real::go1::motor_slot;
 use locoman_real::Go1Config;
@@ -147,17 +146,6 @@ impl ServoMap {
     }
 }
 
-/// The LocoMan configuration lying on its belly with the legs folded, base at `z` (m).
-fn lying_configuration(model: &Model, z: f64) -> Vec<f64> {
-    let mut q = assets::standing_configuration(model, z);
-    for j in model.actuated_joints() {
-        if let Some(m) = motor_slot(&j.name) {
-            q[j.idx_q] = LYING_Q[m];
-        }
-    }
-    q
-}
-
 impl HilBench {
     /// Starts the bench: the physics thread with its UDP endpoint, and the servo bus.
     pub fn start(config: HilConfig) -> Result<Self, HilError> {
@@ -179,7 +167,7 @@ impl HilBench {
         scene.sim.control_dt = GO1_DT;
         scene.sim.validate()?;
         let q0 = if config.start_lying {
-            lying_configuration(&model, 0.12)
+            assets::lying_configuration(&model, 0.12)
         } else {
             assets::standing_configuration(&model, scene.sim.initial_height)
         };

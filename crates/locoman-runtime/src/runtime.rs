@@ -425,7 +425,11 @@ impl Runtime {
             rec.source = CommandSource::Damping;
             // The estimator keeps running, so that what is streamed is where the robot is
             // (a falling robot, not the last standing pose).
-            if self.last_reading_time != Some(r.time) {
+            // A stale reading is skipped as in the pipeline below: its tick's time goes to the
+            // next fresh one.
+            if self.last_reading_time == Some(r.time) {
+                self.pending_dt += dt;
+            } else {
                 self.last_reading_time = Some(r.time);
                 let dt = dt + std::mem::take(&mut self.pending_dt);
                 self.state.update(r, truth, dt, Support::Legs)?;

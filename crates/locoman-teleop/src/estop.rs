@@ -9,7 +9,7 @@
 use crate::command::OperatorCommand;
 use crate::gamepad::GilrsPad;
 use crate::keyboard::TerminalKeys;
-use crate::net::{parse_message, Incoming, Reply, MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
+use crate::net::{parse_message, send_reply, Incoming, MAX_MESSAGE_BYTES};
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -24,18 +24,6 @@ pub struct EstopListener {
     stop: Arc<AtomicBool>,
     heard: Arc<AtomicBool>,
     thread: Option<std::thread::JoinHandle<()>>,
-}
-
-fn reply(socket: &UdpSocket, to: SocketAddr, seq: u64, result: Result<(), String>) {
-    let r = Reply {
-        v: PROTOCOL_VERSION,
-        seq,
-        ok: result.is_ok(),
-        error: result.err(),
-    };
-    if let Ok(text) = serde_json::to_vec(&r) {
-        let _ = socket.send_to(&text, to);
-    }
 }
 
 impl EstopListener {
@@ -107,7 +95,7 @@ impl EstopListener {
                     }
                     last_refusal = Some(Instant::now());
                 }
-                reply(&socket, from, seq, result);
+                send_reply(&socket, from, seq, result);
             }
         });
         Ok(Self {

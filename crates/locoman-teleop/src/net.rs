@@ -179,6 +179,19 @@ struct Subscriber {
     heard: f64,
 }
 
+/// Sends the reply to message `seq` on `socket` to `to` (a lost reply is the client's to retry).
+pub(crate) fn send_reply(socket: &UdpSocket, to: SocketAddr, seq: u64, result: Result<(), String>) {
+    let reply = Reply {
+        v: PROTOCOL_VERSION,
+        seq,
+        ok: result.is_ok(),
+        error: result.err(),
+    };
+    if let Ok(text) = serde_json::to_vec(&reply) {
+        let _ = socket.send_to(&text, to);
+    }
+}
+
 /// The robot side of the stream: a non-blocking UDP socket.
 pub struct NetServer {
     socket: UdpSocket,
@@ -260,15 +273,7 @@ impl NetServer {
 
     /// Answers message `seq` from `to`.
     pub fn reply(&self, to: SocketAddr, seq: u64, result: Result<(), String>) {
-        let reply = Reply {
-            v: PROTOCOL_VERSION,
-            seq,
-            ok: result.is_ok(),
-            error: result.err(),
-        };
-        if let Ok(text) = serde_json::to_vec(&reply) {
-            let _ = self.socket.send_to(&text, to);
-        }
+        send_reply(&self.socket, to, seq, result);
     }
 
     /// Sends `state` to every subscriber whose period has come, at robot time `now` (s); drops

@@ -204,7 +204,8 @@ pub struct CommandPath {
     config: TeleopConfig,
     last_fresh: Option<f64>,
     buckets: Vec<Bucket>,
-    /// The lease holder and when it was last heard from, s.
+    /// The client that took the lease and when it was last heard from, s (unused with a
+    /// configured operator).
     lease: Option<(Client, f64)>,
     estopped: bool,
     ready: bool,
@@ -267,7 +268,7 @@ impl CommandPath {
             config,
             last_fresh: None,
             buckets: Vec::with_capacity(MAX_CLIENTS),
-            lease: config.operator.map(|a| (Client::Net(a), f64::INFINITY)),
+            lease: None,
             estopped: false,
             ready: true,
             watchdog: Watchdog::Fresh,
@@ -297,11 +298,12 @@ impl CommandPath {
     /// The lease holder at time `now` (s), if any: the configured operator, or the last client
     /// to take the lease and heard from within [`TeleopConfig::lease_s`].
     pub fn operator(&self, now: f64) -> Option<Client> {
-        match self.lease {
-            Some((c, _)) if self.config.operator.is_some() => Some(c),
-            Some((c, seen)) if now - seen <= self.config.lease_s => Some(c),
-            _ => None,
+        if let Some(a) = self.config.operator {
+            return Some(Client::Net(a));
         }
+        self.lease
+            .filter(|(_, seen)| now - seen <= self.config.lease_s)
+            .map(|(c, _)| c)
     }
 
     /// What the watchdog is doing.
@@ -396,7 +398,7 @@ impl CommandPath {
         // 1. Authority: a free lease goes to the sender; only the holder goes on.
         match self.operator(now) {
             Some(holder) if holder != from => return Err(Refused::NotOperator { holder }),
-            Some(_) if self.config.operator.is_some() => {}
+            _ if self.config.operator.is_some() => {}
             _ => self.lease = Some((from, now)),
         }
         // 2. E-stop and stand-up.

@@ -488,9 +488,12 @@ pub struct WholeBodyController {
     task_rows: [(usize, usize); MAX_TASKS],
     // Joints held at a limit this tick: velocity index, configuration index, the limit (rad).
     limit_joints: Vec<(usize, usize, f64)>,
-    // Hierarchy.
+    // Hierarchy, and its contact level (shared by the passes of one tick).
     n_kin: DMatrix<f64>,
     n_dyn: DMatrix<f64>,
+    contact_n_kin: DMatrix<f64>,
+    contact_n_dyn: DMatrix<f64>,
+    contact_ddq: DVector<f64>,
     j_pre: DMatrix<f64>,
     j_pre_pinv: DMatrix<f64>,
     j_dyn: DMatrix<f64>,
@@ -568,6 +571,9 @@ impl WholeBodyController {
             limit_joints: Vec::with_capacity(n),
             n_kin: DMatrix::zeros(n, n),
             n_dyn: DMatrix::zeros(n, n),
+            contact_n_kin: DMatrix::zeros(n, n),
+            contact_n_dyn: DMatrix::zeros(n, n),
+            contact_ddq: DVector::zeros(n),
             j_pre: DMatrix::zeros(k, n),
             j_pre_pinv: DMatrix::zeros(n, k),
             j_dyn: DMatrix::zeros(k, n),
@@ -800,14 +806,13 @@ impl WholeBodyController {
         self.limit_joints.len()
     }
 
-    /// The prioritised hierarchy (Eq. 1, 5, 6) inside the contact null space of the first `nc`
-    /// rows of `jc`: `Δq`, `q̇_cmd` and `q̈_cmd` from the first `tasks` tasks, led by the
-    /// joint-limit task's first `limited` rows (at [`LIMIT_ROW`] of the task stack) if any.
-    fn solve_hierarchy(&mut self, nc: usize, tasks: usize, limited: usize) {
+    /// The contact level of the hierarchy, once per tick: the null-space projectors of the
+    /// first `nc` rows of `jc` and the acceleration that keeps the stance feet still, into
+    /// `contact_n_kin`, `contact_n_dyn` and `contact_ddq` (each pass of
+    /// [`Self::solve_hierarchy`] starts from them).
+    fn solve_contacts(&mut self, nc: usize) {
         self.n_kin.fill_with_identity();
         self.n_dyn.fill_with_identity();
-        self.dq.fill(0.0);
-        self.qdot.fill(0.0);
         self.ddq.fill(0.0);
         if nc > 0 {
             let k = 3 * nc;
@@ -841,6 +846,21 @@ impl WholeBodyController {
                 0.0,
             );
         }
+        self.contact_n_kin.copy_from(&self.n_kin);
+        self.contact_n_dyn.copy_from(&self.n_dyn);
+        self.contact_ddq.copy_from(&self.ddq);
+    }
+
+    /// The prioritised hierarchy (Eq. 1, 5, 6) inside the contact null space of
+    /// [`Self::solve_contacts`]: `Δq`, `q̇_cmd` and `q̈_cmd` from the first `tasks` tasks, led
+    /// by the joint-limit task's first `limited` rows (at [`LIMIT_ROW`] of the task stack) if
+    /// any.
+    fn solve_hierarchy(&mut self, tasks: usize, limited: usize) {
+        self.n_kin.copy_from(&self.contact_n_kin);
+        self.n_dyn.copy_from(&self.contact_n_dyn);
+        self.ddq.copy_from(&self.contact_ddq);
+        self.dq.fill(0.0);
+        self.qdot.fill(0.0);
         // The joint-limit task (rows from LIMIT_ROW) leads, when joints are held at limits.
         let levels = tasks + usize::from(limited > 0);
         for level in 0..levels {
@@ -946,7 +966,8 @@ impl WholeBodyController {
         // Hierarchy (Eq. 1, 5, 6) inside the contact null space; then joints whose targets
         // leave their range are held at the limit by a task ahead of all others and the
         // hierarchy is solved again (at most MAX_LIMIT_PASSES times, each adding joints).
-        self.solve_hierarchy(nc, tasks, 0);
+        self.solve_contacts(nc);
+        self.solve_hierarchy(tasks, 0);
         let mut limited = 0;
         for _ in 0..MAX_LIMIT_PASSES {
             let added = self.hold_joints_at_limits(q, limited);
@@ -954,7 +975,7 @@ impl WholeBodyController {
                 break;
             }
             limited = added;
-            self.solve_hierarchy(nc, tasks, limited);
+            self.solve_hierarchy(tasks, limited);
         }
 
         // Safety checks on the raw commands.

@@ -37,10 +37,14 @@ pub struct EmulatorConfig {
     pub crc: CrcMode,
 }
 
-/// Motor angles of a Go1 lying on its belly (hip, thigh, calf per leg), rad.
-pub const LYING_Q: [f64; 12] = [
-    0.0, 1.2, -2.7, 0.0, 1.2, -2.7, 0.0, 1.2, -2.7, 0.0, 1.2, -2.7,
-];
+/// Motor angles of a Go1 lying on its belly (hip, thigh, calf per leg), rad:
+/// [`LYING_LEG_Q`](locoman_model::assets::LYING_LEG_Q) on every leg.
+pub const LYING_Q: [f64; 12] = {
+    let l = locoman_model::assets::LYING_LEG_Q;
+    [
+        l[0], l[1], l[2], l[0], l[1], l[2], l[0], l[1], l[2], l[0], l[1], l[2],
+    ]
+};
 
 impl Default for EmulatorConfig {
     fn default() -> Self {
