@@ -7,8 +7,10 @@
 //!   both grippers seated, sit-down), commander and
 //!   whole-body controller on the Kalman-filter estimate with Go1-like sensor noise. Writes
 //!   `runs/demo/` (report.html, log.csv, scene.mjcf, summary.json).
-//! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`, and all
-//!   tests in release mode (one build, shared by the tests).
+//! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`, all
+//!   tests in release mode (one build, shared by the tests), then the MCAP interop check: runs'
+//!   `run.mcap` read with PyPI's `mcap` (installed if missing).
+//! * `interop` — only the MCAP interop check (needs `target/release/locoman`).
 //! * `fuzz`   — `locoman-fuzz`: 1,000,000 generated inputs per parser and protocol decoder
 //!   (`--cases N`, `--target NAME`); CI runs 10,000 each among the tests.
 //! * `oracle` — regenerate the Pinocchio reference data (installs PyPI `pin` if missing).
@@ -191,7 +193,72 @@ fn test() -> Result<(), String> {
     run("cargo clippy -D warnings", clippy)?;
     let mut tests = cargo();
     tests.args(["test", "--workspace", "--release"]);
-    run("cargo test --workspace --release", tests)
+    run("cargo test --workspace --release", tests)?;
+    interop()
+}
+
+/// PyPI packages of the MCAP interop check: the `mcap` reader and its protobuf decoder, an
+/// implementation independent of our writer.
+const INTEROP_PACKAGES: [&str; 2] = ["mcap", "mcap-protobuf-support"];
+
+/// Reads runs' `run.mcap` with PyPI's `mcap` (`tools/interop/check_mcap.py`): a simulated
+/// mission and a stance hold through the real backend on the hardware-in-the-loop bench, each
+/// checked against its `summary.json`. Installs the packages when missing.
+fn interop() -> Result<(), String> {
+    let have = Command::new("python3")
+        .args(["-c", "import mcap, mcap_protobuf"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have {
+        let mut pip = Command::new("python3");
+        pip.args(["-m", "pip", "install", "--quiet"])
+            .args(INTEROP_PACKAGES);
+        run(
+            "pip install mcap mcap-protobuf-support (to read run.mcap independently of our writer)",
+            pip,
+        )?;
+    }
+    let exe = root().join("target/release/locoman");
+    let dir = root().join("target/interop");
+    let _ = std::fs::remove_dir_all(&dir);
+    let sim_dir = dir.join("sim");
+    let mut sim = Command::new(&exe);
+    sim.args(["sim", "--mission", "tour", "--duration", "12", "--out"])
+        .arg(&sim_dir);
+    run(
+        "locoman sim --mission tour --duration 12 (for the interop check)",
+        sim,
+    )?;
+    let real_dir = dir.join("real");
+    let mut real = Command::new(&exe);
+    real.args([
+        "real",
+        "--dry-run",
+        "--hold",
+        "2",
+        "--estop-listen",
+        "127.0.0.1:0",
+        "--out",
+    ])
+    .arg(&real_dir);
+    run(
+        "locoman real --dry-run --hold 2 (for the interop check)",
+        real,
+    )?;
+    for run_dir in [&sim_dir, &real_dir] {
+        let mut check = Command::new("python3");
+        check
+            .arg(root().join("tools/interop/check_mcap.py"))
+            .arg(run_dir);
+        run(
+            &format!(
+                "check {} with PyPI's mcap",
+                run_dir.join("run.mcap").display()
+            ),
+            check,
+        )?;
+    }
+    Ok(())
 }
 
 /// `cargo xtask fuzz [--cases N] [--target NAME]…`: generated inputs against every parser and
@@ -338,10 +405,11 @@ fn main() -> ExitCode {
         Some("setup") => Ok(()),
         Some("demo") => demo(&args[1..]),
         Some("test") => test(),
+        Some("interop") => interop(),
         Some("oracle") => oracle(),
         Some("fuzz") => fuzz(&args[1..]),
         Some("bench") => bench(),
-        _ => Err("usage: cargo xtask <demo|test|fuzz|oracle|bench|setup>".to_string()),
+        _ => Err("usage: cargo xtask <demo|test|interop|fuzz|oracle|bench|setup>".to_string()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,7 +1,8 @@
 //! `locoman demo`: the README's main job. Runs the built-in `tour` mission (stance sway, trot,
 //! turn, stop, crouch, single foot, single gripper 6D, loco-manipulation) on LocoMan in the flat
 //! scene with Go1-like sensor noise, the commander and WBIC on the Kalman-filter estimate, and
-//! writes a run folder with `report.html` (3D replay and plots, opens offline), `log.csv`,
+//! writes a run folder with `report.html` (3D replay and plots, opens offline), `run.mcap`
+//! (the run's log, for Foxglove),
 //! `summary.json` and `scene.mjcf`.
 
 use crate::robot::{Base, Robot, RobotArgs};
@@ -24,6 +25,12 @@ pub struct Args {
     /// Also write `run.rrd`, a Rerun recording (needs a build with `--features rerun`).
     #[arg(long)]
     rrd: bool,
+    /// Also write `log.csv` (one text row per tick) beside `run.mcap`.
+    #[arg(long)]
+    csv: bool,
+    /// Serve the run live over the Foxglove WebSocket protocol on this address.
+    #[arg(long, value_name = "ADDR")]
+    foxglove: Option<std::net::SocketAddr>,
 }
 
 /// Runs the demo.
@@ -41,5 +48,7 @@ pub fn run(args: Args) -> Result<()> {
         mission: Some("tour".into()),
         report: true,
         rrd: args.rrd,
+        csv: args.csv,
+        foxglove: args.foxglove,
     })
 }

@@ -72,6 +72,13 @@ pub struct Args {
     /// bench's ground truth, so a dry run on the hardware-in-the-loop bench.
     #[arg(long)]
     report: bool,
+    /// Also write `log.csv`, one text row per tick (the run's log is `run.mcap`).
+    #[arg(long)]
+    csv: bool,
+    /// Serve the run live over the Foxglove WebSocket protocol on this address (e.g.
+    /// 127.0.0.1:8765).
+    #[arg(long, value_name = "ADDR")]
+    foxglove: Option<SocketAddr>,
     /// The arm servos' serial port (U2D2 adapter); in a dry run the emulated bus's.
     #[arg(long)]
     servos: Option<std::path::PathBuf>,
@@ -332,7 +339,14 @@ pub fn run(args: Args) -> Result<()> {
     let mut settled_for = 0.0;
     let out = crate::run_log::run_folder(args.out.clone(), "real")?;
     let start_truth = bench.as_ref().map(|b| b.ground_truth());
-    let mut log = RunLog::create(&out, &model, &start_truth.clone().unwrap_or_default())?;
+    let mut log = RunLog::create(
+        &out,
+        &model,
+        &start_truth.clone().unwrap_or_default(),
+        args.csv,
+    )?;
+    // The control loop never waits on the log here: a full queue drops ticks from it (counted).
+    let mut mcap = crate::run_log::start_recorder(&model, &out, args.foxglove, false)?;
     let mut recorder = match (&bench, args.report) {
         (Some(b), true) => {
             let mut r = locoman_viz::report::ReportRecorder::new(&model);
@@ -361,11 +375,13 @@ pub fn run(args: Args) -> Result<()> {
         ran += 1;
         let truth = bench.as_ref().map(|b| b.ground_truth());
         log.record(truth.as_ref(), safe.read(), runtime.record().estimate())?;
+        mcap.record(runtime.record(), truth.as_ref())?;
         if let (Some(rec), Some(t), Some(b)) = (recorder.as_mut(), truth.as_ref(), &bench) {
             rec.record_state(t, &b.scene_poses(), Some(runtime.record()))?;
         }
         if let Err(e) = result {
             log.flush()?;
+            mcap.finish()?;
             return Err(e).context(format!(
                 "the run stopped after {:.2} s (the safety layer damped the robot); the log is in {}",
                 ran as f64 * dt,
@@ -481,7 +497,7 @@ pub fn run(args: Args) -> Result<()> {
             &out,
             &title,
             &serde_json::to_value(&summary)?,
-            &["log.csv", "summary.json"],
+            &crate::run_log::folder_files(args.csv, &["summary.json"]),
         )?;
         println!("report: {} ({} frames)", page.display(), rec.frames());
     }
@@ -489,7 +505,10 @@ pub fn run(args: Args) -> Result<()> {
     safe.estop_flag().store(true, Ordering::SeqCst);
     for _ in 0..51 {
         runtime.tick(&mut safe, &mut locoman_runtime::Damped)?;
+        let truth = bench.as_ref().map(|b| b.ground_truth());
+        mcap.record(runtime.record(), truth.as_ref())?;
     }
+    let logged = mcap.finish()?;
     anyhow::ensure!(
         safe.tripped() == Some(&Trip::Estop) || tripped.is_some(),
         "the e-stop did not trip"
@@ -525,7 +544,13 @@ pub fn run(args: Args) -> Result<()> {
             es.commands, es.refused, es.sent, es.dropped
         );
     }
-    println!("run folder: {} (log.csv, summary.json)", out.display());
+    println!(
+        "run folder: {} ({}; {} ticks in run.mcap, {} dropped)",
+        out.display(),
+        crate::run_log::folder_files(args.csv, &["summary.json"]).join(", "),
+        logged.ticks,
+        logged.dropped
+    );
     Ok(())
 }
 

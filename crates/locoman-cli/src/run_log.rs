@@ -1,7 +1,8 @@
-//! The run folder's `log.csv`, one row per control tick (ground truth, sensors, the estimate the
-//! controllers ran on), and the figures of `summary.json` that come from it: the same for
-//! `locoman sim` and for `locoman real` on the hardware-in-the-loop bench, whose ground truth
-//! is the bench's simulator.
+//! The figures of `summary.json` that come from every tick (lowest base, drift, contacts) and,
+//! with `--csv`, the run folder's `log.csv`, one row per control tick (ground truth, sensors,
+//! the estimate the controllers ran on) for spreadsheets: the same for `locoman sim` and for
+//! `locoman real` on the hardware-in-the-loop bench, whose ground truth is the bench's
+//! simulator. The run's full log is `run.mcap` (`locoman_log`).
 
 use anyhow::Result;
 use locoman_model::Model;
@@ -23,9 +24,47 @@ pub fn run_folder(out: Option<std::path::PathBuf>, prefix: &str) -> Result<std::
     Ok(out)
 }
 
+/// Starts the run's MCAP log, `dir/run.mcap`, also served live on `foxglove` when given;
+/// `lossless` waits for the log rather than dropping ticks (simulation).
+pub fn start_recorder(
+    model: &Model,
+    dir: &Path,
+    foxglove: Option<std::net::SocketAddr>,
+    lossless: bool,
+) -> Result<locoman_log::RunRecorder> {
+    use anyhow::Context as _;
+    let recorder = locoman_log::RunRecorder::start(
+        model,
+        locoman_log::RecorderConfig {
+            mcap: Some(locoman_log::mcap_path(dir)),
+            foxglove,
+            lossless,
+            ..locoman_log::RecorderConfig::default()
+        },
+    )
+    .context("starting the run's log")?;
+    if let Some(addr) = recorder.server_addr() {
+        println!(
+            "Foxglove live view: ws://{addr} (Foxglove: Open connection → Foxglove WebSocket)"
+        );
+    }
+    Ok(recorder)
+}
+
+/// The files of a run folder to list: `run.mcap`, `log.csv` with `csv`, then `others`.
+pub fn folder_files<'a>(csv: bool, others: &[&'a str]) -> Vec<&'a str> {
+    let mut files = vec![locoman_log::MCAP_FILE];
+    if csv {
+        files.push("log.csv");
+    }
+    files.extend_from_slice(others);
+    files
+}
+
 /// The log being written and its running figures.
 pub struct RunLog {
-    log: std::io::BufWriter<std::fs::File>,
+    /// `log.csv`, when asked for.
+    log: Option<std::io::BufWriter<std::fs::File>>,
     row: String,
     /// Actuated joints' configuration indices.
     joints: Vec<usize>,
@@ -54,8 +93,35 @@ impl RunLog {
         self.floating.then_some(self.max_base_drift)
     }
 
-    /// Creates `dir/log.csv` with its header, for `model` starting at the true state `start`.
-    pub fn create(dir: &Path, model: &Model, start: &GroundTruth) -> Result<Self> {
+    /// The figures of a run of `model` starting at the true state `start`, and with `csv`
+    /// `dir/log.csv` created with its header.
+    pub fn create(dir: &Path, model: &Model, start: &GroundTruth, csv: bool) -> Result<Self> {
+        let log = if csv {
+            Some(Self::create_csv(dir, model)?)
+        } else {
+            None
+        };
+        let floating = !model.free_flyers.is_empty();
+        let p0 = if floating && start.q.len() >= 3 {
+            [start.q[0], start.q[1], start.q[2]]
+        } else {
+            [0.0; 3]
+        };
+        Ok(Self {
+            log,
+            row: String::new(),
+            joints: model.actuated_joints().map(|j| j.idx_q).collect(),
+            floating,
+            p0,
+            min_base_height: f64::INFINITY,
+            max_base_drift: 0.0,
+            body_contact: false,
+            torso_contact: false,
+        })
+    }
+
+    /// `dir/log.csv` with its header.
+    fn create_csv(dir: &Path, model: &Model) -> Result<std::io::BufWriter<std::fs::File>> {
         let names: Vec<String> = model.actuated_joints().map(|j| j.name.clone()).collect();
         let mut log = std::io::BufWriter::new(std::fs::File::create(dir.join("log.csv"))?);
         let mut header = vec!["time".to_string()];
@@ -87,28 +153,12 @@ impl RunLog {
             header.push(format!("est_base_{c}"));
         }
         writeln!(log, "{}", header.join(","))?;
-        let floating = !model.free_flyers.is_empty();
-        let p0 = if floating && start.q.len() >= 3 {
-            [start.q[0], start.q[1], start.q[2]]
-        } else {
-            [0.0; 3]
-        };
-        Ok(Self {
-            log,
-            row: String::new(),
-            joints: model.actuated_joints().map(|j| j.idx_q).collect(),
-            floating,
-            p0,
-            min_base_height: f64::INFINITY,
-            max_base_drift: 0.0,
-            body_contact: false,
-            torso_contact: false,
-        })
+        Ok(log)
     }
 
-    /// Appends the row of one tick: the true state `truth` (`None` on hardware: its columns
-    /// are NaN), the readings `s` and the estimate the controllers ran on (`None` while
-    /// settling).
+    /// Takes in one tick: the true state `truth` (`None` on hardware: its columns are NaN),
+    /// the readings `s` and the estimate the controllers ran on (`None` while settling); with
+    /// a CSV, appends its row.
     pub fn record(
         &mut self,
         truth: Option<&GroundTruth>,
@@ -116,7 +166,23 @@ impl RunLog {
         estimate: Option<&[f64]>,
     ) -> Result<()> {
         use std::fmt::Write as _;
-        let Some(t) = truth.filter(|t| !t.q.is_empty()) else {
+        let truth = truth.filter(|t| !t.q.is_empty());
+        if let (Some(t), true) = (truth, self.floating) {
+            self.min_base_height = self.min_base_height.min(t.q[2]);
+            let d = (0..3)
+                .map(|k| (t.q[k] - self.p0[k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            self.max_base_drift = self.max_base_drift.max(d);
+        }
+        if let Some(t) = truth {
+            self.body_contact |= t.body_contact;
+            self.torso_contact |= t.touching("trunk");
+        }
+        if self.log.is_none() {
+            return Ok(());
+        }
+        let Some(t) = truth else {
             let row = &mut self.row;
             row.clear();
             let _ = write!(row, "{},", s.time);
@@ -143,16 +209,6 @@ impl RunLog {
         for &i in &self.joints {
             push(t.q[i]);
         }
-        if self.floating {
-            self.min_base_height = self.min_base_height.min(t.q[2]);
-            let d = (0..3)
-                .map(|k| (t.q[k] - self.p0[k]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            self.max_base_drift = self.max_base_drift.max(d);
-        }
-        self.body_contact |= t.body_contact;
-        self.torso_contact |= t.touching("trunk");
         let contact = if t.body_contact { "1" } else { "0" };
         self.finish_row(s, t.foot_forces, contact, estimate)
     }
@@ -199,13 +255,18 @@ impl RunLog {
             }
             None => row.push_str(",0,0,0,0,0,0,1"),
         }
-        writeln!(self.log, "{}", self.row)?;
+        if let Some(log) = &mut self.log {
+            writeln!(log, "{}", self.row)?;
+        }
         Ok(())
     }
 
     /// Writes out what is buffered.
     pub fn flush(&mut self) -> Result<()> {
-        Ok(self.log.flush()?)
+        if let Some(log) = &mut self.log {
+            log.flush()?;
+        }
+        Ok(())
     }
 }
 

@@ -42,6 +42,14 @@ pub struct Args {
     /// a build with `--features rerun` (off by default: it takes minutes to build).
     #[arg(long)]
     pub rrd: bool,
+    /// Also write `log.csv`, one text row per tick, for spreadsheets (the run's log is
+    /// `run.mcap`, for Foxglove and other MCAP readers).
+    #[arg(long)]
+    pub csv: bool,
+    /// Serve the run live over the Foxglove WebSocket protocol on this address (e.g.
+    /// 127.0.0.1:8765; open it in Foxglove with "Open connection").
+    #[arg(long, value_name = "ADDR")]
+    pub foxglove: Option<std::net::SocketAddr>,
 }
 
 use locoman_commander::{Commander, TorsoOffset};
@@ -172,7 +180,8 @@ pub fn run(args: Args) -> Result<()> {
     std::fs::write(out.join("scene.mjcf"), &robot.mujoco().mjcf)?;
     let steps = (args.duration / robot.control_dt()).round() as usize;
 
-    let mut log = RunLog::create(&out, &model, robot.ground_truth())?;
+    let mut log = RunLog::create(&out, &model, robot.ground_truth(), args.csv)?;
+    let mut mcap = crate::run_log::start_recorder(&model, &out, args.foxglove, true)?;
 
     let bar = indicatif::ProgressBar::new(steps as u64).with_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} ticks ({eta})")
@@ -188,6 +197,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut k = 0usize;
     let mut each = |robot: &SimRobot, record: &TickRecord| -> Result<()> {
         log.record(Some(robot.ground_truth()), robot.read(), record.estimate())?;
+        mcap.record(record, Some(robot.ground_truth()))?;
         if let Some(rec) = recorder.as_mut() {
             rec.record_tick(robot, Some(record))?;
         }
@@ -200,12 +210,14 @@ pub fn run(args: Args) -> Result<()> {
     };
     let ran = runtime.run(&mut robot, operator.as_mut(), Some(steps), &mut each);
     log.flush()?;
+    let logged = mcap.finish();
     if let Err(e) = ran {
         return Err(e).context(format!(
             "simulation stopped at tick {k}; the log so far is in {}",
             out.display()
         ));
     }
+    let logged = logged.context("writing run.mcap")?;
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     let simulated = steps as f64 * robot.control_dt();
@@ -244,7 +256,7 @@ pub fn run(args: Args) -> Result<()> {
             &out,
             &title,
             &serde_json::to_value(&summary)?,
-            &["log.csv", "summary.json", "scene.mjcf"],
+            &crate::run_log::folder_files(args.csv, &["summary.json", "scene.mjcf"]),
         )?;
         println!("report: {} ({} frames)", page.display(), rec.frames());
     }
@@ -253,12 +265,15 @@ pub fn run(args: Args) -> Result<()> {
         simulated, model.name, args.scene, summary.controller, summary.real_time_factor, summary.base_text(), summary.body_contact, summary.refused_ticks
     );
     println!(
-        "run folder: {} (log.csv, scene.mjcf, summary.json)",
-        out.display()
+        "run folder: {} ({}; {} ticks, {} messages in run.mcap)",
+        out.display(),
+        crate::run_log::folder_files(args.csv, &["scene.mjcf", "summary.json"]).join(", "),
+        logged.ticks,
+        logged.messages
     );
     anyhow::ensure!(
         summary.sat_down_ticks == 0,
-        "the controller kept refusing and the robot sat down ({} ticks down): the run failed (see summary.json and log.csv in {})",
+        "the controller kept refusing and the robot sat down ({} ticks down): the run failed (see summary.json and run.mcap in {})",
         summary.sat_down_ticks,
         out.display()
     );

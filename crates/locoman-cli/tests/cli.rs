@@ -253,11 +253,20 @@ fn bench_prints_json_and_compares_with_a_baseline() {
 fn sim_writes_a_run_folder_and_refuses_bad_scenes() {
     let dir = std::env::temp_dir().join(format!("locoman-sim-{}", std::process::id()));
     let (ok, out, err) = locoman(
-        &["sim", "--duration", "0.5", "--out", dir.to_str().unwrap()],
+        &[
+            "sim",
+            "--duration",
+            "0.5",
+            "--csv",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
         None,
     );
     assert!(ok, "{err}");
     assert!(out.contains("body contact: false"), "{out}");
+    assert!(out.contains("200 ticks"), "{out}");
+    assert!(std::fs::metadata(dir.join("run.mcap")).unwrap().len() > 10_000);
     let log = std::fs::read_to_string(dir.join("log.csv")).unwrap();
     let lines: Vec<&str> = log.lines().collect();
     assert_eq!(lines.len(), 1 + 200, "header and one row per 2.5 ms tick");
@@ -292,6 +301,40 @@ fn sim_writes_a_run_folder_and_refuses_bad_scenes() {
     assert!(!ok && err.contains("bounciness"), "{err}");
     let (ok, _, err) = locoman(&["sim", "--duration", "NaN"], None);
     assert!(!ok && err.contains("duration"), "{err}");
+}
+
+/// The run's MCAP log against the text log it replaces, on the 62 s demo tour: at most a fifth
+/// of its size (compressed protobuf, values rounded to steps far below the sensors'), with
+/// every tick in it.
+#[test]
+fn the_tour_log_is_at_most_a_fifth_of_the_csv() {
+    let dir = std::env::temp_dir().join(format!("locoman-mcap-size-{}", std::process::id()));
+    let (ok, out, err) = locoman(
+        &[
+            "sim",
+            "--mission",
+            "tour",
+            "--duration",
+            "62",
+            "--csv",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        None,
+    );
+    assert!(ok, "{err}");
+    let mcap = std::fs::metadata(dir.join("run.mcap")).unwrap().len();
+    let csv = std::fs::metadata(dir.join("log.csv")).unwrap().len();
+    println!(
+        "62 s tour: run.mcap {mcap} bytes, log.csv {csv} bytes ({:.2}×)",
+        csv as f64 / mcap as f64
+    );
+    assert!(out.contains("24800 ticks"), "{out}");
+    assert!(
+        5 * mcap <= csv,
+        "run.mcap {mcap} bytes against log.csv {csv}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

@@ -23,7 +23,14 @@ fn a_network_client_trots_estops_and_resets_the_real_backend() {
             "--listen",
             &robot_addr,
         ])
-        .args(["--duration", "16", "--estop-listen", "127.0.0.1:0", "--out"])
+        .args([
+            "--duration",
+            "16",
+            "--estop-listen",
+            "127.0.0.1:0",
+            "--csv",
+            "--out",
+        ])
         .arg(&dir)
         .env("RUST_BACKTRACE", "0")
         .stderr(Stdio::piped())

@@ -39,7 +39,9 @@ fn the_tour_runs_through_the_real_backend_on_the_hil_bench() {
         "{summary}"
     );
     assert!(summary["simulated_s"].as_f64().unwrap() > 55.0, "{summary}");
-    assert!(std::fs::metadata(dir.join("log.csv")).unwrap().len() > 1_000_000);
+    // The run's log (read back in locoman-log's tests and by `cargo xtask test`'s interop check).
+    assert!(std::fs::metadata(dir.join("run.mcap")).unwrap().len() > 1_000_000);
+    assert!(!dir.join("log.csv").exists(), "log.csv only with --csv");
     // The report, from the bench's ground truth and the runtime's records.
     let page = std::fs::read_to_string(dir.join("report.html")).unwrap();
     assert!(page.contains("bimanual") && page.contains("real backend"));

@@ -1,0 +1,134 @@
+//! A closed-loop run (LocoMan's tour mission in MuJoCo, through the runtime) recorded to MCAP,
+//! read back with the `mcap` crate's reader and a protobuf wire reader of our own: the
+//! channels and their schemas, one message per tick on the per-tick channels, log times from
+//! the runtime's clock, and values equal to what the robot reported at that tick.
+//! (`cargo xtask test` also reads a run with PyPI's `mcap`, an independent implementation.)
+
+mod common;
+
+use common::{field, floats, Value};
+use locoman_log::{channels::resolution, topics, RecorderConfig, RunRecorder};
+use locoman_robot::GroundTruthSource;
+use locoman_runtime::testkit::MissionRig;
+use std::collections::BTreeMap;
+
+const TOUR: &str = include_str!("../../../assets/missions/tour.toml");
+
+#[test]
+fn a_recorded_run_reads_back_tick_by_tick() {
+    let dir = std::env::temp_dir().join(format!("locoman-log-mcap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("run.mcap");
+    let mut rig = MissionRig::new("flat", TOUR);
+    let mut log = RunRecorder::start(&rig.model, RecorderConfig::mcap(&path)).unwrap();
+    let ticks = 1200; // 0.5 s of PD stand, then 2.5 s of the tour: stance sway, trot start
+    let probe = 1000;
+    let mut expected_q = Vec::new();
+    let mut expected_z = 0.0;
+    let mut times = Vec::new();
+    for k in 0..ticks {
+        let record = rig.tick().clone();
+        let truth = rig.robot.ground_truth().clone();
+        log.record(&record, Some(&truth)).unwrap();
+        times.push(record.time);
+        if k == probe {
+            expected_q = record.readings.q.clone();
+            expected_z = truth.q[2];
+        }
+    }
+    let stats = log.finish().unwrap();
+    assert_eq!(stats.ticks, ticks as u64);
+    assert_eq!(stats.dropped, 0);
+
+    let bytes = std::fs::read(&path).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a summary section");
+    let schemas: BTreeMap<String, (String, String)> = summary
+        .channels
+        .values()
+        .map(|c| {
+            let s = c.schema.as_ref().expect("every channel has a schema");
+            (
+                c.topic.clone(),
+                (
+                    s.name.clone(),
+                    format!("{}/{}", c.message_encoding, s.encoding),
+                ),
+            )
+        })
+        .collect();
+    for (topic, schema) in [
+        (topics::CONTROLLER, "Controller"),
+        (topics::JOINTS, "Joints"),
+        (topics::SENSORS, "Sensors"),
+        (topics::BASE, "BaseStates"),
+        (topics::TF, "foxglove.FrameTransforms"),
+        (topics::ROBOT, "foxglove.SceneUpdate"),
+        (topics::LOG, "foxglove.Log"),
+    ] {
+        let (name, encoding) = &schemas[topic];
+        assert!(name.ends_with(schema), "{topic}: schema {name}");
+        assert_eq!(encoding, "protobuf/protobuf", "{topic}");
+    }
+
+    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
+    let mut start_ns = None;
+    let mut seen = 0u64;
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = message.unwrap();
+        seen += 1;
+        let topic = m.channel.topic.clone();
+        let k = *counts.get(&topic).unwrap_or(&0);
+        *counts.entry(topic.clone()).or_default() += 1;
+        match topic.as_str() {
+            topics::CONTROLLER => {
+                // Field 1: the tick; 2: the runtime's time (double).
+                assert_eq!(field(&m.data, 1), Some(Value::Varint(k as u64)));
+                let Some(Value::Fixed64(bits)) = field(&m.data, 2) else {
+                    panic!("no time");
+                };
+                let time = f64::from_bits(bits);
+                assert_eq!(time, times[k]);
+                let start = *start_ns.get_or_insert(m.log_time - (time * 1e9) as u64);
+                assert!(m.log_time.abs_diff(start + (time * 1e9) as u64) <= 1);
+            }
+            topics::JOINTS if k == probe => {
+                let q = floats(&m.data, 2);
+                assert_eq!(q.len(), expected_q.len());
+                let step = (-resolution::POSITION as f64).exp2();
+                for (got, want) in q.iter().zip(&expected_q) {
+                    assert!(
+                        (*got as f64 - want).abs() <= 0.5 * step + 1e-7,
+                        "{got} vs {want}"
+                    );
+                }
+            }
+            topics::BASE if k == probe => {
+                // Field 2: the truth; its field 2, the position.
+                let Some(Value::Bytes(truth)) = field(&m.data, 2) else {
+                    panic!("no truth");
+                };
+                assert_eq!(field(truth, 1), Some(Value::Varint(1)), "valid");
+                let p = floats(truth, 2);
+                assert!(
+                    (p[2] as f64 - expected_z).abs() < 1e-4,
+                    "{p:?} vs {expected_z}"
+                );
+            }
+            _ => {}
+        }
+    }
+    for topic in topics::PER_TICK {
+        assert_eq!(counts[topic], ticks, "{topic}");
+    }
+    // /tf at 30 Hz and the scene once a second over 3 s.
+    assert!((89..=91).contains(&counts[topics::TF]), "{counts:?}");
+    assert_eq!(counts[topics::ROBOT], 3, "{counts:?}");
+    assert!(
+        counts[topics::LOG] >= 2,
+        "mode switches are logged: {counts:?}"
+    );
+    assert_eq!(seen, stats.messages);
+    std::fs::remove_dir_all(&dir).ok();
+}
