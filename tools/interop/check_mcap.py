@@ -24,6 +24,7 @@ PER_TICK = {
 OTHER = {
     "/tf": "foxglove.FrameTransforms",
     "/robot": "foxglove.SceneUpdate",
+    "/scene": "foxglove.SceneUpdate",
     "/log": "foxglove.Log",
 }
 

@@ -346,7 +346,11 @@ pub fn run(args: Args) -> Result<()> {
         args.csv,
     )?;
     // The control loop never waits on the log here: a full queue drops ticks from it (counted).
-    let mut mcap = crate::run_log::start_recorder(&model, &out, args.foxglove, false)?;
+    let objects = bench
+        .as_ref()
+        .map(|b| b.scene_shapes().to_vec())
+        .unwrap_or_default();
+    let mut mcap = crate::run_log::start_recorder(&model, &out, args.foxglove, false, &objects)?;
     let mut recorder = match (&bench, args.report) {
         (Some(b), true) => {
             let mut r = locoman_viz::report::ReportRecorder::new(&model);
@@ -375,9 +379,10 @@ pub fn run(args: Args) -> Result<()> {
         ran += 1;
         let truth = bench.as_ref().map(|b| b.ground_truth());
         log.record(truth.as_ref(), safe.read(), runtime.record().estimate())?;
-        mcap.record(runtime.record(), truth.as_ref())?;
-        if let (Some(rec), Some(t), Some(b)) = (recorder.as_mut(), truth.as_ref(), &bench) {
-            rec.record_state(t, &b.scene_poses(), Some(runtime.record()))?;
+        let poses = bench.as_ref().map(|b| b.scene_poses()).unwrap_or_default();
+        mcap.record_with_scene(runtime.record(), truth.as_ref(), &poses)?;
+        if let (Some(rec), Some(t)) = (recorder.as_mut(), truth.as_ref()) {
+            rec.record_state(t, &poses, Some(runtime.record()))?;
         }
         if let Err(e) = result {
             log.flush()?;

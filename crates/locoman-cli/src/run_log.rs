@@ -24,13 +24,30 @@ pub fn run_folder(out: Option<std::path::PathBuf>, prefix: &str) -> Result<std::
     Ok(out)
 }
 
-/// Starts the run's MCAP log, `dir/run.mcap`, also served live on `foxglove` when given;
-/// `lossless` waits for the log rather than dropping ticks (simulation).
+/// A simulator's scene shape as the model's (full sizes).
+pub fn scene_shape(s: &locoman_sim::SceneShape) -> locoman_model::multibody::Shape {
+    use locoman_model::multibody::Shape;
+    match *s {
+        locoman_sim::SceneShape::Box(h) => Shape::Box {
+            size: h.map(|x| 2.0 * x),
+        },
+        locoman_sim::SceneShape::Sphere(radius) => Shape::Sphere { radius },
+        locoman_sim::SceneShape::Cylinder(radius, half) => Shape::Cylinder {
+            radius,
+            length: 2.0 * half,
+        },
+    }
+}
+
+/// Starts the run's MCAP log, `dir/run.mcap`, also served live on `foxglove` when given, with
+/// the scene's `objects` drawn; `lossless` waits for the log rather than dropping ticks
+/// (simulation).
 pub fn start_recorder(
     model: &Model,
     dir: &Path,
     foxglove: Option<std::net::SocketAddr>,
     lossless: bool,
+    objects: &[locoman_sim::SceneShape],
 ) -> Result<locoman_log::RunRecorder> {
     use anyhow::Context as _;
     let recorder = locoman_log::RunRecorder::start(
@@ -39,6 +56,7 @@ pub fn start_recorder(
             mcap: Some(locoman_log::mcap_path(dir)),
             foxglove,
             lossless,
+            scene_objects: objects.iter().map(scene_shape).collect(),
             ..locoman_log::RecorderConfig::default()
         },
     )

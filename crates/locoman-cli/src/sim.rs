@@ -181,7 +181,10 @@ pub fn run(args: Args) -> Result<()> {
     let steps = (args.duration / robot.control_dt()).round() as usize;
 
     let mut log = RunLog::create(&out, &model, robot.ground_truth(), args.csv)?;
-    let mut mcap = crate::run_log::start_recorder(&model, &out, args.foxglove, true)?;
+    let geoms = robot.mujoco().scene_geoms();
+    let shapes: Vec<_> = geoms.iter().map(|g| g.shape).collect();
+    let mut mcap = crate::run_log::start_recorder(&model, &out, args.foxglove, true, &shapes)?;
+    let mut poses = Vec::with_capacity(geoms.len());
 
     let bar = indicatif::ProgressBar::new(steps as u64).with_style(
         indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} ticks ({eta})")
@@ -197,7 +200,9 @@ pub fn run(args: Args) -> Result<()> {
     let mut k = 0usize;
     let mut each = |robot: &SimRobot, record: &TickRecord| -> Result<()> {
         log.record(Some(robot.ground_truth()), robot.read(), record.estimate())?;
-        mcap.record(record, Some(robot.ground_truth()))?;
+        poses.clear();
+        poses.extend(geoms.iter().map(|g| robot.mujoco().geom_pose(g.id)));
+        mcap.record_with_scene(record, Some(robot.ground_truth()), &poses)?;
         if let Some(rec) = recorder.as_mut() {
             rec.record_tick(robot, Some(record))?;
         }

@@ -70,6 +70,13 @@ pub struct Args {
     /// of its own; also a gamepad's Start); port 0 picks a free one.
     #[arg(long, default_value = "127.0.0.1:7448")]
     estop_listen: SocketAddr,
+    /// Serve the run over the Foxglove WebSocket protocol too, on this address (e.g.
+    /// 127.0.0.1:8766; the built-in live view has 8765).
+    #[arg(long, value_name = "ADDR")]
+    foxglove: Option<SocketAddr>,
+    /// Record the session: `DIR/run.mcap` (open it in Foxglove).
+    #[arg(long, value_name = "DIR")]
+    out: Option<std::path::PathBuf>,
 }
 
 /// An input source, polled once per control tick.
@@ -448,6 +455,35 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(v) = &_view {
         teleop.say(&format!("live view: http://{}/", v.addr()));
     }
+    // The session's log and the Foxglove live view, when asked for: one recorder, off the
+    // control thread; a full queue drops ticks from the log rather than delay the robot.
+    let mut mcap = match (&args.out, args.foxglove) {
+        (None, None) => None,
+        (out, foxglove) => {
+            let mcap = match out {
+                Some(dir) => {
+                    std::fs::create_dir_all(dir)
+                        .with_context(|| format!("creating {}", dir.display()))?;
+                    Some(locoman_log::mcap_path(dir))
+                }
+                None => None,
+            };
+            let rec = locoman_log::RunRecorder::start(
+                &model,
+                locoman_log::RecorderConfig {
+                    mcap,
+                    foxglove,
+                    lossless: false,
+                    ..locoman_log::RecorderConfig::default()
+                },
+            )
+            .context("starting the session's log")?;
+            if let Some(a) = rec.server_addr() {
+                teleop.say(&format!("Foxglove live view: ws://{a}"));
+            }
+            Some(rec)
+        }
+    };
     let dt = robot.control_dt();
     teleop.start = Instant::now();
     let ticks = args.duration.map(|d| (d / dt).ceil() as usize);
@@ -455,8 +491,26 @@ pub fn run(args: Args) -> Result<()> {
         if let Ok(mut rec) = recorder.lock() {
             rec.record_tick(robot, Some(record))?;
         }
+        if let Some(m) = mcap.as_mut() {
+            m.record(
+                record,
+                Some(locoman_robot::GroundTruthSource::ground_truth(robot)),
+            )?;
+        }
         Ok::<(), anyhow::Error>(())
-    })?;
+    });
+    if let Some(m) = mcap.take() {
+        let stats = m.finish().context("finishing the session's log")?;
+        if let Some(dir) = &args.out {
+            teleop.say(&format!(
+                "session log: {} ({} ticks, {} dropped)",
+                locoman_log::mcap_path(dir).display(),
+                stats.ticks,
+                stats.dropped
+            ));
+        }
+    }
+    let ran = ran?;
     if let Some(e) = teleop.failed {
         return Err(e);
     }

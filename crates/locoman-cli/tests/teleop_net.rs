@@ -23,6 +23,7 @@ fn http_get(addr: &str, path: &str) -> String {
 fn a_network_client_drives_the_robot_and_the_watchdog_stops_it() {
     let port = 20000 + (std::process::id() % 20000) as u16;
     let robot_addr = format!("127.0.0.1:{port}");
+    let dir = std::env::temp_dir().join(format!("locoman-teleop-log-{}", std::process::id()));
     let mut child = Command::new(env!("CARGO_BIN_EXE_locoman"))
         .args([
             "teleop",
@@ -35,7 +36,8 @@ fn a_network_client_drives_the_robot_and_the_watchdog_stops_it() {
             "--estop-listen",
             "127.0.0.1:0",
         ])
-        .args(["--duration", "9"])
+        .args(["--duration", "9", "--out"])
+        .arg(&dir)
         .stderr(Stdio::piped())
         .stdout(Stdio::null())
         .spawn()
@@ -135,6 +137,10 @@ fn a_network_client_drives_the_robot_and_the_watchdog_stops_it() {
         "{}",
         &frames[..200.min(frames.len())]
     );
+    // The session's log: 9 s of ticks (its contents are checked in locoman-log's tests).
+    let log = std::fs::metadata(dir.join("run.mcap")).expect("the session's run.mcap");
+    assert!(log.len() > 200_000, "{} bytes", log.len());
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

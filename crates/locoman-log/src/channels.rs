@@ -10,6 +10,7 @@
 //! | `/locoman/base` | [`BaseStates`] | every tick |
 //! | `/tf` | `foxglove.FrameTransforms` | [`PublisherConfig::transform_hz`] |
 //! | `/robot` | `foxglove.SceneUpdate` | once a second (so a late viewer sees it) |
+//! | `/scene` | `foxglove.SceneUpdate` | with `/tf`, when the run has scene objects |
 //! | `/log` | `foxglove.Log` | on events: mode switches, refusals, e-stops, stale links |
 //!
 //! The transforms place every body in `world` from the true state where there is one (the
@@ -27,7 +28,7 @@ use locoman_dynamics::algorithm::kinematics::{forward_kinematics, update_frame_p
 use locoman_dynamics::Data;
 use locoman_model::multibody::{FrameKind, Shape};
 use locoman_model::spatial::{
-    log_so3, matrix_to_quat_xyzw, matrix_to_rpy, quat_xyzw_to_matrix, Mat3, Vec3,
+    log_so3, matrix_to_quat_xyzw, matrix_to_rpy, quat_xyzw_to_matrix, Mat3, Se3, Vec3,
 };
 use locoman_model::Model;
 use locoman_runtime::CommandSource;
@@ -48,6 +49,8 @@ pub mod topics {
     pub const TF: &str = "/tf";
     /// `foxglove.SceneUpdate`.
     pub const ROBOT: &str = "/robot";
+    /// `foxglove.SceneUpdate` of the scene's objects.
+    pub const SCENE: &str = "/scene";
     /// `foxglove.Log`.
     pub const LOG: &str = "/log";
     /// The channels with one message per tick.
@@ -94,6 +97,7 @@ pub struct Publisher {
     base_ch: Channel<BaseStates>,
     tf_ch: Channel<FrameTransforms>,
     robot_ch: Channel<SceneUpdate>,
+    scene_ch: Channel<SceneUpdate>,
     log_ch: Channel<Log>,
     controller: Controller,
     joints: Joints,
@@ -101,6 +105,8 @@ pub struct Publisher {
     base: BaseStates,
     tf: FrameTransforms,
     scene: SceneUpdate,
+    /// The scene's objects, one entity each (their poses set per message).
+    objects: SceneUpdate,
     next_tf_s: f64,
     next_scene_s: f64,
     /// What the last tick was, for the `/log` events.
@@ -158,7 +164,12 @@ fn stamp(ns: u64) -> Option<Timestamp> {
 
 impl Publisher {
     /// Channels for runs of `model` on `ctx`.
-    pub fn new(model: &Model, ctx: &Arc<Context>, config: PublisherConfig) -> Self {
+    pub fn new(
+        model: &Model,
+        ctx: &Arc<Context>,
+        config: PublisherConfig,
+        scene_objects: Vec<Shape>,
+    ) -> Self {
         let body_names: Vec<String> = (0..model.njoints())
             .map(|j| {
                 if j == 0 {
@@ -176,6 +187,28 @@ impl Publisher {
         let n = names.len();
         let floating = !model.free_flyers.is_empty();
         let scene = robot_scene(model, &body_names);
+        let scene_color = Color {
+            r: 0.55,
+            g: 0.42,
+            b: 0.25,
+            a: 0.8,
+        };
+        let objects = SceneUpdate {
+            deletions: Vec::new(),
+            entities: scene_objects
+                .iter()
+                .enumerate()
+                .map(|(k, shape)| {
+                    let mut e = SceneEntity {
+                        frame_id: WORLD_FRAME.to_string(),
+                        id: format!("scene/{k}"),
+                        ..SceneEntity::default()
+                    };
+                    add_shape(&mut e, shape, &Se3::identity(), scene_color);
+                    e
+                })
+                .collect(),
+        };
         Self {
             data: Data::new(model),
             config,
@@ -189,6 +222,7 @@ impl Publisher {
             base_ch: ctx.channel_builder(topics::BASE).build(),
             tf_ch: ctx.channel_builder(topics::TF).build(),
             robot_ch: ctx.channel_builder(topics::ROBOT).build(),
+            scene_ch: ctx.channel_builder(topics::SCENE).build(),
             log_ch: ctx.channel_builder(topics::LOG).build(),
             controller: Controller::default(),
             joints: Joints {
@@ -207,6 +241,7 @@ impl Publisher {
             base: BaseStates::default(),
             tf: FrameTransforms::default(),
             scene,
+            objects,
             next_tf_s: f64::NEG_INFINITY,
             next_scene_s: f64::NEG_INFINITY,
             last_mode: String::new(),
@@ -225,6 +260,7 @@ impl Publisher {
         self.publish_base(frame, log_time_ns);
         if frame.time + 1e-9 >= self.next_tf_s {
             self.publish_transforms(frame, log_time_ns);
+            self.publish_objects(frame, log_time_ns);
             self.next_tf_s = next_time(
                 self.next_tf_s,
                 frame.time,
@@ -459,6 +495,31 @@ impl Publisher {
         self.messages += 1;
     }
 
+    fn publish_objects(&mut self, f: &LogFrame, ns: u64) {
+        if self.objects.entities.is_empty() || f.scene_poses.len() != self.objects.entities.len() {
+            return;
+        }
+        for (e, (p, r)) in self.objects.entities.iter_mut().zip(&f.scene_poses) {
+            e.timestamp = stamp(ns);
+            // Each entity's one primitive sits at the object's pose in the world.
+            let pose = Some(Pose {
+                position: Some(vector3(p)),
+                orientation: Some(quat(r)),
+            });
+            for c in &mut e.cubes {
+                c.pose = pose;
+            }
+            for c in &mut e.cylinders {
+                c.pose = pose;
+            }
+            for c in &mut e.spheres {
+                c.pose = pose;
+            }
+        }
+        self.scene_ch.log_with_time(&self.objects, ns);
+        self.messages += 1;
+    }
+
     fn publish_events(&mut self, f: &LogFrame, ns: u64) {
         use std::fmt::Write as _;
         let say = |ch: &Channel<Log>, level: Level, message: String| {
@@ -600,72 +661,51 @@ fn robot_scene(model: &Model, body_names: &[String]) -> SceneUpdate {
                 entities.len() - 1
             }
         };
-        let e = &mut entities[idx];
-        let p = &c.placement;
-        let pose = |offset: Vec3| Pose {
-            position: Some(vector3(&(p.translation + p.rotation * offset))),
-            orientation: Some(quat(&p.rotation)),
-        };
-        let col = Some(color(&c.link));
-        match &c.shape {
-            Shape::Box { size } => e.cubes.push(CubePrimitive {
-                pose: Some(pose(Vec3::zeros())),
-                size: Some(Vector3 {
-                    x: size[0],
-                    y: size[1],
-                    z: size[2],
-                }),
-                color: col,
-            }),
-            Shape::Cylinder { radius, length } => e.cylinders.push(CylinderPrimitive {
-                pose: Some(pose(Vec3::zeros())),
-                size: Some(Vector3 {
-                    x: 2.0 * radius,
-                    y: 2.0 * radius,
-                    z: *length,
-                }),
-                bottom_scale: 1.0,
-                top_scale: 1.0,
-                color: col,
-            }),
-            Shape::Capsule { radius, length } => {
-                e.cylinders.push(CylinderPrimitive {
-                    pose: Some(pose(Vec3::zeros())),
-                    size: Some(Vector3 {
-                        x: 2.0 * radius,
-                        y: 2.0 * radius,
-                        z: *length,
-                    }),
-                    bottom_scale: 1.0,
-                    top_scale: 1.0,
-                    color: col,
-                });
-                for end in [-0.5, 0.5] {
-                    e.spheres.push(SpherePrimitive {
-                        pose: Some(pose(Vec3::new(0.0, 0.0, end * length))),
-                        size: Some(Vector3 {
-                            x: 2.0 * radius,
-                            y: 2.0 * radius,
-                            z: 2.0 * radius,
-                        }),
-                        color: col,
-                    });
-                }
-            }
-            Shape::Sphere { radius } => e.spheres.push(SpherePrimitive {
-                pose: Some(pose(Vec3::zeros())),
-                size: Some(Vector3 {
-                    x: 2.0 * radius,
-                    y: 2.0 * radius,
-                    z: 2.0 * radius,
-                }),
-                color: col,
-            }),
-            Shape::Mesh { .. } => {}
-        }
+        add_shape(&mut entities[idx], &c.shape, &c.placement, color(&c.link));
     }
     SceneUpdate {
         deletions: Vec::new(),
         entities,
+    }
+}
+
+/// Adds `shape` at `placement` in the entity's frame (a capsule as a cylinder and two balls; a
+/// mesh is not drawn).
+fn add_shape(e: &mut SceneEntity, shape: &Shape, placement: &Se3, color: Color) {
+    let p = placement;
+    let pose = |offset: Vec3| Pose {
+        position: Some(vector3(&(p.translation + p.rotation * offset))),
+        orientation: Some(quat(&p.rotation)),
+    };
+    let size = |x: f64, y: f64, z: f64| Some(Vector3 { x, y, z });
+    let col = Some(color);
+    let cylinder = |radius: f64, length: f64| CylinderPrimitive {
+        pose: Some(pose(Vec3::zeros())),
+        size: size(2.0 * radius, 2.0 * radius, length),
+        bottom_scale: 1.0,
+        top_scale: 1.0,
+        color: col,
+    };
+    let ball = |radius: f64, offset: Vec3| SpherePrimitive {
+        pose: Some(pose(offset)),
+        size: size(2.0 * radius, 2.0 * radius, 2.0 * radius),
+        color: col,
+    };
+    match shape {
+        Shape::Box { size: s } => e.cubes.push(CubePrimitive {
+            pose: Some(pose(Vec3::zeros())),
+            size: size(s[0], s[1], s[2]),
+            color: col,
+        }),
+        Shape::Cylinder { radius, length } => e.cylinders.push(cylinder(*radius, *length)),
+        Shape::Capsule { radius, length } => {
+            e.cylinders.push(cylinder(*radius, *length));
+            for end in [-0.5, 0.5] {
+                e.spheres
+                    .push(ball(*radius, Vec3::new(0.0, 0.0, end * length)));
+            }
+        }
+        Shape::Sphere { radius } => e.spheres.push(ball(*radius, Vec3::zeros())),
+        Shape::Mesh { .. } => {}
     }
 }

@@ -100,6 +100,9 @@ pub struct LogFrame {
     pub compute_s: f64,
     /// The simulator's truth (`None` on hardware).
     pub truth: Option<TruthFrame>,
+    /// Poses of the scene's objects (world, m), in the order of
+    /// [`crate::RecorderConfig::scene_objects`]; empty when not given.
+    pub scene_poses: Vec<(Vec3, Mat3)>,
 }
 
 impl Default for LogFrame {
@@ -126,6 +129,7 @@ impl Default for LogFrame {
             refusal: None,
             compute_s: 0.0,
             truth: None,
+            scene_poses: Vec::new(),
         }
     }
 }
@@ -140,7 +144,13 @@ impl LogFrame {
     /// Fills this frame from the runtime's `record` and the simulator's `truth` (`None` on
     /// hardware, or an empty one), reusing its buffers: no allocation once they have grown to
     /// the robot's size (a refusal's message aside).
-    pub fn fill(&mut self, record: &TickRecord, truth: Option<&GroundTruth>) {
+    pub fn fill(
+        &mut self,
+        record: &TickRecord,
+        truth: Option<&GroundTruth>,
+        scene_poses: &[(Vec3, Mat3)],
+    ) {
+        copy_into(&mut self.scene_poses, scene_poses);
         self.tick = record.tick;
         self.time = record.time;
         self.dt = record.dt;

@@ -11,6 +11,8 @@
 use crate::channels::{Publisher, PublisherConfig};
 use crate::frame::LogFrame;
 use foxglove::{Context, McapCompression, McapWriteOptions, WebSocketServer};
+use locoman_model::multibody::Shape;
+use locoman_model::spatial::{Mat3, Vec3};
 use locoman_model::Model;
 use locoman_robot::GroundTruth;
 use locoman_runtime::TickRecord;
@@ -60,6 +62,9 @@ pub struct RecorderConfig {
     pub queue: usize,
     /// Name of the live server (shown by Foxglove).
     pub name: String,
+    /// The scene's objects (obstacles, objects, cabinet parts) drawn in `/scene`, their poses
+    /// given each tick to [`RunRecorder::record_with_scene`].
+    pub scene_objects: Vec<Shape>,
 }
 
 impl Default for RecorderConfig {
@@ -71,6 +76,7 @@ impl Default for RecorderConfig {
             lossless: true,
             queue: 2048,
             name: "locoman".into(),
+            scene_objects: Vec::new(),
         }
     }
 }
@@ -166,7 +172,7 @@ impl RunRecorder {
         let queue = config.queue.max(1);
         let (to_log, from_control) = std::sync::mpsc::sync_channel::<Box<LogFrame>>(queue);
         let (to_pool, pool) = std::sync::mpsc::sync_channel::<Box<LogFrame>>(queue + 2);
-        let mut publisher = Publisher::new(model, &ctx, config.publisher);
+        let mut publisher = Publisher::new(model, &ctx, config.publisher, config.scene_objects);
         let thread = std::thread::Builder::new()
             .name("locoman-log".into())
             .spawn(move || {
@@ -223,6 +229,17 @@ impl RunRecorder {
         record: &TickRecord,
         truth: Option<&GroundTruth>,
     ) -> Result<(), LogError> {
+        self.record_with_scene(record, truth, &[])
+    }
+
+    /// [`RunRecorder::record`] with the poses of the scene's objects (world, m), in the order
+    /// of [`RecorderConfig::scene_objects`].
+    pub fn record_with_scene(
+        &mut self,
+        record: &TickRecord,
+        truth: Option<&GroundTruth>,
+        scene_poses: &[(Vec3, Mat3)],
+    ) -> Result<(), LogError> {
         let Some(tx) = &self.to_log else {
             return Err(LogError::Thread("already finished".into()));
         };
@@ -231,7 +248,7 @@ impl RunRecorder {
             .take()
             .or_else(|| self.pool.try_recv().ok())
             .unwrap_or_default();
-        frame.fill(record, truth);
+        frame.fill(record, truth, scene_poses);
         let sent = if self.lossless {
             tx.send(frame).map_err(|_| ())
         } else {
