@@ -6,7 +6,7 @@
 //!   turn, stop, crouch, single gripper 6D, loco-manipulation, single foot, bimanual stand-up,
 //!   both grippers seated, sit-down), commander and
 //!   whole-body controller on the Kalman-filter estimate with Go1-like sensor noise. Writes
-//!   `runs/demo/` (report.html, log.csv, scene.mjcf, summary.json).
+//!   `runs/demo/` (report.html, run.mcap, scene.mjcf, summary.json).
 //! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`, all
 //!   tests in release mode (one build, shared by the tests), then the MCAP interop check: runs'
 //!   `run.mcap` read with PyPI's `mcap` (installed if missing).
