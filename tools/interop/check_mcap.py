@@ -47,6 +47,7 @@ def main(run_dir):
     max_drift = 0.0
     body_contact = torso_contact = False
     refused = sat_down = stale = 0
+    requests = []
     has_truth = False
     joints = None
     tf_frames = set()
@@ -80,6 +81,8 @@ def main(run_dir):
                 ticks.append(m.tick)
                 if counts[t] > n:
                     continue
+                if m.request:
+                    requests.append(m.request + (f" (refused: {m.request_refusal})" if m.request_refusal else ""))
                 refused += m.refusal != ""
                 sat_down += m.source == "sit_down"
                 stale += m.source == "stale"
@@ -128,7 +131,7 @@ def main(run_dir):
     print(json.dumps({
         "run": run_dir, "messages": counts, "control_steps": n, "joints": len(joints or []),
         "min_base_height_m": min_z if has_truth else None, "max_base_drift_m": max_drift if has_truth else None,
-        "refused_ticks": refused, "tf_frames": len(tf_frames), "shape_frames": len(scene_frames),
+        "refused_ticks": refused, "requests": requests, "tf_frames": len(tf_frames), "shape_frames": len(scene_frames),
     }))
 
 

@@ -18,7 +18,7 @@
 
 use crate::bimanual::{BimanualCommander, BimanualTransitions, Progress};
 use crate::directive::Directive;
-use crate::fsm::{Fsm, FsmState, Mode, Refusal, Side};
+use crate::fsm::{Fsm, FsmState, Mode, ModeRequest, Refusal, Side};
 use crate::mission::{MissionMode, TorsoOffset, JAW_RANGE, JAW_RESET, MAX_SPEED, MAX_TORSO_OFFSET};
 use crate::planners::{
     GaitParams, PoseSpline, RaibertParams, SwitchPlanner, SwitchSample, SwitchStart,
@@ -129,6 +129,9 @@ pub struct Commander {
     jaws: [f64; 2],
     torso_path: Option<(PoseSpline, f64)>,
     fsm: Fsm,
+    /// Mode requests taken so far, and the last one with its outcome.
+    requests: u64,
+    last_request: Option<ModeRequest>,
     locomotion: Option<LocomotionCommander>,
     anchor: Option<(Vec3, f64)>,
     offset_target: TorsoOffset,
@@ -177,6 +180,8 @@ impl Commander {
             jaws: [JAW_RESET; 2],
             torso_path: None,
             fsm: Fsm::new(),
+            requests: 0,
+            last_request: None,
             locomotion: None,
             anchor: None,
             offset_target: TorsoOffset::default(),
@@ -199,6 +204,26 @@ impl Commander {
     /// Requests a mode. Single-arm modes need a model with feet, grippers and arms
     /// ([`Refusal::Unavailable`] otherwise).
     pub fn request(&mut self, mode: MissionMode) -> Result<(), Refusal> {
+        let result = self.take_request(mode);
+        self.requests += 1;
+        self.last_request = Some(ModeRequest {
+            mode: mode.mode(),
+            refusal: result.as_ref().err().cloned(),
+        });
+        result
+    }
+
+    /// Mode requests taken since the start (accepted or refused).
+    pub fn requests(&self) -> u64 {
+        self.requests
+    }
+
+    /// The last mode request and its outcome.
+    pub fn last_request(&self) -> Option<&ModeRequest> {
+        self.last_request.as_ref()
+    }
+
+    fn take_request(&mut self, mode: MissionMode) -> Result<(), Refusal> {
         let to = mode.mode();
         if matches!(
             to,

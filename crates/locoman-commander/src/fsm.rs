@@ -37,6 +37,15 @@ pub enum Mode {
     Bimanual,
 }
 
+/// A mode request the commander got, and whether it refused it (for logs).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ModeRequest {
+    /// The mode asked for.
+    pub mode: Mode,
+    /// Why it was refused (`None`: accepted).
+    pub refusal: Option<Refusal>,
+}
+
 /// Why a request was refused.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Refusal {

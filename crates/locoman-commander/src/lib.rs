@@ -22,6 +22,6 @@ pub mod switchers;
 pub use bimanual::{BimanualCommander, BimanualTransitions, Progress, TransitionsError};
 pub use commander::{CommandError, Commander};
 pub use directive::{Directive, JointTargets, SeatedTargets};
-pub use fsm::{Fsm, FsmState, Mode, Refusal, Side};
+pub use fsm::{Fsm, FsmState, Mode, ModeRequest, Refusal, Side};
 pub use locomotion::{LocomotionCommander, VelocityCommand, MAX_ACCELERATION, MAX_JERK};
 pub use mission::{Mission, MissionError, MissionMode, TorsoOffset};

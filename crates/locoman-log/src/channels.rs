@@ -11,7 +11,7 @@
 //! | `/tf` | `foxglove.FrameTransforms` | [`PublisherConfig::transform_hz`] |
 //! | `/robot` | `foxglove.SceneUpdate` | once a second (so a late viewer sees it) |
 //! | `/scene` | `foxglove.SceneUpdate` | with `/tf`, when the run has scene objects |
-//! | `/log` | `foxglove.Log` | on events: mode switches, refusals, e-stops, stale links |
+//! | `/log` | `foxglove.Log` | on events: mode requests (refused ones as warnings), mode switches, command source changes, refusals |
 //!
 //! The transforms place every body in `world` from the true state where there is one (the
 //! estimate otherwise), and the frame `estimate` at the estimated base; the scene draws the
@@ -288,6 +288,14 @@ impl Publisher {
         t.dt = f.dt as f32;
         t.mode.clear();
         let _ = write!(t.mode, "{}", f.state);
+        t.request.clear();
+        t.request_refusal.clear();
+        if let Some(r) = &f.request {
+            let _ = write!(t.request, "{}", r.mode);
+            if let Some(why) = &r.refusal {
+                let _ = write!(t.request_refusal, "{why}");
+            }
+        }
         t.source.clear();
         t.source.push_str(source_name(f.source));
         t.refusal.clear();
@@ -534,6 +542,21 @@ impl Publisher {
                 ns,
             );
         };
+        if !self.controller.request.is_empty() {
+            let (level, text) = if self.controller.request_refusal.is_empty() {
+                (Level::Info, format!("request: {}", self.controller.request))
+            } else {
+                (
+                    Level::Warning,
+                    format!(
+                        "request: {} refused: {}",
+                        self.controller.request, self.controller.request_refusal
+                    ),
+                )
+            };
+            say(&self.log_ch, level, text);
+            self.messages += 1;
+        }
         if self.controller.mode != self.last_mode {
             say(
                 &self.log_ch,

@@ -3,7 +3,7 @@
 //! into buffers that are reused, so that the conversion to messages, the compression and the
 //! file or socket happen on the log's own thread.
 
-use locoman_commander::{Directive, FsmState, Mode, VelocityCommand};
+use locoman_commander::{Directive, FsmState, Mode, ModeRequest, VelocityCommand};
 use locoman_control::wbic::WbcError;
 use locoman_estimation::ActiveEstimator;
 use locoman_model::spatial::{Mat3, Vec3};
@@ -84,6 +84,8 @@ pub struct LogFrame {
     pub estimate_v: Vec<f64>,
     /// The commander's state.
     pub state: FsmState,
+    /// The mode request of this tick and its outcome.
+    pub request: Option<ModeRequest>,
     /// The commanded base velocity.
     pub velocity: VelocityCommand,
     /// Jaw targets, rad.
@@ -118,6 +120,7 @@ impl Default for LogFrame {
             estimate_q: Vec::new(),
             estimate_v: Vec::new(),
             state: FsmState::In(Mode::Stance),
+            request: None,
             velocity: VelocityCommand::default(),
             jaws: [0.0; 2],
             targets: Targets::default(),
@@ -168,6 +171,11 @@ impl LogFrame {
         copy_into(&mut self.estimate_q, &record.estimate_q);
         copy_into(&mut self.estimate_v, &record.estimate_v);
         self.state = record.state;
+        match (&record.request, &mut self.request) {
+            (None, r) => *r = None,
+            (Some(a), Some(b)) if a == b => {}
+            (Some(a), r) => *r = Some(a.clone()),
+        }
         self.velocity = record.velocity;
         self.jaws = record.jaws;
         self.targets = Targets::of(record.directive.as_ref());

@@ -23,6 +23,10 @@ pub struct Controller {
     pub dt: f32,
     /// The commander's state (`stance`, `locomotion`, `stance → locomotion`, …).
     pub mode: String,
+    /// The mode requested this tick (empty on most ticks).
+    pub request: String,
+    /// Why the commander refused that request (empty when it accepted it).
+    pub request_refusal: String,
     /// How the command came about: `stand`, `controller`, `last_safe`, `damping`, `sit_down`,
     /// `stale`.
     pub source: String,

@@ -21,7 +21,9 @@ fn a_recorded_run_reads_back_tick_by_tick() {
     let path = dir.join("run.mcap");
     let mut rig = MissionRig::new("flat", TOUR);
     let mut log = RunRecorder::start(&rig.model, RecorderConfig::mcap(&path)).unwrap();
-    let ticks = 1200; // 0.5 s of PD stand, then 2.5 s of the tour: stance sway, trot start
+    // 0.5 s of PD stand, then 4 s of the tour: the stance sway, and the request of locomotion
+    // at 3.5 s of mission time.
+    let ticks = 1800;
     let probe = 1000;
     let mut expected_q = Vec::new();
     let mut expected_z = 0.0;
@@ -75,6 +77,7 @@ fn a_recorded_run_reads_back_tick_by_tick() {
     let mut counts: BTreeMap<String, usize> = BTreeMap::new();
     let mut start_ns = None;
     let mut seen = 0u64;
+    let mut requests = Vec::new();
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let m = message.unwrap();
         seen += 1;
@@ -90,6 +93,13 @@ fn a_recorded_run_reads_back_tick_by_tick() {
                 };
                 let time = f64::from_bits(bits);
                 assert_eq!(time, times[k]);
+                // Field 6: the mode requested this tick.
+                match field(&m.data, 6) {
+                    Some(Value::Bytes(r)) if !r.is_empty() => {
+                        requests.push((time, String::from_utf8(r.to_vec()).unwrap()));
+                    }
+                    _ => {}
+                }
                 let start = *start_ns.get_or_insert(m.log_time - (time * 1e9) as u64);
                 assert!(m.log_time.abs_diff(start + (time * 1e9) as u64) <= 1);
             }
@@ -122,9 +132,12 @@ fn a_recorded_run_reads_back_tick_by_tick() {
     for topic in topics::PER_TICK {
         assert_eq!(counts[topic], ticks, "{topic}");
     }
-    // /tf at 30 Hz and the scene once a second over 3 s.
-    assert!((89..=91).contains(&counts[topics::TF]), "{counts:?}");
-    assert_eq!(counts[topics::ROBOT], 3, "{counts:?}");
+    assert_eq!(requests.len(), 1, "{requests:?}");
+    assert_eq!(requests[0].1, "locomotion");
+    assert!((requests[0].0 - 4.0).abs() < 0.01, "{requests:?}");
+    // /tf at 30 Hz and the scene once a second over 4.5 s.
+    assert!((134..=136).contains(&counts[topics::TF]), "{counts:?}");
+    assert_eq!(counts[topics::ROBOT], 5, "{counts:?}");
     assert!(
         counts[topics::LOG] >= 2,
         "mode switches are logged: {counts:?}"

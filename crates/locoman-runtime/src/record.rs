@@ -2,7 +2,7 @@
 //! Rerun file, the teleop state stream, tests. Its buffers are allocated once and reused.
 
 use crate::command_policy::CommandSource;
-use locoman_commander::{Directive, FsmState, Mode, VelocityCommand};
+use locoman_commander::{Directive, FsmState, Mode, ModeRequest, VelocityCommand};
 use locoman_control::wbic::WbcError;
 use locoman_estimation::ActiveEstimator;
 use locoman_model::Model;
@@ -32,6 +32,9 @@ pub struct TickRecord {
     pub estimate_v: Vec<f64>,
     /// The commander's mode.
     pub state: FsmState,
+    /// The mode request the commander got this tick (the last, if several) and whether it
+    /// refused it.
+    pub request: Option<ModeRequest>,
     /// The commanded base velocity.
     pub velocity: VelocityCommand,
     /// The jaw targets, rad.
@@ -68,6 +71,7 @@ impl TickRecord {
             estimate_q: model.neutral_configuration(),
             estimate_v: vec![0.0; model.nv],
             state: FsmState::In(Mode::Stance),
+            request: None,
             velocity: VelocityCommand::default(),
             jaws: [0.0; 2],
             directive: None,

@@ -403,7 +403,13 @@ impl Runtime {
             dt,
             mission_time: self.mission_time(dt),
         };
+        let requests = self.commander.requests();
         let mut control = operator.command(&clock, &mut self.commander);
+        self.record.request = if self.commander.requests() != requests {
+            self.commander.last_request().cloned()
+        } else {
+            None
+        };
         if control == Control::Restart {
             self.restart();
             control = Control::Run;
