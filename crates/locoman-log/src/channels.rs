@@ -258,23 +258,26 @@ impl Publisher {
         self.publish_joints(frame, log_time_ns);
         self.publish_sensors(frame, log_time_ns);
         self.publish_base(frame, log_time_ns);
-        if frame.time + 1e-9 >= self.next_tf_s {
+        if frame.record.time + 1e-9 >= self.next_tf_s {
             self.publish_transforms(frame, log_time_ns);
             self.publish_objects(frame, log_time_ns);
             self.next_tf_s = next_time(
                 self.next_tf_s,
-                frame.time,
+                frame.record.time,
                 1.0 / self.config.transform_hz.max(1e-3),
             );
         }
-        if frame.time + 1e-9 >= self.next_scene_s {
+        if frame.record.time + 1e-9 >= self.next_scene_s {
             for e in &mut self.scene.entities {
                 e.timestamp = stamp(log_time_ns);
             }
             self.robot_ch.log_with_time(&self.scene, log_time_ns);
             self.messages += 1;
-            self.next_scene_s =
-                next_time(self.next_scene_s, frame.time, self.config.scene_period_s);
+            self.next_scene_s = next_time(
+                self.next_scene_s,
+                frame.record.time,
+                self.config.scene_period_s,
+            );
         }
         self.publish_events(frame, log_time_ns);
     }
@@ -282,39 +285,43 @@ impl Publisher {
     fn publish_controller(&mut self, f: &LogFrame, ns: u64) {
         use std::fmt::Write as _;
         let t = &mut self.controller;
-        t.tick = f.tick;
-        t.time = f.time;
-        t.mission_time = f.mission_time.unwrap_or(-1.0);
-        t.dt = f.dt as f32;
+        t.tick = f.record.tick;
+        t.time = f.record.time;
+        t.mission_time = f.record.mission_time.unwrap_or(-1.0);
+        t.dt = f.record.dt as f32;
         t.mode.clear();
-        let _ = write!(t.mode, "{}", f.state);
+        let _ = write!(t.mode, "{}", f.record.state);
         t.request.clear();
         t.request_refusal.clear();
-        if let Some(r) = &f.request {
+        if let Some(r) = &f.record.request {
             let _ = write!(t.request, "{}", r.mode);
             if let Some(why) = &r.refusal {
                 let _ = write!(t.request_refusal, "{why}");
             }
         }
         t.source.clear();
-        t.source.push_str(source_name(f.source));
+        t.source.push_str(source_name(f.record.source));
         t.refusal.clear();
-        if let Some(r) = &f.refusal {
+        if let Some(r) = &f.record.refusal {
             let _ = write!(t.refusal, "{r}");
         }
         t.estimator.clear();
-        t.estimator.push_str(match f.estimator {
+        t.estimator.push_str(match f.record.estimator {
             Some(locoman_estimation::ActiveEstimator::Kalman) => "kalman",
             Some(locoman_estimation::ActiveEstimator::Kinematic { .. }) => "kinematic",
             Some(locoman_estimation::ActiveEstimator::Seated) => "seated",
             None => "",
         });
         t.velocity_command = qa(
-            [f.velocity.vx, f.velocity.vy, f.velocity.yaw_rate],
+            [
+                f.record.velocity.vx,
+                f.record.velocity.vy,
+                f.record.velocity.yaw_rate,
+            ],
             res::VELOCITY,
         );
-        t.jaw_command = qa(f.jaws, res::POSITION);
-        t.compute_us = (f.compute_s * 1e6) as f32;
+        t.jaw_command = qa(f.record.jaws, res::POSITION);
+        t.compute_us = (f.record.compute_s * 1e6) as f32;
         self.fill_targets(f);
         self.controller_ch.log_with_time(&self.controller, ns);
         self.messages += 1;
@@ -333,9 +340,9 @@ impl Publisher {
         t.left_gripper_error = [0.0; 3];
         t.gripper_error_mm = [0.0; 2];
         t.gripper_rotation_error = [0.0; 2];
-        let have = f.has_estimate
-            && f.estimate_q.len() == self.model.nq
-            && forward_kinematics(&self.model, &mut self.data, &f.estimate_q).is_ok();
+        let have = f.record.has_estimate
+            && f.record.estimate_q.len() == self.model.nq
+            && forward_kinematics(&self.model, &mut self.data, &f.record.estimate_q).is_ok();
         if have {
             update_frame_placements(&self.model, &mut self.data);
         }
@@ -343,7 +350,7 @@ impl Publisher {
             t.torso_active = true;
             t.torso_target = f3(&p);
             if have && self.floating {
-                let q = &f.estimate_q;
+                let q = &f.record.estimate_q;
                 t.torso_error = f3(&(p - Vec3::new(q[0], q[1], q[2])));
             }
         }
@@ -376,9 +383,9 @@ impl Publisher {
 
     fn publish_joints(&mut self, f: &LogFrame, ns: u64) {
         let j = &mut self.joints;
-        let r = &f.readings;
+        let r = &f.record.readings;
         for k in 0..j.name.len() {
-            let c = f.command.joints.get(k).copied().unwrap_or_default();
+            let c = f.record.command.joints.get(k).copied().unwrap_or_default();
             let at = |v: &[f64]| v.get(k).copied().unwrap_or(f64::NAN);
             j.position[k] = quantize(at(&r.q), res::POSITION);
             j.velocity[k] = quantize(at(&r.dq), res::VELOCITY);
@@ -402,7 +409,7 @@ impl Publisher {
     }
 
     fn publish_sensors(&mut self, f: &LogFrame, ns: u64) {
-        let r = &f.readings;
+        let r = &f.record.readings;
         let s = &mut self.sensors;
         s.orientation = qa(r.imu.orientation_xyzw, res::QUATERNION);
         s.angular_velocity_b = qa(r.imu.gyro_b, res::VELOCITY);
@@ -428,12 +435,12 @@ impl Publisher {
     }
 
     fn publish_base(&mut self, f: &LogFrame, ns: u64) {
-        if f.has_estimate {
+        if f.record.has_estimate {
             base_of(
                 &mut self.base.estimate,
                 self.floating,
-                &f.estimate_q,
-                &f.estimate_v,
+                &f.record.estimate_q,
+                &f.record.estimate_v,
             );
         } else {
             self.base.estimate = Base::default();
@@ -447,9 +454,9 @@ impl Publisher {
     }
 
     fn publish_transforms(&mut self, f: &LogFrame, ns: u64) {
-        let q = match (&f.truth, f.has_estimate) {
+        let q = match (&f.truth, f.record.has_estimate) {
             (Some(t), _) if t.q.len() == self.model.nq => &t.q,
-            (_, true) if f.estimate_q.len() == self.model.nq => &f.estimate_q,
+            (_, true) if f.record.estimate_q.len() == self.model.nq => &f.record.estimate_q,
             _ => return,
         };
         if forward_kinematics(&self.model, &mut self.data, q).is_err() {
@@ -479,8 +486,8 @@ impl Publisher {
         est.timestamp = stamp(ns);
         est.parent_frame_id = WORLD_FRAME.to_string();
         est.child_frame_id = ESTIMATE_FRAME.to_string();
-        let e = &f.estimate_q;
-        if self.floating && f.has_estimate && e.len() >= 7 {
+        let e = &f.record.estimate_q;
+        if self.floating && f.record.has_estimate && e.len() >= 7 {
             est.translation = Some(Vector3 {
                 x: e[0],
                 y: e[1],
@@ -567,20 +574,20 @@ impl Publisher {
             self.last_mode.clear();
             let _ = write!(self.last_mode, "{}", self.controller.mode);
         }
-        if self.last_source != Some(f.source) {
-            let level = match f.source {
+        if self.last_source != Some(f.record.source) {
+            let level = match f.record.source {
                 CommandSource::Damping | CommandSource::SitDown => Level::Warning,
                 _ => Level::Info,
             };
             say(
                 &self.log_ch,
                 level,
-                format!("command source: {}", source_name(f.source)),
+                format!("command source: {}", source_name(f.record.source)),
             );
             self.messages += 1;
-            self.last_source = Some(f.source);
+            self.last_source = Some(f.record.source);
         }
-        match (&f.refusal, self.refusing) {
+        match (&f.record.refusal, self.refusing) {
             (Some(r), false) => {
                 say(
                     &self.log_ch,

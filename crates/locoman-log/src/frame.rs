@@ -3,12 +3,10 @@
 //! into buffers that are reused, so that the conversion to messages, the compression and the
 //! file or socket happen on the log's own thread.
 
-use locoman_commander::{Directive, FsmState, Mode, ModeRequest, VelocityCommand};
-use locoman_control::wbic::WbcError;
-use locoman_estimation::ActiveEstimator;
+use locoman_commander::Directive;
 use locoman_model::spatial::{Mat3, Vec3};
-use locoman_robot::{GroundTruth, RobotCommand, SensorReadings};
-use locoman_runtime::{CommandSource, TickRecord};
+use locoman_robot::GroundTruth;
+use locoman_runtime::TickRecord;
 
 /// The controller's targets of one tick, in the controller's (estimated) world, m.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -61,45 +59,14 @@ pub struct TruthFrame {
     pub torso_contact: bool,
 }
 
-/// One tick as the log keeps it.
+/// One tick as the log keeps it: the runtime's record (its directive left out: the targets
+/// stand for it), the controller's targets, the simulator's truth and the scene's poses.
 #[derive(Debug, Clone)]
 pub struct LogFrame {
-    /// Ticks since the runtime started.
-    pub tick: u64,
-    /// Time since the runtime started, s.
-    pub time: f64,
-    /// Control period, s.
-    pub dt: f64,
-    /// Time since the commander took over, s (`None` while settling).
-    pub mission_time: Option<f64>,
-    /// The readings the tick ran on.
-    pub readings: SensorReadings,
-    /// Whether `estimate_q`, `estimate_v` hold the state the controllers ran on.
-    pub has_estimate: bool,
-    /// The estimator that produced it.
-    pub estimator: Option<ActiveEstimator>,
-    /// Estimated configuration.
-    pub estimate_q: Vec<f64>,
-    /// Estimated velocity.
-    pub estimate_v: Vec<f64>,
-    /// The commander's state.
-    pub state: FsmState,
-    /// The mode request of this tick and its outcome.
-    pub request: Option<ModeRequest>,
-    /// The commanded base velocity.
-    pub velocity: VelocityCommand,
-    /// Jaw targets, rad.
-    pub jaws: [f64; 2],
+    /// The runtime's record of the tick (`directive` always `None`).
+    pub record: TickRecord,
     /// The controller's targets.
     pub targets: Targets,
-    /// The command sent to the robot.
-    pub command: RobotCommand,
-    /// How the command came about.
-    pub source: CommandSource,
-    /// Why the controller refused, if it did.
-    pub refusal: Option<WbcError>,
-    /// Wall time of the pipeline, s.
-    pub compute_s: f64,
     /// The simulator's truth (`None` on hardware).
     pub truth: Option<TruthFrame>,
     /// Poses of the scene's objects (world, m), in the order of
@@ -107,30 +74,12 @@ pub struct LogFrame {
     pub scene_poses: Vec<(Vec3, Mat3)>,
 }
 
-impl Default for LogFrame {
-    fn default() -> Self {
+impl LogFrame {
+    /// A frame sized for `model`.
+    pub fn new(model: &locoman_model::Model) -> Self {
         Self {
-            tick: 0,
-            time: 0.0,
-            dt: 0.0,
-            mission_time: None,
-            readings: SensorReadings::default(),
-            has_estimate: false,
-            estimator: None,
-            estimate_q: Vec::new(),
-            estimate_v: Vec::new(),
-            state: FsmState::In(Mode::Stance),
-            request: None,
-            velocity: VelocityCommand::default(),
-            jaws: [0.0; 2],
+            record: TickRecord::new(model),
             targets: Targets::default(),
-            command: RobotCommand {
-                joints: Vec::new(),
-                gripper_jaws: [0.0; 2],
-            },
-            source: CommandSource::Stand,
-            refusal: None,
-            compute_s: 0.0,
             truth: None,
             scene_poses: Vec::new(),
         }
@@ -141,6 +90,13 @@ impl Default for LogFrame {
 fn copy_into<T: Copy>(dst: &mut Vec<T>, src: &[T]) {
     dst.clear();
     dst.extend_from_slice(src);
+}
+
+/// `*dst = src.clone()`, skipped when equal (a refusal or a request repeats over ticks).
+fn clone_changed<T: Clone + PartialEq>(dst: &mut Option<T>, src: &Option<T>) {
+    if dst != src {
+        dst.clone_from(src);
+    }
 }
 
 impl LogFrame {
@@ -154,40 +110,34 @@ impl LogFrame {
         scene_poses: &[(Vec3, Mat3)],
     ) {
         copy_into(&mut self.scene_poses, scene_poses);
-        self.tick = record.tick;
-        self.time = record.time;
-        self.dt = record.dt;
-        self.mission_time = record.mission_time;
-        let r = &record.readings;
-        self.readings.time = r.time;
-        copy_into(&mut self.readings.q, &r.q);
-        copy_into(&mut self.readings.dq, &r.dq);
-        copy_into(&mut self.readings.tau, &r.tau);
-        self.readings.imu = r.imu;
-        self.readings.foot_forces = r.foot_forces;
-        self.readings.gripper_jaws = r.gripper_jaws;
-        self.has_estimate = record.has_estimate;
-        self.estimator = record.estimator;
-        copy_into(&mut self.estimate_q, &record.estimate_q);
-        copy_into(&mut self.estimate_v, &record.estimate_v);
-        self.state = record.state;
-        match (&record.request, &mut self.request) {
-            (None, r) => *r = None,
-            (Some(a), Some(b)) if a == b => {}
-            (Some(a), r) => *r = Some(a.clone()),
-        }
-        self.velocity = record.velocity;
-        self.jaws = record.jaws;
+        let dst = &mut self.record;
+        dst.tick = record.tick;
+        dst.time = record.time;
+        dst.dt = record.dt;
+        dst.mission_time = record.mission_time;
+        let (r, d) = (&record.readings, &mut dst.readings);
+        d.time = r.time;
+        copy_into(&mut d.q, &r.q);
+        copy_into(&mut d.dq, &r.dq);
+        copy_into(&mut d.tau, &r.tau);
+        d.imu = r.imu;
+        d.foot_forces = r.foot_forces;
+        d.gripper_jaws = r.gripper_jaws;
+        dst.has_estimate = record.has_estimate;
+        dst.estimator = record.estimator;
+        copy_into(&mut dst.estimate_q, &record.estimate_q);
+        copy_into(&mut dst.estimate_v, &record.estimate_v);
+        dst.state = record.state;
+        clone_changed(&mut dst.request, &record.request);
+        dst.velocity = record.velocity;
+        dst.jaws = record.jaws;
+        dst.directive = None;
+        copy_into(&mut dst.command.joints, &record.command.joints);
+        dst.command.gripper_jaws = record.command.gripper_jaws;
+        dst.source = record.source;
+        clone_changed(&mut dst.refusal, &record.refusal);
+        dst.compute_s = record.compute_s;
         self.targets = Targets::of(record.directive.as_ref());
-        copy_into(&mut self.command.joints, &record.command.joints);
-        self.command.gripper_jaws = record.command.gripper_jaws;
-        self.source = record.source;
-        match (&record.refusal, &mut self.refusal) {
-            (None, r) => *r = None,
-            (Some(a), Some(b)) if a == b => {}
-            (Some(a), r) => *r = Some(a.clone()),
-        }
-        self.compute_s = record.compute_s;
         match truth.filter(|t| !t.q.is_empty()) {
             None => self.truth = None,
             Some(t) => {

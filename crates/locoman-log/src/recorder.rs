@@ -110,6 +110,8 @@ pub struct RunRecorder {
     thread: Option<JoinHandle<Result<RecorderStats, LogError>>>,
     /// A frame the full queue did not take, reused next tick.
     spare: Option<Box<LogFrame>>,
+    /// An empty frame sized for the model, cloned while the pool fills.
+    blank: LogFrame,
     lossless: bool,
     dropped: u64,
     /// Log time of the runtime's time 0, ns since the Unix epoch.
@@ -178,7 +180,7 @@ impl RunRecorder {
             .spawn(move || {
                 let mut ticks = 0u64;
                 for frame in from_control {
-                    let ns = start_ns.saturating_add((frame.time.max(0.0) * 1e9) as u64);
+                    let ns = start_ns.saturating_add((frame.record.time.max(0.0) * 1e9) as u64);
                     publisher.publish(&frame, ns);
                     ticks += 1;
                     let _ = to_pool.try_send(frame);
@@ -205,6 +207,7 @@ impl RunRecorder {
             pool,
             thread: Some(thread),
             spare: None,
+            blank: LogFrame::new(model),
             lossless: config.lossless,
             dropped: 0,
             start_ns,
@@ -247,7 +250,7 @@ impl RunRecorder {
             .spare
             .take()
             .or_else(|| self.pool.try_recv().ok())
-            .unwrap_or_default();
+            .unwrap_or_else(|| Box::new(self.blank.clone()));
         frame.fill(record, truth, scene_poses);
         let sent = if self.lossless {
             tx.send(frame).map_err(|_| ())
