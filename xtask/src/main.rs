@@ -15,9 +15,10 @@
 //!   (`--cases N`, `--target NAME`); CI runs 10,000 each among the tests.
 //! * `oracle` — regenerate the Pinocchio reference data (installs PyPI `pin` if missing).
 //! * `bench`  — `locoman bench dynamics`, beside Pinocchio's C++ when it can be built here.
-//! * `setup`  — only the set-up every task does first (idempotent): libmujoco from PyPI's
-//!   `mujoco` wheel into `target/mujoco/lib`, and the Debian packages `libudev-dev` (gamepad
-//!   support) and `chromium` (the report's browser test) when missing.
+//! * `setup`  — only the set-up (idempotent): libmujoco from PyPI's `mujoco` wheel into
+//!   `target/mujoco/lib` and the Debian package `libudev-dev` (gamepad support), which every
+//!   task needs to build, and `chromium` (the report's browser test), which only `test` needs.
+//!   Each task installs only what it needs, when missing, and says what and why.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
@@ -78,7 +79,9 @@ fn setup_mujoco() -> Result<(), String> {
     .arg("-d")
     .arg(&wheels);
     run(
-        &format!("download the mujoco {MUJOCO_VERSION} wheel (PyPI)"),
+        &format!(
+            "download the mujoco {MUJOCO_VERSION} wheel from PyPI for its libmujoco (the simulator links it)"
+        ),
         pip,
     )?;
     let mut unpack = Command::new("python3");
@@ -133,24 +136,40 @@ fn demo(extra: &[String]) -> Result<(), String> {
     Ok(())
 }
 
-/// Debian packages the build and the tests need, each with a file that shows it is there:
-/// `libudev-dev` (the gamepad crate, gilrs, links libudev) and `chromium` (the report's browser
-/// test).
-const DEBIAN_PACKAGES: [(&str, &str); 2] = [
-    ("libudev-dev", "/usr/include/libudev.h"),
-    ("chromium", "/usr/bin/chromium"),
-];
+/// A Debian package a task needs: its name, a file that shows it is there, and why.
+struct DebianPackage {
+    name: &'static str,
+    marker: &'static str,
+    why: &'static str,
+}
 
-/// Installs the missing [`DEBIAN_PACKAGES`] with apt-get (as root, or through sudo). Idempotent:
-/// nothing runs when they are all present.
-fn setup_debian_packages() -> Result<(), String> {
-    let missing: Vec<&str> = DEBIAN_PACKAGES
+/// `libudev-dev`: every build of `locoman` links it (the gamepad crate, gilrs).
+const LIBUDEV: DebianPackage = DebianPackage {
+    name: "libudev-dev",
+    marker: "/usr/include/libudev.h",
+    why: "the gamepad support (gilrs) links libudev",
+};
+
+/// `chromium`: only the tests need it (the report's browser test).
+const CHROMIUM: DebianPackage = DebianPackage {
+    name: "chromium",
+    marker: "/usr/bin/chromium",
+    why: "the report's browser test renders report.html in headless Chromium",
+};
+
+/// Installs those of `packages` that are missing with apt-get (as root, or through sudo),
+/// saying which and why. Idempotent: nothing runs when they are all present.
+fn setup_debian_packages(packages: &[&DebianPackage]) -> Result<(), String> {
+    let missing: Vec<&DebianPackage> = packages
         .iter()
-        .filter(|(_, marker)| !Path::new(marker).exists())
-        .map(|(package, _)| *package)
+        .copied()
+        .filter(|p| !Path::new(p.marker).exists())
         .collect();
     if missing.is_empty() {
         return Ok(());
+    }
+    for p in &missing {
+        eprintln!("xtask: installing the Debian package {}: {}", p.name, p.why);
     }
     let root_user = Command::new("id")
         .arg("-u")
@@ -168,12 +187,10 @@ fn setup_debian_packages() -> Result<(), String> {
         c
     };
     run("apt-get update", apt(&["update", "-qq"]))?;
+    let names: Vec<&str> = missing.iter().map(|p| p.name).collect();
     let mut args = vec!["install", "-y", "-qq"];
-    args.extend(&missing);
-    run(
-        &format!("apt-get install {}", missing.join(" ")),
-        apt(&args),
-    )
+    args.extend(&names);
+    run(&format!("apt-get install {}", names.join(" ")), apt(&args))
 }
 
 fn test() -> Result<(), String> {
@@ -397,7 +414,13 @@ fn bench_sim(exe: &Path, dir: &Path) -> Result<(), String> {
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    if let Err(e) = setup_mujoco().and_then(|()| setup_debian_packages()) {
+    // What each task installs: libmujoco and libudev for every build; Chromium only for the
+    // tests (and `setup`, which prepares everything).
+    let packages: &[&DebianPackage] = match args.first().map(String::as_str) {
+        Some("test") | Some("setup") => &[&LIBUDEV, &CHROMIUM],
+        _ => &[&LIBUDEV],
+    };
+    if let Err(e) = setup_mujoco().and_then(|()| setup_debian_packages(packages)) {
         eprintln!("xtask: set-up failed: {e}");
         return ExitCode::FAILURE;
     }

@@ -303,6 +303,41 @@ fn sim_writes_a_run_folder_and_refuses_bad_scenes() {
     assert!(!ok && err.contains("duration"), "{err}");
 }
 
+/// The README's table of subcommands stays true: every subcommand of `locoman --help` has a
+/// row, and every row names a subcommand that exists.
+#[test]
+fn every_subcommand_has_a_readme_row_and_every_row_a_subcommand() {
+    let (ok, help, err) = locoman(&["--help"], None);
+    assert!(ok, "{err}");
+    let listed: std::collections::BTreeSet<String> = help
+        .split("Commands:")
+        .nth(1)
+        .expect("a Commands section")
+        .split("Options:")
+        .next()
+        .unwrap()
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|c| *c != "help")
+        .map(str::to_string)
+        .collect();
+    let readme = std::fs::read_to_string(repo("README.md")).unwrap();
+    let rows: std::collections::BTreeSet<String> = readme
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `locoman "))
+        .filter_map(|l| {
+            l.split(|c: char| !(c.is_ascii_alphanumeric() || c == '-'))
+                .next()
+        })
+        .map(str::to_string)
+        .collect();
+    assert!(listed.len() >= 12, "{listed:?}");
+    assert_eq!(
+        listed, rows,
+        "subcommands of `locoman --help` vs rows of README.md"
+    );
+}
+
 /// The run's MCAP log against the text log it replaces, on the 62 s demo tour: at most a fifth
 /// of its size (compressed protobuf, values rounded to steps far below the sensors'), with
 /// every tick in it.
