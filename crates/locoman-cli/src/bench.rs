@@ -684,12 +684,22 @@ fn run_wbc(args: &Args) -> Result<()> {
             orientation: OrientationTarget::hold(quat_xyzw_to_matrix(0.0, 0.0, 0.0, 1.0)),
         };
         let targets = [target(-0.16), target(0.16)];
+        let n = model.actuated_joints().count();
+        let (hold_q, zeros): (Vec<f64>, Vec<f64>) = (
+            model.actuated_joints().map(|j| q[j.idx_q]).collect(),
+            vec![0.0; n],
+        );
+        let hold = locoman_control::seated::HoldTargets {
+            q_des: &hold_q,
+            dq_des: &zeros,
+            tau_ff: &zeros,
+        };
         let samples = args.samples.clamp(100, 5000);
         let overhead = timer_overhead();
-        seated.compute(&q, &v, &targets)?;
+        seated.compute(&q, &v, &targets, hold)?;
         results.push(best_round(args.rounds, || {
             time("seated_bimanual (no QP)", samples, overhead, 1, |_| {
-                let _ = black_box(seated.compute(&q, &v, &targets));
+                let _ = black_box(seated.compute(&q, &v, &targets, hold));
             })
         }));
     }

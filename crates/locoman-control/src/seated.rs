@@ -42,10 +42,23 @@ struct Limb {
     limits: [(f64, f64); 6],
 }
 
-/// The controller's output, per actuated joint (model order).
+/// What the joints the seated controller does not drive (the rear legs and the jaws' joints)
+/// are to do, per actuated joint (model order); the front limbs' entries are overwritten.
+#[derive(Debug, Clone, Copy)]
+pub struct HoldTargets<'a> {
+    /// Position targets, rad.
+    pub q_des: &'a [f64],
+    /// Velocity targets, rad/s.
+    pub dq_des: &'a [f64],
+    /// Feed-forward torques, N·m.
+    pub tau_ff: &'a [f64],
+}
+
+/// The controller's output for every actuated joint (model order): the front limbs' from the
+/// controller, the others' from the [`HoldTargets`].
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct SeatedOutput {
-    /// Position targets, rad (non-limb joints: NaN, for the caller to fill).
+    /// Position targets, rad.
     pub q_des: Vec<f64>,
     /// Velocity targets, rad/s.
     pub dq_des: Vec<f64>,
@@ -107,7 +120,7 @@ impl SeatedBimanual {
             jacobian: DMatrix::zeros(6, model.nv),
             limbs: [limb("1_FR")?, limb("2_FL")?],
             out: SeatedOutput {
-                q_des: vec![f64::NAN; n],
+                q_des: vec![0.0; n],
                 dq_des: vec![0.0; n],
                 tau_ff: vec![0.0; n],
             },
@@ -115,18 +128,32 @@ impl SeatedBimanual {
         })
     }
 
-    /// The command for state `(q, v)` (model convention) and gripper targets (right, left).
+    /// The command for state `(q, v)` (model convention) and gripper targets (right, left),
+    /// the other joints taking `hold`.
     pub fn compute(
         &mut self,
         q: &[f64],
         v: &[f64],
         grippers: &[PoseTarget; 2],
+        hold: HoldTargets<'_>,
     ) -> Result<&SeatedOutput, WbcError> {
         if q.len() != self.model.nq || v.len() != self.model.nv {
             return Err(WbcError::BadInput {
                 reason: "state of the wrong length".into(),
             });
         }
+        let n = self.out.q_des.len();
+        if [hold.q_des, hold.dq_des, hold.tau_ff]
+            .iter()
+            .any(|h| h.len() != n)
+        {
+            return Err(WbcError::BadInput {
+                reason: format!("hold targets of the wrong length (the robot has {n} joints)"),
+            });
+        }
+        self.out.q_des.copy_from_slice(hold.q_des);
+        self.out.dq_des.copy_from_slice(hold.dq_des);
+        self.out.tau_ff.copy_from_slice(hold.tau_ff);
         if q.iter().chain(v).any(|x| !x.is_finite()) {
             return Err(WbcError::BadInput {
                 reason: "non-finite state".into(),
@@ -199,7 +226,8 @@ impl SeatedBimanual {
             .q_des
             .iter()
             .zip(&self.out.dq_des)
-            .any(|(a, b)| a.is_infinite() || !b.is_finite())
+            .zip(&self.out.tau_ff)
+            .any(|((a, b), c)| !(a.is_finite() && b.is_finite() && c.is_finite()))
         {
             return Err(WbcError::BadInput {
                 reason: "non-finite output".into(),
@@ -215,6 +243,14 @@ mod tests {
     use crate::wbic::{OrientationTarget, PointTarget};
     use locoman_model::spatial::Mat3;
 
+    fn hold_of(n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        (
+            (0..n).map(|k| 0.01 * k as f64).collect(),
+            vec![0.0; n],
+            vec![0.5; n],
+        )
+    }
+
     #[test]
     fn bad_states_and_targets_are_errors_not_motion() {
         let model = locoman_model::assets::locoman();
@@ -225,16 +261,74 @@ mod tests {
             position: PointTarget::hold(Vec3::new(x, -0.16, 0.6)),
             orientation: OrientationTarget::hold(Mat3::identity()),
         };
-        assert!(ctrl.compute(&q, &v, &[target(0.3), target(0.3)]).is_ok());
+        let n = model.actuated_joints().count();
+        let (hq, hd, ht) = hold_of(n);
+        let hold = HoldTargets {
+            q_des: &hq,
+            dq_des: &hd,
+            tau_ff: &ht,
+        };
+        assert!(ctrl
+            .compute(&q, &v, &[target(0.3), target(0.3)], hold)
+            .is_ok());
         let e = ctrl
-            .compute(&q, &v, &[target(f64::NAN), target(0.3)])
+            .compute(&q, &v, &[target(f64::NAN), target(0.3)], hold)
             .unwrap_err();
         assert!(e.to_string().contains("gripper target"), "{e}");
         let mut bad = v.clone();
         bad[0] = f64::INFINITY;
-        assert!(ctrl.compute(&q, &bad, &[target(0.3), target(0.3)]).is_err());
         assert!(ctrl
-            .compute(&q[1..], &v, &[target(0.3), target(0.3)])
+            .compute(&q, &bad, &[target(0.3), target(0.3)], hold)
             .is_err());
+        assert!(ctrl
+            .compute(&q[1..], &v, &[target(0.3), target(0.3)], hold)
+            .is_err());
+        let short = HoldTargets {
+            q_des: &hq[1..],
+            ..hold
+        };
+        let e = ctrl
+            .compute(&q, &v, &[target(0.3), target(0.3)], short)
+            .unwrap_err();
+        assert!(e.to_string().contains("hold targets"), "{e}");
+    }
+
+    /// Every joint gets a target: the front limbs' twelve from the controller, the others the
+    /// hold's (no NaN left for the caller to merge).
+    #[test]
+    fn the_other_joints_take_the_hold_targets() {
+        let model = locoman_model::assets::locoman();
+        let mut ctrl = SeatedBimanual::new(&model).unwrap();
+        let q = locoman_model::assets::standing_configuration(&model, 0.37);
+        let v = vec![0.0; model.nv];
+        let target = PoseTarget {
+            position: PointTarget::hold(Vec3::new(0.3, -0.16, 0.6)),
+            orientation: OrientationTarget::hold(Mat3::identity()),
+        };
+        let n = model.actuated_joints().count();
+        let (hq, hd, ht) = hold_of(n);
+        let hold = HoldTargets {
+            q_des: &hq,
+            dq_des: &hd,
+            tau_ff: &ht,
+        };
+        let out = ctrl
+            .compute(&q, &v, &[target, target], hold)
+            .unwrap()
+            .clone();
+        let front: Vec<usize> = ctrl.limbs.iter().flat_map(|l| l.actuated).collect();
+        assert_eq!(front.len(), 12);
+        for k in 0..n {
+            assert!(out.q_des[k].is_finite() && out.tau_ff[k].is_finite());
+            if !front.contains(&k) {
+                assert_eq!(
+                    (out.q_des[k], out.dq_des[k], out.tau_ff[k]),
+                    (hq[k], hd[k], ht[k]),
+                    "joint {k}"
+                );
+            }
+        }
+        // The limbs are the controller's: their feed-forward is gravity, not the hold's 0.5.
+        assert!(front.iter().any(|&k| out.tau_ff[k] != ht[k]));
     }
 }

@@ -23,11 +23,18 @@ fn a_seated_bimanual_tick_does_not_allocate() {
         orientation: OrientationTarget::hold(quat_xyzw_to_matrix(0.0, 0.0, 0.0, 1.0)),
     };
     let targets = [target(-0.16), target(0.16)];
-    ctrl.compute(&q, &v, &targets).unwrap();
+    let hold_q: Vec<f64> = model.actuated_joints().map(|j| q[j.idx_q]).collect();
+    let zeros = vec![0.0; hold_q.len()];
+    let hold = locoman_control::seated::HoldTargets {
+        q_des: &hold_q,
+        dq_des: &zeros,
+        tau_ff: &zeros,
+    };
+    ctrl.compute(&q, &v, &targets, hold).unwrap();
     let _profiler = dhat::Profiler::builder().testing().build();
     let before = dhat::HeapStats::get();
     for _ in 0..10 {
-        ctrl.compute(&q, &v, &targets).unwrap();
+        ctrl.compute(&q, &v, &targets, hold).unwrap();
     }
     let after = dhat::HeapStats::get();
     assert_eq!(

@@ -19,7 +19,7 @@ use crate::state::StateSource;
 use locoman_commander::{Commander, Directive, FsmState, JointTargets, Mode, Side};
 use locoman_control::joint_pd::{stand_command_at, GainSet};
 use locoman_control::joint_ramp::{JointRamp, STAND_UP_S};
-use locoman_control::seated::SeatedBimanual;
+use locoman_control::seated::{HoldTargets, SeatedBimanual};
 use locoman_control::wbic::WbcOutput;
 use locoman_control::wbic::{WbcConfig, WbcError, WholeBodyController};
 use locoman_estimation::{EstimatorError, EstimatorPolicy, KalmanConfig, Support};
@@ -539,17 +539,19 @@ impl Runtime {
                         let seated = self.seated.as_mut().ok_or(WbcError::BadInput {
                             reason: "seated bimanual needs a LocoMan model".into(),
                         });
-                        match seated.and_then(|c| c.compute(q, v, &s.grippers)) {
+                        let hold = HoldTargets {
+                            q_des: &s.hold.q_des,
+                            dq_des: &s.hold.dq_des,
+                            tau_ff: &s.hold.tau_ff,
+                        };
+                        match seated.and_then(|c| c.compute(q, v, &s.grippers, hold)) {
                             Ok(o) => {
+                                // The hold's gains; every joint's targets from the controller.
                                 let j = self.seated_joints.get_or_insert_with(|| s.hold.clone());
-                                j.clone_from(&s.hold);
-                                for (i, x) in o.q_des.iter().enumerate() {
-                                    if !x.is_nan() {
-                                        j.q_des[i] = *x;
-                                        j.dq_des[i] = o.dq_des[i];
-                                        j.tau_ff[i] = o.tau_ff[i];
-                                    }
-                                }
+                                j.leg_gains = s.hold.leg_gains;
+                                j.q_des.clone_from(&o.q_des);
+                                j.dq_des.clone_from(&o.dq_des);
+                                j.tau_ff.clone_from(&o.tau_ff);
                                 self.commands.joints(model, j, set, jaws)
                             }
                             Err(e) => {

@@ -407,17 +407,49 @@ pub enum WbcError {
     #[error("contact QP: {0}")]
     Qp(#[from] QpError),
     /// A safety limit would be exceeded.
-    #[error("safety: joint `{joint}` {what} = {value} exceeds {limit}")]
+    #[error("safety: joint `{joint}` {quantity} = {value} exceeds {limit} {}", quantity.unit())]
     Unsafe {
         /// The joint.
         joint: String,
-        /// Which quantity.
-        what: &'static str,
-        /// Its value.
+        /// Which limit.
+        quantity: SafetyQuantity,
+        /// Its value (rad, rad/s or rad/s²).
         value: f64,
-        /// The limit.
+        /// The limit, same unit.
         limit: f64,
     },
+}
+
+/// The quantities the safety check limits per joint ([`SafetyLimits`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SafetyQuantity {
+    /// The position step Δq of one tick, rad.
+    DeltaQ,
+    /// The desired velocity q̇_des, rad/s.
+    DesiredVelocity,
+    /// The commanded acceleration q̈_cmd, rad/s².
+    CommandedAcceleration,
+}
+
+impl SafetyQuantity {
+    /// The unit of its values.
+    pub fn unit(self) -> &'static str {
+        match self {
+            SafetyQuantity::DeltaQ => "rad",
+            SafetyQuantity::DesiredVelocity => "rad/s",
+            SafetyQuantity::CommandedAcceleration => "rad/s²",
+        }
+    }
+}
+
+impl std::fmt::Display for SafetyQuantity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SafetyQuantity::DeltaQ => "|Δq|",
+            SafetyQuantity::DesiredVelocity => "|q̇_des|",
+            SafetyQuantity::CommandedAcceleration => "|q̈_cmd|",
+        })
+    }
 }
 
 /// Most rows a task stack can have: torso 3 + 3, four swing feet or grippers 12, two gripper
@@ -500,7 +532,7 @@ pub struct WholeBodyController {
     j_dyn_bar: DMatrix<f64>,
     task_vec: DVector<f64>,
     ws: PinvWorkspace,
-    dq: DVector<f64>,
+    delta_q: DVector<f64>,
     qdot: DVector<f64>,
     ddq: DVector<f64>,
     tau: DVector<f64>,
@@ -580,7 +612,7 @@ impl WholeBodyController {
             j_dyn_bar: DMatrix::zeros(n, k),
             task_vec: DVector::zeros(k),
             ws: PinvWorkspace::new(k, n),
-            dq: DVector::zeros(n),
+            delta_q: DVector::zeros(n),
             qdot: DVector::zeros(n),
             ddq: DVector::zeros(n),
             tau: DVector::zeros(n),
@@ -783,7 +815,7 @@ impl WholeBodyController {
         for j in self.model.actuated_joints() {
             let k = j.idx_v;
             let (lower, upper) = (j.limits.lower, j.limits.upper);
-            let target = q[j.idx_q] + self.dq[k];
+            let target = q[j.idx_q] + self.delta_q[k];
             let limit = if target < lower {
                 lower
             } else if target > upper {
@@ -859,7 +891,7 @@ impl WholeBodyController {
         self.n_kin.copy_from(&self.contact_n_kin);
         self.n_dyn.copy_from(&self.contact_n_dyn);
         self.ddq.copy_from(&self.contact_ddq);
-        self.dq.fill(0.0);
+        self.delta_q.fill(0.0);
         self.qdot.fill(0.0);
         // The joint-limit task (rows from LIMIT_ROW) leads, when joints are held at limits.
         let levels = tasks + usize::from(limited > 0);
@@ -877,8 +909,8 @@ impl WholeBodyController {
             let pinv_k = self.j_pre_pinv.columns(0, k);
             let mut t = self.task_vec.rows_mut(0, k);
             t.copy_from(&self.task_err.rows(start, k));
-            t.gemv(-1.0, &j, &self.dq, 1.0);
-            self.dq.gemv(1.0, &pinv_k, &t, 1.0);
+            t.gemv(-1.0, &j, &self.delta_q, 1.0);
+            self.delta_q.gemv(1.0, &pinv_k, &t, 1.0);
             t.copy_from(&self.task_vel.rows(start, k));
             t.gemv(-1.0, &j, &self.qdot, 1.0);
             self.qdot.gemv(1.0, &pinv_k, &t, 1.0);
@@ -987,22 +1019,26 @@ impl WholeBodyController {
             // target then lies as far from the joint as the limit allows, and a refused tick
             // would only repeat an older target that lies further behind. Beyond the band the
             // command is wild and the tick is refused.
-            let dq = self.dq[k];
-            if dq.is_finite()
-                && dq.abs() > lim.max_delta_q
-                && dq.abs() <= DELTA_Q_CLAMP_BAND * lim.max_delta_q
+            let step = self.delta_q[k];
+            if step.is_finite()
+                && step.abs() > lim.max_delta_q
+                && step.abs() <= DELTA_Q_CLAMP_BAND * lim.max_delta_q
             {
-                self.dq[k] = dq.signum() * lim.max_delta_q;
+                self.delta_q[k] = step.signum() * lim.max_delta_q;
             }
-            for (what, value, limit) in [
-                ("|Δq|", self.dq[k], lim.max_delta_q),
-                ("|q̇_des|", self.qdot[k], lim.max_dq),
-                ("|q̈_cmd|", self.ddq[k], lim.max_ddq),
+            for (quantity, value, limit) in [
+                (SafetyQuantity::DeltaQ, self.delta_q[k], lim.max_delta_q),
+                (SafetyQuantity::DesiredVelocity, self.qdot[k], lim.max_dq),
+                (
+                    SafetyQuantity::CommandedAcceleration,
+                    self.ddq[k],
+                    lim.max_ddq,
+                ),
             ] {
                 if !value.is_finite() || value.abs() > limit {
                     return Err(WbcError::Unsafe {
                         joint: j.name.clone(),
-                        what,
+                        quantity,
                         value,
                         limit,
                     });
@@ -1012,8 +1048,8 @@ impl WholeBodyController {
             // contacts) is clamped: the joint PD then pulls the joint to the limit.
             let (lower, upper) = (j.limits.lower, j.limits.upper);
             if lower <= upper {
-                let target = q[j.idx_q] + self.dq[k];
-                self.dq[k] = target.clamp(lower, upper) - q[j.idx_q];
+                let target = q[j.idx_q] + self.delta_q[k];
+                self.delta_q[k] = target.clamp(lower, upper) - q[j.idx_q];
             }
         }
 
@@ -1110,7 +1146,7 @@ impl WholeBodyController {
         out.ddq.clear();
         for j in self.model.actuated_joints() {
             let k = j.idx_v;
-            out.q_des.push(q[j.idx_q] + self.dq[k]);
+            out.q_des.push(q[j.idx_q] + self.delta_q[k]);
             out.dq_des.push(self.qdot[k]);
             let limit = if j.limits.effort.is_finite() && j.limits.effort > 0.0 {
                 j.limits.effort
