@@ -7,9 +7,10 @@
 //!   both grippers seated, sit-down), commander and
 //!   whole-body controller on the Kalman-filter estimate with Go1-like sensor noise. Writes
 //!   `runs/demo/` (report.html, run.mcap, scene.mjcf, summary.json).
-//! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`, all
-//!   tests in release mode (one build, shared by the tests), then the MCAP interop check: runs'
-//!   `run.mcap` read with PyPI's `mcap` (installed if missing).
+//! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`,
+//!   `cargo doc` with warnings as errors, all tests and doc-tests in release mode (one build,
+//!   shared by the tests), then the MCAP interop check: runs' `run.mcap` read with PyPI's `mcap`
+//!   (installed if missing).
 //! * `interop` — only the MCAP interop check (needs `target/release/locoman`).
 //! * `fuzz`   — `locoman-fuzz`: 1,000,000 generated inputs per parser and protocol decoder
 //!   (`--cases N`, `--target NAME`); CI runs 10,000 each among the tests.
@@ -208,9 +209,16 @@ fn test() -> Result<(), String> {
         "warnings",
     ]);
     run("cargo clippy -D warnings", clippy)?;
+    let mut doc = cargo();
+    doc.args(["doc", "--workspace", "--no-deps", "--release"])
+        .env("RUSTDOCFLAGS", "-D warnings");
+    run("cargo doc (warnings are errors)", doc)?;
     let mut tests = cargo();
     tests.args(["test", "--workspace", "--release"]);
-    run("cargo test --workspace --release", tests)?;
+    run(
+        "cargo test --workspace --release (doc-tests included)",
+        tests,
+    )?;
     interop()
 }
 

@@ -65,7 +65,7 @@ pub struct Args {
     /// The bench's scene in a dry run (flat, bed, cabinet, objects or a scene file).
     #[arg(long, default_value = "flat")]
     scene: String,
-    /// Run folder (default: runs/real-<unix time>).
+    /// Run folder (default: `runs/real-<unix time>`).
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Also write `report.html` (3D replay and plots, as `locoman sim --report`); needs the

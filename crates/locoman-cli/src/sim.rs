@@ -21,7 +21,7 @@ pub struct Args {
     /// Simulated time, s.
     #[arg(long, default_value_t = 5.0)]
     pub duration: f64,
-    /// Run folder (default: runs/sim-<unix time>).
+    /// Run folder (default: `runs/sim-<unix time>`).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Who drives the joints: `wbc` (the commander and the whole-body controller on the

@@ -887,7 +887,7 @@ impl Commander {
 
     /// The controller command for this tick at state `(q, v)` (model convention), `dt` after the
     /// last. Arms that no mode moves are held folded at
-    /// [`ARM_RESET_Q`](locoman_model::assets::ARM_RESET_Q).
+    /// [`locoman_model::assets::ARM_RESET_Q`].
     pub fn tick(&mut self, q: &[f64], v: &[f64], dt: f64) -> Directive {
         match self.fsm.state() {
             FsmState::Switching {

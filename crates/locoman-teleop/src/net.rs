@@ -10,7 +10,7 @@
 //! {"v": 1, "seq": 10, "human": {"clutch": true, "torso": {"p": [0, 0, 1], "q": [0, 0, 0, 1]}}}
 //! {"v": 1, "seq": 11, "subscribe": {"rate_hz": 20}}
 //! ```
-//! `cmd` is an [`OperatorCommand`](crate::OperatorCommand): `request`, `velocity`, `torso`,
+//! `cmd` is an [`OperatorCommand`]: `request`, `velocity`, `torso`,
 //! `manipulation`, `bimanual` (`{"right": offset, "left": offset}`), `height`, `jaws`, `nudge`,
 //! `nudge_jaws`, `estop`, `reset_estop`, `heartbeat`
 //! (field names as in the Rust types; offsets are `{"x":…, "y":…, "z":…, "roll":…, "pitch":…,

@@ -413,7 +413,7 @@ impl ReportRecorder {
     }
 
     /// A live page for a run in progress: the replay (no plots) that fetches new frames from
-    /// `/frames?from=N` and follows the latest one (see [`LiveView`]).
+    /// `/frames?from=N` and follows the latest one (see [`crate::live::LiveView`]).
     pub fn live_page(&self, title: &str) -> String {
         let data = self.data_json(title, &[]);
         PAGE.replace("{{LINKS}}", "live view: frames arrive as the robot runs")

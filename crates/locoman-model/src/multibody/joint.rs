@@ -6,7 +6,7 @@ pub enum JointKind {
     /// 6-DoF free flyer: `q = [x, y, z, qx, qy, qz, qw]` (position in the parent frame, unit
     /// quaternion), `v = [v; ω]` expressed in the joint (body) frame, as Pinocchio's.
     FreeFlyer,
-    /// Rotation about a unit `axis` [rad]; `bounded` is false for URDF `continuous` joints,
+    /// Rotation about a unit `axis`, rad; `bounded` is false for URDF `continuous` joints,
     /// which still take one angle in `q` (unlike Pinocchio's `(cos, sin)` pair).
     Revolute {
         /// Unit axis in the joint frame.
@@ -14,7 +14,7 @@ pub enum JointKind {
         /// False for a continuous (unbounded) joint.
         bounded: bool,
     },
-    /// Translation along a unit `axis` [m].
+    /// Translation along a unit `axis`, m.
     Prismatic {
         /// Unit axis in the joint frame.
         axis: Vec3,

@@ -1,6 +1,6 @@
 use super::{Vec3, Vec6};
 
-/// A spatial force (wrench or momentum): `linear` force [N] and `angular` moment [N·m] about the
+/// A spatial force (wrench or momentum): `linear` force (N) and `angular` moment (N·m) about the
 /// origin of the frame it is expressed in.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Force {

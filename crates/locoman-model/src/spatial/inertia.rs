@@ -20,7 +20,7 @@ fn parallel_axis(d: &Vec3, m: f64) -> Mat3 {
     )
 }
 
-/// The spatial inertia of a rigid body, stored compactly as mass [kg], centre of mass [m] and
+/// The spatial inertia of a rigid body, stored compactly as mass (kg), centre of mass (m) and
 /// rotational inertia about the centre of mass [kg·m²], all in the axes of the frame it is
 /// expressed in.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -131,7 +131,7 @@ impl AddAssign for Inertia {
     }
 }
 
-/// A spatial inertia stored by its moments about the frame origin: mass [kg], first moment
+/// A spatial inertia stored by its moments about the frame origin: mass (kg), first moment
 /// `h = m c` [kg·m] and rotational inertia about the origin `I_O = I_c − m [c]×²` [kg·m²].
 ///
 /// Unlike [`Inertia`], two of these in the same frame add component-wise (no division, no

@@ -33,7 +33,7 @@ pub fn matrix_to_quat_xyzw(r: &Mat3) -> [f64; 4] {
     [s * q.i, s * q.j, s * q.k, s * q.w]
 }
 
-/// Rotation from roll-pitch-yaw [rad]: `R = Rz(yaw) · Ry(pitch) · Rx(roll)` (URDF `rpy`).
+/// Rotation from roll-pitch-yaw (rad): `R = Rz(yaw) · Ry(pitch) · Rx(roll)` (URDF `rpy`).
 pub fn rpy_to_matrix(roll: f64, pitch: f64, yaw: f64) -> Mat3 {
     let (sr, cr) = roll.sin_cos();
     let (sp, cp) = pitch.sin_cos();
@@ -51,7 +51,7 @@ pub fn rpy_to_matrix(roll: f64, pitch: f64, yaw: f64) -> Mat3 {
     )
 }
 
-/// Roll-pitch-yaw [rad] of a rotation matrix, inverse of [`rpy_to_matrix`], with pitch in
+/// Roll-pitch-yaw (rad) of a rotation matrix, inverse of [`rpy_to_matrix`], with pitch in
 /// `[-π/2, π/2]`.
 pub fn matrix_to_rpy(r: &Mat3) -> Vec3 {
     let pitch = (-r[(2, 0)]).atan2((r[(0, 0)] * r[(0, 0)] + r[(1, 0)] * r[(1, 0)]).sqrt());
