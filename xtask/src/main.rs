@@ -9,9 +9,10 @@
 //!   `runs/demo/` (report.html, run.mcap, scene.mjcf, summary.json).
 //! * `test`   — everything CI checks: `cargo fmt --check`, `cargo clippy -D warnings`,
 //!   `cargo doc` with warnings as errors, all tests and doc-tests in release mode (one build,
-//!   shared by the tests), then the MCAP interop check: runs' `run.mcap` read with PyPI's `mcap`
-//!   (installed if missing).
+//!   shared by the tests), the MCAP interop check (runs' `run.mcap` read with PyPI's `mcap`,
+//!   installed if missing), and the examples run.
 //! * `interop` — only the MCAP interop check (needs `target/release/locoman`).
+//! * `examples` — only the examples (needs `target/release/locoman` and the interop run).
 //! * `fuzz`   — `locoman-fuzz`: 1,000,000 generated inputs per parser and protocol decoder
 //!   (`--cases N`, `--target NAME`); CI runs 10,000 each among the tests.
 //! * `oracle` — regenerate the Pinocchio reference data (installs PyPI `pin` if missing).
@@ -219,7 +220,73 @@ fn test() -> Result<(), String> {
         "cargo test --workspace --release (doc-tests included)",
         tests,
     )?;
-    interop()
+    interop()?;
+    examples()
+}
+
+/// Runs the examples a newcomer starts from (built by the tests): a mission and a controller
+/// of one's own through the runtime, reading a run's log, and the network teleop client against
+/// `locoman teleop --input net`.
+fn examples() -> Result<(), String> {
+    for (package, example) in [
+        ("locoman-runtime", "mission"),
+        ("locoman-runtime", "own_controller"),
+    ] {
+        let mut c = cargo();
+        c.args([
+            "run",
+            "--quiet",
+            "--release",
+            "-p",
+            package,
+            "--example",
+            example,
+        ]);
+        run(&format!("example {example} ({package})"), c)?;
+    }
+    let mut read = cargo();
+    read.args([
+        "run",
+        "--quiet",
+        "--release",
+        "-p",
+        "locoman-log",
+        "--example",
+        "read_run",
+        "--",
+    ])
+    .arg(root().join("target/interop/sim/run.mcap"));
+    run("example read_run (locoman-log) on the interop run", read)?;
+    // The teleop client needs the robot side: a simulated teleop session on loopback, started
+    // once the client is built.
+    let mut build = cargo();
+    build.args([
+        "build",
+        "--quiet",
+        "--release",
+        "-p",
+        "locoman-teleop",
+        "--example",
+        "net_client",
+    ]);
+    run("build example net_client (locoman-teleop)", build)?;
+    let listen = "127.0.0.1:17447";
+    let mut robot = Command::new(root().join("target/release/locoman"))
+        .args(["teleop", "--input", "net", "--no-view", "--listen", listen])
+        .args(["--estop-listen", "127.0.0.1:0", "--duration", "10"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .map_err(|e| format!("starting locoman teleop: {e}"))?;
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let mut client = Command::new(root().join("target/release/examples/net_client"));
+    client.args([listen, "6"]);
+    let ran = run(
+        "example net_client (locoman-teleop) against locoman teleop",
+        client,
+    );
+    let _ = robot.wait();
+    ran
 }
 
 /// PyPI packages of the MCAP interop check: the `mcap` reader and its protobuf decoder, an
@@ -437,10 +504,13 @@ fn main() -> ExitCode {
         Some("demo") => demo(&args[1..]),
         Some("test") => test(),
         Some("interop") => interop(),
+        Some("examples") => examples(),
         Some("oracle") => oracle(),
         Some("fuzz") => fuzz(&args[1..]),
         Some("bench") => bench(),
-        _ => Err("usage: cargo xtask <demo|test|interop|fuzz|oracle|bench|setup>".to_string()),
+        _ => Err(
+            "usage: cargo xtask <demo|test|interop|examples|fuzz|oracle|bench|setup>".to_string(),
+        ),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -321,7 +321,8 @@ impl Publisher {
             res::VELOCITY,
         );
         t.jaw_command = qa(f.record.jaws, res::POSITION);
-        t.compute_us = (f.record.compute_s * 1e6) as f32;
+        // Quarter-microsecond steps: finer than the wall clock's jitter.
+        t.compute_us = quantize(f.record.compute_s * 1e6, 2);
         self.fill_targets(f);
         self.controller_ch.log_with_time(&self.controller, ns);
         self.messages += 1;

@@ -30,6 +30,7 @@
 pub mod channels;
 pub mod frame;
 pub mod messages;
+pub mod read;
 pub mod recorder;
 
 pub use channels::{topics, Publisher, PublisherConfig};

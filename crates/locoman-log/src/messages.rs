@@ -11,7 +11,7 @@
 /// the commanded velocity and the controller's targets with their tracking errors
 /// (`/locoman/controller`). Targets and errors are in the controller's (estimated) world;
 /// errors are target minus the estimate's forward kinematics.
-#[derive(Debug, Clone, Default, foxglove::Encode)]
+#[derive(Debug, Clone, Default, PartialEq, foxglove::Encode)]
 pub struct Controller {
     /// Ticks since the runtime started.
     pub tick: u64,
@@ -66,7 +66,7 @@ pub struct Controller {
 
 /// The actuated joints: what the encoders and motors report and what was commanded
 /// (`/locoman/joints`).
-#[derive(Debug, Clone, Default, foxglove::Encode)]
+#[derive(Debug, Clone, Default, PartialEq, foxglove::Encode)]
 pub struct Joints {
     /// Joint names (URDF).
     pub name: Vec<String>,
@@ -92,7 +92,7 @@ pub struct Joints {
 
 /// The IMU, the foot contact sensors and the jaws, and what a simulator knows of the contacts
 /// (`/locoman/sensors`).
-#[derive(Debug, Clone, Default, foxglove::Encode)]
+#[derive(Debug, Clone, Default, PartialEq, foxglove::Encode)]
 pub struct Sensors {
     /// IMU orientation world←base, quaternion `(x, y, z, w)`.
     pub orientation: [f32; 4],
@@ -116,7 +116,7 @@ pub struct Sensors {
 }
 
 /// A floating base's pose and twist.
-#[derive(Debug, Clone, Default, foxglove::Encode)]
+#[derive(Debug, Clone, Default, PartialEq, foxglove::Encode)]
 pub struct Base {
     /// Whether there is a state (false while the estimator has none yet).
     pub valid: bool,
@@ -133,7 +133,7 @@ pub struct Base {
 }
 
 /// The base as estimated and, in a simulator, as it is (`/locoman/base`).
-#[derive(Debug, Clone, Default, foxglove::Encode)]
+#[derive(Debug, Clone, Default, PartialEq, foxglove::Encode)]
 pub struct BaseStates {
     /// The estimate the controllers ran on (`valid` false while settling).
     pub estimate: Base,

@@ -1,49 +1,92 @@
-//! A small client of LocoMan's network command stream (protocol v1, JSON over UDP).
+//! A small client of LocoMan's network command stream (protocol v1, JSON over UDP), written
+//! with the crate's own message types: `ClientMessage` and `OperatorCommand` out, `Reply` and
+//! `StateMessage` in.
 //!
 //! Start the robot side first, e.g. `locoman teleop --input net`, then
-//! `cargo run --release -p locoman-teleop --example net_client [ROBOT_ADDR]`.
-//! It subscribes to the state stream, asks for locomotion, trots forward at 0.1 m/s for 3 s
-//! (sending the velocity at 20 Hz, which also feeds the watchdog), stops, returns to stance and
-//! prints what the robot reports.
+//! `cargo run --release -p locoman-teleop --example net_client [ROBOT_ADDR] [SECONDS]`.
+//! It subscribes to the state stream, asks for locomotion, trots forward at 0.1 m/s (sending the
+//! velocity at 20 Hz, which also feeds the watchdog), stops, returns to stance and prints what
+//! the robot reports. It exits non-zero if the robot never answered.
 
+use locoman_commander::MissionMode;
+use locoman_teleop::net::{ClientMessage, Reply, StateMessage, Subscribe, PROTOCOL_VERSION};
+use locoman_teleop::OperatorCommand;
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
-fn main() -> std::io::Result<()> {
-    let robot = std::env::args()
-        .nth(1)
-        .unwrap_or_else(|| "127.0.0.1:7447".into());
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut args = std::env::args().skip(1);
+    let robot = args.next().unwrap_or_else(|| "127.0.0.1:7447".into());
+    let seconds: f64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(8.0);
     let socket = UdpSocket::bind("127.0.0.1:0")?;
     socket.set_read_timeout(Some(Duration::from_millis(10)))?;
     let mut seq = 0u64;
-    let mut send = |cmd: &str| -> std::io::Result<()> {
+    let mut send = |cmd: Option<OperatorCommand>, subscribe: Option<Subscribe>| {
         seq += 1;
-        let msg = format!(r#"{{"v":1,"seq":{seq},{cmd}}}"#);
-        socket.send_to(msg.as_bytes(), &robot).map(|_| ())
-    };
-    send(r#""subscribe":{"rate_hz":5}"#)?;
-    let start = Instant::now();
-    let mut buf = [0u8; 4096];
-    while start.elapsed() < Duration::from_secs(8) {
-        let t = start.elapsed().as_secs_f64();
-        let cmd = match t {
-            t if t < 0.5 => r#""cmd":{"type":"request","mode":"locomotion"}"#,
-            t if t < 4.0 => r#""cmd":{"type":"velocity","vx":0.1,"vy":0.0,"yaw_rate":0.0}"#,
-            t if t < 5.0 => r#""cmd":{"type":"velocity","vx":0.0,"vy":0.0,"yaw_rate":0.0}"#,
-            t if t < 5.2 => r#""cmd":{"type":"request","mode":"stance"}"#,
-            _ => r#""cmd":{"type":"heartbeat"}"#,
+        let message = ClientMessage {
+            v: PROTOCOL_VERSION,
+            seq,
+            cmd,
+            human: None,
+            subscribe,
         };
-        send(cmd)?;
+        let bytes = serde_json::to_vec(&message).expect("a message serialises");
+        socket.send_to(&bytes, &robot).map(|_| ())
+    };
+    send(None, Some(Subscribe { rate_hz: 5.0 }))?;
+    let velocity = |vx: f64| OperatorCommand::Velocity {
+        vx,
+        vy: 0.0,
+        yaw_rate: 0.0,
+    };
+    let (start, mut buf, mut heard) = (Instant::now(), [0u8; 4096], 0usize);
+    while start.elapsed().as_secs_f64() < seconds {
+        // The script, scaled to the run's length: trot from 1/16 to 1/2, stop, then stance.
+        let f = start.elapsed().as_secs_f64() / seconds;
+        let cmd = match f {
+            f if f < 0.0625 => OperatorCommand::Request {
+                mode: MissionMode::Locomotion,
+            },
+            f if f < 0.5 => velocity(0.1),
+            f if f < 0.625 => velocity(0.0),
+            f if f < 0.65 => OperatorCommand::Request {
+                mode: MissionMode::Stance,
+            },
+            _ => OperatorCommand::Heartbeat,
+        };
+        send(Some(cmd), None)?;
         let until = Instant::now() + Duration::from_millis(50);
         while Instant::now() < until {
-            if let Ok((n, _)) = socket.recv_from(&mut buf) {
-                let text = String::from_utf8_lossy(&buf[..n]);
-                // Print states and refusals; accepted replies are quiet.
-                if text.contains(r#""type":"state""#) || text.contains(r#""ok":false"#) {
-                    println!("{text}");
+            let Ok((n, _)) = socket.recv_from(&mut buf) else {
+                continue;
+            };
+            heard += 1;
+            // States and refusals are printed; accepted replies are quiet.
+            if let Ok(state) = serde_json::from_slice::<StateMessage>(&buf[..n]) {
+                println!(
+                    "t {:6.2} s  {:24} base ({:.3}, {:.3}, {:.3})  watchdog {}",
+                    state.t,
+                    state.mode,
+                    state.base.p[0],
+                    state.base.p[1],
+                    state.base.p[2],
+                    state.watchdog
+                );
+            } else if let Ok(reply) = serde_json::from_slice::<Reply>(&buf[..n]) {
+                if !reply.ok {
+                    println!(
+                        "refused #{}: {}",
+                        reply.seq,
+                        reply.error.unwrap_or_default()
+                    );
                 }
             }
         }
+    }
+    if heard == 0 {
+        return Err(
+            format!("no answer from {robot}: is `locoman teleop --input net` running?").into(),
+        );
     }
     Ok(())
 }
