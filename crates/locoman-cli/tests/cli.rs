@@ -338,6 +338,71 @@ fn every_subcommand_has_a_readme_row_and_every_row_a_subcommand() {
     );
 }
 
+/// Comments cite documents that exist: every `docs/<name>.md` named in the sources is in the
+/// repository, every section cited of the reference notes is one of theirs, and nothing cites
+/// the reference spec that is not in the repository.
+#[test]
+fn comments_cite_documents_that_exist() {
+    fn sources(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for entry in std::fs::read_dir(dir).unwrap().flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                sources(&path, out);
+            } else if path.extension().is_some_and(|e| e == "rs") {
+                out.push(path);
+            }
+        }
+    }
+    let mut files = Vec::new();
+    sources(std::path::Path::new(&repo("crates")), &mut files);
+    sources(std::path::Path::new(&repo("xtask")), &mut files);
+    let notes = std::fs::read_to_string(repo("docs/reference-notes.md")).unwrap();
+    let mut cited = 0;
+    for file in &files {
+        let text = std::fs::read_to_string(file).unwrap();
+        let spec = concat!("spec", " §");
+        assert!(!text.contains(spec), "{} cites the spec", file.display());
+        for (at, _) in text.match_indices("docs/") {
+            let name: String = text[at + 5..]
+                .chars()
+                .take_while(|c| c.is_ascii_alphanumeric() || *c == '-' || *c == '_' || *c == '.')
+                .collect();
+            let Some(doc) = name
+                .strip_suffix('.')
+                .or(Some(&name))
+                .filter(|n| n.ends_with(".md"))
+            else {
+                continue;
+            };
+            assert!(
+                std::path::Path::new(&repo(&format!("docs/{doc}"))).is_file(),
+                "{} cites docs/{doc}",
+                file.display()
+            );
+            cited += 1;
+            if doc == "reference-notes.md" {
+                let rest = &text[at + 5 + doc.len()..];
+                for section in rest
+                    .trim_start()
+                    .split(|c: char| c == ')' || c == ':' || c == ';')
+                    .next()
+                    .unwrap_or("")
+                    .split(',')
+                    .filter_map(|p| p.trim().strip_prefix('§'))
+                {
+                    let n: String = section.chars().take_while(|c| c.is_ascii_digit()).collect();
+                    assert!(
+                        notes.contains(&format!("## §{n} ")),
+                        "{} cites reference-notes §{n}",
+                        file.display()
+                    );
+                }
+            }
+        }
+    }
+    assert!(cited > 30, "{cited} citations");
+}
+
 /// The run's MCAP log against the text log it replaces, on the 62 s demo tour: at most a fifth
 /// of its size (compressed protobuf, values rounded to steps far below the sensors'), with
 /// every tick in it.

@@ -1,4 +1,4 @@
-//! The bimanual mode (paper §IV-C, Table III; spec §4.8, §5): the stand-up onto the rear legs,
+//! The bimanual mode (paper §IV-C, Table III; docs/reference-notes.md §9, §10): the stand-up onto the rear legs,
 //! the seated stance with both grippers in 6D, and the sit-down back onto four feet.
 //!
 //! The reference replays joint recordings of Unitree's controller that were never published.
@@ -33,7 +33,7 @@ use serde::{Deserialize, Serialize};
 pub const BIMANUAL_TRANSITIONS_TOML: &str =
     include_str!("../../../assets/bimanual/transitions.toml");
 
-/// Leg angles `(thigh, calf)` of the standing pose (spec §2.9), rad.
+/// Leg angles `(thigh, calf)` of the standing pose (docs/reference-notes.md §1), rad.
 pub const STANDING_LEG: [f64; 2] = [0.9, -1.8];
 
 /// The seat and the arm unfold after the stand-up.
@@ -546,7 +546,7 @@ fn standing() -> LegAngles {
     [[0.0, t, c]; 4]
 }
 
-/// Back to the standing angles in 1.5 s at the stand-up gains of spec §3.2 (200 / 2).
+/// Back to the standing angles in 1.5 s at the stand-up gains of docs/reference-notes.md §2 (200 / 2).
 fn recover() -> LegKeyframes {
     LegKeyframes {
         kp: 200.0,

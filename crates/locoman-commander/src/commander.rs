@@ -8,7 +8,7 @@
 //! single foot / single gripper run the switch tables of [`crate::switchers`]. In the single-arm
 //! modes the foot (or gripper) target is its pose at mode entry plus the commanded offset
 //! (world frame; approached at [`OFFSET_RATES`]), and torso offsets apply around the mode's
-//! torso pose. Loco-manipulation (spec §4.7): on entry the right gripper's world orientation is
+//! torso pose. Loco-manipulation (docs/reference-notes.md §8): on entry the right gripper's world orientation is
 //! slerped to [`LOCO_MANIPULATION_GRIPPER_RPY`] (relative to the heading) in 1.5 s on four feet,
 //! held 0.2 s, then the robot trots with the gripper orientation held in the heading frame;
 //! going back to stance stops as locomotion does while the arm's joints blend to their reset

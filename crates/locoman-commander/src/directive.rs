@@ -1,7 +1,7 @@
 //! What the commander asks of the control stage each tick.
 //!
 //! Most modes run the whole-body controller. The bimanual stand-up and sit-down are joint-level
-//! trajectories sent straight to the joint PD (the reference does the same, spec §4.8), and the
+//! trajectories sent straight to the joint PD (the reference does the same, docs/reference-notes.md §9), and the
 //! seated bimanual stance runs the seated controller
 //! ([`locoman_control::seated::SeatedBimanual`]) on two gripper targets.
 
@@ -42,7 +42,7 @@ pub struct JointTargets {
     /// Feed-forward torques, N·m.
     pub tau_ff: Vec<f64>,
     /// `(kp, kd)` of the twelve leg joints this tick (N·m/rad, N·m·s/rad); the arm joints keep
-    /// their usual gains (spec §3.2).
+    /// their usual gains (docs/reference-notes.md §2).
     pub leg_gains: (f64, f64),
 }
 

@@ -1,4 +1,4 @@
-//! The operation-mode state machine (paper §IV-C, spec §4): STANCE is the hub, and every change
+//! The operation-mode state machine (paper §IV-C, docs/reference-notes.md §5): STANCE is the hub, and every change
 //! of mode passes through it.
 //!
 //! | from \ to | stance | locomotion | loco-manipulation | single foot (L/R) | single gripper (L/R) | bimanual |

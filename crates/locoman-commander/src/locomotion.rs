@@ -1,4 +1,4 @@
-//! The locomotion mode commander (spec §5.2): velocity commands in, whole-body controller
+//! The locomotion mode commander (docs/reference-notes.md §10): velocity commands in, whole-body controller
 //! commands out. The torso target moves at the commanded body-frame velocity and yaw rate
 //! (level, at a fixed height); the trot scheduler sets the contacts and the Raibert planner the
 //! swing feet. Works on any state (ground truth or estimated): foot positions come from forward
@@ -76,12 +76,12 @@ pub const MAX_JERK: VelocityCommand = VelocityCommand {
 /// robustness`, docs/robustness.md).
 pub const TORSO_LEASH_M: f64 = 0.02;
 
-/// Range of the commanded torso height in locomotion, m above the ground (spec §5.2).
+/// Range of the commanded torso height in locomotion, m above the ground (docs/reference-notes.md §10).
 pub const HEIGHT_RANGE: (f64, f64) = (0.15, 0.40);
 /// Rate at which a new torso height is approached, m/s.
 pub const HEIGHT_RATE: f64 = 0.05;
 /// Torso height at which the swing apex is the planner's nominal one, m; the apex scales with
-/// the height (spec §5.2: apex = h / 0.28 · 0.08).
+/// the height (docs/reference-notes.md §10: apex = h / 0.28 · 0.08).
 pub const NOMINAL_HEIGHT: f64 = 0.28;
 
 /// How much faster the trot steps at torso height `z` (m) than at [`NOMINAL_HEIGHT`]:

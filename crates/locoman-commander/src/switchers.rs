@@ -1,4 +1,4 @@
-//! Mode switchers between stance and the single-arm modes (spec §4.5, §4.6), as
+//! Mode switchers between stance and the single-arm modes (docs/reference-notes.md §7), as
 //! [`SwitchAction`] tables for the [`SwitchPlanner`](crate::planners::SwitchPlanner).
 //!
 //! Into single-foot / single-gripper (2.2 s / 3.2 s):

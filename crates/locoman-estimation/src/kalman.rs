@@ -16,7 +16,7 @@
 //! weight `w ∈ [0, 1]` (from the foot force, see [`KalmanConfig::contact_force_range`]), so a
 //! swing foot's velocity and height say nothing and its position simply follows the leg.
 //!
-//! Differences from the public reference (spec §12), where the orientation quaternion and the
+//! Differences from the public reference (docs/reference-notes.md §15), where the orientation quaternion and the
 //! x, y position were never updated in locomotion: here both come out every tick.
 //! Everything is fixed-size (stack) storage: an update allocates nothing.
 

@@ -1,4 +1,4 @@
-//! Kinematics-based estimator for the manipulation modes (spec §8.2; paper appendix C).
+//! Kinematics-based estimator for the manipulation modes (docs/reference-notes.md §15; paper appendix C).
 //!
 //! At [`KinematicEstimator::reset`] the estimator's world frame is the base frame of that
 //! instant, and the stance feet's positions in it are recorded (they stay put while the robot

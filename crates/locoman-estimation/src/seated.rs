@@ -4,7 +4,7 @@
 //! With only the rear feet on the ground the kinematic fit of [`crate::kinematic`] is
 //! degenerate: the rotation about the line through the two feet (the seat's pitch) is not
 //! observable from them. The reference gives up and fixes the torso in a constant frame
-//! (spec §8.4). Ours combines what each sensor observes:
+//! (docs/reference-notes.md §15). Ours combines what each sensor observes:
 //! * **roll and pitch** from the IMU's attitude, which is referenced to gravity, smoothed by a
 //!   complementary filter: the gyro is integrated and the result pulled towards the IMU's
 //!   attitude with time constant [`SeatedEstimator::attitude_time_constant`] (the seat is

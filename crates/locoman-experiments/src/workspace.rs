@@ -52,7 +52,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// weight).
 pub const STANCE_BASE_HEIGHT: f64 = 0.2835;
 /// Rear-leg joint angles `(hip, thigh, calf)` of the upright (bimanual) posture, rad: the
-/// reference's bimanual hold (spec §4.8).
+/// reference's bimanual hold (docs/reference-notes.md §9).
 pub const UPRIGHT_REAR_LEG_Q: [f64; 3] = [0.0, 2.35, -2.17];
 /// Radius of the foot spheres, m: the upright base is lifted until the rear feet rest on the floor.
 const FOOT_RADIUS: f64 = 0.02;

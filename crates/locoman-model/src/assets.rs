@@ -48,7 +48,7 @@ pub fn go1() -> Model {
 }
 
 /// The manipulators' reset (folded) joint angles `[joint_1, joint_2, joint_3]`, rad, right arm
-/// then left (spec §5.1): folded back along the calves.
+/// then left (docs/reference-notes.md §10): folded back along the calves.
 pub const ARM_RESET_Q: [[f64; 3]; 2] = [
     [-std::f64::consts::PI, -0.05, 0.0],
     [-std::f64::consts::PI, 0.05, 0.0],
@@ -97,7 +97,7 @@ pub fn lying_configuration(model: &Model, base_height: f64) -> Vec<f64> {
     q
 }
 
-/// The reference standing pose of LocoMan / Go1 (spec §2.9): legs `(0, 0.9, −1.8)` rad, arms
+/// The reference standing pose of LocoMan / Go1 (docs/reference-notes.md §1): legs `(0, 0.9, −1.8)` rad, arms
 /// folded along the calves (`joint_1 = −π`, `joint_2 = ∓0.05`, `joint_3 = 0`), base upright at
 /// `base_height` metres. Joints are recognised by name suffix; others stay at zero.
 pub fn standing_configuration(model: &Model, base_height: f64) -> Vec<f64> {

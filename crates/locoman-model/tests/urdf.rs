@@ -48,7 +48,7 @@ fn locoman_has_the_paper_structure_and_mass() {
         let id = m.frame_id(f).unwrap_or_else(|| panic!("frame {f}"));
         assert_eq!(m.frames[id].kind, FrameKind::Body);
     }
-    // Merged bodies as the spec's §2.4 table: base = trunk + 4 hip rotors, front calf = calf + foot + link_1.
+    // Merged bodies as the reference's composite bodies: base = trunk + 4 hip rotors, front calf = calf + foot + link_1.
     assert!((m.joint(1).inertia.mass - 5.56).abs() < 1e-12);
     let fr_calf = m.joint(m.joint_id("1_FR_calf_joint").unwrap());
     assert!((fr_calf.inertia.mass - 0.204496).abs() < 1e-6);

@@ -1,4 +1,4 @@
-//! Gamepad teleoperation: the reference's button and axis layout (spec §10.1) as a pure mapping
+//! Gamepad teleoperation: the reference's button and axis layout (docs/reference-notes.md §17) as a pure mapping
 //! from a [`PadState`] to commands, dead zones, a calibration of the sticks' rest positions, and a
 //! gilrs adapter that reads the first connected pad.
 //!

@@ -1,7 +1,7 @@
 //! Keyboard teleoperation: the key → command mapping as a pure function (tested without a
 //! terminal), and a terminal adapter (crossterm raw mode) that reads key presses.
 //!
-//! Keys (the reference's layout, spec §10.2, plus safety keys):
+//! Keys (the reference's layout, docs/reference-notes.md §17, plus safety keys):
 //!
 //! | key | command |
 //! |---|---|

@@ -1,6 +1,6 @@
 //! # locoman-teleop
 //!
-//! The operator's side of LocoMan (paper §V-D; spec §10): every input — keyboard, gamepad, a
+//! The operator's side of LocoMan (paper §V-D; docs/reference-notes.md §17): every input — keyboard, gamepad, a
 //! network stream, human motion — becomes [`OperatorCommand`]s that go down **one**
 //! [`CommandPath`] (e-stop latch, rate limit, finiteness, ranges, legality in the current mode,
 //! and a watchdog) before they reach the [`locoman_commander::Commander`].

@@ -1,4 +1,4 @@
-//! Phase-based gait scheduler (spec §7.1): each leg's phase advances at the gait frequency with
+//! Phase-based gait scheduler (docs/reference-notes.md §13): each leg's phase advances at the gait frequency with
 //! a fixed offset; a leg swings during the last `swing_fraction` of its cycle.
 
 /// Gait parameters. Default: the reference trot, 2 Hz, offsets (FR, FL, RR, RL) = (0, π, π, 0),

@@ -1,7 +1,7 @@
 //! Joint-space keyframe trajectories for the legs: the bimanual stand-up and sit-down.
 //!
 //! The reference replays joint recordings of Unitree's own controller that were never
-//! published (spec §4.8). Ours are keyframes: a list of symmetric leg poses `(thigh, calf)` for
+//! published (docs/reference-notes.md §9). Ours are keyframes: a list of symmetric leg poses `(thigh, calf)` for
 //! the front and the rear pair, each reached at the end of its `duration` along the Bézier
 //! profile `s = 3u² − 2u³` (the switch tables' one) from the previous one, so every leg starts and stops each segment at rest.
 //! The hips hold abduction 0. The first segment starts from each leg's own measured angles, so

@@ -1,4 +1,4 @@
-//! Raibert swing-leg planner (spec §7.2), with the velocity and acceleration of the profile as
+//! Raibert swing-leg planner (docs/reference-notes.md §14), with the velocity and acceleration of the profile as
 //! feed-forward (the reference sends zeros).
 //!
 //! On swing onset the foot's start is latched; the foot rises along a smooth cubic to an apex
@@ -8,7 +8,7 @@
 use locoman_control::wbic::PointTarget;
 use locoman_model::spatial::{Mat3, Vec3};
 
-/// Raibert planner parameters (spec §3.8).
+/// Raibert planner parameters (docs/reference-notes.md §4).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RaibertParams {
     /// Hip positions in the base frame (FR, FL, RR, RL), m.

@@ -1,10 +1,10 @@
-//! The switch planner (spec §4.4): a table of timed actions that moves the torso (6D), one
+//! The switch planner (docs/reference-notes.md §6): a table of timed actions that moves the torso (6D), one
 //! front foot (3D) and both arms (joint space) from where they are to each row's targets, one
 //! row after the other, with the cubic Bézier profile s(φ) = 3φ² − 2φ³ and a hold after each row.
 //!
 //! Mode switchers (single foot / single gripper in and out) are built from it. The torso's rpy
 //! is interpolated as a plain vector and its rates are fed forward as the angular velocity, as
-//! in the reference: the switch angles are small (the spec's rows change rpy by ≤ 0.4 rad).
+//! in the reference: the switch angles are small (the reference's rows change rpy by ≤ 0.4 rad; docs/reference-notes.md §6–7).
 //!
 //! Frames: everything is in the world (estimator) frame; torso targets are absolute.
 

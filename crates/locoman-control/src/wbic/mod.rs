@@ -20,7 +20,7 @@
 //! hierarchy is solved again; what remains outside is clamped. So no tick is refused for a
 //! position limit, and every `q_des` lies inside its range (docs/controller.md).
 //!
-//! Where we differ from the public reference code (spec §6.9), and why:
+//! Where we differ from the public reference code (docs/reference-notes.md §12), and why:
 //! * Kd terms of swing-foot and gripper tasks have the paper's sign (the code anti-damps).
 //! * `J̇q̇` is taken in LOCAL_WORLD_ALIGNED like the Jacobians (the code mixes in LOCAL).
 //! * The QP keeps the base–joint coupling `M_bj q̈_j` of Eq. 7 (the code drops it), and the
@@ -104,7 +104,7 @@ pub struct Gains {
     pub kd: f64,
 }
 
-/// Task gains (paper Table V; spec §3.4).
+/// Task gains (paper Table V; docs/reference-notes.md §3).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TaskGains {
     /// Torso position.
@@ -160,7 +160,7 @@ impl TaskGains {
 /// refusing the tick (a factor of the limit).
 pub const DELTA_Q_CLAMP_BAND: f64 = 1.5;
 
-/// Limits checked before anything reaches the actuators (spec §6.7; per mode). A Δq up to
+/// Limits checked before anything reaches the actuators (docs/reference-notes.md §11; per mode). A Δq up to
 /// [`DELTA_Q_CLAMP_BAND`] times its limit is clamped to it; anything beyond a limit refuses the
 /// tick. Joint position limits are not among them: the joint-limit task holds a joint whose
 /// target leaves its range at the limit, in every mode (see [`WholeBodyController::compute`]).
@@ -340,7 +340,7 @@ pub enum QpSolver {
     Clarabel,
 }
 
-/// Tunable parts of the controller (defaults from spec §3.4).
+/// Tunable parts of the controller (defaults from docs/reference-notes.md §3).
 #[derive(Debug, Clone, PartialEq)]
 pub struct WbcConfig {
     /// The QP solver.
@@ -1053,7 +1053,7 @@ impl WholeBodyController {
             }
         }
 
-        // Clip accelerations (spec §3.4).
+        // Clip accelerations (docs/reference-notes.md §3).
         let (lo, hi) = self.config.base_acc_limits;
         for k in 0..6 {
             self.ddq[k] = self.ddq[k].clamp(lo[k], hi[k]);

@@ -10,7 +10,7 @@ use locoman_model::spatial::{quat_xyzw_to_matrix, Mat3, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
 use locoman_sim::Scene;
 
-/// Folded arm angles (spec §2.9), right and left.
+/// Folded arm angles (docs/reference-notes.md §1), right and left.
 pub const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 
 /// Quintic smooth step from 0 to 1 over `duration`: (s, ṡ, s̈) at time `t`.

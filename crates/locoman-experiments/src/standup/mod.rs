@@ -2,7 +2,7 @@
 //! judged by simulating the whole robot in MuJoCo (`locoman plan-standup`).
 //!
 //! The reference replays a recording of Unitree's controller that was never published
-//! (spec §4.8). The seat it reaches (rear legs `(0, 2.35, −2.17)`, trunk at about 100° of
+//! (docs/reference-notes.md §9). The seat it reaches (rear legs `(0, 2.35, −2.17)`, trunk at about 100° of
 //! pitch, resting on the rear thighs and feet) cannot be reached quasi-statically: the front
 //! legs lose the ground near 30° of pitch while the centre of mass is still ahead of the rear
 //! support, so the trunk must be thrown. A throw within the motors' torque limits is a narrow

@@ -2,7 +2,7 @@
 //! crate): ids 1–4 the right arm (joint 1, 2, 3, jaw), 5–8 the left, 1 Mbaud, current-based
 //! position mode, sync read of current, velocity and position, sync write of goal positions, the bus
 //! watchdog armed so that the servos stop when the link dies, and the sim ↔ real angle map of the
-//! reference (spec §9.5, §3):
+//! reference (docs/reference-notes.md §16):
 //! `real = circle_offset + sim · scale + offset`, `scale = [−1, 1, −1, 1, 1, 1, −1, 1]`,
 //! `offset = [−π, 0, 0, 0, π, 0, 0, 0]`, with `circle_offset = 2π` for a servo whose first
 //! reading is above π; sim targets clipped to ±3.3 rad first. Positions are `ticks · 2π/4096`
