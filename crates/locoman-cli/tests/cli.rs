@@ -384,7 +384,7 @@ fn comments_cite_documents_that_exist() {
                 let rest = &text[at + 5 + doc.len()..];
                 for section in rest
                     .trim_start()
-                    .split(|c: char| c == ')' || c == ':' || c == ';')
+                    .split([')', ':', ';'])
                     .next()
                     .unwrap_or("")
                     .split(',')
