@@ -3,9 +3,14 @@
 //! them). Beside them the log uses Foxglove's well-known `FrameTransforms`, `SceneUpdate` and
 //! `Log` for the 3D panel and the log panel.
 //!
-//! Numbers are `float` (f32: 7 significant digits, far finer than the sensors) except times;
-//! joints are in the model's actuated order, named in `name`; feet are FR, FL, RR, RL; grippers
-//! right, left; four messages per tick. Units: m, rad, s, N, N·m; `_b` in the base frame, otherwise the world.
+//! Numbers are `float`s rounded to the steps of [`crate::channels::resolution`] (far finer
+//! than the sensors), times are `double`s. Joints are in the model's actuated order, named in
+//! `name`; feet are FR, FL, RR, RL; grippers right, left; four messages per tick. Units: m,
+//! rad, s, N, N·m; `_b` in the base frame, otherwise the world.
+//!
+//! A message's protobuf field numbers are its fields' declaration order (the SDK's derive), and
+//! [`crate::read`] decodes by them: add new fields at the end of a message only, so that older
+//! logs still read.
 
 /// One control tick as the controller saw it: time, mode, how the command came about, timing,
 /// the commanded velocity and the controller's targets with their tracking errors
