@@ -11,6 +11,7 @@
 
 pub mod joint_pd;
 pub mod joint_ramp;
+pub mod output;
 pub mod qp;
 pub mod seated;
 pub mod wbic;

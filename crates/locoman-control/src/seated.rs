@@ -19,6 +19,7 @@
 //! gracefully. Targets are clamped inside the joint limits. The rear legs hold their seat at
 //! joint level; their targets are the caller's.
 
+use crate::output::ControllerOutput;
 use crate::wbic::{PoseTarget, WbcError};
 use locoman_dynamics::algorithm::frames::{frame_jacobian, ReferenceFrame};
 use locoman_dynamics::algorithm::kinematics::{forward_kinematics, update_frame_placements};
@@ -54,25 +55,13 @@ pub struct HoldTargets<'a> {
     pub tau_ff: &'a [f64],
 }
 
-/// The controller's output for every actuated joint (model order): the front limbs' from the
-/// controller, the others' from the [`HoldTargets`].
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct SeatedOutput {
-    /// Position targets, rad.
-    pub q_des: Vec<f64>,
-    /// Velocity targets, rad/s.
-    pub dq_des: Vec<f64>,
-    /// Feed-forward torques, N·m.
-    pub tau_ff: Vec<f64>,
-}
-
 /// The seated bimanual controller (see the module docs).
 pub struct SeatedBimanual {
     model: Model,
     data: Data,
     jacobian: DMatrix<f64>,
     limbs: [Limb; 2],
-    out: SeatedOutput,
+    out: ControllerOutput,
 }
 
 impl SeatedBimanual {
@@ -119,10 +108,12 @@ impl SeatedBimanual {
             data: Data::new(model),
             jacobian: DMatrix::zeros(6, model.nv),
             limbs: [limb("1_FR")?, limb("2_FL")?],
-            out: SeatedOutput {
+            out: ControllerOutput {
                 q_des: vec![0.0; n],
                 dq_des: vec![0.0; n],
                 tau_ff: vec![0.0; n],
+                contact_forces: Vec::new(),
+                ddq: Vec::new(),
             },
             model: model.clone(),
         })
@@ -136,7 +127,7 @@ impl SeatedBimanual {
         v: &[f64],
         grippers: &[PoseTarget; 2],
         hold: HoldTargets<'_>,
-    ) -> Result<&SeatedOutput, WbcError> {
+    ) -> Result<&ControllerOutput, WbcError> {
         if q.len() != self.model.nq || v.len() != self.model.nv {
             return Err(WbcError::BadInput {
                 reason: "state of the wrong length".into(),

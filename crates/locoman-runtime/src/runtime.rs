@@ -20,7 +20,7 @@ use locoman_commander::{Commander, Directive, FsmState, JointTargets, Mode, Side
 use locoman_control::joint_pd::{stand_command_at, GainSet};
 use locoman_control::joint_ramp::{JointRamp, STAND_UP_S};
 use locoman_control::seated::{HoldTargets, SeatedBimanual};
-use locoman_control::wbic::WbcOutput;
+use locoman_control::wbic::ControllerOutput;
 use locoman_control::wbic::{WbcConfig, WbcError, WholeBodyController};
 use locoman_estimation::{EstimatorError, EstimatorPolicy, KalmanConfig, Support};
 use locoman_model::Model;
@@ -268,7 +268,7 @@ impl Runtime {
     }
 
     /// The whole-body controller's output of the last tick, if it ran and took the tick.
-    pub fn wbc_output(&self) -> Option<&WbcOutput> {
+    pub fn wbc_output(&self) -> Option<&ControllerOutput> {
         self.wbc
             .as_ref()
             .filter(|_| self.wbc_fresh)

@@ -42,6 +42,7 @@ mod small_gemm;
 
 use small_gemm::gemm;
 
+pub use crate::output::ControllerOutput;
 pub use pinv::{dynamically_consistent_pinv_into, pinv, pinv_into, PinvWorkspace, PINV_TOLERANCE};
 
 use crate::qp::{GoldfarbIdnani, QpError, QpProblem};
@@ -376,21 +377,6 @@ impl Default for WbcConfig {
     }
 }
 
-/// The controller's output for the joint-level PD (actuated joints, model order).
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct WbcOutput {
-    /// Position targets, rad.
-    pub q_des: Vec<f64>,
-    /// Velocity targets, rad/s.
-    pub dq_des: Vec<f64>,
-    /// Feed-forward torques, N·m.
-    pub tau_ff: Vec<f64>,
-    /// Contact forces of the stance feet (world frame, N), in FR, FL, RR, RL order.
-    pub contact_forces: Vec<Vec3>,
-    /// The generalized acceleration the torques realise (base in the base frame).
-    pub ddq: Vec<f64>,
-}
-
 /// Why a tick produced no new command (the last safe one stands).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum WbcError {
@@ -502,9 +488,9 @@ pub struct WholeBodyController {
     torso: FrameIndex,
     feet: [FrameIndex; 4],
     grippers: Option<[FrameIndex; 2]>,
-    last_safe: WbcOutput,
+    last_safe: ControllerOutput,
     has_safe: bool,
-    output: WbcOutput,
+    output: ControllerOutput,
     jac: DMatrix<f64>,
     zero_v: Vec<f64>,
     q_scratch: Vec<f64>,
@@ -568,7 +554,7 @@ impl WholeBodyController {
         };
         let n = model.nv;
         let joints = model.actuated_joints().count();
-        let output = WbcOutput {
+        let output = ControllerOutput {
             q_des: Vec::with_capacity(joints),
             dq_des: Vec::with_capacity(joints),
             tau_ff: Vec::with_capacity(joints),
@@ -624,7 +610,7 @@ impl WholeBodyController {
 
     /// The last command that passed every check (what the robot should keep doing when a tick
     /// fails).
-    pub fn last_safe(&self) -> Option<&WbcOutput> {
+    pub fn last_safe(&self) -> Option<&ControllerOutput> {
         self.has_safe.then_some(&self.last_safe)
     }
 
@@ -951,7 +937,7 @@ impl WholeBodyController {
 
     /// The output of the last [`WholeBodyController::compute`] that succeeded (all zero
     /// before the first).
-    pub fn output(&self) -> &WbcOutput {
+    pub fn output(&self) -> &ControllerOutput {
         &self.output
     }
 
@@ -963,7 +949,7 @@ impl WholeBodyController {
         q: &[f64],
         v: &[f64],
         cmd: &WbcCommand,
-    ) -> Result<&WbcOutput, WbcError> {
+    ) -> Result<&ControllerOutput, WbcError> {
         let nv = self.model.nv;
         validate_command(cmd)?;
         // Rigid-body terms at (q, v); FK with a = 0 makes frame accelerations the drifts.

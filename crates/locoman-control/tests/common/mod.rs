@@ -3,8 +3,8 @@
 #![allow(dead_code)]
 
 use locoman_control::wbic::{
-    OrientationTarget, PointTarget, SafetyLimits, TaskGains, WbcCommand, WbcConfig, WbcError,
-    WbcOutput, WholeBodyController,
+    ControllerOutput, OrientationTarget, PointTarget, SafetyLimits, TaskGains, WbcCommand,
+    WbcConfig, WbcError, WholeBodyController,
 };
 use locoman_model::spatial::{quat_xyzw_to_matrix, Mat3, Vec3};
 use locoman_robot::{GroundTruthSource, Robot};
@@ -113,7 +113,7 @@ impl Rig {
     /// One control tick through the runtime: the WBIC on the true state, its output through
     /// the joint PD; the output, or the controller's refusal (the last safe command then went
     /// out).
-    pub fn tick(&mut self, cmd: &WbcCommand) -> Result<WbcOutput, WbcError> {
+    pub fn tick(&mut self, cmd: &WbcCommand) -> Result<ControllerOutput, WbcError> {
         self.inner.script.next = Some(locoman_commander::Directive::WholeBody(cmd.clone()));
         let refused = self.inner.try_tick().is_err();
         assert!(
