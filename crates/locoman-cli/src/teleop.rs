@@ -369,7 +369,7 @@ impl Operator for Teleop {
     fn observe(&mut self, record: &TickRecord) {
         let now = record.time;
         let wall = self.start.elapsed().as_secs_f64();
-        let watchdog = format!("{:?}", self.path.watchdog()).to_lowercase();
+        let watchdog = self.path.watchdog();
         if let Source::Net { server, .. } = &mut self.source {
             // The estimate the controller runs on (before the first one: the model's neutral
             // configuration, as nothing is estimated while settling).
@@ -383,7 +383,7 @@ impl Operator for Teleop {
                     t: now,
                     mode: record.state.to_string(),
                     estop: self.path.estopped(),
-                    watchdog: watchdog.clone(),
+                    watchdog,
                     base: BasePose {
                         p: [q[0], q[1], q[2]],
                         q: [q[3], q[4], q[5], q[6]],

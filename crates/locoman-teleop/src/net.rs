@@ -163,7 +163,7 @@ pub struct StateMessage {
     /// E-stop latched.
     pub estop: bool,
     /// The watchdog's state (`fresh`, `holding`, `settling`).
-    pub watchdog: String,
+    pub watchdog: crate::Watchdog,
     /// Estimated base pose.
     pub base: BasePose,
     /// Commanded velocity `[vx, vy, yaw_rate]`.

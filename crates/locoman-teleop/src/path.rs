@@ -178,8 +178,8 @@ pub enum Refused {
     Fsm(String),
 }
 
-/// What the watchdog is doing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+/// What the watchdog is doing; `fresh`, `holding`, `settling` in the state stream and logs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Watchdog {
     /// No operator yet, or commands are fresh.
@@ -188,6 +188,16 @@ pub enum Watchdog {
     Holding,
     /// Commands are stale for long: settling to (or holding) stance.
     Settling,
+}
+
+impl std::fmt::Display for Watchdog {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Watchdog::Fresh => "fresh",
+            Watchdog::Holding => "holding",
+            Watchdog::Settling => "settling",
+        })
+    }
 }
 
 /// One client's token bucket: tokens and the time they were counted at, s.

@@ -15,7 +15,7 @@ fn state(t: f64) -> StateMessage {
         t,
         mode: "stance".into(),
         estop: false,
-        watchdog: "fresh".into(),
+        watchdog: locoman_teleop::Watchdog::Fresh,
         base: BasePose {
             p: [0.0, 0.0, 0.28],
             q: [0.0, 0.0, 0.0, 1.0],
