@@ -19,7 +19,7 @@
 use crate::bimanual::{BimanualCommander, BimanualTransitions, Progress};
 use crate::directive::Directive;
 use crate::fsm::{Fsm, FsmState, Mode, ModeRequest, Refusal, Side};
-use crate::mission::{MissionMode, TorsoOffset, JAW_RANGE, JAW_RESET, MAX_SPEED, MAX_TORSO_OFFSET};
+use crate::mission::{TorsoOffset, JAW_RANGE, JAW_RESET, MAX_SPEED, MAX_TORSO_OFFSET};
 use crate::planners::{
     GaitParams, PoseSpline, RaibertParams, SwitchPlanner, SwitchSample, SwitchStart,
 };
@@ -203,11 +203,11 @@ impl Commander {
 
     /// Requests a mode. Single-arm modes need a model with feet, grippers and arms
     /// ([`Refusal::Unavailable`] otherwise).
-    pub fn request(&mut self, mode: MissionMode) -> Result<(), Refusal> {
+    pub fn request(&mut self, mode: Mode) -> Result<(), Refusal> {
         let result = self.take_request(mode);
         self.requests += 1;
         self.last_request = Some(ModeRequest {
-            mode: mode.mode(),
+            mode,
             refusal: result.as_ref().err().cloned(),
         });
         result
@@ -223,8 +223,8 @@ impl Commander {
         self.last_request.as_ref()
     }
 
-    fn take_request(&mut self, mode: MissionMode) -> Result<(), Refusal> {
-        let to = mode.mode();
+    fn take_request(&mut self, mode: Mode) -> Result<(), Refusal> {
+        let to = mode;
         if matches!(
             to,
             Mode::SingleFoot(_) | Mode::SingleGripper(_) | Mode::LocoManipulation

@@ -112,6 +112,54 @@ impl std::fmt::Display for Mode {
     }
 }
 
+/// A name that is not a mode's.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown mode `{name}` (modes: {})", Mode::ALL.map(|m| m.to_string()).join(", "))]
+pub struct UnknownMode {
+    /// The name given.
+    pub name: String,
+}
+
+impl Mode {
+    /// Every mode, in the order of the paper's Table III (the single-limb modes right first).
+    pub const ALL: [Mode; 8] = [
+        Mode::Stance,
+        Mode::Locomotion,
+        Mode::LocoManipulation,
+        Mode::SingleFoot(Side::Right),
+        Mode::SingleFoot(Side::Left),
+        Mode::SingleGripper(Side::Right),
+        Mode::SingleGripper(Side::Left),
+        Mode::Bimanual,
+    ];
+}
+
+/// The names of [`Mode`]'s `Display`: `"single_gripper_right".parse::<Mode>()`.
+impl std::str::FromStr for Mode {
+    type Err = UnknownMode;
+
+    fn from_str(name: &str) -> Result<Self, UnknownMode> {
+        Mode::ALL
+            .into_iter()
+            .find(|m| m.to_string() == name)
+            .ok_or_else(|| UnknownMode { name: name.into() })
+    }
+}
+
+/// Modes are their names in missions, the teleop protocol, reports and logs.
+impl serde::Serialize for Mode {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Mode {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = <std::borrow::Cow<'de, str>>::deserialize(d)?;
+        name.parse().map_err(serde::de::Error::custom)
+    }
+}
+
 /// A settled mode's name, or `from → to` during a switch.
 impl std::fmt::Display for FsmState {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

@@ -24,4 +24,4 @@ pub use commander::{CommandError, Commander};
 pub use directive::{Directive, JointTargets, SeatedTargets};
 pub use fsm::{Fsm, FsmState, Mode, ModeRequest, Refusal, Side};
 pub use locomotion::{LocomotionCommander, VelocityCommand, MAX_ACCELERATION, MAX_JERK};
-pub use mission::{Mission, MissionError, MissionMode, TorsoOffset};
+pub use mission::{Mission, MissionError, TorsoOffset};

@@ -48,7 +48,7 @@
 //! naming the step (TOML errors also give the line).
 
 use crate::commander::{MAX_BIMANUAL_OFFSET, MAX_MANIPULATION_OFFSET};
-use crate::fsm::{Mode, Side};
+use crate::fsm::Mode;
 use crate::VelocityCommand;
 use serde::Deserialize;
 
@@ -61,44 +61,6 @@ pub const JAW_RESET: f64 = 0.02;
 
 /// Limits of the stance torso offsets: position (m) and angle (rad).
 pub const MAX_TORSO_OFFSET: (f64, f64) = (0.05, 0.3);
-
-/// A mode a mission can request.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum MissionMode {
-    /// Four feet down.
-    Stance,
-    /// Trotting.
-    Locomotion,
-    /// Trotting with the right gripper's orientation held (`manipulation` roll/pitch/yaw turn it).
-    LocoManipulation,
-    /// Front-right foot lifted and moved (`manipulation` offsets).
-    SingleFootRight,
-    /// Front-left foot lifted and moved.
-    SingleFootLeft,
-    /// Front-right leg lifted, right gripper in 6D (`gripper` offsets).
-    SingleGripperRight,
-    /// Front-left leg lifted, left gripper in 6D.
-    SingleGripperLeft,
-    /// Seated on the rear legs, both grippers in 6D (`bimanual` offsets).
-    Bimanual,
-}
-
-impl MissionMode {
-    /// The FSM mode this request asks for.
-    pub fn mode(self) -> Mode {
-        match self {
-            Self::Stance => Mode::Stance,
-            Self::Locomotion => Mode::Locomotion,
-            Self::SingleFootRight => Mode::SingleFoot(Side::Right),
-            Self::SingleFootLeft => Mode::SingleFoot(Side::Left),
-            Self::SingleGripperRight => Mode::SingleGripper(Side::Right),
-            Self::SingleGripperLeft => Mode::SingleGripper(Side::Left),
-            Self::LocoManipulation => Mode::LocoManipulation,
-            Self::Bimanual => Mode::Bimanual,
-        }
-    }
-}
 
 /// Stance torso offsets from the stance pose.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize, serde::Serialize)]
@@ -193,7 +155,7 @@ pub struct Step {
     pub at: f64,
     /// A mode request.
     #[serde(default)]
-    pub request: Option<MissionMode>,
+    pub request: Option<Mode>,
     /// A locomotion velocity.
     #[serde(default)]
     pub velocity: Option<MissionVelocity>,

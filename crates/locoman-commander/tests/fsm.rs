@@ -78,12 +78,12 @@ fn requests_mid_transition_are_refused_not_queued() {
 
 #[test]
 fn single_arm_modes_are_refused_on_a_robot_without_grippers() {
-    use locoman_commander::{Commander, FsmState, MissionMode, Mode, Refusal};
+    use locoman_commander::{Commander, FsmState, Mode, Refusal};
     let mut c = Commander::new(&locoman_model::assets::go1());
-    let e = c.request(MissionMode::SingleGripperLeft).unwrap_err();
+    let e = c.request(Mode::SingleGripper(Side::Left)).unwrap_err();
     assert!(matches!(e, Refusal::Unavailable { .. }), "{e}");
     assert_eq!(c.state(), FsmState::In(Mode::Stance), "kept its mode");
-    let e = c.request(MissionMode::Bimanual).unwrap_err();
+    let e = c.request(Mode::Bimanual).unwrap_err();
     assert!(
         matches!(
             e,
@@ -96,9 +96,9 @@ fn single_arm_modes_are_refused_on_a_robot_without_grippers() {
     );
     assert_eq!(c.state(), FsmState::In(Mode::Stance), "kept its mode");
     let mut c = Commander::new(&locoman_model::assets::locoman());
-    c.request(MissionMode::SingleFootRight).unwrap();
+    c.request(Mode::SingleFoot(Side::Right)).unwrap();
     assert!(matches!(
-        c.request(MissionMode::SingleFootRight),
+        c.request(Mode::SingleFoot(Side::Right)),
         Err(Refusal::InTransition { .. })
     ));
 }
@@ -196,13 +196,13 @@ fn jaw_targets_are_clamped_to_their_range_and_nan_is_refused() {
 
 #[test]
 fn loco_manipulation_takes_the_commanded_height() {
-    use locoman_commander::{Commander, FsmState, MissionMode, Mode};
+    use locoman_commander::{Commander, FsmState, Mode};
     let model = locoman_model::assets::locoman();
     let q = locoman_model::assets::standing_configuration(&model, 0.28);
     let v = vec![0.0; model.nv];
     let mut c = Commander::new(&model);
     c.set_locomotion_height(Some(0.2)).unwrap();
-    c.request(MissionMode::LocoManipulation).unwrap();
+    c.request(Mode::LocoManipulation).unwrap();
     let dt = 0.0025;
     let mut last = None;
     for _ in 0..2000 {
@@ -221,5 +221,34 @@ fn loco_manipulation_takes_the_commanded_height() {
         (cmd.torso_position.position.z - 0.2).abs() < 1e-6,
         "{}",
         cmd.torso_position.position.z
+    );
+}
+
+/// One vocabulary: every mode's name parses back to it, in missions and the teleop protocol as
+/// in logs; an unknown name is an error that lists the modes.
+#[test]
+fn mode_names_parse_back_and_unknown_ones_are_refused() {
+    use locoman_commander::Mode;
+    for m in Mode::ALL {
+        assert_eq!(m.to_string().parse::<Mode>(), Ok(m));
+    }
+    let e = "moonwalk".parse::<Mode>().unwrap_err();
+    assert!(
+        e.to_string().contains("moonwalk") && e.to_string().contains("single_gripper_left"),
+        "{e}"
+    );
+    let mission = locoman_commander::Mission::from_toml(
+        "[[step]]\nat = 1.0\nrequest = \"single_foot_left\"\n",
+    )
+    .unwrap();
+    assert_eq!(
+        mission.steps[0].request,
+        Some(Mode::SingleFoot(locoman_commander::Side::Left))
+    );
+    assert!(
+        locoman_commander::Mission::from_toml("[[step]]\nat = 1.0\nrequest = \"fly\"\n")
+            .unwrap_err()
+            .to_string()
+            .contains("fly")
     );
 }

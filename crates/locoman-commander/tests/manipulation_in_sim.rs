@@ -3,7 +3,8 @@
 //! back to stance — no fall, no torso contact, the targets reached, four feet down at the end.
 
 use locoman_commander::planners::PoseSpline;
-use locoman_commander::{FsmState, MissionMode, Mode, TorsoOffset};
+use locoman_commander::Side;
+use locoman_commander::{FsmState, Mode, TorsoOffset};
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3};
 use locoman_robot::GroundTruthSource;
 use locoman_runtime::testkit::Rig;
@@ -44,14 +45,14 @@ const PATH_POSES: [([f64; 3], [f64; 3]); 4] = [
 /// Stance for 0.5 s, request `mode`, once in it follow `target`, then request stance and run
 /// until `duration`. `frame` is the manipulated frame. Tracking errors are averaged over the
 /// last second of the hold (offset) or the whole path.
-fn run(mode: MissionMode, frame: &str, target: Target, duration: f64) -> Run {
+fn run(mode: Mode, frame: &str, target: Target, duration: f64) -> Run {
     run_on(mode, frame, target, duration, false)
 }
 
 /// As [`run`]; with `estimated`, the commander and the controller run on the Kalman-filter
 /// estimate from the `flat` scene's noisy sensors (Go1-like), and errors are still measured
 /// against ground truth.
-fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimated: bool) -> Run {
+fn run_on(mode: Mode, frame: &str, target: Target, duration: f64, estimated: bool) -> Run {
     let scene = if estimated {
         Scene::builtin("flat").unwrap()
     } else {
@@ -90,7 +91,7 @@ fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimat
         let (commander, robot) = (rig.runtime.commander_mut(), &rig.robot);
         if k == (0.5 / dt) as usize {
             commander.request(mode).unwrap();
-            assert!(commander.request(MissionMode::Locomotion).is_err());
+            assert!(commander.request(Mode::Locomotion).is_err());
         }
         if r.entered.is_none()
             && !matches!(
@@ -141,7 +142,7 @@ fn run_on(mode: MissionMode, frame: &str, target: Target, duration: f64, estimat
                 count += 1;
             }
             if !stance_requested && t >= te + hold_s {
-                commander.request(MissionMode::Stance).unwrap();
+                commander.request(Mode::Stance).unwrap();
                 stance_requested = true;
             }
         }
@@ -203,13 +204,13 @@ fn check(name: &str, r: &Run, hold_s: f64, enter_s: f64, leave_s: f64, max_error
 fn single_gripper_enters_moves_the_gripper_in_6d_and_returns_to_stance_on_both_sides() {
     for (mode, frame, y, name) in [
         (
-            MissionMode::SingleGripperRight,
+            Mode::SingleGripper(Side::Right),
             "1_FR_eef",
             -0.02,
             "single gripper (right)",
         ),
         (
-            MissionMode::SingleGripperLeft,
+            Mode::SingleGripper(Side::Left),
             "2_FL_eef",
             0.02,
             "single gripper (left)",
@@ -232,13 +233,13 @@ fn single_gripper_enters_moves_the_gripper_in_6d_and_returns_to_stance_on_both_s
 fn single_foot_enters_moves_the_foot_and_returns_to_stance_on_both_sides() {
     for (mode, frame, y, name) in [
         (
-            MissionMode::SingleFootRight,
+            Mode::SingleFoot(Side::Right),
             "1_FR_foot",
             -0.02,
             "single foot (right)",
         ),
         (
-            MissionMode::SingleFootLeft,
+            Mode::SingleFoot(Side::Left),
             "2_FL_foot",
             0.02,
             "single foot (left)",
@@ -258,7 +259,7 @@ fn single_foot_enters_moves_the_foot_and_returns_to_stance_on_both_sides() {
 #[test]
 fn single_gripper_follows_an_8_s_cubic_b_spline_through_four_poses() {
     let r = run(
-        MissionMode::SingleGripperRight,
+        Mode::SingleGripper(Side::Right),
         "1_FR_eef",
         Target::Path,
         18.5,
@@ -285,7 +286,7 @@ fn single_gripper_on_the_kalman_filter_estimate_with_noisy_sensors() {
         yaw: 0.2,
     };
     let r = run_on(
-        MissionMode::SingleGripperRight,
+        Mode::SingleGripper(Side::Right),
         "1_FR_eef",
         Target::Offset(offset),
         13.0,

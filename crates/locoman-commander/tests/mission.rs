@@ -1,18 +1,16 @@
 //! Mission files: the built-in tour parses; bad files are errors naming the step or line.
 
-use locoman_commander::{Mission, MissionError, MissionMode};
+use locoman_commander::Side;
+use locoman_commander::{Mission, MissionError, Mode};
 
 #[test]
 fn the_tour_parses() {
     let m = Mission::from_toml(include_str!("../../../assets/missions/tour.toml")).unwrap();
+    assert!(m.steps.iter().any(|s| s.request == Some(Mode::Locomotion)));
     assert!(m
         .steps
         .iter()
-        .any(|s| s.request == Some(MissionMode::Locomotion)));
-    assert!(m
-        .steps
-        .iter()
-        .any(|s| s.request == Some(MissionMode::SingleGripperRight)));
+        .any(|s| s.request == Some(Mode::SingleGripper(Side::Right))));
     assert!(m.steps.iter().any(|s| s.manipulation.is_some()));
     assert!(m.steps.windows(2).all(|w| w[0].at <= w[1].at));
 }

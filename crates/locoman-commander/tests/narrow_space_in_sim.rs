@@ -2,7 +2,7 @@
 //! the floor (lower than the standing torso) by lowering the locomotion height, without touching
 //! it, on ground-truth state.
 
-use locoman_commander::{FsmState, MissionMode, Mode, VelocityCommand};
+use locoman_commander::{FsmState, Mode, VelocityCommand};
 use locoman_robot::GroundTruthSource;
 use locoman_runtime::testkit::Rig;
 use locoman_sim::Scene;
@@ -20,7 +20,7 @@ fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
         let t = k as f64 * dt;
         let commander = rig.runtime.commander_mut();
         if k == (0.5 / dt) as usize {
-            commander.request(MissionMode::Locomotion).unwrap();
+            commander.request(Mode::Locomotion).unwrap();
             commander.set_locomotion_height(Some(0.18)).unwrap();
         }
         if k == (3.0 / dt) as usize {
@@ -39,7 +39,7 @@ fn trots_under_a_bed_with_0_25_m_clearance_without_touching_it() {
         }
         if let Some(tp) = passed_at {
             if !stance_requested && t > tp + 1.0 {
-                commander.request(MissionMode::Stance).unwrap();
+                commander.request(Mode::Stance).unwrap();
                 stance_requested = true;
             }
         }

@@ -101,7 +101,7 @@ fn turns_in_place() {
 
 #[test]
 fn commander_goes_from_stance_to_trotting_and_back() {
-    use locoman_commander::{FsmState, MissionMode, Mode};
+    use locoman_commander::{FsmState, Mode};
     let mut rig = Rig::on_ground_truth(&Scene::default());
     let dt = rig.dt();
     let mut back_in_stance_at = None;
@@ -109,7 +109,7 @@ fn commander_goes_from_stance_to_trotting_and_back() {
         let t = k as f64 * dt;
         let commander = rig.commander();
         if k == (1.0 / dt) as usize {
-            commander.request(MissionMode::Locomotion).unwrap();
+            commander.request(Mode::Locomotion).unwrap();
             commander
                 .set_velocity(VelocityCommand {
                     vx: 0.15,
@@ -119,9 +119,9 @@ fn commander_goes_from_stance_to_trotting_and_back() {
                 .unwrap();
         }
         if k == (5.0 / dt) as usize {
-            commander.request(MissionMode::Stance).unwrap();
+            commander.request(Mode::Stance).unwrap();
             assert!(
-                commander.request(MissionMode::Locomotion).is_err(),
+                commander.request(Mode::Locomotion).is_err(),
                 "no request mid-transition"
             );
         }
@@ -157,10 +157,10 @@ fn commander_goes_from_stance_to_trotting_and_back() {
 /// and `target` (`None`: its rotation when trotting began) over the last 4 s of trotting, and
 /// whether it ended in stance on four feet.
 fn trot_holding_the_gripper(
-    mode: locoman_commander::MissionMode,
+    mode: locoman_commander::Mode,
     target: Option<locoman_model::spatial::Mat3>,
 ) -> (f64, bool) {
-    use locoman_commander::{FsmState, MissionMode, Mode};
+    use locoman_commander::{FsmState, Mode};
     let mut rig = Rig::on_ground_truth(&Scene::default());
     let dt = rig.dt();
     rig.commander().request(mode).unwrap();
@@ -188,7 +188,7 @@ fn trot_holding_the_gripper(
                 count += 1;
             }
             if !stance_requested && t >= t0 + 6.0 {
-                rig.commander().request(MissionMode::Stance).unwrap();
+                rig.commander().request(Mode::Stance).unwrap();
                 stance_requested = true;
             }
         }
@@ -205,12 +205,12 @@ fn trot_holding_the_gripper(
 #[test]
 fn loco_manipulation_holds_the_gripper_orientation_while_trotting() {
     use locoman_commander::commander::LOCO_MANIPULATION_GRIPPER_RPY;
-    use locoman_commander::MissionMode;
+    use locoman_commander::Mode;
     let [r, p, y] = LOCO_MANIPULATION_GRIPPER_RPY;
     // The robot starts facing +x (yaw 0), so the heading-frame target is the world target.
     let (held, settled) =
-        trot_holding_the_gripper(MissionMode::LocoManipulation, Some(rpy_to_matrix(r, p, y)));
-    let (plain, plain_settled) = trot_holding_the_gripper(MissionMode::Locomotion, None);
+        trot_holding_the_gripper(Mode::LocoManipulation, Some(rpy_to_matrix(r, p, y)));
+    let (plain, plain_settled) = trot_holding_the_gripper(Mode::Locomotion, None);
     println!(
         "gripper orientation error while trotting at 0.15 m/s: loco-manipulation {held:.4} rad, \
          plain locomotion (vs its start) {plain:.4} rad"

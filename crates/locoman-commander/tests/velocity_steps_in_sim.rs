@@ -3,7 +3,7 @@
 //! through the commander and the WBIC on the Kalman filter with Go1-like sensor noise. Before
 //! the commander shaped the velocity, a step to 0.5 m/s or 0.3 m/s sideways fell every time.
 
-use locoman_commander::{FsmState, MissionMode, Mode, VelocityCommand};
+use locoman_commander::{FsmState, Mode, VelocityCommand};
 use locoman_model::spatial::{quat_xyzw_to_matrix, tilt};
 use locoman_robot::GroundTruthSource;
 use locoman_runtime::testkit::Rig;
@@ -16,7 +16,7 @@ use locoman_sim::Scene;
 fn step_and_stop(command: VelocityCommand, seconds: f64) -> ([f64; 3], usize) {
     let mut rig = Rig::on_kalman_filter(&Scene::builtin("flat").unwrap());
     let dt = rig.dt();
-    rig.commander().request(MissionMode::Locomotion).unwrap();
+    rig.commander().request(Mode::Locomotion).unwrap();
     while rig.runtime.commander().state() != FsmState::In(Mode::Locomotion) {
         rig.tick();
     }
@@ -57,7 +57,7 @@ fn step_and_stop(command: VelocityCommand, seconds: f64) -> ([f64; 3], usize) {
             }
         }
     }
-    rig.commander().request(MissionMode::Stance).unwrap();
+    rig.commander().request(Mode::Stance).unwrap();
     let mut k = 0;
     while rig.runtime.commander().state() != FsmState::In(Mode::Stance) {
         rig.tick();

@@ -42,7 +42,8 @@
 //! controller's reason (a joint limit, the acceleration limit), never a silent failure.
 
 use locoman_commander::planners::PoseSpline;
-use locoman_commander::{Directive, FsmState, MissionMode, Mode};
+use locoman_commander::Side;
+use locoman_commander::{Directive, FsmState, Mode};
 use locoman_dynamics::algorithm::kinematics::{forward_kinematics, update_frame_placements};
 use locoman_dynamics::Data;
 use locoman_estimation::{ActiveEstimator, KinematicEstimator, Support};
@@ -111,7 +112,7 @@ pub struct TrackTask {
     /// Name shown in the table.
     pub name: String,
     /// The mode tracked in: `stance`, `single_gripper_right|left`, `single_foot_right|left`.
-    pub mode: MissionMode,
+    pub mode: Mode,
     /// Path duration, s.
     #[serde(default = "default_duration")]
     pub duration: f64,
@@ -149,10 +150,10 @@ impl TrackTask {
     /// The end-effector frame of the task's mode, if it moves one.
     pub fn end_effector_frame(&self) -> Option<&'static str> {
         match self.mode {
-            MissionMode::SingleGripperRight => Some("1_FR_eef"),
-            MissionMode::SingleGripperLeft => Some("2_FL_eef"),
-            MissionMode::SingleFootRight => Some("1_FR_foot"),
-            MissionMode::SingleFootLeft => Some("2_FL_foot"),
+            Mode::SingleGripper(Side::Right) => Some("1_FR_eef"),
+            Mode::SingleGripper(Side::Left) => Some("2_FL_eef"),
+            Mode::SingleFoot(Side::Right) => Some("1_FR_foot"),
+            Mode::SingleFoot(Side::Left) => Some("2_FL_foot"),
             _ => None,
         }
     }
@@ -161,7 +162,7 @@ impl TrackTask {
     pub fn is_foot(&self) -> bool {
         matches!(
             self.mode,
-            MissionMode::SingleFootRight | MissionMode::SingleFootLeft
+            Mode::SingleFoot(Side::Right) | Mode::SingleFoot(Side::Left)
         )
     }
 
@@ -173,11 +174,11 @@ impl TrackTask {
         };
         if !matches!(
             self.mode,
-            MissionMode::Stance
-                | MissionMode::SingleGripperRight
-                | MissionMode::SingleGripperLeft
-                | MissionMode::SingleFootRight
-                | MissionMode::SingleFootLeft
+            Mode::Stance
+                | Mode::SingleGripper(Side::Right)
+                | Mode::SingleGripper(Side::Left)
+                | Mode::SingleFoot(Side::Right)
+                | Mode::SingleFoot(Side::Left)
         ) {
             return Err(bad(format!(
                 "mode {:?} is not a standing manipulation mode",
@@ -252,34 +253,29 @@ pub fn table_iv_tasks() -> Vec<TrackTask> {
     vec![
         task(
             "Gripper-M w/o torso motion",
-            MissionMode::SingleGripperRight,
+            Mode::SingleGripper(Side::Right),
             &gripper,
             &none,
         ),
         task(
             "Gripper-M w torso motion",
-            MissionMode::SingleGripperRight,
+            Mode::SingleGripper(Side::Right),
             &gripper,
             &torso,
         ),
         task(
             "Foot-M w/o torso motion",
-            MissionMode::SingleFootRight,
+            Mode::SingleFoot(Side::Right),
             &foot,
             &none,
         ),
         task(
             "Foot-M w torso motion",
-            MissionMode::SingleFootRight,
+            Mode::SingleFoot(Side::Right),
             &foot,
             &torso,
         ),
-        task(
-            "Standing w torso motion",
-            MissionMode::Stance,
-            &none,
-            &torso,
-        ),
+        task("Standing w torso motion", Mode::Stance, &none, &torso),
     ]
 }
 
@@ -506,8 +502,8 @@ pub fn run_task_on<R: Robot>(
     };
     // The manipulated front leg (0 right, 1 left) leaves the stance set.
     let lifted_leg = match task.mode {
-        MissionMode::SingleGripperRight | MissionMode::SingleFootRight => Some(0),
-        MissionMode::SingleGripperLeft | MissionMode::SingleFootLeft => Some(1),
+        Mode::SingleGripper(Side::Right) | Mode::SingleFoot(Side::Right) => Some(0),
+        Mode::SingleGripper(Side::Left) | Mode::SingleFoot(Side::Left) => Some(1),
         _ => None,
     };
     let dt = robot.control_dt();
@@ -570,15 +566,15 @@ pub fn run_task_on<R: Robot>(
                     idle.support = Some(Support::Legs);
                     let commander = runtime.commander_mut();
                     commander.set_torso_path(None);
-                    if task.mode != MissionMode::Stance {
+                    if task.mode != Mode::Stance {
                         commander
-                            .request(MissionMode::Stance)
+                            .request(Mode::Stance)
                             .map_err(|e| fail(t, e.to_string()))?;
                     }
                 }
             }
         }
-        if k == request_at && task.mode != MissionMode::Stance {
+        if k == request_at && task.mode != Mode::Stance {
             runtime
                 .commander_mut()
                 .request(task.mode)
@@ -586,7 +582,7 @@ pub fn run_task_on<R: Robot>(
         }
         if entered_at.is_none()
             && k >= request_at
-            && runtime.commander().state() == FsmState::In(task.mode.mode())
+            && runtime.commander().state() == FsmState::In(task.mode)
         {
             entered_at = Some(k);
         }

@@ -8,7 +8,7 @@
 //! velocity at 20 Hz, which also feeds the watchdog), stops, returns to stance and prints what
 //! the robot reports. It exits non-zero if the robot never answered.
 
-use locoman_commander::MissionMode;
+use locoman_commander::Mode;
 use locoman_teleop::net::{ClientMessage, Reply, StateMessage, Subscribe, PROTOCOL_VERSION};
 use locoman_teleop::OperatorCommand;
 use std::net::UdpSocket;
@@ -45,13 +45,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let f = start.elapsed().as_secs_f64() / seconds;
         let cmd = match f {
             f if f < 0.0625 => OperatorCommand::Request {
-                mode: MissionMode::Locomotion,
+                mode: Mode::Locomotion,
             },
             f if f < 0.5 => velocity(0.1),
             f if f < 0.625 => velocity(0.0),
-            f if f < 0.65 => OperatorCommand::Request {
-                mode: MissionMode::Stance,
-            },
+            f if f < 0.65 => OperatorCommand::Request { mode: Mode::Stance },
             _ => OperatorCommand::Heartbeat,
         };
         send(Some(cmd), None)?;

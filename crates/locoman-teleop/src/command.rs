@@ -5,7 +5,7 @@
 //! Absolute commands set a target; `Nudge` adds an increment to the current one (a key press or
 //! a stick deflection over one input period).
 
-use locoman_commander::{MissionMode, Mode, Side, TorsoOffset, VelocityCommand};
+use locoman_commander::{Mode, Side, TorsoOffset, VelocityCommand};
 use serde::{Deserialize, Serialize};
 
 /// What a 6D increment moves.
@@ -41,7 +41,7 @@ pub enum OperatorCommand {
     /// Change mode (the FSM's rules apply: every change passes through stance).
     Request {
         /// The mode.
-        mode: MissionMode,
+        mode: Mode,
     },
     /// Locomotion velocity in the heading frame (absolute).
     Velocity {

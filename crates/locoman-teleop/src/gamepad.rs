@@ -18,7 +18,8 @@
 
 use crate::command::{jaw_delta, OperatorCommand, Target};
 use locoman_commander::mission::MAX_SPEED;
-use locoman_commander::{FsmState, MissionMode, Mode};
+use locoman_commander::Side;
+use locoman_commander::{FsmState, Mode};
 
 /// Buttons of a pad (true = held).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -211,14 +212,14 @@ impl PadMapper {
         }
         // The first pressed mode button in the reference's order.
         let modes = [
-            (b.a, p.a, MissionMode::Stance),
-            (b.y, p.y, MissionMode::Locomotion),
-            (b.x, p.x, MissionMode::SingleGripperLeft),
-            (b.b, p.b, MissionMode::SingleGripperRight),
-            (b.down, p.down, MissionMode::Bimanual),
-            (b.up, p.up, MissionMode::LocoManipulation),
-            (b.left, p.left, MissionMode::SingleFootLeft),
-            (b.right, p.right, MissionMode::SingleFootRight),
+            (b.a, p.a, Mode::Stance),
+            (b.y, p.y, Mode::Locomotion),
+            (b.x, p.x, Mode::SingleGripper(Side::Left)),
+            (b.b, p.b, Mode::SingleGripper(Side::Right)),
+            (b.down, p.down, Mode::Bimanual),
+            (b.up, p.up, Mode::LocoManipulation),
+            (b.left, p.left, Mode::SingleFoot(Side::Left)),
+            (b.right, p.right, Mode::SingleFoot(Side::Right)),
         ];
         if let Some((_, _, mode)) = modes.iter().find(|(now, before, _)| pressed(*now, *before)) {
             out.push(C::Request { mode: *mode });

@@ -15,7 +15,8 @@
 //! | `?` | help; `q`, Esc or Ctrl-C quit |
 
 use crate::command::{jaw_delta, OperatorCommand, Target};
-use locoman_commander::{FsmState, MissionMode, Mode};
+use locoman_commander::Side;
+use locoman_commander::{FsmState, Mode};
 use std::time::Duration;
 
 /// How far one key press moves a target.
@@ -105,14 +106,14 @@ pub fn key_action(
         })
     };
     match key {
-        '0' => request(MissionMode::Stance),
-        '1' => request(MissionMode::Locomotion),
-        '2' => request(MissionMode::SingleGripperLeft),
-        '3' => request(MissionMode::SingleGripperRight),
-        '4' => request(MissionMode::Bimanual),
-        '5' => request(MissionMode::LocoManipulation),
-        '6' => request(MissionMode::SingleFootLeft),
-        '7' => request(MissionMode::SingleFootRight),
+        '0' => request(Mode::Stance),
+        '1' => request(Mode::Locomotion),
+        '2' => request(Mode::SingleGripper(Side::Left)),
+        '3' => request(Mode::SingleGripper(Side::Right)),
+        '4' => request(Mode::Bimanual),
+        '5' => request(Mode::LocoManipulation),
+        '6' => request(Mode::SingleFoot(Side::Left)),
+        '7' => request(Mode::SingleFoot(Side::Right)),
         '\n' | '\r' => A::ToggleTarget,
         'e' => pose(0, 1.0),
         'd' => pose(0, -1.0),

@@ -33,7 +33,7 @@ use crate::command::{OperatorCommand, Target};
 use locoman_commander::commander::{MAX_BIMANUAL_OFFSET, MAX_MANIPULATION_OFFSET};
 use locoman_commander::locomotion::HEIGHT_RANGE;
 use locoman_commander::mission::{JAW_RANGE, MAX_SPEED, MAX_TORSO_OFFSET};
-use locoman_commander::{Commander, FsmState, MissionMode, Mode, TorsoOffset, VelocityCommand};
+use locoman_commander::{Commander, FsmState, Mode, TorsoOffset, VelocityCommand};
 
 /// Who sent a command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -574,7 +574,7 @@ impl CommandPath {
             let _ = commander.set_velocity(VelocityCommand::default());
             if commander.state() != FsmState::In(Mode::Stance) {
                 // Refused mid-transition; retried next tick.
-                let _ = commander.request(MissionMode::Stance);
+                let _ = commander.request(Mode::Stance);
             }
         } else if age >= self.config.hold_after_s {
             if self.watchdog == Watchdog::Fresh {

@@ -1,7 +1,7 @@
 //! The input mappings, as pure functions: keyboard keys, gamepad readings (dead zone,
 //! calibration, press edges), and human-motion frames from a synthetic recorded stream.
 
-use locoman_commander::{FsmState, MissionMode, Mode, Side, TorsoOffset};
+use locoman_commander::{FsmState, Mode, Side, TorsoOffset};
 use locoman_teleop::gamepad::{six_d, Calibration, PadButtons, PadMapper, PadState};
 use locoman_teleop::human::{CurrentTargets, HumanFrame, HumanMapper, HumanMapping, TrackedPose};
 use locoman_teleop::keyboard::{key_action, KeyAction, KeySteps};
@@ -18,19 +18,17 @@ fn keys_map_to_the_reference_layout() {
     assert_eq!(
         k('3', STANCE, Target::Torso),
         KeyAction::Command(C::Request {
-            mode: MissionMode::SingleGripperRight
+            mode: Mode::SingleGripper(Side::Right)
         })
     );
     assert_eq!(
         k('0', TROT, Target::Torso),
-        KeyAction::Command(C::Request {
-            mode: MissionMode::Stance
-        })
+        KeyAction::Command(C::Request { mode: Mode::Stance })
     );
     assert_eq!(
         k('4', STANCE, Target::Torso),
         KeyAction::Command(C::Request {
-            mode: MissionMode::Bimanual
+            mode: Mode::Bimanual
         })
     );
     // Pose keys: e = +x by the linear step in stance …
@@ -111,7 +109,7 @@ fn pad_buttons_act_on_presses_and_the_sticks_command_velocity_while_trotting() {
     assert_eq!(
         cmds,
         vec![C::Request {
-            mode: MissionMode::Locomotion
+            mode: Mode::Locomotion
         }]
     );
     // Held, not pressed again: no second request.

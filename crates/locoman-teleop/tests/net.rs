@@ -33,7 +33,7 @@ fn messages_parse_strictly() {
         Ok((
             3,
             Incoming::Command(OperatorCommand::Request {
-                mode: locoman_commander::MissionMode::Locomotion
+                mode: locoman_commander::Mode::Locomotion
             })
         ))
     );

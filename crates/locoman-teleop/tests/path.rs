@@ -2,7 +2,8 @@
 //! e-stop latch, the operator's lease, the stand-up gate, the settings' bounds and the
 //! watchdog's two stages, against a real commander.
 
-use locoman_commander::{Commander, FsmState, MissionMode, Mode, TorsoOffset};
+use locoman_commander::Side;
+use locoman_commander::{Commander, FsmState, Mode, TorsoOffset};
 use locoman_teleop::{
     Client, CommandPath, OperatorCommand as C, Refused, Target, TeleopConfig, Watchdog,
 };
@@ -98,7 +99,7 @@ fn commands_must_mean_something_in_the_current_mode() {
     // Mode requests go through the FSM: locomotion → single gripper is not allowed directly.
     path.submit(
         &C::Request {
-            mode: MissionMode::Locomotion,
+            mode: Mode::Locomotion,
         },
         0.03,
         &mut c,
@@ -108,7 +109,7 @@ fn commands_must_mean_something_in_the_current_mode() {
     let e = path
         .submit(
             &C::Request {
-                mode: MissionMode::SingleGripperRight,
+                mode: Mode::SingleGripper(Side::Right),
             },
             0.04,
             &mut c,
@@ -172,7 +173,7 @@ fn the_watchdog_holds_after_100_ms_and_settles_to_stance_after_500_ms() {
     assert_eq!(path.watchdog(), Watchdog::Fresh);
     path.submit(
         &C::Request {
-            mode: MissionMode::Locomotion,
+            mode: Mode::Locomotion,
         },
         0.0,
         &mut c,
@@ -265,7 +266,7 @@ fn bimanual_offsets_are_taken_only_in_bimanual_mode_and_move_each_gripper() {
     );
     path.submit(
         &C::Request {
-            mode: MissionMode::Bimanual,
+            mode: Mode::Bimanual,
         },
         0.01,
         &mut c,
@@ -395,7 +396,7 @@ fn while_standing_up_only_estop_and_heartbeat_pass() {
     let (mut c, mut path, _, _) = setup();
     path.set_ready(false);
     let walk = C::Request {
-        mode: MissionMode::Locomotion,
+        mode: Mode::Locomotion,
     };
     assert_eq!(path.submit(&walk, 0.0, &mut c), Err(Refused::NotReady));
     path.submit(&C::Heartbeat, 0.1, &mut c).unwrap();
