@@ -350,7 +350,16 @@ pub fn run(args: Args) -> Result<()> {
         .as_ref()
         .map(|b| b.scene_shapes().to_vec())
         .unwrap_or_default();
-    let mut mcap = crate::run_log::start_recorder(&model, &out, args.foxglove, false, &objects)?;
+    // The scene's poses each tick (the bench's; none on the robot), into one buffer.
+    let mut poses = Vec::with_capacity(objects.len());
+    let mut mcap = crate::run_log::start_recorder(
+        &model,
+        Some(&out),
+        args.foxglove,
+        false,
+        &objects,
+        |line| println!("{line}"),
+    )?;
     let mut recorder = match (&bench, args.report) {
         (Some(b), true) => {
             let mut r = locoman_viz::report::ReportRecorder::new(&model);
@@ -379,7 +388,9 @@ pub fn run(args: Args) -> Result<()> {
         ran += 1;
         let truth = bench.as_ref().map(|b| b.ground_truth());
         log.record(truth.as_ref(), safe.read(), runtime.record().estimate())?;
-        let poses = bench.as_ref().map(|b| b.scene_poses()).unwrap_or_default();
+        if let Some(b) = &bench {
+            b.scene_poses_into(&mut poses);
+        }
         mcap.record_with_scene(runtime.record(), truth.as_ref(), &poses)?;
         if let (Some(rec), Some(t)) = (recorder.as_mut(), truth.as_ref()) {
             rec.record_state(t, &poses, Some(runtime.record()))?;

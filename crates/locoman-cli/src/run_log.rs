@@ -39,21 +39,25 @@ pub fn scene_shape(s: &locoman_sim::SceneShape) -> locoman_model::multibody::Sha
     }
 }
 
-/// Starts the run's MCAP log, `dir/run.mcap`, also served live on `foxglove` when given, with
-/// the scene's `objects` drawn; `lossless` waits for the log rather than dropping ticks
-/// (simulation).
+/// Starts the run's log: `dir/run.mcap` when `dir` is given (created if missing), also served
+/// live on `foxglove` when given (its address handed to `announce`), with the scene's `objects`
+/// drawn; `lossless` waits for the log rather than dropping ticks (simulation).
 pub fn start_recorder(
     model: &Model,
-    dir: &Path,
+    dir: Option<&Path>,
     foxglove: Option<std::net::SocketAddr>,
     lossless: bool,
     objects: &[locoman_sim::SceneShape],
+    announce: impl FnOnce(&str),
 ) -> Result<locoman_log::RunRecorder> {
     use anyhow::Context as _;
+    if let Some(d) = dir {
+        std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+    }
     let recorder = locoman_log::RunRecorder::start(
         model,
         locoman_log::RecorderConfig {
-            mcap: Some(locoman_log::mcap_path(dir)),
+            mcap: dir.map(locoman_log::mcap_path),
             foxglove,
             lossless,
             scene_objects: objects.iter().map(scene_shape).collect(),
@@ -62,9 +66,9 @@ pub fn start_recorder(
     )
     .context("starting the run's log")?;
     if let Some(addr) = recorder.server_addr() {
-        println!(
+        announce(&format!(
             "Foxglove live view: ws://{addr} (Foxglove: Open connection → Foxglove WebSocket)"
-        );
+        ));
     }
     Ok(recorder)
 }

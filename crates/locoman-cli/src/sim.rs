@@ -183,7 +183,10 @@ pub fn run(args: Args) -> Result<()> {
     let mut log = RunLog::create(&out, &model, robot.ground_truth(), args.csv)?;
     let geoms = robot.mujoco().scene_geoms();
     let shapes: Vec<_> = geoms.iter().map(|g| g.shape).collect();
-    let mut mcap = crate::run_log::start_recorder(&model, &out, args.foxglove, true, &shapes)?;
+    let mut mcap =
+        crate::run_log::start_recorder(&model, Some(&out), args.foxglove, true, &shapes, |line| {
+            println!("{line}")
+        })?;
     let mut poses = Vec::with_capacity(geoms.len());
 
     let bar = indicatif::ProgressBar::new(steps as u64).with_style(
@@ -200,8 +203,9 @@ pub fn run(args: Args) -> Result<()> {
     let mut k = 0usize;
     let mut each = |robot: &SimRobot, record: &TickRecord| -> Result<()> {
         log.record(Some(robot.ground_truth()), robot.read(), record.estimate())?;
-        poses.clear();
-        poses.extend(geoms.iter().map(|g| robot.mujoco().geom_pose(g.id)));
+        robot
+            .mujoco()
+            .geom_poses_into(geoms.iter().map(|g| g.id), &mut poses);
         mcap.record_with_scene(record, Some(robot.ground_truth()), &poses)?;
         if let Some(rec) = recorder.as_mut() {
             rec.record_tick(robot, Some(record))?;

@@ -457,32 +457,19 @@ pub fn run(args: Args) -> Result<()> {
     }
     // The session's log and the Foxglove live view, when asked for: one recorder, off the
     // control thread; a full queue drops ticks from the log rather than delay the robot.
+    let geoms = robot.mujoco().scene_geoms();
+    let shapes: Vec<_> = geoms.iter().map(|g| g.shape).collect();
+    let mut poses = Vec::with_capacity(geoms.len());
     let mut mcap = match (&args.out, args.foxglove) {
         (None, None) => None,
-        (out, foxglove) => {
-            let mcap = match out {
-                Some(dir) => {
-                    std::fs::create_dir_all(dir)
-                        .with_context(|| format!("creating {}", dir.display()))?;
-                    Some(locoman_log::mcap_path(dir))
-                }
-                None => None,
-            };
-            let rec = locoman_log::RunRecorder::start(
-                &model,
-                locoman_log::RecorderConfig {
-                    mcap,
-                    foxglove,
-                    lossless: false,
-                    ..locoman_log::RecorderConfig::default()
-                },
-            )
-            .context("starting the session's log")?;
-            if let Some(a) = rec.server_addr() {
-                teleop.say(&format!("Foxglove live view: ws://{a}"));
-            }
-            Some(rec)
-        }
+        (out, foxglove) => Some(crate::run_log::start_recorder(
+            &model,
+            out.as_deref(),
+            foxglove,
+            false,
+            &shapes,
+            |line| teleop.say(line),
+        )?),
     };
     let dt = robot.control_dt();
     teleop.start = Instant::now();
@@ -492,10 +479,11 @@ pub fn run(args: Args) -> Result<()> {
             rec.record_tick(robot, Some(record))?;
         }
         if let Some(m) = mcap.as_mut() {
-            m.record(
-                record,
-                Some(locoman_robot::GroundTruthSource::ground_truth(robot)),
-            )?;
+            robot
+                .mujoco()
+                .geom_poses_into(geoms.iter().map(|g| g.id), &mut poses);
+            let truth = locoman_robot::GroundTruthSource::ground_truth(robot);
+            m.record_with_scene(record, Some(truth), &poses)?;
         }
         Ok::<(), anyhow::Error>(())
     });

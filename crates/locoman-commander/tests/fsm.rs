@@ -3,20 +3,9 @@
 
 use locoman_commander::{Fsm, FsmState, Mode, Refusal, Side};
 
-const ALL: [Mode; 8] = [
-    Mode::Stance,
-    Mode::Locomotion,
-    Mode::LocoManipulation,
-    Mode::SingleFoot(Side::Right),
-    Mode::SingleFoot(Side::Left),
-    Mode::SingleGripper(Side::Right),
-    Mode::SingleGripper(Side::Left),
-    Mode::Bimanual,
-];
-
 #[test]
 fn every_mode_is_entered_from_stance_and_left_back_to_it() {
-    for mode in ALL.into_iter().skip(1) {
+    for mode in Mode::ALL.into_iter().skip(1) {
         let mut fsm = Fsm::new();
         fsm.request(mode).unwrap();
         assert_eq!(
@@ -34,8 +23,8 @@ fn every_mode_is_entered_from_stance_and_left_back_to_it() {
 
 #[test]
 fn the_table_only_allows_changes_through_stance() {
-    for from in ALL {
-        for to in ALL {
+    for from in Mode::ALL {
+        for to in Mode::ALL {
             let expected = from != to && (from == Mode::Stance || to == Mode::Stance);
             assert_eq!(Fsm::allowed(from, to), expected, "{from:?} → {to:?}");
         }

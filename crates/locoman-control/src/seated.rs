@@ -234,26 +234,48 @@ mod tests {
     use crate::wbic::{OrientationTarget, PointTarget};
     use locoman_model::spatial::Mat3;
 
-    fn hold_of(n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-        (
-            (0..n).map(|k| 0.01 * k as f64).collect(),
-            vec![0.0; n],
-            vec![0.5; n],
-        )
+    /// The tests' controller, state `(q, v)` and hold targets `(q_des, dq_des, tau_ff)` that
+    /// no controller would compute.
+    struct Fixture {
+        ctrl: SeatedBimanual,
+        q: Vec<f64>,
+        v: Vec<f64>,
+        hold: (Vec<f64>, Vec<f64>, Vec<f64>),
+    }
+
+    impl Fixture {
+        fn new() -> Self {
+            let model = locoman_model::assets::locoman();
+            let n = model.actuated_joints().count();
+            Self {
+                ctrl: SeatedBimanual::new(&model).unwrap(),
+                q: locoman_model::assets::standing_configuration(&model, 0.37),
+                v: vec![0.0; model.nv],
+                hold: (
+                    (0..n).map(|k| 0.01 * k as f64).collect(),
+                    vec![0.0; n],
+                    vec![0.5; n],
+                ),
+            }
+        }
+    }
+
+    /// A gripper target at `x` m ahead, held still.
+    fn target(x: f64) -> PoseTarget {
+        PoseTarget {
+            position: PointTarget::hold(Vec3::new(x, -0.16, 0.6)),
+            orientation: OrientationTarget::hold(Mat3::identity()),
+        }
     }
 
     #[test]
     fn bad_states_and_targets_are_errors_not_motion() {
-        let model = locoman_model::assets::locoman();
-        let mut ctrl = SeatedBimanual::new(&model).unwrap();
-        let q = locoman_model::assets::standing_configuration(&model, 0.37);
-        let v = vec![0.0; model.nv];
-        let target = |x: f64| PoseTarget {
-            position: PointTarget::hold(Vec3::new(x, -0.16, 0.6)),
-            orientation: OrientationTarget::hold(Mat3::identity()),
-        };
-        let n = model.actuated_joints().count();
-        let (hq, hd, ht) = hold_of(n);
+        let Fixture {
+            mut ctrl,
+            q,
+            v,
+            hold: (hq, hd, ht),
+        } = Fixture::new();
         let hold = HoldTargets {
             q_des: &hq,
             dq_des: &hd,
@@ -288,21 +310,19 @@ mod tests {
     /// hold's (no NaN left for the caller to merge).
     #[test]
     fn the_other_joints_take_the_hold_targets() {
-        let model = locoman_model::assets::locoman();
-        let mut ctrl = SeatedBimanual::new(&model).unwrap();
-        let q = locoman_model::assets::standing_configuration(&model, 0.37);
-        let v = vec![0.0; model.nv];
-        let target = PoseTarget {
-            position: PointTarget::hold(Vec3::new(0.3, -0.16, 0.6)),
-            orientation: OrientationTarget::hold(Mat3::identity()),
-        };
-        let n = model.actuated_joints().count();
-        let (hq, hd, ht) = hold_of(n);
+        let Fixture {
+            mut ctrl,
+            q,
+            v,
+            hold: (hq, hd, ht),
+        } = Fixture::new();
+        let n = hq.len();
         let hold = HoldTargets {
             q_des: &hq,
             dq_des: &hd,
             tau_ff: &ht,
         };
+        let target = target(0.3);
         let out = ctrl
             .compute(&q, &v, &[target, target], hold)
             .unwrap()

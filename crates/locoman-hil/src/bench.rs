@@ -295,11 +295,13 @@ impl HilBench {
 
     /// Where the scene's shapes are after the last period (world, m), in the order of
     /// [`HilBench::scene_shapes`].
-    pub fn scene_poses(&self) -> Vec<(Vec3, Mat3)> {
-        self.shared
-            .lock()
-            .map(|s| s.scene_poses.clone())
-            .unwrap_or_default()
+    /// Into `out` (cleared first; no allocation once it holds them all), so that a control
+    /// loop can read them every tick.
+    pub fn scene_poses_into(&self, out: &mut Vec<(Vec3, Mat3)>) {
+        out.clear();
+        if let Ok(s) = self.shared.lock() {
+            out.extend_from_slice(&s.scene_poses);
+        }
     }
 
     /// Why the physics thread stopped, if it did.
@@ -449,12 +451,9 @@ impl World {
 
     /// The poses of the scene's geoms now, into `out`.
     fn scene_poses(&self, out: &mut Vec<(Vec3, Mat3)>) {
-        out.clear();
-        out.extend(
-            self.scene
-                .iter()
-                .map(|g| self.robot.mujoco().geom_pose(g.id)),
-        );
+        self.robot
+            .mujoco()
+            .geom_poses_into(self.scene.iter().map(|g| g.id), out);
     }
 
     /// Hands the simulated arm joints (their true angles and rates: the servos' own encoders

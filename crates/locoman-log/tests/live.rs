@@ -3,9 +3,7 @@
 //! advertised the log's channels with their protobuf schemas, subscribes to the controller's,
 //! and receives the ticks of a closed-loop run as they happen.
 
-mod common;
-
-use common::{field, Value};
+use locoman_log::messages::Controller;
 use locoman_log::{topics, RecorderConfig, RunRecorder};
 use locoman_robot::GroundTruthSource;
 use locoman_runtime::testkit::MissionRig;
@@ -108,9 +106,9 @@ fn a_foxglove_client_on_loopback_receives_the_ticks() {
         // Opcode 1 (message data), the subscription id, the log time, the payload.
         assert_eq!(data[0], 1);
         assert_eq!(u32::from_le_bytes(data[1..5].try_into().unwrap()), 7);
-        let Some(Value::Varint(tick)) = field(&data[13..], 1) else {
-            panic!("no tick field");
-        };
+        let tick = Controller::decode(&data[13..])
+            .expect("a controller message")
+            .tick;
         if let Some(last) = last_tick {
             assert!(tick > last, "ticks in order: {last} then {tick}");
         }

@@ -1,12 +1,11 @@
 //! A closed-loop run (LocoMan's tour mission in MuJoCo, through the runtime) recorded to MCAP,
-//! read back with the `mcap` crate's reader and a protobuf wire reader of our own: the
-//! channels and their schemas, one message per tick on the per-tick channels, log times from
-//! the runtime's clock, and values equal to what the robot reported at that tick.
+//! read back with the `mcap` crate's summary and `locoman_log::read` (whose decoder a property
+//! test holds to the SDK's encoder): the channels and their schemas, one message per tick on
+//! the per-tick channels, log times from the runtime's clock, and values equal to what the
+//! robot reported at that tick.
 //! (`cargo xtask test` also reads a run with PyPI's `mcap`, an independent implementation.)
 
-mod common;
-
-use common::{field, floats, Value};
+use locoman_log::read::{Message, RunReader};
 use locoman_log::{channels::resolution, topics, RecorderConfig, RunRecorder};
 use locoman_robot::GroundTruthSource;
 use locoman_runtime::testkit::MissionRig;
@@ -78,49 +77,42 @@ fn a_recorded_run_reads_back_tick_by_tick() {
     let mut start_ns = None;
     let mut seen = 0u64;
     let mut requests = Vec::new();
-    for message in mcap::MessageStream::new(&bytes).unwrap() {
-        let m = message.unwrap();
+    for message in RunReader::new(&bytes).unwrap() {
+        let (log_time, m) = message.unwrap();
         seen += 1;
-        let topic = m.channel.topic.clone();
+        let topic = match &m {
+            Message::Controller(_) => topics::CONTROLLER,
+            Message::Joints(_) => topics::JOINTS,
+            Message::Sensors(_) => topics::SENSORS,
+            Message::Base(_) => topics::BASE,
+            Message::Other(topic, _) => topic.as_str(),
+        }
+        .to_string();
         let k = *counts.get(&topic).unwrap_or(&0);
-        *counts.entry(topic.clone()).or_default() += 1;
-        match topic.as_str() {
-            topics::CONTROLLER => {
-                // Field 1: the tick; 2: the runtime's time (double).
-                assert_eq!(field(&m.data, 1), Some(Value::Varint(k as u64)));
-                let Some(Value::Fixed64(bits)) = field(&m.data, 2) else {
-                    panic!("no time");
-                };
-                let time = f64::from_bits(bits);
-                assert_eq!(time, times[k]);
-                // Field 6: the mode requested this tick.
-                match field(&m.data, 6) {
-                    Some(Value::Bytes(r)) if !r.is_empty() => {
-                        requests.push((time, String::from_utf8(r.to_vec()).unwrap()));
-                    }
-                    _ => {}
+        *counts.entry(topic).or_default() += 1;
+        match m {
+            Message::Controller(c) => {
+                assert_eq!(c.tick, k as u64);
+                assert_eq!(c.time, times[k]);
+                if !c.request.is_empty() {
+                    requests.push((c.time, c.request));
                 }
-                let start = *start_ns.get_or_insert(m.log_time - (time * 1e9) as u64);
-                assert!(m.log_time.abs_diff(start + (time * 1e9) as u64) <= 1);
+                let start = *start_ns.get_or_insert(log_time - (c.time * 1e9) as u64);
+                assert!(log_time.abs_diff(start + (c.time * 1e9) as u64) <= 1);
             }
-            topics::JOINTS if k == probe => {
-                let q = floats(&m.data, 2);
-                assert_eq!(q.len(), expected_q.len());
+            Message::Joints(j) if k == probe => {
+                assert_eq!(j.position.len(), expected_q.len());
                 let step = (-resolution::POSITION as f64).exp2();
-                for (got, want) in q.iter().zip(&expected_q) {
+                for (got, want) in j.position.iter().zip(&expected_q) {
                     assert!(
                         (*got as f64 - want).abs() <= 0.5 * step + 1e-7,
                         "{got} vs {want}"
                     );
                 }
             }
-            topics::BASE if k == probe => {
-                // Field 2: the truth; its field 2, the position.
-                let Some(Value::Bytes(truth)) = field(&m.data, 2) else {
-                    panic!("no truth");
-                };
-                assert_eq!(field(truth, 1), Some(Value::Varint(1)), "valid");
-                let p = floats(truth, 2);
+            Message::Base(b) if k == probe => {
+                assert!(b.truth.valid);
+                let p = b.truth.position;
                 assert!(
                     (p[2] as f64 - expected_z).abs() < 1e-4,
                     "{p:?} vs {expected_z}"

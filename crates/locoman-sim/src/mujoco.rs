@@ -352,6 +352,17 @@ impl MujocoModel {
         )
     }
 
+    /// The poses of geoms `ids` (world, m), into `out` (cleared first; no allocation once it
+    /// holds them all).
+    pub fn geom_poses_into(
+        &self,
+        ids: impl IntoIterator<Item = usize>,
+        out: &mut Vec<(Vec3, Mat3)>,
+    ) {
+        out.clear();
+        out.extend(ids.into_iter().map(|id| self.geom_pose(id)));
+    }
+
     /// Where a MuJoCo joint (robot, jaw or scene object) lives in `qpos` and `qvel`.
     pub fn joint_address(&self, joint: &str) -> Result<JointAddress, SimError> {
         let id = self

@@ -327,12 +327,9 @@ impl ReportRecorder {
             self.scene_geoms = geoms.iter().map(|g| g.id).collect();
         }
         let mut poses = std::mem::take(&mut self.scene_poses);
-        poses.clear();
-        poses.extend(
-            self.scene_geoms
-                .iter()
-                .map(|&g| robot.mujoco().geom_pose(g)),
-        );
+        robot
+            .mujoco()
+            .geom_poses_into(self.scene_geoms.iter().copied(), &mut poses);
         let result = self.record_state(truth, &poses, tick);
         self.scene_poses = poses;
         result
