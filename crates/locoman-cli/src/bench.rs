@@ -42,7 +42,7 @@ pub struct Args {
     /// Timed calls per algorithm.
     #[arg(long, default_value_t = 20_000)]
     samples: usize,
-    /// Frame used by the frame benchmarks (default: `1_FR_eef`, else the last frame).
+    /// Frame used by the frame benchmarks (default: the right gripper, else the last frame).
     #[arg(long)]
     frame: Option<String>,
     /// Repeat the whole suite this many times and keep, per algorithm, the round with the
@@ -216,7 +216,10 @@ pub fn run(args: Args) -> Result<()> {
         Some(name) => model
             .frame_id(name)
             .with_context(|| format!("no frame `{name}`"))?,
-        None => model.frame_id("1_FR_eef").unwrap_or(model.frames.len() - 1),
+        None => locoman_model::RobotLayout::from_model(&model)
+            .ok()
+            .and_then(|l| l.grippers().ok())
+            .map_or(model.frames.len() - 1, |g| g[0]),
     };
     let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(1);
     let states: Vec<_> = (0..64).map(|_| random_state(&model, &mut rng)).collect();
@@ -621,11 +624,14 @@ fn run_wbc(args: &Args) -> Result<()> {
                 [-1.6, side, 0.0],
             )?);
         }
-        let eef = |name: &str, wbc_model: &locoman_model::Model| -> Vec3 {
+        let grippers = locoman_model::RobotLayout::from_model(&model)
+            .and_then(|l| l.grippers())
+            .context("the WBC bench needs a robot with grippers")?;
+        let eef = |side: locoman_model::Side, wbc_model: &locoman_model::Model| -> Vec3 {
             let mut data = locoman_dynamics::Data::new(wbc_model);
             locoman_dynamics::algorithm::kinematics::forward_kinematics(wbc_model, &mut data, q0)
                 .expect("valid");
-            let f = &wbc_model.frames[wbc_model.frame_id(name).expect("LocoMan frame")];
+            let f = &wbc_model.frames[grippers[side.index()]];
             (data.o_m_i[f.parent_joint] * f.placement).translation
         };
         let stance = WbcCommand {
@@ -641,10 +647,12 @@ fn run_wbc(args: &Args) -> Result<()> {
         };
         let mut single = stance.clone();
         single.contacts[0] = false;
-        single.gripper_positions[0] = Some(PointTarget::hold(eef("1_FR_eef", &model)));
+        single.gripper_positions[0] =
+            Some(PointTarget::hold(eef(locoman_model::Side::Right, &model)));
         let mut bimanual = single.clone();
         bimanual.contacts[1] = false;
-        bimanual.gripper_positions[1] = Some(PointTarget::hold(eef("2_FL_eef", &model)));
+        bimanual.gripper_positions[1] =
+            Some(PointTarget::hold(eef(locoman_model::Side::Left, &model)));
         let samples = args.samples.clamp(100, 5000);
         let overhead = timer_overhead();
         for (name, cmd) in [

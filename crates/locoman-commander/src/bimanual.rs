@@ -25,8 +25,9 @@ use crate::mission::TorsoOffset;
 use crate::planners::bezier_profile;
 use crate::planners::keyframes::{KeyframeError, LegAngles, LegKeyframe, LegKeyframes};
 use locoman_model::assets::ARM_RESET_Q;
+use locoman_model::layout::{Leg, LegJoint, RobotLayout};
 use locoman_model::spatial::{quat_xyzw_to_matrix, tilt, Mat3, Vec3};
-use locoman_model::Model;
+use locoman_model::{LayoutError, Model};
 use serde::{Deserialize, Serialize};
 
 /// The embedded stand-up, seat and sit-down (`assets/bimanual/transitions.toml`).
@@ -86,9 +87,9 @@ pub enum TransitionsError {
         /// What is wrong.
         reason: String,
     },
-    /// The model lacks a joint the transitions drive.
-    #[error("bimanual transitions: the model has no joint `{0}`")]
-    MissingJoint(String),
+    /// The model lacks the legs the transitions drive.
+    #[error("bimanual transitions: {0}")]
+    Layout(#[from] LayoutError),
 }
 
 impl BimanualTransitions {
@@ -106,16 +107,14 @@ impl BimanualTransitions {
 
     /// Checks every keyframe and the seat against the thigh and calf limits of `model`.
     pub fn validate(&self, model: &Model) -> Result<(), TransitionsError> {
-        let limits = |name: &str| {
-            model
-                .joints
-                .iter()
-                .find(|j| j.name == name)
-                .map(|j| (j.limits.lower, j.limits.upper))
-                .ok_or_else(|| TransitionsError::MissingJoint(name.into()))
+        let layout = RobotLayout::from_model(model)?;
+        let front_right = layout.leg(Leg::FrontRight);
+        let limits = |which: LegJoint| {
+            let l = &model.joint(front_right.joint(which)).limits;
+            (l.lower, l.upper)
         };
-        let thigh = limits("1_FR_thigh_joint")?;
-        let calf = limits("1_FR_calf_joint")?;
+        let thigh = limits(LegJoint::Thigh);
+        let calf = limits(LegJoint::Calf);
         self.stand_up.validate("stand_up", thigh, calf)?;
         self.sit_down.validate("sit_down", thigh, calf)?;
         let s = &self.seat;
@@ -219,36 +218,30 @@ pub struct BimanualCommander {
 }
 
 impl BimanualCommander {
-    /// A commander for `model` with `transitions`; `None` if the model lacks the four legs or
-    /// the two arms (`1_FR_`, `2_FL_`, `3_RR_`, `4_RL_` prefixes; `joint_1..3` suffixes).
+    /// A commander for `model` with `transitions`; `None` if the model's [`RobotLayout`] lacks
+    /// the four legs or the two arms.
     pub fn new(model: &Model, transitions: BimanualTransitions) -> Option<Self> {
-        let actuated: Vec<_> = model.actuated_joints().collect();
-        let find = |name: String| actuated.iter().position(|j| j.name == name);
-        let prefixes = ["1_FR_", "2_FL_", "3_RR_", "4_RL_"];
+        let layout = RobotLayout::from_model(model).ok()?;
+        let actuated = |j| layout.actuated_index(j);
         let mut legs = [[0; 3]; 4];
-        for (leg, p) in legs.iter_mut().zip(prefixes) {
-            for (slot, part) in leg
-                .iter_mut()
-                .zip(["hip_joint", "thigh_joint", "calf_joint"])
-            {
-                *slot = find(format!("{p}{part}"))?;
+        for (slots, leg) in legs.iter_mut().zip(layout.legs()) {
+            for (slot, &j) in slots.iter_mut().zip(&leg.joints) {
+                *slot = actuated(j)?;
             }
         }
         let mut arms = [[0; 3]; 2];
-        for (arm, p) in arms.iter_mut().zip(prefixes) {
-            for (slot, part) in arm.iter_mut().zip(["joint_1", "joint_2", "joint_3"]) {
-                *slot = actuated
-                    .iter()
-                    .position(|j| j.name.starts_with(p) && j.name.ends_with(part))?;
+        for (slots, arm) in arms.iter_mut().zip(layout.arms().ok()?) {
+            for (slot, &j) in slots.iter_mut().zip(&arm.joints) {
+                *slot = actuated(j)?;
             }
         }
-        let n = actuated.len();
+        let n = model.actuated_joints().count();
         Some(Self {
             transitions,
             recover: recover(),
             legs,
             arms,
-            q_idx: actuated.iter().map(|j| j.idx_q).collect(),
+            q_idx: model.actuated_joints().map(|j| j.idx_q).collect(),
             phase: Phase::Idle,
             out: JointTargets {
                 q_des: vec![0.0; n],
@@ -603,8 +596,9 @@ mod tests {
         let (Directive::Joints(j), _) = b.tick(&q, dt) else {
             panic!("joint targets")
         };
-        for (i, joint) in model.actuated_joints().enumerate() {
-            if joint.name.ends_with("thigh_joint") {
+        let layout = RobotLayout::from_model(&model).unwrap();
+        for (i, role) in layout.actuated_roles().iter().enumerate() {
+            if let Some(locoman_model::JointRole::Leg(_, LegJoint::Thigh)) = role {
                 assert_eq!(j.q_des[i], STANDING_LEG[0]);
             }
         }

@@ -32,7 +32,7 @@ use locoman_model::assets::ARM_RESET_Q;
 use locoman_model::spatial::{
     exp_so3, log_so3, matrix_to_rpy, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3,
 };
-use locoman_model::{FrameIndex, Model};
+use locoman_model::{FrameIndex, Model, RobotLayout};
 
 /// Shortest time the robot trots on the spot before stopping, s.
 pub const STOP_SETTLE_S: f64 = 0.5;
@@ -146,26 +146,14 @@ pub struct Commander {
 impl Commander {
     /// A commander in stance.
     pub fn new(model: &Model) -> Self {
-        let frame = |n: &str| model.frame_id(n);
-        let limbs = (|| {
-            let feet = [
-                frame("1_FR_foot")?,
-                frame("2_FL_foot")?,
-                frame("3_RR_foot")?,
-                frame("4_RL_foot")?,
-            ];
-            let eefs = [frame("1_FR_eef")?, frame("2_FL_eef")?];
-            let mut arm_q = [[0; 3]; 2];
-            for (k, e) in eefs.iter().enumerate() {
-                let mut j = model.frames[*e].parent_joint;
-                for slot in arm_q[k].iter_mut().rev() {
-                    let joint = model.joint(j);
-                    *slot = joint.idx_q;
-                    j = joint.parent;
-                }
-            }
-            Some(Limbs { feet, eefs, arm_q })
-        })();
+        let limbs = RobotLayout::from_model(model).ok().and_then(|layout| {
+            let arms = layout.arms().ok()?;
+            Some(Limbs {
+                feet: layout.feet(),
+                eefs: arms.each_ref().map(|a| a.gripper),
+                arm_q: arms.each_ref().map(|a| a.q),
+            })
+        });
         Self {
             model: model.clone(),
             data: Data::new(model),
@@ -232,7 +220,7 @@ impl Commander {
         {
             return Err(Refusal::Unavailable {
                 mode: to,
-                reason: "the model lacks *_foot / *_eef frames".into(),
+                reason: format!("robot `{}` has no grippers", self.model.name),
             });
         }
         if to == Mode::Bimanual && (self.limbs.is_none() || self.bimanual.is_none()) {

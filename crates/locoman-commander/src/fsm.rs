@@ -11,14 +11,8 @@
 //! leaves the mode as it was. Requests are never queued: a request that arrives mid-transition
 //! is refused.
 
-/// Which front leg (and its gripper) a single-arm mode uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Side {
-    /// FR leg, right gripper.
-    Right,
-    /// FL leg, left gripper.
-    Left,
-}
+/// Which front leg (and its gripper) a single-arm mode uses (the model's layout side).
+pub use locoman_model::layout::Side;
 
 /// An operation mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -86,15 +80,6 @@ pub enum FsmState {
         /// The mode entered.
         to: Mode,
     },
-}
-
-impl std::fmt::Display for Side {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Side::Right => "right",
-            Side::Left => "left",
-        })
-    }
 }
 
 /// Short snake-case names for logs, reports and the teleop state stream: `stance`,

@@ -97,17 +97,11 @@ pub fn crouch_frequency_scale(z: f64) -> f64 {
     }
 }
 
-const FEET: [&str; 4] = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"];
-
 impl LocomotionCommander {
-    /// A commander for a quadruped model with `*_foot` frames (`None` if it has none).
+    /// A commander for a quadruped model, its feet from the model's
+    /// [`RobotLayout`](locoman_model::RobotLayout) (`None` if it has no legged layout).
     pub fn new(model: &Model, gait: GaitParams, raibert: RaibertParams) -> Option<Self> {
-        let feet = [
-            model.frame_id(FEET[0])?,
-            model.frame_id(FEET[1])?,
-            model.frame_id(FEET[2])?,
-            model.frame_id(FEET[3])?,
-        ];
+        let feet = locoman_model::RobotLayout::from_model(model).ok()?.feet();
         Some(Self {
             model: model.clone(),
             data: Data::new(model),

@@ -44,10 +44,7 @@ pub enum Manipulated {
 
 /// Leg index (0 = FR, 1 = FL) and arm index of a side.
 pub fn leg_of(side: Side) -> usize {
-    match side {
-        Side::Right => 0,
-        Side::Left => 1,
-    }
+    side.front_leg().index()
 }
 
 /// The table into a single-arm mode from torso pose `torso` (x y z roll pitch yaw, world) with

@@ -8,7 +8,7 @@ use locoman_commander::{FsmState, Mode, TorsoOffset};
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, Mat3, Vec3};
 use locoman_robot::GroundTruthSource;
 use locoman_runtime::testkit::Rig;
-use locoman_sim::Scene;
+use locoman_sim::{Scene, SimRobot};
 
 /// What a run saw.
 struct Run {
@@ -23,6 +23,16 @@ struct Run {
     error: (f64, f64),
     final_forces: [f64; 4],
     final_height: f64,
+}
+
+/// True world pose of the gripper or foot that `mode` manipulates.
+fn manipulated_pose(robot: &SimRobot, mode: Mode) -> locoman_model::spatial::Se3 {
+    match mode {
+        Mode::SingleGripper(side) => robot.gripper_pose(side),
+        Mode::SingleFoot(side) => robot.foot_pose(side.front_leg()),
+        other => panic!("{other} manipulates nothing"),
+    }
+    .expect("the robot has the limb")
 }
 
 /// What the manipulated frame is asked to do once the mode is entered.
@@ -43,16 +53,16 @@ const PATH_POSES: [([f64; 3], [f64; 3]); 4] = [
 ];
 
 /// Stance for 0.5 s, request `mode`, once in it follow `target`, then request stance and run
-/// until `duration`. `frame` is the manipulated frame. Tracking errors are averaged over the
+/// until `duration`. The manipulated frame is the mode's gripper or foot. Tracking errors are averaged over the
 /// last second of the hold (offset) or the whole path.
-fn run(mode: Mode, frame: &str, target: Target, duration: f64) -> Run {
-    run_on(mode, frame, target, duration, false)
+fn run(mode: Mode, target: Target, duration: f64) -> Run {
+    run_on(mode, target, duration, false)
 }
 
 /// As [`run`]; with `estimated`, the commander and the controller run on the Kalman-filter
 /// estimate from the `flat` scene's noisy sensors (Go1-like), and errors are still measured
 /// against ground truth.
-fn run_on(mode: Mode, frame: &str, target: Target, duration: f64, estimated: bool) -> Run {
+fn run_on(mode: Mode, target: Target, duration: f64, estimated: bool) -> Run {
     let scene = if estimated {
         Scene::builtin("flat").unwrap()
     } else {
@@ -100,7 +110,7 @@ fn run_on(mode: Mode, frame: &str, target: Target, duration: f64, estimated: boo
             )
         {
             r.entered = Some(t);
-            let p = robot.frame_pose(frame).unwrap();
+            let p = manipulated_pose(robot, mode);
             home = Some((p.translation, p.rotation));
             match target {
                 Target::Offset(o) => {
@@ -124,7 +134,7 @@ fn run_on(mode: Mode, frame: &str, target: Target, duration: f64, estimated: boo
         }
         if let (Some(te), Some((p0, r0))) = (r.entered, home) {
             if !stance_requested && t >= te + measure_from && t < te + hold_s {
-                let p = robot.frame_pose(frame).unwrap();
+                let p = manipulated_pose(robot, mode);
                 let (want_p, want_r) = match &path {
                     // The commander sampled the path at the start of this tick, one tick ahead
                     // of the pose measured after the step.
@@ -202,16 +212,14 @@ fn check(name: &str, r: &Run, hold_s: f64, enter_s: f64, leave_s: f64, max_error
 
 #[test]
 fn single_gripper_enters_moves_the_gripper_in_6d_and_returns_to_stance_on_both_sides() {
-    for (mode, frame, y, name) in [
+    for (mode, y, name) in [
         (
             Mode::SingleGripper(Side::Right),
-            "1_FR_eef",
             -0.02,
             "single gripper (right)",
         ),
         (
             Mode::SingleGripper(Side::Left),
-            "2_FL_eef",
             0.02,
             "single gripper (left)",
         ),
@@ -224,26 +232,16 @@ fn single_gripper_enters_moves_the_gripper_in_6d_and_returns_to_stance_on_both_s
             pitch: 0.0,
             yaw: 0.2 * y.signum(),
         };
-        let r = run(mode, frame, Target::Offset(offset), 13.0);
+        let r = run(mode, Target::Offset(offset), 13.0);
         check(name, &r, 3.0, 3.2, 4.8, (0.002, 0.01));
     }
 }
 
 #[test]
 fn single_foot_enters_moves_the_foot_and_returns_to_stance_on_both_sides() {
-    for (mode, frame, y, name) in [
-        (
-            Mode::SingleFoot(Side::Right),
-            "1_FR_foot",
-            -0.02,
-            "single foot (right)",
-        ),
-        (
-            Mode::SingleFoot(Side::Left),
-            "2_FL_foot",
-            0.02,
-            "single foot (left)",
-        ),
+    for (mode, y, name) in [
+        (Mode::SingleFoot(Side::Right), -0.02, "single foot (right)"),
+        (Mode::SingleFoot(Side::Left), 0.02, "single foot (left)"),
     ] {
         let offset = TorsoOffset {
             x: 0.04,
@@ -251,19 +249,14 @@ fn single_foot_enters_moves_the_foot_and_returns_to_stance_on_both_sides() {
             z: 0.03,
             ..TorsoOffset::default()
         };
-        let r = run(mode, frame, Target::Offset(offset), 10.0);
+        let r = run(mode, Target::Offset(offset), 10.0);
         check(name, &r, 3.0, 2.2, 2.9, (0.001, f64::INFINITY));
     }
 }
 
 #[test]
 fn single_gripper_follows_an_8_s_cubic_b_spline_through_four_poses() {
-    let r = run(
-        Mode::SingleGripper(Side::Right),
-        "1_FR_eef",
-        Target::Path,
-        18.5,
-    );
+    let r = run(Mode::SingleGripper(Side::Right), Target::Path, 18.5);
     // Paper Table IV (real robot, with torso movement): 1.89 mm and 0.047 rad.
     check(
         "B-spline path (right gripper)",
@@ -287,7 +280,6 @@ fn single_gripper_on_the_kalman_filter_estimate_with_noisy_sensors() {
     };
     let r = run_on(
         Mode::SingleGripper(Side::Right),
-        "1_FR_eef",
         Target::Offset(offset),
         13.0,
         true,

@@ -179,11 +179,20 @@ fn trot_holding_the_gripper(
                     yaw_rate: 0.0,
                 })
                 .unwrap();
-            reference.get_or_insert(rig.robot.frame_pose("1_FR_eef").unwrap().rotation);
+            reference.get_or_insert(
+                rig.robot
+                    .gripper_pose(locoman_model::Side::Right)
+                    .unwrap()
+                    .rotation,
+            );
         }
         if let Some(t0) = trot_start {
             if t > t0 + 2.0 && t < t0 + 6.0 {
-                let r = rig.robot.frame_pose("1_FR_eef").unwrap().rotation;
+                let r = rig
+                    .robot
+                    .gripper_pose(locoman_model::Side::Right)
+                    .unwrap()
+                    .rotation;
                 sum += log_so3(&(reference.unwrap() * r.transpose())).norm();
                 count += 1;
             }

@@ -6,13 +6,15 @@
 
 use locoman_dynamics::algorithm::{frames, kinematics, rnea};
 use locoman_dynamics::{Data, ReferenceFrame};
+pub use locoman_model::layout::actuated_roles;
+use locoman_model::layout::{ArmJoint, JointRole, RobotLayout};
 use locoman_model::Model;
 use locoman_robot::{JointCommand, RobotCommand};
 use nalgebra::{DMatrix, DVector};
 
 /// Feed-forward joint torques (actuated order) that hold the robot static at `q` with the four
-/// feet (`*_foot` frames) in contact: `τ = g_j − J_jᵀ f`, with the smallest foot forces `f` that
-/// balance the base, `J_bᵀ f = g_b`. A model without a floating base or without feet gets
+/// feet of its [`RobotLayout`] in contact: `τ = g_j − J_jᵀ f`, with the smallest foot forces `f`
+/// that balance the base, `J_bᵀ f = g_b`. A model without a floating base or without feet gets
 /// plain gravity compensation, `τ = g_j`.
 pub fn standing_feedforward(model: &Model, q: &[f64]) -> Vec<f64> {
     let mut data = Data::new(model);
@@ -20,13 +22,9 @@ pub fn standing_feedforward(model: &Model, q: &[f64]) -> Vec<f64> {
         .expect("valid configuration")
         .clone();
     kinematics::forward_kinematics(model, &mut data, q).expect("valid configuration");
-    let feet: Vec<usize> = model
-        .frames
-        .iter()
-        .enumerate()
-        .filter(|(_, f)| f.name.ends_with("_foot"))
-        .map(|(k, _)| k)
-        .collect();
+    let feet: Vec<usize> = RobotLayout::from_model(model)
+        .map(|l| l.feet().to_vec())
+        .unwrap_or_default();
     let mut jc = DMatrix::zeros(3 * feet.len(), model.nv);
     let mut jac = DMatrix::zeros(6, model.nv);
     for (k, &f) in feet.iter().enumerate() {
@@ -60,28 +58,20 @@ pub enum GainSet {
     Locomotion,
 }
 
-/// `(Kp, Kd)` of an actuated joint by name in a gain set; the manipulator joints take
-/// `(50, 5, 0.05)` / `(0.1, 0.01, 0.0001)` in every set.
-pub fn joint_gains(set: GainSet, name: &str) -> (f64, f64) {
-    if name.ends_with("joint_1") {
-        (50.0, 0.1)
-    } else if name.ends_with("joint_2") {
-        (5.0, 0.01)
-    } else if name.ends_with("joint_3") {
-        (0.05, 0.0001)
-    } else {
-        match set {
+/// `(Kp, Kd)` of an actuated joint with role `role` (from [`RobotLayout::actuated_roles`]) in
+/// a gain set: the manipulator joints take `(50, 5, 0.05)` / `(0.1, 0.01, 0.0001)` in every
+/// set, every other joint (the legs) the set's leg gains.
+pub fn joint_gains(set: GainSet, role: Option<JointRole>) -> (f64, f64) {
+    match role {
+        Some(JointRole::Arm(_, ArmJoint::First)) => (50.0, 0.1),
+        Some(JointRole::Arm(_, ArmJoint::Second)) => (5.0, 0.01),
+        Some(JointRole::Arm(_, ArmJoint::Third)) => (0.05, 0.0001),
+        Some(JointRole::Leg(..)) | None => match set {
             GainSet::Reset => (200.0, 2.0),
             GainSet::Manipulation => (60.0, 2.0),
             GainSet::Locomotion => (30.0, 1.0),
-        }
+        },
     }
-}
-
-/// Whether an actuated joint is a leg joint, the joints whose gains differ between the sets of
-/// [`joint_gains`] (every joint but a manipulator's `joint_1..3`).
-pub fn is_leg_joint(name: &str) -> bool {
-    !locoman_model::assets::is_manipulator_joint(name)
 }
 
 /// The stand command for configuration `q` (targets = its joint angles, the reset gains, the
@@ -90,7 +80,7 @@ pub fn stand_command(model: &Model, q: &[f64]) -> RobotCommand {
     let q_des: Vec<f64> = model.actuated_joints().map(|j| q[j.idx_q]).collect();
     let zeros = vec![0.0; q_des.len()];
     pd_command(
-        model,
+        &actuated_roles(model),
         &q_des,
         &zeros,
         &standing_feedforward(model, q),
@@ -100,19 +90,20 @@ pub fn stand_command(model: &Model, q: &[f64]) -> RobotCommand {
 
 /// Joint-level PD command for desired joint positions (rad), velocities (rad/s) and
 /// feed-forward torques (N·m), each in actuated-joint order (e.g. a whole-body controller's
-/// output), with the gains of `set`; gripper jaws at their closed reset angle.
+/// output), with the gains of `set` for joints of roles `roles` (actuated order, usually
+/// [`RobotLayout::actuated_roles`]); gripper jaws at their closed reset angle.
 pub fn pd_command(
-    model: &Model,
+    roles: &[Option<JointRole>],
     q_des: &[f64],
     dq_des: &[f64],
     tau_ff: &[f64],
     set: GainSet,
 ) -> RobotCommand {
-    let joints = model
-        .actuated_joints()
+    let joints = roles
+        .iter()
         .enumerate()
-        .map(|(i, j)| {
-            let (kp, kd) = joint_gains(set, &j.name);
+        .map(|(i, role)| {
+            let (kp, kd) = joint_gains(set, *role);
             JointCommand {
                 q_des: q_des.get(i).copied().unwrap_or(f64::NAN),
                 dq_des: dq_des.get(i).copied().unwrap_or(f64::NAN),
@@ -152,5 +143,25 @@ mod tests {
         let tau = standing_feedforward(&model, &q);
         assert_eq!(tau.len(), model.actuated_joints().count());
         assert!(tau.iter().all(|t| t.is_finite()));
+    }
+
+    #[test]
+    fn arm_servos_keep_their_gains_in_every_set_and_legs_change() {
+        let model = locoman_model::assets::locoman();
+        let roles = actuated_roles(&model);
+        for (k, j) in model.actuated_joints().enumerate() {
+            let gains = [GainSet::Reset, GainSet::Manipulation, GainSet::Locomotion]
+                .map(|set| joint_gains(set, roles[k]));
+            if j.name.contains("joint_") {
+                assert!(gains.iter().all(|g| *g == gains[0]), "{}", j.name);
+            } else {
+                assert_eq!(
+                    gains,
+                    [(200.0, 2.0), (60.0, 2.0), (30.0, 1.0)],
+                    "{}",
+                    j.name
+                );
+            }
+        }
     }
 }

@@ -9,7 +9,8 @@
 //! made, so a tick allocates nothing), so a robot standing on its feet folds down (or a lying
 //! one unfolds) without a jolt, on any backend.
 
-use crate::joint_pd::{pd_command, standing_feedforward, GainSet};
+use crate::joint_pd::{actuated_roles, pd_command, standing_feedforward, GainSet};
+use locoman_model::layout::JointRole;
 use locoman_model::{assets, Model};
 use locoman_robot::RobotCommand;
 
@@ -30,6 +31,7 @@ pub struct JointRamp {
     q: Vec<f64>,
     dq: Vec<f64>,
     tau: Vec<f64>,
+    roles: Vec<Option<JointRole>>,
 }
 
 /// The quintic blend and its time derivative (per unit τ).
@@ -67,6 +69,7 @@ impl JointRamp {
             q: to.to_vec(),
             dq: vec![0.0; to.len()],
             tau: vec![0.0; to.len()],
+            roles: actuated_roles(model),
         }
     }
 
@@ -116,11 +119,16 @@ impl JointRamp {
         (&self.q, &self.dq, &self.tau)
     }
 
-    /// The joint command at `time` (s) for `model` (the model the ramp was made for), jaws at
-    /// `jaws` (rad).
-    pub fn command(&mut self, model: &Model, time: f64, jaws: [f64; 2]) -> RobotCommand {
+    /// The joint command at `time` (s), jaws at `jaws` (rad).
+    pub fn command(&mut self, time: f64, jaws: [f64; 2]) -> RobotCommand {
         self.sample(time);
-        let mut c = pd_command(model, &self.q, &self.dq, &self.tau, GainSet::Manipulation);
+        let mut c = pd_command(
+            &self.roles,
+            &self.q,
+            &self.dq,
+            &self.tau,
+            GainSet::Manipulation,
+        );
         c.gripper_jaws = jaws;
         c
     }

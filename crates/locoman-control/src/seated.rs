@@ -25,6 +25,7 @@ use locoman_dynamics::algorithm::frames::{frame_jacobian, ReferenceFrame};
 use locoman_dynamics::algorithm::kinematics::{forward_kinematics, update_frame_placements};
 use locoman_dynamics::algorithm::rnea::nonlinear_effects;
 use locoman_dynamics::Data;
+use locoman_model::layout::{RobotLayout, Side};
 use locoman_model::spatial::{log_so3, Vec3};
 use locoman_model::{FrameIndex, Model};
 use nalgebra::{DMatrix, Matrix6, Vector6};
@@ -65,37 +66,26 @@ pub struct SeatedBimanual {
 }
 
 impl SeatedBimanual {
-    /// A controller for a LocoMan model (`1_FR_*`, `2_FL_*` legs and arms, `*_eef` grippers).
+    /// A controller for a LocoMan model: both front limbs (leg and arm joints) and their
+    /// grippers from the model's [`RobotLayout`] ([`LayoutError::NoGrippers`] for a Go1).
     pub fn new(model: &Model) -> Result<Self, WbcError> {
-        let missing = |what: String| WbcError::BadInput {
-            reason: format!("the model has no {what}"),
-        };
+        let layout = RobotLayout::from_model(model)?;
         let actuated: Vec<&locoman_model::Joint> = model.actuated_joints().collect();
-        let limb = |prefix: &str| -> Result<Limb, WbcError> {
-            let parts = [
-                "hip_joint",
-                "thigh_joint",
-                "calf_joint",
-                "joint_1",
-                "joint_2",
-                "joint_3",
-            ];
+        let limb = |side: Side| -> Result<Limb, WbcError> {
+            let arm = layout.arm(side)?;
+            let leg = layout.leg(side.front_leg());
             let mut l = Limb {
                 q_idx: [0; 6],
                 v_idx: [0; 6],
                 actuated: [0; 6],
-                gripper: model
-                    .frame_id(&format!("{prefix}_eef"))
-                    .ok_or_else(|| missing(format!("frame {prefix}_eef")))?,
+                gripper: arm.gripper,
                 limits: [(0.0, 0.0); 6],
             };
-            for (k, part) in parts.iter().enumerate() {
-                let name = format!("{prefix}_{part}");
-                let a = actuated
-                    .iter()
-                    .position(|j| j.name == name)
-                    .ok_or_else(|| missing(format!("joint {name}")))?;
-                let j = actuated[a];
+            for (k, &joint) in leg.joints.iter().chain(&arm.joints).enumerate() {
+                let a = layout
+                    .actuated_index(joint)
+                    .expect("leg and arm joints are actuated");
+                let j = model.joint(joint);
                 l.q_idx[k] = j.idx_q;
                 l.v_idx[k] = j.idx_v;
                 l.actuated[k] = a;
@@ -107,7 +97,7 @@ impl SeatedBimanual {
         Ok(Self {
             data: Data::new(model),
             jacobian: DMatrix::zeros(6, model.nv),
-            limbs: [limb("1_FR")?, limb("2_FL")?],
+            limbs: [limb(Side::Right)?, limb(Side::Left)?],
             out: ControllerOutput {
                 q_des: vec![0.0; n],
                 dq_des: vec![0.0; n],

@@ -128,11 +128,8 @@ proptest! {
         let mut q = assets::standing_configuration(&model, 0.28);
         let v = vec![0.0; model.nv];
         let joints = arm_joints(&model);
-        let leg_joints: Vec<_> = model
-            .actuated_joints()
-            .filter(|j| !assets::is_manipulator_joint(&j.name))
-            .map(|j| j.idx_q)
-            .collect();
+        let layout = locoman_model::RobotLayout::from_model(&model).unwrap();
+        let leg_joints: Vec<_> = layout.legs().iter().flat_map(|l| l.q).collect();
         for (iq, d) in leg_joints.iter().zip(legs) {
             q[*iq] += d;
         }

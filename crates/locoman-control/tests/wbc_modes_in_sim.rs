@@ -21,7 +21,7 @@ fn lifted_front_foot_tracks_a_3d_path_on_three_feet() {
         rig.tick(&cmd).unwrap();
     }
     // 2. Lift the FR foot 6 cm (1 s), then trace a 3 cm circle in its sagittal plane (4 s).
-    let foot0 = rig.frame_position("1_FR_foot");
+    let foot0 = rig.foot_position(locoman_model::Leg::FrontRight);
     let up = foot0 + Vec3::new(0.0, 0.0, 0.06);
     let (radius, w) = (0.03, std::f64::consts::TAU / 4.0);
     let (mut sum, mut count) = (0.0, 0usize);
@@ -49,7 +49,7 @@ fn lifted_front_foot_tracks_a_3d_path_on_three_feet() {
         rig.tick(&cmd).unwrap();
         if t >= 1.5 {
             let reached = path(t - 1.5 + dt).position;
-            sum += (rig.frame_position("1_FR_foot") - reached).norm();
+            sum += (rig.foot_position(locoman_model::Leg::FrontRight) - reached).norm();
             count += 1;
         }
     }
@@ -126,7 +126,7 @@ fn single_gripper_tracks_a_6d_pose_while_the_torso_moves() {
         rig.tick(&cmd).unwrap();
     }
     // Lift the FR foot, then unfold its arm forward (joint_1 from −π to −1.6 rad over 2 s).
-    let foot0 = rig.frame_position("1_FR_foot");
+    let foot0 = rig.foot_position(locoman_model::Leg::FrontRight);
     let up = foot0 + Vec3::new(0.0, 0.0, 0.06);
     for k in 0..n(3.5) {
         let t = k as f64 * dt;
@@ -144,7 +144,7 @@ fn single_gripper_tracks_a_6d_pose_while_the_torso_moves() {
         rig.tick(&cmd).unwrap();
     }
     // Manipulate: the gripper follows a 2 cm circle with a 0.1 rad wobble while the torso bobs 1 cm.
-    let start = rig.robot.frame_pose("1_FR_eef").unwrap();
+    let start = rig.robot.gripper_pose(locoman_model::Side::Right).unwrap();
     let w = std::f64::consts::TAU / 4.0;
     let target = |t: f64| {
         let (s, c) = (w * t).sin_cos();
@@ -191,7 +191,7 @@ fn single_gripper_tracks_a_6d_pose_while_the_torso_moves() {
         rig.tick(&cmd).unwrap();
         if t >= 1.0 + 0.5 {
             let (want_p, want_r) = target(track + dt);
-            let eef = rig.robot.frame_pose("1_FR_eef").unwrap();
+            let eef = rig.robot.gripper_pose(locoman_model::Side::Right).unwrap();
             sum_p += (eef.translation - want_p.position).norm();
             sum_r += log_so3(&(want_r.rotation * eef.rotation.transpose())).norm();
             count += 1;

@@ -18,7 +18,9 @@ fn dynamics(c: &mut Criterion) {
     let (q, v, a) = random_state(&model, &mut rng);
     let tau = random_vector(model.nv, 1.0, &mut rng);
     let zero = vec![0.0; model.nv];
-    let eef = model.frame_id("1_FR_eef").expect("LocoMan has 1_FR_eef");
+    let eef = locoman_model::RobotLayout::from_model(&model)
+        .and_then(|l| l.grippers())
+        .expect("LocoMan has grippers")[0];
     let mut jac = DMatrix::zeros(6, model.nv);
     let mut g = c.benchmark_group("locoman");
     g.bench_function("forward_kinematics", |b| {

@@ -5,9 +5,7 @@ use crate::EstimatorError;
 use locoman_dynamics::algorithm::{frames, kinematics};
 use locoman_dynamics::{Data, ReferenceFrame};
 use locoman_model::spatial::{Mat3, Vec3};
-use locoman_model::{FrameIndex, JointKind, Model};
-
-const FEET: [&str; 4] = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"];
+use locoman_model::{FrameIndex, JointKind, Model, RobotLayout};
 
 /// The feet relative to the base (base frame): positions, velocities, orientations and angular
 /// velocities of the foot-sphere centres.
@@ -39,17 +37,18 @@ impl Legs {
                 reason: "needs a floating base".into(),
             });
         }
-        let mut feet = [0; 4];
-        for (k, name) in FEET.iter().enumerate() {
-            feet[k] = model.frame_id(name).ok_or_else(|| EstimatorError::Model {
-                reason: format!("no frame {name}"),
-            })?;
-        }
+        let feet = RobotLayout::from_model(model)
+            .map_err(|e| EstimatorError::Model {
+                reason: e.to_string(),
+            })?
+            .feet();
+        // The foot link's collision sphere.
+        let foot_link = &model.frames[feet[0]].name;
         let radius = model
             .collisions
             .iter()
-            .find_map(|c| match (&c.shape, c.link.ends_with("_foot")) {
-                (locoman_model::Shape::Sphere { radius }, true) => Some(*radius),
+            .find_map(|c| match &c.shape {
+                locoman_model::Shape::Sphere { radius } if &c.link == foot_link => Some(*radius),
                 _ => None,
             })
             .unwrap_or(0.02);

@@ -66,7 +66,10 @@ fn kalman_filter_tracks_ground_truth_in_stance_and_with_a_lifted_foot() {
     let shifted = p0 + Vec3::new(-0.04, 0.05, 0.0);
     let (mut worst_p, mut worst_h, mut worst_r, mut sq_v, mut n) =
         (0.0f64, 0.0f64, 0.0f64, 0.0, 0usize);
-    let foot0 = robot.frame_pose("1_FR_foot").unwrap().translation;
+    let foot0 = robot
+        .foot_pose(locoman_model::Leg::FrontRight)
+        .unwrap()
+        .translation;
     let total = (10.0 / dt) as usize;
     for k in 0..total {
         let t = k as f64 * dt;

@@ -250,9 +250,12 @@ fn lifted_foot_tracks_its_path_with_the_controller_on_the_estimate() {
             };
             if tl >= 1.5 {
                 // Score the true foot against its target (both in the estimator's world).
-                let truth_foot = world_m_base0
-                    .inverse()
-                    .act_point(&rig.robot.frame_pose("1_FR_foot").unwrap().translation);
+                let truth_foot = world_m_base0.inverse().act_point(
+                    &rig.robot
+                        .foot_pose(locoman_model::Leg::FrontRight)
+                        .unwrap()
+                        .translation,
+                );
                 sum += (truth_foot - foot.position).norm();
                 n += 1;
             }

@@ -17,8 +17,8 @@
 //! must stay clear and the tilt stay below 2 rad.
 
 use locoman_commander::{Mission, MissionError};
-use locoman_model::assets;
 use locoman_model::spatial::{matrix_to_quat_xyzw, quat_xyzw_to_matrix, tilt, Mat3, Vec3};
+use locoman_model::{assets, Side};
 use locoman_robot::{GroundTruthSource, Robot};
 use locoman_runtime::{
     MissionOperator, Runtime, RuntimeConfig, RuntimeError, TickRecord, SETTLE_S,
@@ -192,12 +192,12 @@ pub fn scene_joint(robot: &SimRobot, name: &str) -> Option<f64> {
 
 /// World position of the right gripper's jaw centre, m.
 pub fn jaw_centre(robot: &SimRobot) -> Option<Vec3> {
-    jaw_centre_of(robot, "1_FR_eef")
+    jaw_centre_of(robot, Side::Right)
 }
 
-/// World position of a gripper's jaw centre (`eef`: `1_FR_eef` or `2_FL_eef`), m.
-pub fn jaw_centre_of(robot: &SimRobot, eef: &str) -> Option<Vec3> {
-    let eef = robot.frame_pose(eef)?;
+/// World position of the jaw centre of gripper `side`, m (`None` without grippers).
+pub fn jaw_centre_of(robot: &SimRobot, side: Side) -> Option<Vec3> {
+    let eef = robot.gripper_pose(side)?;
     Some(eef.translation + eef.rotation * Vec3::new(0.0, 0.0, JAW_CENTRE_Z))
 }
 
@@ -226,7 +226,7 @@ pub fn run_scenario(
         if let Some((at, object)) = s.handover {
             if mission_time >= at && mission_time < at + robot.control_dt() - 1e-9 {
                 let centre = jaw_centre(&robot).unwrap_or_else(Vec3::zeros);
-                let eef = robot.frame_pose("1_FR_eef").map(|m| m.rotation);
+                let eef = robot.gripper_pose(Side::Right).map(|m| m.rotation);
                 let quat = matrix_to_quat_xyzw(&eef.unwrap_or_else(Mat3::identity));
                 robot
                     .mujoco_mut()
@@ -291,8 +291,7 @@ pub fn run_scenario(
                 let d = c - p;
                 (d - axis * d.dot(&axis)).norm()
             };
-            let held = ["1_FR_eef", "2_FL_eef"]
-                .map(|e| jaw_centre_of(&robot, e).map_or(f64::INFINITY, off_axis));
+            let held = Side::BOTH.map(|e| jaw_centre_of(&robot, e).map_or(f64::INFINITY, off_axis));
             let on_hooks = robot
                 .ground_truth()
                 .contacts

@@ -48,7 +48,7 @@ use locoman_dynamics::algorithm::kinematics::{forward_kinematics, update_frame_p
 use locoman_dynamics::Data;
 use locoman_estimation::{ActiveEstimator, KinematicEstimator, Support};
 use locoman_model::spatial::{log_so3, quat_xyzw_to_matrix, rpy_to_matrix, tilt, Mat3, Vec3};
-use locoman_model::{assets, Model};
+use locoman_model::{assets, FrameIndex, LayoutError, Model, RobotLayout};
 use locoman_robot::{GroundTruth, GroundTruthSource, Robot};
 use locoman_runtime::{Runtime, RuntimeConfig, Scripted, SETTLE_S};
 use locoman_sim::{Scene, SimRobot};
@@ -147,15 +147,25 @@ pub fn parse_tasks(text: &str) -> Result<Vec<TrackTask>, TrackError> {
 }
 
 impl TrackTask {
-    /// The end-effector frame of the task's mode, if it moves one.
-    pub fn end_effector_frame(&self) -> Option<&'static str> {
+    /// The side whose limb the task's mode moves (`None` in stance).
+    pub fn moved_side(&self) -> Option<Side> {
         match self.mode {
-            Mode::SingleGripper(Side::Right) => Some("1_FR_eef"),
-            Mode::SingleGripper(Side::Left) => Some("2_FL_eef"),
-            Mode::SingleFoot(Side::Right) => Some("1_FR_foot"),
-            Mode::SingleFoot(Side::Left) => Some("2_FL_foot"),
+            Mode::SingleGripper(side) | Mode::SingleFoot(side) => Some(side),
             _ => None,
         }
+    }
+
+    /// The end-effector frame of the task's mode in `layout`, if it moves one: the gripper or
+    /// the foot of [`Self::moved_side`].
+    pub fn end_effector_frame(
+        &self,
+        layout: &RobotLayout,
+    ) -> Result<Option<FrameIndex>, LayoutError> {
+        Ok(match self.mode {
+            Mode::SingleGripper(side) => Some(layout.arm(side)?.gripper),
+            Mode::SingleFoot(side) => Some(layout.leg(side.front_leg()).foot),
+            _ => None,
+        })
     }
 
     /// True when the end effector is a foot (position only).
@@ -191,7 +201,7 @@ impl TrackTask {
                 self.duration
             )));
         }
-        if self.end_effector_frame().is_none() && !self.end_effector.is_empty() {
+        if self.moved_side().is_none() && !self.end_effector.is_empty() {
             return Err(bad("stance has no end effector to move".into()));
         }
         if self.end_effector.is_empty() && self.torso.is_empty() {
@@ -491,21 +501,12 @@ pub fn run_task_on<R: Robot>(
         model: model.clone(),
         data: Data::new(&model),
     };
-    let ee_name = task.end_effector_frame();
-    let ee_frame = match ee_name {
-        Some(name) => Some(
-            model
-                .frame_id(name)
-                .ok_or_else(|| fail(0.0, format!("no frame {name}")))?,
-        ),
-        None => None,
-    };
-    // The manipulated front leg (0 right, 1 left) leaves the stance set.
-    let lifted_leg = match task.mode {
-        Mode::SingleGripper(Side::Right) | Mode::SingleFoot(Side::Right) => Some(0),
-        Mode::SingleGripper(Side::Left) | Mode::SingleFoot(Side::Left) => Some(1),
-        _ => None,
-    };
+    let layout = RobotLayout::from_model(&model).map_err(|e| fail(0.0, e.to_string()))?;
+    let ee_frame = task
+        .end_effector_frame(&layout)
+        .map_err(|e| fail(0.0, e.to_string()))?;
+    // The manipulated front leg leaves the stance set.
+    let lifted_leg = task.moved_side().map(|side| side.front_leg().index());
     let dt = robot.control_dt();
     let ticks = (task.duration / dt).round() as usize;
     // Phases: request → in the mode → settle → track `ticks` → back to stance → 0.5 s.

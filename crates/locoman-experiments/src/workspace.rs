@@ -41,6 +41,7 @@
 use locoman_dynamics::algorithm::kinematics::{forward_kinematics, update_frame_placements};
 use locoman_dynamics::Data;
 use locoman_model::assets::standing_configuration;
+use locoman_model::layout::{ArmJoint, Leg, LegJoint, RobotLayout, Side};
 use locoman_model::spatial::Vec3;
 use locoman_model::Model;
 use locoman_sim::mjcf::JAW_CENTRE_Z;
@@ -66,6 +67,9 @@ pub enum WorkspaceError {
     /// The collision model did not build or refused a configuration.
     #[error("collision model: {0}")]
     Sim(#[from] SimError),
+    /// The model lacks the limbs sampled.
+    #[error("{0}")]
+    Layout(#[from] locoman_model::LayoutError),
     /// The model lacks a joint or frame the analysis needs.
     #[error("the model has no {what} `{name}`")]
     Missing {
@@ -168,8 +172,9 @@ pub enum Posture {
 /// One front limb's sampled workspace in one posture.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct LimbWorkspace {
-    /// The limb's prefix (`1_FR`, `2_FL`).
-    pub limb: String,
+    /// Which front limb.
+    #[serde(serialize_with = "side_name")]
+    pub side: Side,
     /// The posture.
     pub posture: Posture,
     /// Values per sampled joint.
@@ -335,16 +340,21 @@ pub fn voxel_volume<'a>(clouds: impl IntoIterator<Item = &'a [Vec3]>, voxel: f64
     cells.len() as f64 * voxel.powi(3)
 }
 
+fn side_name<S: serde::Serializer>(side: &Side, s: S) -> Result<S::Ok, S::Error> {
+    s.collect_str(side)
+}
+
 /// The robot's configuration in `posture`, with every limb at its nominal pose.
 pub fn posture_configuration(model: &Model, posture: Posture) -> Result<Vec<f64>, WorkspaceError> {
     let mut q = standing_configuration(model, STANCE_BASE_HEIGHT);
     if posture == Posture::Stance {
         return Ok(q);
     }
-    for leg in ["3_RR", "4_RL"] {
-        for (part, value) in ["hip", "thigh", "calf"].iter().zip(UPRIGHT_REAR_LEG_Q) {
-            let j = joint(model, &format!("{leg}_{part}_joint"))?;
-            q[model.joint(j).idx_q] = value;
+    let layout = RobotLayout::from_model(model)?;
+    let rear = [Leg::RearRight, Leg::RearLeft].map(|l| layout.leg(l));
+    for leg in rear {
+        for (slot, value) in leg.q.iter().zip(UPRIGHT_REAR_LEG_Q) {
+            q[*slot] = value;
         }
     }
     // Pitch −π/2 about the base y axis: the trunk's x axis points up (quaternion x y z w).
@@ -358,60 +368,41 @@ pub fn posture_configuration(model: &Model, posture: Posture) -> Result<Vec<f64>
     })?;
     update_frame_placements(model, &mut data);
     let mut lowest = f64::INFINITY;
-    for leg in ["3_RR", "4_RL"] {
-        let f = frame(model, &format!("{leg}_foot"))?;
-        lowest = lowest.min(data.o_m_f[f].translation.z);
+    for leg in rear {
+        lowest = lowest.min(data.o_m_f[leg.foot].translation.z);
     }
     q[2] = FOOT_RADIUS - lowest;
     Ok(q)
 }
 
-fn joint(model: &Model, name: &str) -> Result<usize, WorkspaceError> {
-    model.joint_id(name).ok_or_else(|| WorkspaceError::Missing {
-        what: "joint",
-        name: name.into(),
-    })
-}
-
-fn frame(model: &Model, name: &str) -> Result<usize, WorkspaceError> {
-    model.frame_id(name).ok_or_else(|| WorkspaceError::Missing {
-        what: "frame",
-        name: name.into(),
-    })
-}
-
-/// True when the model carries loco-manipulators (a `1_FR_eef` frame).
+/// True when the model carries loco-manipulators.
 pub fn has_grippers(model: &Model) -> bool {
-    model.frame_id("1_FR_eef").is_some()
+    RobotLayout::from_model(model).is_ok_and(|l| l.has_grippers())
 }
 
-/// Samples one front limb (`limb` = `1_FR` or `2_FL`) of `model` in `posture`; `progress` is
-/// called with the number of samples done since its last call (from worker threads).
+/// Samples the front limb on `side` of `model` in `posture`; `progress` is called with the
+/// number of samples done since its last call (from worker threads).
 pub fn sample_limb(
     model: &Model,
-    limb: &str,
+    side: Side,
     posture: Posture,
     config: &WorkspaceConfig,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<LimbWorkspace, WorkspaceError> {
     config.validate()?;
-    let grippers = has_grippers(model);
-    let mut parts = vec!["hip_joint", "thigh_joint", "calf_joint"];
-    if grippers {
-        parts.extend(["joint_1", "joint_2"]);
-    }
-    let joints: Vec<usize> = parts
-        .iter()
-        .map(|p| joint(model, &format!("{limb}_{p}")))
-        .collect::<Result<_, _>>()?;
-    let (end_frame, offset) = if grippers {
-        (
-            frame(model, &format!("{limb}_eef"))?,
-            Vec3::new(0.0, 0.0, JAW_CENTRE_Z),
-        )
-    } else {
-        (frame(model, &format!("{limb}_foot"))?, Vec3::zeros())
+    let layout = RobotLayout::from_model(model)?;
+    let leg = layout.leg(side.front_leg());
+    let mut joints = leg.joints.to_vec();
+    let (end_frame, offset) = match layout.arm(side) {
+        Ok(arm) => {
+            // joint_3 turns the jaws about their own axis: it does not move their centre.
+            joints.extend([arm.joint(ArmJoint::First), arm.joint(ArmJoint::Second)]);
+            (arm.gripper, Vec3::new(0.0, 0.0, JAW_CENTRE_Z))
+        }
+        Err(_) => (leg.foot, Vec3::zeros()),
     };
+    let hip = leg.joint(LegJoint::Hip);
+    let limb = format!("{} limb", side);
     let k = joints.len();
     let per_joint = ((config.samples as f64).powf(1.0 / k as f64) + 1e-9).floor() as usize;
     let per_joint = per_joint.max(2);
@@ -440,7 +431,7 @@ pub fn sample_limb(
             .map(|_| {
                 s.spawn(|| -> Result<(Vec<Vec3>, usize), WorkspaceError> {
                     let mut query = CollisionQuery::new(model, true)?;
-                    let mask = query.subtree_mask(query.body(&format!("{limb}_hip"))?);
+                    let mask = query.subtree_mask(query.joint_body(hip)?);
                     let mut data = Data::new(model);
                     let mut q = q0.clone();
                     let (mut points, mut rejected) = (Vec::new(), 0);
@@ -464,7 +455,7 @@ pub fn sample_limb(
                             forward_kinematics(model, &mut data, &q).map_err(|_| {
                                 WorkspaceError::Missing {
                                     what: "valid configuration",
-                                    name: limb.into(),
+                                    name: limb.clone(),
                                 }
                             })?;
                             update_frame_placements(model, &mut data);
@@ -494,7 +485,7 @@ pub fn sample_limb(
         reason,
     })?;
     Ok(LimbWorkspace {
-        limb: limb.into(),
+        side,
         posture,
         per_joint,
         sampled: total,
@@ -547,8 +538,8 @@ impl RobotWorkspace {
     ) -> Result<Self, WorkspaceError> {
         let mut limbs = Vec::with_capacity(4);
         for posture in [Posture::Stance, Posture::Upright] {
-            for limb in ["1_FR", "2_FL"] {
-                limbs.push(sample_limb(model, limb, posture, config, progress)?);
+            for side in Side::BOTH {
+                limbs.push(sample_limb(model, side, posture, config, progress)?);
             }
         }
         Ok(Self {
@@ -565,11 +556,11 @@ impl RobotWorkspace {
         4 * per_joint.pow(k)
     }
 
-    fn select(&self, posture: Option<Posture>, limb: Option<&str>) -> Vec<&LimbWorkspace> {
+    fn select(&self, posture: Option<Posture>, side: Option<Side>) -> Vec<&LimbWorkspace> {
         self.limbs
             .iter()
             .filter(|l| posture.is_none_or(|p| l.posture == p))
-            .filter(|l| limb.is_none_or(|n| l.limb == n))
+            .filter(|l| side.is_none_or(|s| l.side == s))
             .collect()
     }
 
@@ -584,7 +575,7 @@ impl RobotWorkspace {
             voxel_m3: voxel_volume(limbs.iter().map(|l| l.points_w.as_slice()), config.voxel_m),
         };
         [
-            measure(self.select(Some(Posture::Stance), Some("1_FR"))),
+            measure(self.select(Some(Posture::Stance), Some(Side::Right))),
             measure(self.select(Some(Posture::Upright), None)),
             measure(self.select(None, None)),
         ]

@@ -78,11 +78,11 @@ fn both_grippers_track_6d_paths_for_10_s_while_seated() {
         (1.6..1.9).contains(&seat_pitch),
         "seated at {seat_pitch} rad"
     );
-    let names = ["1_FR_eef", "2_FL_eef"];
+    let names = locoman_model::Side::BOTH;
     let homes: Vec<_> = names
         .iter()
         .map(|n| {
-            let p = robot.frame_pose(n).unwrap();
+            let p = robot.gripper_pose(*n).unwrap();
             (p.translation, p.rotation)
         })
         .collect();
@@ -124,7 +124,7 @@ fn both_grippers_track_6d_paths_for_10_s_while_seated() {
         );
         if t >= 1.0 {
             for i in 0..2 {
-                let p = robot.frame_pose(names[i]).unwrap();
+                let p = robot.gripper_pose(names[i]).unwrap();
                 sum_p += (p.translation - targets[i].position.position).norm();
                 sum_r +=
                     log_so3(&(targets[i].orientation.rotation * p.rotation.transpose())).norm();

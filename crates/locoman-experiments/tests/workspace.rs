@@ -49,7 +49,14 @@ fn loco_manipulators_add_at_least_80_percent_to_every_mode() {
 #[test]
 fn kept_samples_are_collision_free_and_above_the_floor() {
     let model = assets::locoman();
-    let ws = sample_limb(&model, "1_FR", Posture::Stance, &coarse(), &|_| {}).unwrap();
+    let ws = sample_limb(
+        &model,
+        locoman_model::Side::Right,
+        Posture::Stance,
+        &coarse(),
+        &|_| {},
+    )
+    .unwrap();
     assert!(ws.rejected > 0 && ws.rejected < ws.sampled);
     assert_eq!(ws.points_w.len() + ws.rejected, ws.sampled);
     // The floor is a collider: no gripper centre ends far below it (the jaw centre may sit a

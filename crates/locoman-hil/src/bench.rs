@@ -1,7 +1,7 @@
 //! The bench: one MuJoCo LocoMan behind a Go1 low-level UDP endpoint and a Dynamixel servo bus
 //! (see the crate docs).
 
-use locoman_control::joint_pd::{joint_gains, GainSet};
+use locoman_control::joint_pd::{actuated_roles, joint_gains, GainSet};
 use locoman_model::spatial::{Mat3, Vec3};
 use locoman_model::{assets, Model};
 use locoman_real::dynamixel::emulator::{ServoBody, ServoBusEmulator};
@@ -173,8 +173,9 @@ impl HilBench {
         };
         // The servos start where the simulated arm joints and jaws are.
         let mut sim0 = [0.02; 8];
-        for j in model.actuated_joints() {
-            if let Some(k) = servo_slot(&j.name) {
+        let roles = actuated_roles(&model);
+        for (j, role) in model.actuated_joints().zip(&roles) {
+            if let Some(k) = servo_slot(*role) {
                 sim0[k] = q0[j.idx_q];
             }
         }
@@ -363,10 +364,11 @@ impl World {
         robot.reset(q0)?;
         let model_joints: Vec<Joint> = model
             .actuated_joints()
-            .map(|j| Joint {
-                motor: motor_slot(&j.name),
-                servo: servo_slot(&j.name),
-                gains: joint_gains(GainSet::Manipulation, &j.name),
+            .zip(actuated_roles(model))
+            .map(|(j, role)| Joint {
+                motor: motor_slot(role),
+                servo: servo_slot(role),
+                gains: joint_gains(GainSet::Manipulation, role),
                 idx_q: j.idx_q,
                 idx_v: j.idx_v,
             })

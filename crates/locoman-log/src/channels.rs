@@ -213,7 +213,12 @@ impl Publisher {
             data: Data::new(model),
             config,
             body_names,
-            gripper_frames: ["1_FR_eef", "2_FL_eef"].map(|f| model.frame_id(f)),
+            gripper_frames: match locoman_model::RobotLayout::from_model(model)
+                .map(|l| l.grippers())
+            {
+                Ok(Ok(g)) => g.map(Some),
+                _ => [None; 2],
+            },
             floating,
             joint_q: model.actuated_joints().map(|j| j.idx_q).collect(),
             controller_ch: ctx.channel_builder(topics::CONTROLLER).build(),

@@ -20,6 +20,7 @@
 
 pub mod assets;
 mod error;
+pub mod layout;
 pub mod multibody;
 pub mod spatial;
 pub mod urdf;
@@ -30,4 +31,5 @@ pub use multibody::{
     Model, Shape,
 };
 
+pub use layout::{JointRole, LayoutError, Leg, RobotLayout, Side};
 pub use urdf::{load_urdf_file, load_urdf_str};

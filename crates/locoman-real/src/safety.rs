@@ -184,17 +184,17 @@ pub struct SafetyLayer<R: Robot> {
 impl<R: Robot> SafetyLayer<R> {
     /// Wraps `inner` with the limits of `model` (actuated joints in model order).
     pub fn new(inner: R, model: &Model, config: SafetyConfig) -> Self {
+        let roles = locoman_model::layout::actuated_roles(model);
         let limits: Vec<JointLimit> = model
             .actuated_joints()
-            .map(|j| JointLimit {
+            .zip(&roles)
+            .map(|(j, role)| JointLimit {
                 name: j.name.clone(),
                 lower: j.limits.lower,
                 upper: j.limits.upper,
                 effort: j.limits.effort,
                 velocity: j.limits.velocity,
-                leg: j.name.ends_with("hip_joint")
-                    || j.name.ends_with("thigh_joint")
-                    || j.name.ends_with("calf_joint"),
+                leg: matches!(role, Some(locoman_model::JointRole::Leg(..))),
             })
             .collect();
         let damping = RobotCommand {

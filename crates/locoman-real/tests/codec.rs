@@ -315,6 +315,16 @@ fn corrupted_or_wrong_packets_are_refused() {
 
 #[test]
 fn leg_joints_map_to_the_sdk_motor_order() {
+    // The SDK's motor order, by the URDF's joint names: FR, FL, RR, RL × hip, thigh, calf.
+    let model = locoman_model::assets::locoman();
+    let roles = locoman_model::layout::actuated_roles(&model);
+    let motor_slot = |name: &str| {
+        let k = model
+            .actuated_joints()
+            .position(|j| j.name == name)
+            .unwrap();
+        motor_slot(roles[k])
+    };
     assert_eq!(motor_slot("1_FR_hip_joint"), Some(0));
     assert_eq!(motor_slot("2_FL_calf_joint"), Some(5));
     assert_eq!(motor_slot("3_RR_thigh_joint"), Some(7));

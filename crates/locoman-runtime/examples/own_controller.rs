@@ -9,6 +9,7 @@
 use locoman_commander::{Commander, Directive, JointTargets};
 use locoman_control::joint_pd::standing_feedforward;
 use locoman_model::assets::standing_configuration;
+use locoman_model::layout::{LegJoint, RobotLayout};
 use locoman_robot::GroundTruthSource;
 use locoman_runtime::{Clock, Control, Operator, Runtime, RuntimeConfig};
 use locoman_sim::{Scene, SimRobot};
@@ -26,16 +27,14 @@ impl Squat {
         // acos(d / 2l), calf twice that backwards. The standing pose (0.9, -1.8) rad puts the
         // base at 0.283 m on the flat floor, which fixes the rest of the height.
         const L: f64 = 0.213;
+        let layout = RobotLayout::from_model(model).expect("a legged robot");
         let rest = 0.283 - 2.0 * L * 0.9f64.cos();
         let pose = |h: f64| {
             let thigh = ((h - rest) / (2.0 * L)).acos();
             let mut q = standing_configuration(model, h);
-            for j in model.actuated_joints() {
-                if j.name.ends_with("thigh_joint") {
-                    q[j.idx_q] = thigh;
-                } else if j.name.ends_with("calf_joint") {
-                    q[j.idx_q] = -2.0 * thigh;
-                }
+            for leg in layout.legs() {
+                q[leg.q[LegJoint::Thigh.index()]] = thigh;
+                q[leg.q[LegJoint::Calf.index()]] = -2.0 * thigh;
             }
             let tau = standing_feedforward(model, &q);
             let q = model.actuated_joints().map(|j| q[j.idx_q]).collect();

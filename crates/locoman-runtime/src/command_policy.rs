@@ -7,9 +7,10 @@
 //! in a while, not every tick.
 
 use locoman_commander::JointTargets;
-use locoman_control::joint_pd::{is_leg_joint, pd_command, GainSet};
+use locoman_control::joint_pd::{actuated_roles, pd_command, GainSet};
 use locoman_control::joint_ramp::JointRamp;
 use locoman_control::wbic::WbcError;
+use locoman_model::layout::JointRole;
 use locoman_model::Model;
 use locoman_robot::{JointCommand, RobotCommand};
 
@@ -44,8 +45,10 @@ pub enum CommandSource {
 }
 
 /// The command policy (see the module docs).
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct CommandPolicy {
+    /// Role of each actuated joint (from the model's layout), for the gains.
+    roles: Vec<Option<JointRole>>,
     last: Option<RobotCommand>,
     /// Time of the first refusal of the current run of refusals, s.
     refusing_since: Option<f64>,
@@ -57,6 +60,18 @@ pub struct CommandPolicy {
 }
 
 impl CommandPolicy {
+    /// The policy for `model`'s joints, before any command.
+    pub fn new(model: &Model) -> Self {
+        Self {
+            roles: actuated_roles(model),
+            last: None,
+            refusing_since: None,
+            refused: 0,
+            sat_down: 0,
+            sit_down: None,
+        }
+    }
+
     /// Whether the robot is sitting down (or held down) after the controller kept refusing:
     /// every tick then sends [`Self::sit_down_command`] until the run restarts.
     pub fn sitting_down(&self) -> bool {
@@ -67,27 +82,25 @@ impl CommandPolicy {
     /// [`Self::sitting_down`].
     pub fn sit_down_command(
         &mut self,
-        model: &Model,
         time: f64,
         jaws: [f64; 2],
     ) -> Option<(RobotCommand, CommandSource)> {
         let ramp = self.sit_down.as_mut()?;
         self.sat_down += 1;
-        Some((ramp.command(model, time, jaws), CommandSource::SitDown))
+        Some((ramp.command(time, jaws), CommandSource::SitDown))
     }
 
     /// The command for joint-level targets `j` (the bimanual stand-up and sit-down, or the
     /// seated stance): the leg joints take `j.leg_gains`, the arm joints their gains in `set`.
     pub fn joints(
         &mut self,
-        model: &Model,
         j: &JointTargets,
         set: GainSet,
         jaws: [f64; 2],
     ) -> (RobotCommand, CommandSource) {
-        let mut c = pd_command(model, &j.q_des, &j.dq_des, &j.tau_ff, set);
-        for (joint, cmd) in model.actuated_joints().zip(c.joints.iter_mut()) {
-            if is_leg_joint(&joint.name) {
+        let mut c = pd_command(&self.roles, &j.q_des, &j.dq_des, &j.tau_ff, set);
+        for (role, cmd) in self.roles.iter().zip(c.joints.iter_mut()) {
+            if matches!(role, Some(JointRole::Leg(..)) | None) {
                 (cmd.kp, cmd.kd) = j.leg_gains;
             }
         }
@@ -112,7 +125,7 @@ impl CommandPolicy {
         measured: &[f64],
         time: f64,
     ) -> (RobotCommand, CommandSource) {
-        if let Some(c) = self.sit_down_command(model, time, jaws) {
+        if let Some(c) = self.sit_down_command(time, jaws) {
             if result.is_err() {
                 self.refused += 1;
             }
@@ -120,7 +133,7 @@ impl CommandPolicy {
         }
         match result {
             Ok((q_des, dq_des, tau_ff)) => {
-                let mut c = pd_command(model, q_des, dq_des, tau_ff, set);
+                let mut c = pd_command(&self.roles, q_des, dq_des, tau_ff, set);
                 c.gripper_jaws = jaws;
                 self.last = Some(c.clone());
                 self.refusing_since = None;
@@ -135,7 +148,7 @@ impl CommandPolicy {
                         "the controller refused every tick for {MAX_REFUSING_S} s (since t = {since:.3} s; at t = {time:.3} s: {e}): sitting down; restart the run to stand again"
                     );
                     self.sit_down = Some(JointRamp::sit_down(model, measured, time));
-                    if let Some(c) = self.sit_down_command(model, time, jaws) {
+                    if let Some(c) = self.sit_down_command(time, jaws) {
                         return c;
                     }
                 }
@@ -176,7 +189,7 @@ mod tests {
         let set = GainSet::Manipulation;
         // At 400 and 500 Hz alike: the sit-down after 0.25 s of refusals, not a tick count.
         for dt in [0.0025, 0.002] {
-            let mut policy = CommandPolicy::default();
+            let mut policy = CommandPolicy::new(&model);
             let next = |p: &mut CommandPolicy, r, t| {
                 p.next(&model, r, set, [0.02; 2], &stand, &measured, t)
             };
@@ -215,7 +228,7 @@ mod tests {
     fn before_any_safe_command_a_refusal_sends_the_stand() {
         let model = locoman_model::assets::locoman();
         let stand = stand_command_at(&model, 0.28);
-        let mut policy = CommandPolicy::default();
+        let mut policy = CommandPolicy::new(&model);
         let measured = locoman_model::assets::standing_joint_angles(&model);
         let (c, source) = policy.next(
             &model,

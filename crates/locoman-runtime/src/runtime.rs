@@ -187,7 +187,7 @@ impl Runtime {
             wbc_fresh: false,
             seated: SeatedBimanual::new(model).ok(),
             seated_joints: None,
-            commands: CommandPolicy::default(),
+            commands: CommandPolicy::new(model),
             stand: stand_command_at(model, config.stand_height),
             damping: damping(model.actuated_joints().count(), [0.0; 2]),
             ticks: 0,
@@ -228,7 +228,7 @@ impl Runtime {
         self.commander = Commander::new(&self.model);
         self.state.restart();
         self.seated_joints = None;
-        self.commands = CommandPolicy::default();
+        self.commands = CommandPolicy::new(&self.model);
         self.last_reading_time = None;
         self.pending_dt = 0.0;
         self.started_at = self.time;
@@ -448,7 +448,7 @@ impl Runtime {
             let jaws = self.commander.jaws();
             let rec = &mut self.record;
             match self.stand_up.as_mut() {
-                Some(ramp) => rec.command = ramp.command(&self.model, self.time, jaws),
+                Some(ramp) => rec.command = ramp.command(self.time, jaws),
                 None => rec.command.clone_from(&self.stand),
             }
             rec.source = CommandSource::Stand;
@@ -512,7 +512,7 @@ impl Runtime {
             let model = &self.model;
             // Sitting down after the controller kept refusing: that stands, whatever the
             // controllers would say, until the operator restarts the run.
-            let sitting = self.commands.sit_down_command(model, time, jaws);
+            let sitting = self.commands.sit_down_command(time, jaws);
             let (command, source) = if let Some(c) = sitting {
                 c
             } else {
@@ -534,7 +534,7 @@ impl Runtime {
                         self.commands
                             .next(model, result, set, jaws, &self.stand, &r.q, time)
                     }
-                    Directive::Joints(j) => self.commands.joints(model, j, set, jaws),
+                    Directive::Joints(j) => self.commands.joints(j, set, jaws),
                     Directive::Seated(s) => {
                         let seated = self.seated.as_mut().ok_or(WbcError::BadInput {
                             reason: "seated bimanual needs a LocoMan model".into(),
@@ -552,7 +552,7 @@ impl Runtime {
                                 j.q_des.clone_from(&o.q_des);
                                 j.dq_des.clone_from(&o.dq_des);
                                 j.tau_ff.clone_from(&o.tau_ff);
-                                self.commands.joints(model, j, set, jaws)
+                                self.commands.joints(j, set, jaws)
                             }
                             Err(e) => {
                                 self.record.refusal = Some(e.clone());

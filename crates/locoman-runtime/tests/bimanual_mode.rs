@@ -51,7 +51,7 @@ request = "stance"
 "#,
     );
     let dt = rig.robot.control_dt();
-    let eefs = ["1_FR_eef", "2_FL_eef"];
+    let eefs = locoman_model::Side::BOTH;
     let (mut sum_p, mut sum_r, mut n) = (0.0, 0.0, 0usize);
     let mut worst_p: f64 = 0.0;
     let mut seated_for = 0.0;
@@ -91,13 +91,13 @@ request = "stance"
         let Some(Directive::Seated(s)) = record.directive.as_ref() else {
             panic!("seated without seated targets at {time:.2} s")
         };
-        let now = eefs.map(|e| robot.frame_pose(e).unwrap().translation);
+        let now = eefs.map(|e| robot.gripper_pose(e).unwrap().translation);
         let home = *arrival.get_or_insert(now);
         for k in 0..2 {
             moved[k] = moved[k].max((now[k] - home[k]).norm());
         }
         for (target, eef) in s.grippers.iter().zip(eefs) {
-            let p = robot.frame_pose(eef).unwrap();
+            let p = robot.gripper_pose(eef).unwrap();
             let want_p = dp + dr * target.position.position;
             let want_r = dr * target.orientation.rotation;
             let e = (p.translation - want_p).norm();

@@ -73,7 +73,10 @@ request = "stance"
                 Vec3::new(g.q[0], g.q[1], g.q[2]),
             );
             let target_true = p_true + r_true * (r_est.transpose() * (target - p_est));
-            let real = robot.frame_pose("1_FR_eef").unwrap().translation;
+            let real = robot
+                .gripper_pose(locoman_model::Side::Right)
+                .unwrap()
+                .translation;
             sum += (real - target_true).norm();
             n += 1;
         }

@@ -8,7 +8,7 @@ use crate::mjcf::{
 };
 use crate::mujoco::{JointAddress, MujocoModel, SimError};
 use crate::scene::Scene;
-use locoman_model::{JointKind, Model};
+use locoman_model::{FrameIndex, JointKind, Leg, Model, RobotLayout, Side};
 use locoman_robot::{
     Contact, GroundTruth, GroundTruthSource, Imu, JointCommand, Robot, RobotCommand, RobotError,
     SensorReadings,
@@ -191,6 +191,8 @@ struct Actuated {
 /// LocoMan (or any model) in MuJoCo behind the [`Robot`] interface.
 pub struct SimRobot {
     sim: MujocoModel,
+    /// The legged layout (`None` for a model that is not a legged robot, e.g. a fixed arm).
+    layout: Option<RobotLayout>,
     config: SimConfig,
     substeps: usize,
     actuated: Vec<Actuated>,
@@ -257,12 +259,11 @@ impl SimRobot {
                 effort,
             });
         }
+        let layout = RobotLayout::from_model(model).ok();
+        let grippers = layout.as_ref().and_then(|l| l.grippers().ok());
         let mut jaws = Vec::new();
-        for eef in ["1_FR_eef", "2_FL_eef"] {
-            if model.frame_id(eef).is_none() {
-                continue;
-            }
-            let [ja, jb] = jaw_joint_names(eef);
+        for &gripper in grippers.iter().flatten() {
+            let [ja, jb] = jaw_joint_names(&model.frames[gripper].name);
             let mut pair = [(0, 0); 2];
             for (slot, name) in pair.iter_mut().zip([ja, jb]) {
                 let act = id(MjtObjBase::mjOBJ_ACTUATOR, &name).ok_or_else(|| {
@@ -284,18 +285,24 @@ impl SimRobot {
             (Some(a), Some(b), Some(c)) => Some((a, b, c)),
             _ => None,
         };
-        let feet = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"]
+        let feet = layout
+            .as_ref()
+            .map_or([None; 4], |l| l.feet().map(Some))
             .iter()
-            .map(|f| sensor(&foot_sensor_name(f)))
+            .map(|f| f.and_then(|f| sensor(&foot_sensor_name(&model.frames[f].name))))
             .collect();
+        // The robot's own geoms (named `{link}_collision_{k}` by the MJCF writer) other than
+        // feet and arm links (which may touch what they grasp): a contact on one is a fall.
         let body_geom = (0..mj.ffi().ngeom as usize)
             .map(|g| {
                 let name = mj.id_to_name(MjtObjBase::mjOBJ_GEOM, g).unwrap_or("");
-                match name.split_once("_collision_") {
-                    Some((link, _)) => {
-                        !(link.ends_with("_foot") || link.ends_with("_eef") || is_arm_link(link))
+                let link = name.split_once("_collision_").map(|(link, _)| link);
+                match (link.and_then(|l| model.frame_id(l)), &layout) {
+                    (Some(f), Some(layout)) => {
+                        layout.foot_of(f).is_none() && layout.arm_of(f).is_none()
                     }
-                    None => false,
+                    (Some(_), None) => true,
+                    (None, _) => false,
                 }
             })
             .collect();
@@ -346,10 +353,10 @@ impl SimRobot {
             delay_steps,
             imu,
             feet,
-            arm_servo: model
-                .actuated_joints()
-                .map(|j| locoman_model::assets::is_manipulator_joint(&j.name))
+            arm_servo: (0..n)
+                .map(|k| layout.as_ref().is_some_and(|l| l.is_arm_actuator(k)))
                 .collect(),
+            layout,
             body_geom,
             readings: SensorReadings {
                 q: vec![0.0; n],
@@ -390,11 +397,27 @@ impl SimRobot {
         &mut self.sim
     }
 
-    /// True world pose of a model frame (link or joint name): forward kinematics of the true
-    /// configuration (our kinematics agree with MuJoCo's to 1e-9).
-    pub fn frame_pose(&self, frame: &str) -> Option<locoman_model::spatial::Se3> {
+    /// The robot's layout (legs, feet, arms, grippers); `None` for a model that is not a
+    /// legged robot.
+    pub fn layout(&self) -> Option<&RobotLayout> {
+        self.layout.as_ref()
+    }
+
+    /// True world pose of gripper `side` ([`Self::frame_pose`]); `None` without grippers.
+    pub fn gripper_pose(&self, side: Side) -> Option<locoman_model::spatial::Se3> {
+        self.frame_pose(self.layout.as_ref()?.arm(side).ok()?.gripper)
+    }
+
+    /// True world pose of the foot of `leg` ([`Self::frame_pose`]); `None` without legs.
+    pub fn foot_pose(&self, leg: Leg) -> Option<locoman_model::spatial::Se3> {
+        self.frame_pose(self.layout.as_ref()?.leg(leg).foot)
+    }
+
+    /// True world pose of a model frame: forward kinematics of the true configuration (our
+    /// kinematics agree with MuJoCo's to 1e-9). `None` for an index past the model's frames.
+    pub fn frame_pose(&self, f: FrameIndex) -> Option<locoman_model::spatial::Se3> {
         let model = self.sim.model();
-        let f = model.frame_id(frame)?;
+        model.frames.get(f)?;
         let mut data = locoman_dynamics::Data::new(model);
         locoman_dynamics::algorithm::kinematics::forward_kinematics(
             model,
@@ -594,11 +617,6 @@ impl SimRobot {
             contacts,
         };
     }
-}
-
-/// Manipulator links (they may touch what they grasp).
-fn is_arm_link(link: &str) -> bool {
-    link.ends_with("_link_1") || link.ends_with("_link_2") || link.ends_with("_link_3")
 }
 
 impl Robot for SimRobot {

@@ -44,6 +44,11 @@ impl CollisionQuery {
             })
     }
 
+    /// MuJoCo's id of the body that joint `joint` of the model moves (a limb's root, say).
+    pub fn joint_body(&self, joint: locoman_model::JointIndex) -> Result<usize, SimError> {
+        self.body(&crate::mjcf::body_name(self.sim.model(), joint))
+    }
+
     /// A mask over MuJoCo's bodies: true for `root` and every body below it (a limb, say).
     pub fn subtree_mask(&self, root: usize) -> Vec<bool> {
         let parents = self.sim.mj.body_parentid();

@@ -3,7 +3,7 @@
 //! identical to `locoman_model::Model`, so states map one to one.
 
 use locoman_model::spatial::{matrix_to_quat_xyzw, Se3};
-use locoman_model::{FrameKind, JointIndex, JointKind, Model, Shape};
+use locoman_model::{FrameIndex, FrameKind, JointIndex, JointKind, Model, RobotLayout, Shape};
 use std::fmt::Write;
 
 /// MuJoCo's integrator.
@@ -34,7 +34,7 @@ pub struct MjcfOptions {
     pub contacts: bool,
     /// A torque motor on every 1-DoF joint, limited to the joint's effort limit.
     pub actuators: bool,
-    /// Two actuated slide jaws on every `*_eef` body (sim-only DoFs, see [`JAW_TRAVEL`]).
+    /// Two actuated slide jaws on each gripper of the layout (sim-only DoFs, see [`JAW_TRAVEL`]).
     pub gripper_jaws: bool,
     /// IMU (orientation, gyro, accelerometer) at the root body and touch sensors at the feet.
     pub sensors: bool,
@@ -107,10 +107,34 @@ fn pose_attrs(p: &Se3) -> String {
     )
 }
 
+/// The model's foot and gripper frames (from its layout; none for a model without one).
+struct LimbFrames {
+    feet: Vec<FrameIndex>,
+    grippers: Vec<FrameIndex>,
+}
+
+impl LimbFrames {
+    fn of(model: &Model) -> Self {
+        let layout = RobotLayout::from_model(model).ok();
+        Self {
+            feet: layout
+                .as_ref()
+                .map(|l| l.feet().to_vec())
+                .unwrap_or_default(),
+            grippers: layout
+                .as_ref()
+                .and_then(|l| l.grippers().ok())
+                .map(|g| g.to_vec())
+                .unwrap_or_default(),
+        }
+    }
+}
+
 /// Sites and sim-only jaw bodies attached to a joint body: the IMU at the free flyer, touch
-/// sites at `*_foot` frames, two jaws at `*_eef` frames.
+/// sites at the layout's foot frames, two jaws at its gripper frames.
 fn extras(
     model: &Model,
+    limbs: &LimbFrames,
     joint: JointIndex,
     options: &MjcfOptions,
     out: &mut String,
@@ -120,12 +144,13 @@ fn extras(
     if options.sensors && model.joint(joint).kind == JointKind::FreeFlyer {
         let _ = writeln!(out, r#"{pad}<site name="imu" pos="0 0 0" size="0.01"/>"#);
     }
-    for f in model
+    for (k, f) in model
         .frames
         .iter()
-        .filter(|f| f.parent_joint == joint && f.kind == FrameKind::Body)
+        .enumerate()
+        .filter(|(_, f)| f.parent_joint == joint && f.kind == FrameKind::Body)
     {
-        if options.sensors && f.name.ends_with("_foot") {
+        if options.sensors && limbs.feet.contains(&k) {
             let radius = model
                 .collisions
                 .iter()
@@ -142,7 +167,7 @@ fn extras(
                 pose_attrs(&f.placement)
             );
         }
-        if options.gripper_jaws && f.name.ends_with("_eef") {
+        if options.gripper_jaws && limbs.grippers.contains(&k) {
             // Two fingers facing each other along the gripper's x axis, centred at
             // JAW_CENTRE_Z (beyond the gripper point, clear of the gripper housing).
             let [a, b] = jaw_joint_names(&f.name);
@@ -180,7 +205,8 @@ fn extras(
 }
 
 /// The name of the body a joint carries: its first link (the URDF child link).
-fn body_name(model: &Model, joint: JointIndex) -> String {
+/// The MJCF body name of the body joint `joint` carries (its first link).
+pub(crate) fn body_name(model: &Model, joint: JointIndex) -> String {
     model
         .frames
         .iter()
@@ -225,7 +251,14 @@ fn geoms(model: &Model, joint: JointIndex, options: &MjcfOptions, out: &mut Stri
     }
 }
 
-fn body(model: &Model, joint: JointIndex, options: &MjcfOptions, out: &mut String, indent: usize) {
+fn body(
+    model: &Model,
+    limbs: &LimbFrames,
+    joint: JointIndex,
+    options: &MjcfOptions,
+    out: &mut String,
+    indent: usize,
+) {
     let pad = " ".repeat(indent);
     let j = model.joint(joint);
     let placement = if j.kind == JointKind::FreeFlyer {
@@ -280,10 +313,10 @@ fn body(model: &Model, joint: JointIndex, options: &MjcfOptions, out: &mut Strin
     if options.collision_geoms {
         geoms(model, joint, options, out, indent + 2);
     }
-    extras(model, joint, options, out, indent + 2);
+    extras(model, limbs, joint, options, out, indent + 2);
     for (k, child) in model.joints.iter().enumerate() {
         if child.parent == joint {
-            body(model, k + 1, options, out, indent + 2);
+            body(model, limbs, k + 1, options, out, indent + 2);
         }
     }
     let _ = writeln!(out, "{pad}</body>");
@@ -293,6 +326,7 @@ fn body(model: &Model, joint: JointIndex, options: &MjcfOptions, out: &mut Strin
 /// order as ours), exact inertias (`inertiafromgeom="false"`), radians.
 pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
     let mut out = String::new();
+    let limbs = LimbFrames::of(model);
     let _ = writeln!(out, r#"<mujoco model="{}">"#, model.name);
     let _ = writeln!(
         out,
@@ -326,7 +360,7 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
     }
     for (k, j) in model.joints.iter().enumerate() {
         if j.parent == 0 {
-            body(model, k + 1, options, &mut out, 4);
+            body(model, &limbs, k + 1, options, &mut out, 4);
         }
     }
     out.push_str(&options.world_extra);
@@ -350,12 +384,8 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
             }
         }
         if options.gripper_jaws {
-            for f in model
-                .frames
-                .iter()
-                .filter(|f| f.kind == FrameKind::Body && f.name.ends_with("_eef"))
-            {
-                for name in jaw_joint_names(&f.name) {
+            for &g in &limbs.grippers {
+                for name in jaw_joint_names(&model.frames[g].name) {
                     let _ = writeln!(
                         out,
                         r#"    <position name="{name}" joint="{name}" kp="200" ctrlrange="0 {JAW_TRAVEL}" forcerange="-8 8"/>"#
@@ -373,12 +403,8 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
         );
         let _ = writeln!(out, r#"    <gyro name="imu_gyro" site="imu"/>"#);
         let _ = writeln!(out, r#"    <accelerometer name="imu_acc" site="imu"/>"#);
-        for f in model
-            .frames
-            .iter()
-            .filter(|f| f.kind == FrameKind::Body && f.name.ends_with("_foot"))
-        {
-            let name = foot_sensor_name(&f.name);
+        for &foot in &limbs.feet {
+            let name = foot_sensor_name(&model.frames[foot].name);
             let _ = writeln!(out, r#"    <touch name="{name}" site="{name}"/>"#);
         }
         let _ = writeln!(out, "  </sensor>");

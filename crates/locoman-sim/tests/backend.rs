@@ -67,9 +67,9 @@ fn arm_servo_readings_have_the_servos_resolution() {
         noise,
         ..SimConfig::default()
     });
-    let arm: Vec<bool> = model
-        .actuated_joints()
-        .map(|j| assets::is_manipulator_joint(&j.name))
+    let layout = locoman_model::RobotLayout::from_model(&model).unwrap();
+    let arm: Vec<bool> = (0..model.actuated_joints().count())
+        .map(|k| layout.is_arm_actuator(k))
         .collect();
     assert_eq!(arm.iter().filter(|a| **a).count(), 6);
     let on_grid = |x: f64, step: f64| ((x / step) - (x / step).round()).abs() < 1e-6;

@@ -157,8 +157,9 @@ fn torque_derating_caps_the_leg_torques_and_mass_errors_weigh() {
     }
     robot.write(&kicked).unwrap();
     robot.step().unwrap();
-    for (j, tau) in model.actuated_joints().zip(&robot.read().tau) {
-        if !assets::is_manipulator_joint(&j.name) {
+    let layout = locoman_model::RobotLayout::from_model(&model).unwrap();
+    for (k, (j, tau)) in model.actuated_joints().zip(&robot.read().tau).enumerate() {
+        if !layout.is_arm_actuator(k) {
             assert!(
                 tau.abs() <= 0.3 * j.limits.effort + 1e-9,
                 "{}: {tau}",

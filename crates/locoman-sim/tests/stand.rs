@@ -61,7 +61,7 @@ fn pd_stand_holds_for_ten_seconds() {
         .filter(|c| c.shapes.iter().any(|s| s.contains("_foot_collision")))
         .count();
     assert!(foot_contacts >= 4, "{:?}", truth.contacts);
-    let foot = robot.frame_pose("1_FR_foot").unwrap();
+    let foot = robot.foot_pose(locoman_model::Leg::FrontRight).unwrap();
     assert!(
         (foot.translation.z - 0.02).abs() < 0.003,
         "FR foot sphere centre one radius above ground: {}",

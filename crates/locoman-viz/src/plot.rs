@@ -7,6 +7,7 @@
 use locoman_experiments::tracking::{TrackResult, TrackTask};
 use locoman_experiments::workspace::{Posture, RobotWorkspace};
 use locoman_model::spatial::Vec3;
+use locoman_model::Side;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
@@ -63,12 +64,12 @@ pub fn workspace_png(
     for (panel, (posture, limbs, title)) in panels.iter().zip([
         (
             Posture::Stance,
-            &["1_FR"][..],
+            &[Side::Right][..],
             "single-arm: standing, right front limb",
         ),
         (
             Posture::Upright,
-            &["1_FR", "2_FL"][..],
+            &Side::BOTH[..],
             "bimanual: upright, both front limbs",
         ),
     ]) {
@@ -82,7 +83,7 @@ pub fn workspace_png(
             for l in robot
                 .limbs
                 .iter()
-                .filter(|l| l.posture == posture && limbs.contains(&l.limb.as_str()))
+                .filter(|l| l.posture == posture && limbs.contains(&l.side))
             {
                 min = min.inf(&l.hull.min);
                 max = max.sup(&l.hull.max);
@@ -112,7 +113,7 @@ pub fn workspace_png(
             let points: Vec<&Vec3> = robot
                 .limbs
                 .iter()
-                .filter(|l| l.posture == posture && limbs.contains(&l.limb.as_str()))
+                .filter(|l| l.posture == posture && limbs.contains(&l.side))
                 .flat_map(|l| thin(&l.points_w, 12_000))
                 .collect();
             chart

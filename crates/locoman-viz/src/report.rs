@@ -130,11 +130,12 @@ pub struct ReportRecorder {
 impl ReportRecorder {
     /// A recorder for runs of `model`.
     pub fn new(model: &Model) -> Self {
-        let gripper_frames = ["1_FR_eef", "2_FL_eef"].map(|n| model.frame_id(n));
-        let foot_frames = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"]
-            .iter()
-            .filter_map(|n| model.frame_id(n))
-            .collect();
+        let layout = locoman_model::RobotLayout::from_model(model).ok();
+        let gripper_frames = match layout.as_ref().map(|l| l.grippers()) {
+            Some(Ok(g)) => g.map(Some),
+            _ => [None; 2],
+        };
+        let foot_frames = layout.map(|l| l.feet().to_vec()).unwrap_or_default();
         Self {
             model: model.clone(),
             data: Data::new(model),

@@ -392,6 +392,9 @@ pub enum WbcError {
     /// The contact QP failed.
     #[error("contact QP: {0}")]
     Qp(#[from] QpError),
+    /// The model lacks a limb the controller needs.
+    #[error("robot layout: {0}")]
+    Layout(#[from] locoman_model::layout::LayoutError),
     /// A safety limit would be exceeded.
     #[error("safety: joint `{joint}` {quantity} = {value} exceeds {limit} {}", quantity.unit())]
     Unsafe {
@@ -475,7 +478,9 @@ impl QpBuffers {
 }
 
 /// The whole-body controller for one model. Frames: the torso is the free flyer's frame
-/// (`root_joint`), feet `1_FR_foot` … `4_RL_foot`, grippers `1_FR_eef`, `2_FL_eef`.
+/// (`root_joint`); feet and grippers are those of the model's
+/// [`RobotLayout`](locoman_model::layout::RobotLayout) (a Go1 without arms has no gripper
+/// tasks).
 ///
 /// Every buffer is allocated in [`WholeBodyController::new`]; a tick allocates nothing (see
 /// `tests/no_alloc.rs`).
@@ -527,9 +532,6 @@ pub struct WholeBodyController {
     clarabel_x: Vec<f64>,
 }
 
-const FEET: [&str; 4] = ["1_FR_foot", "2_FL_foot", "3_RR_foot", "4_RL_foot"];
-const GRIPPERS: [&str; 2] = ["1_FR_eef", "2_FL_eef"];
-
 impl WholeBodyController {
     /// A controller for a floating-base quadruped model (LocoMan or Go1).
     pub fn new(model: &Model, config: WbcConfig) -> Result<Self, WbcError> {
@@ -542,16 +544,9 @@ impl WholeBodyController {
                 .frame_id(name)
                 .ok_or_else(|| bad(format!("the model has no frame `{name}`")))
         };
-        let feet = [
-            frame(FEET[0])?,
-            frame(FEET[1])?,
-            frame(FEET[2])?,
-            frame(FEET[3])?,
-        ];
-        let grippers = match (model.frame_id(GRIPPERS[0]), model.frame_id(GRIPPERS[1])) {
-            (Some(a), Some(b)) => Some([a, b]),
-            _ => None,
-        };
+        let layout = locoman_model::layout::RobotLayout::from_model(model)?;
+        let feet = layout.feet();
+        let grippers = layout.grippers().ok();
         let n = model.nv;
         let joints = model.actuated_joints().count();
         let output = ControllerOutput {
@@ -752,7 +747,7 @@ impl WholeBodyController {
         }
         // Swing feet and manipulated grippers share one priority level.
         let start = row;
-        for (leg, foot_name) in FEET.iter().enumerate() {
+        for (leg, name) in locoman_model::layout::Leg::ALL.iter().enumerate() {
             if cmd.contacts[leg] {
                 continue;
             }
@@ -765,7 +760,7 @@ impl WholeBodyController {
                 (None, true) => {}
                 (None, false) => {
                     return Err(WbcError::BadInput {
-                        reason: format!("foot {foot_name} is in swing without a target"),
+                        reason: format!("the {name} foot is in swing without a target"),
                     });
                 }
             }

@@ -74,8 +74,8 @@ impl Rig {
         )
     }
 
-    pub fn frame_position(&self, name: &str) -> Vec3 {
-        self.robot.frame_pose(name).unwrap().translation
+    pub fn foot_position(&self, leg: locoman_model::Leg) -> Vec3 {
+        self.robot.foot_pose(leg).unwrap().translation
     }
 
     /// Orientation targets that hold both arms folded.

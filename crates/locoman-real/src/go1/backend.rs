@@ -16,6 +16,7 @@ use super::codec::{CrcMode, LowCmd, LowState, MotorCmd, MODE_SERVO};
 use super::motor_slot;
 use crate::dynamixel::{ArmServos, ServoReading};
 use locoman_model::Model;
+use locoman_model::{JointRole, RobotLayout};
 use locoman_robot::{Imu, JointCommand, Robot, RobotCommand, RobotError, SensorReadings};
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
@@ -179,32 +180,31 @@ pub fn arm_goal(j: &JointCommand, limit_rad: f64) -> f64 {
     j.q_des + offset.clamp(-limit_rad, limit_rad)
 }
 
-/// The arm servo of a model joint: right `joint_1..3` → 0–2, left → 4–6 (3 and 7 are the jaws).
-pub fn servo_slot(joint: &str) -> Option<usize> {
-    let side = if joint.contains("_FR_") {
-        0
-    } else if joint.contains("_FL_") {
-        4
-    } else {
-        return None;
-    };
-    let k = ["joint_1", "joint_2", "joint_3"]
-        .iter()
-        .position(|p| joint.ends_with(p))?;
-    Some(side + k)
+/// The arm servo of a joint with role `role`: right `joint_1..3` → 0–2, left → 4–6 (3 and 7
+/// are the jaws); `None` for leg joints.
+pub fn servo_slot(role: Option<JointRole>) -> Option<usize> {
+    match role? {
+        JointRole::Arm(side, joint) => Some(4 * side.index() + joint.index()),
+        JointRole::Leg(..) => None,
+    }
 }
 
 impl Go1Robot {
-    /// Opens the link for `model` (joints matched to motor slots by name). Sends nothing yet.
+    /// Opens the link for `model` (joints matched to motor and servo slots through its
+    /// layout). Sends nothing yet.
     pub fn connect(model: &Model, config: Go1Config) -> Result<Self, RobotError> {
+        let layout = RobotLayout::from_model(model).map_err(|e| RobotError::Backend {
+            reason: e.to_string(),
+        })?;
         let fail = |e: std::io::Error| RobotError::Backend {
             reason: format!("UDP {}: {e}", config.local),
         };
         let socket = UdpSocket::bind(config.local).map_err(fail)?;
         socket.set_nonblocking(true).map_err(fail)?;
-        let slots: Vec<Option<usize>> = model
-            .actuated_joints()
-            .map(|j| motor_slot(&j.name))
+        let slots: Vec<Option<usize>> = layout
+            .actuated_roles()
+            .iter()
+            .map(|r| motor_slot(*r))
             .collect();
         let mut legs: Vec<usize> = slots.iter().flatten().copied().collect();
         legs.sort_unstable();
@@ -233,9 +233,10 @@ impl Go1Robot {
             last_state: None,
             stats: LinkStats::default(),
             buf: vec![0; 2048],
-            servo_slots: model
-                .actuated_joints()
-                .map(|j| servo_slot(&j.name))
+            servo_slots: layout
+                .actuated_roles()
+                .iter()
+                .map(|r| servo_slot(*r))
                 .collect(),
             arms: None,
             arm_readings: None,

@@ -3,20 +3,19 @@
 //! [`locoman_robot::Robot`] ([`backend`]) and a robot-side emulator for tests ([`emulator`]).
 //!
 //! Motor order on the wire: FR, FL, RR, RL × hip, thigh, calf (slots 0–11 of 20). Joints are
-//! matched to slots by name (`1_FR_hip_joint` → 0 … `4_RL_calf_joint` → 11).
+//! matched to slots through the model's [`RobotLayout`](locoman_model::RobotLayout) (FR hip
+//! → 0 … RL calf → 11).
 
 pub mod backend;
 pub mod codec;
 pub mod emulator;
 pub mod layout;
 
-/// The Go1 motor slot of a model joint, by name; `None` for non-leg joints (the arms).
-pub fn motor_slot(joint: &str) -> Option<usize> {
-    let leg = ["FR", "FL", "RR", "RL"]
-        .iter()
-        .position(|l| joint.contains(&format!("_{l}_")))?;
-    let part = ["hip_joint", "thigh_joint", "calf_joint"]
-        .iter()
-        .position(|p| joint.ends_with(p))?;
-    Some(3 * leg + part)
+/// The Go1 motor slot of a joint with role `role` (from the model's layout); `None` for
+/// joints that are not leg joints (the arms).
+pub fn motor_slot(role: Option<locoman_model::JointRole>) -> Option<usize> {
+    match role? {
+        locoman_model::JointRole::Leg(leg, joint) => Some(3 * leg.index() + joint.index()),
+        locoman_model::JointRole::Arm(..) => None,
+    }
 }
