@@ -19,9 +19,9 @@
 //! its nose not up), the rise failed: every leg goes back to the standing angles and the mode
 //! stays stance.
 
-use crate::commander::offset_pose;
 use crate::directive::{Directive, JointTargets, SeatedTargets};
 use crate::mission::TorsoOffset;
+use crate::modes::shared::offset_pose;
 use crate::planners::bezier_profile;
 use crate::planners::keyframes::{KeyframeError, LegAngles, LegKeyframe, LegKeyframes};
 use locoman_model::assets::ARM_RESET_Q;

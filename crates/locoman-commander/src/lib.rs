@@ -16,6 +16,7 @@ pub mod directive;
 pub mod fsm;
 pub mod locomotion;
 pub mod mission;
+mod modes;
 pub mod planners;
 pub mod switchers;
 
