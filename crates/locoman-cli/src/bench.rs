@@ -616,12 +616,12 @@ fn run_wbc(args: &Args) -> Result<()> {
         let p = Vec3::new(q0[0], q0[1], q0[2]);
         let r = quat_xyzw_to_matrix(q0[3], q0[4], q0[5], q0[6]);
         let mut grip = [OrientationTarget::hold(r); 2];
-        for (k, g) in grip.iter_mut().enumerate() {
-            let side = if k == 0 { -0.05 } else { 0.05 };
+        for (g, side) in grip.iter_mut().zip(locoman_model::Side::BOTH) {
+            let joint_2 = [-0.05, 0.05][side.index()];
             *g = OrientationTarget::hold(wbc.gripper_rotation_for_arm_angles(
                 q0,
-                k,
-                [-1.6, side, 0.0],
+                side,
+                [-1.6, joint_2, 0.0],
             )?);
         }
         let grippers = locoman_model::RobotLayout::from_model(&model)

@@ -15,6 +15,11 @@
 //! angles in [`LOCO_MANIPULATION_ARM_BLEND_S`]. Stance ↔ bimanual: the stand-up and sit-down of
 //! [`crate::bimanual`], joint-level; seated, the two grippers follow their entry poses plus
 //! the bimanual offsets.
+//!
+//! Each mode's commander lives in its own file under `modes/`, behind one trait (enter the
+//! mode from stance, tick in it, leave it back to stance); the [`Commander`] owns the active one
+//! while its mode lasts, and the commands its setters write (docs/commander.md, "How the code is
+//! laid out").
 
 use crate::bimanual::{BimanualCommander, BimanualTransitions};
 use crate::directive::Directive;

@@ -223,6 +223,19 @@ pub enum MissionError {
 
 impl Mission {
     /// Parses and checks a mission.
+    ///
+    /// ```
+    /// use locoman_commander::{Mission, MissionError, Mode};
+    ///
+    /// let mission = Mission::from_toml(
+    ///     "[[step]]\nat = 1.0\nrequest = \"locomotion\"\n\n[[step]]\nat = 1.5\nvelocity = { vx = 0.15 }\n",
+    /// )?;
+    /// assert_eq!(mission.steps.len(), 2);
+    /// assert_eq!(mission.steps[0].request, Some(Mode::Locomotion));
+    /// // Too fast is refused, not clamped.
+    /// assert!(Mission::from_toml("[[step]]\nat = 1.0\nvelocity = { vx = 9.0 }\n").is_err());
+    /// # Ok::<(), MissionError>(())
+    /// ```
     pub fn from_toml(text: &str) -> Result<Self, MissionError> {
         let mission: Mission =
             toml::from_str(text).map_err(|e| MissionError::Parse(e.to_string()))?;

@@ -76,6 +76,19 @@ pub fn joint_gains(set: GainSet, role: Option<JointRole>) -> (f64, f64) {
 
 /// The stand command for configuration `q` (targets = its joint angles, the reset gains, the
 /// weight-holding feed-forward of [`standing_feedforward`]).
+///
+/// ```
+/// use locoman_control::joint_pd::stand_command;
+/// use locoman_model::assets;
+///
+/// let model = assets::locoman();
+/// let q = assets::standing_configuration(&model, 0.28);
+/// let cmd = stand_command(&model, &q);
+/// assert_eq!(cmd.joints.len(), 18);
+/// // Leg motors take the reset gains; the arm servos keep their own.
+/// assert_eq!((cmd.joints[0].kp, cmd.joints[0].kd), (200.0, 2.0));
+/// assert_eq!(cmd.joints[3].kp, 50.0);
+/// ```
 pub fn stand_command(model: &Model, q: &[f64]) -> RobotCommand {
     let q_des: Vec<f64> = model.actuated_joints().map(|j| q[j.idx_q]).collect();
     let zeros = vec![0.0; q_des.len()];

@@ -75,6 +75,19 @@ impl JointRamp {
 
     /// The controlled sit-down of `model` from joint angles `from`: to the lying pose of
     /// [`assets::lying_joint_angles`] in [`SIT_DOWN_S`].
+    ///
+    /// ```
+    /// use locoman_control::joint_ramp::{JointRamp, SIT_DOWN_S};
+    /// use locoman_model::assets;
+    ///
+    /// let model = assets::locoman();
+    /// let standing = assets::standing_joint_angles(&model);
+    /// let mut ramp = JointRamp::sit_down(&model, &standing, 10.0);
+    /// let (q, dq, _) = ramp.sample(10.0);
+    /// assert_eq!((q[1], dq[1]), (standing[1], 0.0)); // starts where the joints are, at rest
+    /// assert!(ramp.done(10.0 + SIT_DOWN_S));
+    /// assert_eq!(ramp.sample(20.0).0, &assets::lying_joint_angles(&model)[..]);
+    /// ```
     pub fn sit_down(model: &Model, from: &[f64], started_at: f64) -> Self {
         Self::new(
             model,

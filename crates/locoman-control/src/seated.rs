@@ -68,6 +68,16 @@ pub struct SeatedBimanual {
 impl SeatedBimanual {
     /// A controller for a LocoMan model: both front limbs (leg and arm joints) and their
     /// grippers from the model's [`RobotLayout`] ([`LayoutError::NoGrippers`] for a Go1).
+    ///
+    /// ```
+    /// use locoman_control::seated::SeatedBimanual;
+    /// use locoman_control::wbic::WbcError;
+    /// use locoman_model::{assets, LayoutError};
+    ///
+    /// assert!(SeatedBimanual::new(&assets::locoman()).is_ok());
+    /// let go1 = SeatedBimanual::new(&assets::go1());
+    /// assert!(matches!(go1, Err(WbcError::Layout(LayoutError::NoGrippers { .. }))));
+    /// ```
     pub fn new(model: &Model) -> Result<Self, WbcError> {
         let layout = RobotLayout::from_model(model)?;
         let actuated: Vec<&locoman_model::Joint> = model.actuated_joints().collect();

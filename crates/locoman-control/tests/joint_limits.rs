@@ -30,10 +30,11 @@ fn stance_for_arm_angles(
         position: PointTarget::hold(Vec3::new(q[0], q[1], q[2])),
         orientation: OrientationTarget::hold(quat_xyzw_to_matrix(q[3], q[4], q[5], q[6])),
     };
-    let hold = |wbc: &mut WholeBodyController, k: usize| {
-        OrientationTarget::hold(wbc.gripper_rotation_for_arm_angles(q, k, arms[k]).unwrap())
+    let hold = |wbc: &mut WholeBodyController, side: locoman_model::Side| {
+        let r = wbc.gripper_rotation_for_arm_angles(q, side, arms[side.index()]);
+        OrientationTarget::hold(r.unwrap())
     };
-    let grippers = [hold(wbc, 0), hold(wbc, 1)];
+    let grippers = locoman_model::Side::BOTH.map(|side| hold(wbc, side));
     WbcCommand::stance(&torso, grippers)
 }
 

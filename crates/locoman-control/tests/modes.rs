@@ -19,11 +19,11 @@ fn every_mode_builds_and_runs() {
     };
     let fold = [
         OrientationTarget::hold(
-            wbc.gripper_rotation_for_arm_angles(&q, 0, [-3.1, -0.05, 0.0])
+            wbc.gripper_rotation_for_arm_angles(&q, locoman_model::Side::Right, [-3.1, -0.05, 0.0])
                 .unwrap(),
         ),
         OrientationTarget::hold(
-            wbc.gripper_rotation_for_arm_angles(&q, 1, [-3.1, 0.05, 0.0])
+            wbc.gripper_rotation_for_arm_angles(&q, locoman_model::Side::Left, [-3.1, 0.05, 0.0])
                 .unwrap(),
         ),
     ];
@@ -44,12 +44,17 @@ fn every_mode_builds_and_runs() {
         ("stance", WbcCommand::stance(&torso, fold), 4),
         (
             "single foot",
-            WbcCommand::single_foot(&torso, 0, foot, fold),
+            WbcCommand::single_foot(&torso, locoman_model::Side::Right, foot, fold),
             3,
         ),
         (
             "single gripper",
-            WbcCommand::single_gripper(&torso, 1, &gripper(0.3, 0.15, 1), fold[0]),
+            WbcCommand::single_gripper(
+                &torso,
+                locoman_model::Side::Left,
+                &gripper(0.3, 0.15, 1),
+                fold[0],
+            ),
             3,
         ),
         (

@@ -20,11 +20,11 @@ fn a_tick_does_not_allocate() {
     let r = quat_xyzw_to_matrix(q[3], q[4], q[5], q[6]);
     let grip = [
         OrientationTarget::hold(
-            wbc.gripper_rotation_for_arm_angles(&q, 0, [-1.6, -0.05, 0.0])
+            wbc.gripper_rotation_for_arm_angles(&q, locoman_model::Side::Right, [-1.6, -0.05, 0.0])
                 .unwrap(),
         ),
         OrientationTarget::hold(
-            wbc.gripper_rotation_for_arm_angles(&q, 1, [-1.6, 0.05, 0.0])
+            wbc.gripper_rotation_for_arm_angles(&q, locoman_model::Side::Left, [-1.6, 0.05, 0.0])
                 .unwrap(),
         ),
     ];

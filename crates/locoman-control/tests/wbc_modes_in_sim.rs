@@ -138,7 +138,7 @@ fn single_gripper_tracks_a_6d_pose_while_the_torso_moves() {
         let q = rig.q();
         cmd.gripper_orientations[0] = OrientationTarget::hold(
             rig.wbc
-                .gripper_rotation_for_arm_angles(&q, 0, [q1, -0.05, 0.0])
+                .gripper_rotation_for_arm_angles(&q, locoman_model::Side::Right, [q1, -0.05, 0.0])
                 .unwrap(),
         );
         rig.tick(&cmd).unwrap();

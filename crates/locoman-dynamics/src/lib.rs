@@ -21,6 +21,27 @@
 //! frame, `[linear; angular]` spatial vectors, rpy = `Rz Ry Rx`). Results agree with Pinocchio
 //! to 1e-9 (see `tests/pinocchio.rs`). Why our own code rather than a crate: the controller
 //! must share these conventions exactly and run allocation-free at kHz rates.
+//!
+//! ```
+//! use locoman_dynamics::algorithm::{crba, kinematics, rnea};
+//! use locoman_dynamics::Data;
+//! use locoman_model::{assets, RobotLayout};
+//!
+//! let model = assets::locoman();
+//! let mut data = Data::new(&model); // every buffer, once
+//! let q = assets::standing_configuration(&model, 0.28);
+//! let v = vec![0.0; model.nv];
+//! kinematics::forward_kinematics(&model, &mut data, &q)?;
+//! kinematics::update_frame_placements(&model, &mut data);
+//! let foot = RobotLayout::from_model(&model).unwrap().feet()[0];
+//! assert!(data.o_m_f[foot].translation.z < 0.05, "the FR foot is near the floor");
+//! let m = crba::crba(&model, &mut data, &q)?.clone();
+//! assert!((m.clone() - m.transpose()).norm() < 1e-12, "M(q) is symmetric");
+//! let h = rnea::nonlinear_effects(&model, &mut data, &q, &v)?;
+//! // At rest h is gravity: the base's vertical force carries the robot's weight.
+//! assert!((h[2] - model.total_mass() * 9.81).abs() < 1e-6);
+//! # Ok::<(), locoman_dynamics::DynamicsError>(())
+//! ```
 
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]

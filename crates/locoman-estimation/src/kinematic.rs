@@ -73,6 +73,20 @@ pub struct KinematicEstimator {
 
 impl KinematicEstimator {
     /// An estimator for a floating-base quadruped model with `*_foot` frames.
+    ///
+    /// ```
+    /// use locoman_estimation::KinematicEstimator;
+    /// use locoman_model::assets;
+    ///
+    /// let model = assets::locoman();
+    /// let mut est = KinematicEstimator::new(&model)?;
+    /// let joints = assets::standing_joint_angles(&model);
+    /// let rates = vec![0.0; joints.len()];
+    /// est.reset(&joints, [true; 4], None)?; // world frame = the base now
+    /// est.update(&joints, &rates)?;
+    /// assert!(est.q[..3].iter().all(|p| p.abs() < 1e-9), "nothing moved");
+    /// # Ok::<(), locoman_estimation::EstimatorError>(())
+    /// ```
     pub fn new(model: &Model) -> Result<Self, EstimatorError> {
         Ok(Self {
             legs: Legs::new(model)?,

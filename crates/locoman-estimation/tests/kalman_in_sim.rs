@@ -76,11 +76,15 @@ fn kalman_filter_tracks_ground_truth_in_stance_and_with_a_lifted_foot() {
         let truth = rig.robot.ground_truth().clone();
         let arms = [
             OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&truth.q, 0, FOLDED[0])
-                    .unwrap(),
+                wbc.gripper_rotation_for_arm_angles(
+                    &truth.q,
+                    locoman_model::Side::Right,
+                    FOLDED[0],
+                )
+                .unwrap(),
             ),
             OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&truth.q, 1, FOLDED[1])
+                wbc.gripper_rotation_for_arm_angles(&truth.q, locoman_model::Side::Left, FOLDED[1])
                     .unwrap(),
             ),
         ];
@@ -137,7 +141,7 @@ fn kalman_filter_tracks_ground_truth_in_stance_and_with_a_lifted_foot() {
                     position: PointTarget::hold(shifted),
                     orientation: OrientationTarget::hold(r0),
                 },
-                0,
+                locoman_model::Side::Right,
                 foot,
                 arms,
             )

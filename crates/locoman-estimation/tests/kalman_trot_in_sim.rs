@@ -50,11 +50,11 @@ fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
         };
         let arms = [
             OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&q, 0, FOLDED[0])
+                wbc.gripper_rotation_for_arm_angles(&q, locoman_model::Side::Right, FOLDED[0])
                     .unwrap(),
             ),
             OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&q, 1, FOLDED[1])
+                wbc.gripper_rotation_for_arm_angles(&q, locoman_model::Side::Left, FOLDED[1])
                     .unwrap(),
             ),
         ];

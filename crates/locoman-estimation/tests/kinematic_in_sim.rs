@@ -78,11 +78,15 @@ fn estimate_matches_ground_truth_while_the_torso_moves() {
         let truth = rig.robot.ground_truth().clone();
         let arms = [
             OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&truth.q, 0, FOLDED[0])
-                    .unwrap(),
+                wbc.gripper_rotation_for_arm_angles(
+                    &truth.q,
+                    locoman_model::Side::Right,
+                    FOLDED[0],
+                )
+                .unwrap(),
             ),
             OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&truth.q, 1, FOLDED[1])
+                wbc.gripper_rotation_for_arm_angles(&truth.q, locoman_model::Side::Left, FOLDED[1])
                     .unwrap(),
             ),
         ];
@@ -131,11 +135,11 @@ fn controller_closes_the_loop_on_the_estimate_with_noisy_encoders() {
         est.update(&r.q, &r.dq).unwrap();
         let arms = [
             OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&est.q, 0, FOLDED[0])
+                wbc.gripper_rotation_for_arm_angles(&est.q, locoman_model::Side::Right, FOLDED[0])
                     .unwrap(),
             ),
             OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&est.q, 1, FOLDED[1])
+                wbc.gripper_rotation_for_arm_angles(&est.q, locoman_model::Side::Left, FOLDED[1])
                     .unwrap(),
             ),
         ];
@@ -206,11 +210,11 @@ fn lifted_foot_tracks_its_path_with_the_controller_on_the_estimate() {
         est.update(&r.q, &r.dq).unwrap();
         let arms = [
             OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&est.q, 0, FOLDED[0])
+                wbc.gripper_rotation_for_arm_angles(&est.q, locoman_model::Side::Right, FOLDED[0])
                     .unwrap(),
             ),
             OrientationTarget::hold(
-                wbc.gripper_rotation_for_arm_angles(&est.q, 1, FOLDED[1])
+                wbc.gripper_rotation_for_arm_angles(&est.q, locoman_model::Side::Left, FOLDED[1])
                     .unwrap(),
             ),
         ];
@@ -259,7 +263,7 @@ fn lifted_foot_tracks_its_path_with_the_controller_on_the_estimate() {
                 sum += (truth_foot - foot.position).norm();
                 n += 1;
             }
-            WbcCommand::single_foot(&torso, 0, foot, arms)
+            WbcCommand::single_foot(&torso, locoman_model::Side::Right, foot, arms)
         };
         drive(&mut rig, cmd, Some((&est.q, &est.v)));
     }

@@ -206,6 +206,16 @@ pub const BAR_REST_Z: f64 = 0.935;
 
 /// Runs scenario `s` in MuJoCo through the runtime; `each_tick` sees the robot and the tick's
 /// record after every step (for logging or a report).
+///
+/// ```no_run
+/// use locoman_experiments::scenarios::{run_scenario, SCENARIOS};
+///
+/// for s in &SCENARIOS {
+///     let result = run_scenario(s, &mut |_robot, _record| {})?;
+///     println!("{}: {}", s.name, if result.passed { "passed" } else { "FAILED" });
+/// }
+/// # Ok::<(), locoman_experiments::scenarios::ScenarioError>(())
+/// ```
 pub fn run_scenario(
     s: &Scenario,
     each_tick: &mut dyn FnMut(&SimRobot, &TickRecord),

@@ -382,6 +382,19 @@ pub fn has_grippers(model: &Model) -> bool {
 
 /// Samples the front limb on `side` of `model` in `posture`; `progress` is called with the
 /// number of samples done since its last call (from worker threads).
+///
+/// ```
+/// use locoman_experiments::workspace::{sample_limb, Posture, WorkspaceConfig};
+/// use locoman_model::{assets, Side};
+///
+/// // 4⁵ samples: the hip, thigh, calf and the arm's first two joints, four values each.
+/// let config = WorkspaceConfig { samples: 1024, threads: 1, ..WorkspaceConfig::default() };
+/// let ws = sample_limb(&assets::locoman(), Side::Right, Posture::Stance, &config, &|_| {})?;
+/// assert_eq!((ws.per_joint, ws.sampled), (4, 1024));
+/// assert!(ws.rejected > 0, "some poses hit the robot or the floor");
+/// assert!(ws.hull_m3 > 0.05, "{} m³", ws.hull_m3);
+/// # Ok::<(), locoman_experiments::workspace::WorkspaceError>(())
+/// ```
 pub fn sample_limb(
     model: &Model,
     side: Side,

@@ -412,6 +412,15 @@ pub fn run_one(target: Target, input: &[u8]) -> Result<bool, String> {
 
 /// Runs `cases` generated inputs (seed `seed`) through `target`; `progress` is called every
 /// 10,000 cases with the number done.
+///
+/// ```
+/// use locoman_fuzz::{run, Target};
+///
+/// let report = run(Target::Mission, 200, 7, &|_| {});
+/// assert_eq!(report.cases, 200);
+/// assert_eq!(report.accepted + report.refused + report.failed, 200);
+/// assert_eq!(report.failed, 0, "{:?}", report.failures);
+/// ```
 pub fn run(target: Target, cases: u64, seed: u64, progress: &dyn Fn(u64)) -> Report {
     let corpus = target.corpus();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed ^ (target as u64).wrapping_mul(0x9E37));

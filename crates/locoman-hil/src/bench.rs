@@ -148,6 +148,22 @@ impl ServoMap {
 
 impl HilBench {
     /// Starts the bench: the physics thread with its UDP endpoint, and the servo bus.
+    ///
+    /// ```no_run
+    /// use locoman_hil::{HilBench, HilConfig};
+    /// use locoman_real::{Go1Robot, SafetyConfig, SafetyLayer};
+    ///
+    /// let bench = HilBench::start(HilConfig::default())?;
+    /// let model = locoman_model::assets::locoman();
+    /// let mut go1 = Go1Robot::connect(&model, bench.go1_config()).unwrap();
+    /// go1.attach_arms(bench.arm_servos().unwrap(), 4);
+    /// // The real backend's whole stack, against the emulated robot on loopback.
+    /// let mut robot = SafetyLayer::new(go1, &model, SafetyConfig::default());
+    /// robot.preflight(25).unwrap();
+    /// robot.stand_up(&locoman_model::assets::standing_joint_angles(&model), 3.0).unwrap();
+    /// assert!(bench.ground_truth().q[2] > 0.24);
+    /// # Ok::<(), locoman_hil::HilError>(())
+    /// ```
     pub fn start(config: HilConfig) -> Result<Self, HilError> {
         let valid = (0.0..1.0).contains(&config.loss)
             && (0.0..1.0).contains(&config.corrupt)

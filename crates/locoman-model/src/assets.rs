@@ -93,6 +93,15 @@ pub const STANDING_LEG_Q: [f64; 3] = [0.0, 0.9, -1.8];
 /// [`STANDING_LEG_Q`], arms folded along the calves at [`ARM_RESET_Q`], a floating base upright
 /// at `base_height` metres. Joints are found through the model's [`RobotLayout`]; a model
 /// without one keeps its other joints at zero.
+///
+/// ```
+/// use locoman_model::assets;
+///
+/// let model = assets::locoman();
+/// let q = assets::standing_configuration(&model, 0.28);
+/// assert_eq!(q.len(), model.nq);
+/// assert_eq!(&q[..7], &[0.0, 0.0, 0.28, 0.0, 0.0, 0.0, 1.0]); // base upright at 0.28 m
+/// ```
 pub fn standing_configuration(model: &Model, base_height: f64) -> Vec<f64> {
     let mut q = model.neutral_configuration();
     if model.base == BaseKind::Floating {

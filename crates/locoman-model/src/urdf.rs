@@ -29,6 +29,29 @@ pub fn load_urdf_file(path: impl AsRef<Path>, base: BaseKind) -> Result<Model, M
 }
 
 /// Parses URDF text into a [`Model`].
+///
+/// ```
+/// use locoman_model::{load_urdf_str, BaseKind};
+///
+/// let urdf = r#"<robot name="pendulum">
+///   <link name="base"/>
+///   <link name="arm">
+///     <inertial><origin xyz="0 0 -0.5"/><mass value="1"/>
+///       <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+///   </link>
+///   <joint name="hinge" type="revolute">
+///     <parent link="base"/><child link="arm"/><axis xyz="0 1 0"/>
+///     <limit lower="-3" upper="3" effort="10" velocity="5"/>
+///   </joint>
+/// </robot>"#;
+/// let model = load_urdf_str(urdf, BaseKind::Fixed)?;
+/// assert_eq!((model.nq, model.nv), (1, 1));
+/// assert_eq!(model.joint(1).name, "hinge");
+/// assert!((model.total_mass() - 1.0).abs() < 1e-12);
+/// // Bad input is an error that says what is wrong, never a panic.
+/// assert!(load_urdf_str("<robot name=\"x\"/>", BaseKind::Fixed).is_err());
+/// # Ok::<(), locoman_model::ModelError>(())
+/// ```
 pub fn load_urdf_str(text: &str, base: BaseKind) -> Result<Model, ModelError> {
     check_size(text)?;
     let robot = match urdf_rs::read_from_string(text) {

@@ -183,6 +183,40 @@ pub struct SafetyLayer<R: Robot> {
 
 impl<R: Robot> SafetyLayer<R> {
     /// Wraps `inner` with the limits of `model` (actuated joints in model order).
+    ///
+    /// ```
+    /// use locoman_real::{SafetyConfig, SafetyLayer, Trip};
+    /// use locoman_robot::{JointCommand, Robot, RobotCommand, RobotError, SensorReadings};
+    /// use std::sync::atomic::Ordering;
+    ///
+    /// /// A robot that keeps the last command it was sent.
+    /// struct Sink(SensorReadings, Option<RobotCommand>);
+    /// impl Robot for Sink {
+    ///     fn joint_count(&self) -> usize { 18 }
+    ///     fn control_dt(&self) -> f64 { 0.002 }
+    ///     fn read(&self) -> &SensorReadings { &self.0 }
+    ///     fn write(&mut self, c: &RobotCommand) -> Result<(), RobotError> {
+    ///         self.1 = Some(c.clone());
+    ///         Ok(())
+    ///     }
+    ///     fn step(&mut self) -> Result<(), RobotError> { Ok(()) }
+    /// }
+    ///
+    /// let model = locoman_model::assets::locoman();
+    /// let mut readings = SensorReadings { q: vec![0.0; 18], dq: vec![0.0; 18], tau: vec![0.0; 18], ..Default::default() };
+    /// readings.imu.orientation_xyzw = [0.0, 0.0, 0.0, 1.0];
+    /// let mut robot = SafetyLayer::new(Sink(readings, None), &model, SafetyConfig::default());
+    /// let far = JointCommand { q_des: 10.0, kp: 20.0, ..Default::default() };
+    /// robot.write(&RobotCommand { joints: vec![far; 18], gripper_jaws: [0.02; 2] })?;
+    /// robot.step()?;
+    /// let sent = robot.inner().1.clone().unwrap();
+    /// assert!(sent.joints[0].q_des < 1.0, "clamped inside the hip's limit");
+    /// robot.estop_flag().store(true, Ordering::SeqCst);
+    /// robot.step()?;
+    /// assert_eq!(robot.tripped(), Some(&Trip::Estop));
+    /// assert!(robot.inner().1.as_ref().unwrap().joints.iter().all(|j| j.kp == 0.0), "damping");
+    /// # Ok::<(), RobotError>(())
+    /// ```
     pub fn new(inner: R, model: &Model, config: SafetyConfig) -> Self {
         let roles = locoman_model::layout::actuated_roles(model);
         let limits: Vec<JointLimit> = model

@@ -59,6 +59,17 @@ pub struct RobotCommand {
 impl RobotCommand {
     /// Checks the command before anything moves: lengths, finiteness, non-negative gains,
     /// jaw targets within `jaw_range`.
+    ///
+    /// ```
+    /// use locoman_robot::{JointCommand, RobotCommand, RobotError};
+    ///
+    /// let hold = JointCommand { q_des: 0.9, kp: 60.0, kd: 2.0, ..Default::default() };
+    /// let mut cmd = RobotCommand { joints: vec![hold; 18], gripper_jaws: [0.02; 2] };
+    /// assert!(cmd.validate(18, (0.0, 0.7)).is_ok());
+    /// cmd.joints[4].kp = f64::NAN;
+    /// assert!(matches!(cmd.validate(18, (0.0, 0.7)), Err(RobotError::BadCommand { .. })));
+    /// assert!(cmd.validate(12, (0.0, 0.7)).is_err(), "wrong joint count");
+    /// ```
     pub fn validate(&self, joints: usize, jaw_range: (f64, f64)) -> Result<(), RobotError> {
         if self.joints.len() != joints {
             return Err(RobotError::BadCommand {

@@ -332,6 +332,29 @@ impl Runtime {
 
     /// Runs up to `ticks` ticks (until the operator stops when `None`), calling `each` with the
     /// robot and the record after every tick (logs, reports, metrics). Returns the ticks run.
+    ///
+    /// ```
+    /// use locoman_commander::Mission;
+    /// use locoman_robot::GroundTruthSource;
+    /// use locoman_runtime::{CommandSource, MissionOperator, Runtime, RuntimeConfig, RuntimeError};
+    /// use locoman_sim::{Scene, SimRobot};
+    ///
+    /// let model = locoman_model::assets::locoman();
+    /// let scene = Scene::builtin("flat").unwrap();
+    /// let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
+    /// let mut runtime = Runtime::new(&model, RuntimeConfig::standing_at(scene.sim.initial_height))?;
+    /// // Crouch 2 cm half a second after the settling ends.
+    /// let mission = Mission::from_toml("[[step]]\nat = 0.5\ntorso = { z = -0.02 }\n").unwrap();
+    /// let mut operator = MissionOperator::new(mission);
+    /// let mut refused = 0;
+    /// let ticks = runtime.run(&mut robot, &mut operator, Some(1200), |_robot, record| {
+    ///     refused += usize::from(record.source == CommandSource::LastSafe);
+    ///     Ok::<(), RuntimeError>(())
+    /// })?;
+    /// assert_eq!((ticks, refused), (1200, 0));
+    /// assert!(robot.ground_truth().q[2] > 0.2, "still standing");
+    /// # Ok::<(), RuntimeError>(())
+    /// ```
     pub fn run<R: Robot, E: From<RuntimeError>>(
         &mut self,
         robot: &mut R,

@@ -168,9 +168,9 @@ pub fn folded_arms(
     wbc: &mut locoman_control::wbic::WholeBodyController,
     q: &[f64],
 ) -> [locoman_control::wbic::OrientationTarget; 2] {
-    [0, 1].map(|k| {
+    locoman_model::Side::BOTH.map(|side| {
         locoman_control::wbic::OrientationTarget::hold(
-            wbc.gripper_rotation_for_arm_angles(q, k, assets::ARM_RESET_Q[k])
+            wbc.gripper_rotation_for_arm_angles(q, side, assets::ARM_RESET_Q[side.index()])
                 .expect("LocoMan has both arms"),
         )
     })

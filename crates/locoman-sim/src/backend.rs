@@ -220,6 +220,24 @@ pub struct SimRobot {
 
 impl SimRobot {
     /// Builds the simulation of `model` in `scene`, standing at the reference pose.
+    ///
+    /// ```
+    /// use locoman_control::joint_pd::stand_command_at;
+    /// use locoman_robot::{GroundTruthSource, Robot};
+    /// use locoman_sim::{Scene, SimRobot};
+    ///
+    /// let model = locoman_model::assets::locoman();
+    /// let scene = Scene::builtin("flat")?;
+    /// let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
+    /// let stand = stand_command_at(&model, scene.sim.initial_height);
+    /// for _ in 0..200 {
+    ///     robot.write(&stand)?; // one control tick: PD at the physics rate
+    ///     robot.step()?;
+    /// }
+    /// assert_eq!(robot.read().q.len(), 18);
+    /// assert!(robot.ground_truth().q[2] > 0.2, "standing on the PD stand");
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     pub fn new(model: &Model, config: SimConfig, scene: &Scene) -> Result<Self, SimError> {
         let substeps = config.validate()?;
         for f in &scene.faults {

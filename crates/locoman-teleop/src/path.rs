@@ -272,6 +272,30 @@ const MANIP_FIELDS: [&str; 6] = [
 
 impl CommandPath {
     /// A path with `config` (see [`TeleopConfig::validate`]).
+    ///
+    /// ```
+    /// use locoman_commander::{Commander, Mode};
+    /// use locoman_teleop::{CommandPath, OperatorCommand, Refused, TeleopConfig};
+    ///
+    /// let model = locoman_model::assets::locoman();
+    /// let mut commander = Commander::new(&model);
+    /// let mut path = CommandPath::new(TeleopConfig::default()).unwrap();
+    /// let json = r#"{"type": "velocity", "vx": 0.1, "vy": 0.0, "yaw_rate": 0.0}"#;
+    /// let walk: OperatorCommand = serde_json::from_str(json)?;
+    /// // A velocity means nothing in stance: refused, and nothing moves.
+    /// let refused = path.submit(&walk, 0.0, &mut commander);
+    /// assert!(matches!(refused, Err(Refused::NotInMode { .. })));
+    /// let trot = OperatorCommand::Request { mode: Mode::Locomotion };
+    /// path.submit(&trot, 0.1, &mut commander).unwrap();
+    /// let q = locoman_model::assets::standing_configuration(&model, 0.28);
+    /// commander.tick(&q, &vec![0.0; model.nv], 0.0025); // the gait starts at once
+    /// path.submit(&walk, 0.2, &mut commander).unwrap();
+    /// assert_eq!(commander.velocity().vx, 0.1);
+    /// // Once e-stopped, only the operator's reset passes.
+    /// path.estop();
+    /// assert!(matches!(path.submit(&walk, 0.3, &mut commander), Err(Refused::Estopped)));
+    /// # Ok::<(), serde_json::Error>(())
+    /// ```
     pub fn new(config: TeleopConfig) -> Result<Self, String> {
         config.validate()?;
         Ok(Self {

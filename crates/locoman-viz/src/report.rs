@@ -129,6 +129,30 @@ pub struct ReportRecorder {
 
 impl ReportRecorder {
     /// A recorder for runs of `model`.
+    ///
+    /// ```
+    /// use locoman_control::joint_pd::stand_command_at;
+    /// use locoman_robot::Robot;
+    /// use locoman_sim::{Scene, SimRobot};
+    /// use locoman_viz::report::ReportRecorder;
+    ///
+    /// let model = locoman_model::assets::locoman();
+    /// let scene = Scene::builtin("flat")?;
+    /// let mut robot = SimRobot::new(&model, scene.sim.clone(), &scene)?;
+    /// let stand = stand_command_at(&model, scene.sim.initial_height);
+    /// let mut report = ReportRecorder::new(&model);
+    /// for _ in 0..100 {
+    ///     robot.write(&stand)?;
+    ///     robot.step()?;
+    ///     report.record_tick(&robot, None)?;
+    /// }
+    /// let dir = std::env::temp_dir().join(format!("locoman-doc-{}", std::process::id()));
+    /// std::fs::create_dir_all(&dir)?;
+    /// let page = report.write_report(&dir, "standing", &serde_json::json!({"ticks": 100}), &[])?;
+    /// assert!(std::fs::read_to_string(&page)?.contains("standing"));
+    /// # std::fs::remove_dir_all(&dir)?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     pub fn new(model: &Model) -> Self {
         let layout = locoman_model::RobotLayout::from_model(model).ok();
         let gripper_frames = match layout.as_ref().map(|l| l.grippers()) {

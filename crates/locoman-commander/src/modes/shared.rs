@@ -10,7 +10,6 @@ use crate::directive::Directive;
 use crate::fsm::Side;
 use crate::mission::TorsoOffset;
 use crate::planners::{GaitParams, PoseSpline, RaibertParams, SwitchSample};
-use crate::switchers::leg_of;
 use crate::{LocomotionCommander, VelocityCommand};
 use locoman_control::wbic::{OrientationTarget, PointTarget, PoseTarget, WbcCommand};
 use locoman_dynamics::algorithm::kinematics;
@@ -310,7 +309,7 @@ impl Shared {
                 velocity: s.foot[1],
                 acceleration: s.foot[2],
             };
-            WbcCommand::single_foot(&torso, leg_of(side), foot, held)
+            WbcCommand::single_foot(&torso, side, foot, held)
         } else {
             WbcCommand::stance(&torso, held)
         }

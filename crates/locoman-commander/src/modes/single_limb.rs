@@ -110,27 +110,28 @@ impl ModeCommander for SingleLimbMode {
             return Directive::WholeBody(WbcCommand::stance(&torso, arms));
         };
         let (o, r) = (shared.manip_offset, shared.manip_rate);
-        let leg = leg_of(self.side);
+        let side = self.side;
+        let other_arm = arms[side.other().index()];
         let path = shared.manipulation_path.as_mut().map(|(path, t)| {
             *t += dt;
             path.sample(*t + path.span().0)
         });
         Directive::WholeBody(match (self.what, path) {
-            (Manipulated::Foot, Some(p)) => WbcCommand::single_foot(&torso, leg, p.position, arms),
+            (Manipulated::Foot, Some(p)) => WbcCommand::single_foot(&torso, side, p.position, arms),
             (Manipulated::Foot, None) => {
                 let foot = PointTarget {
                     position: m.foot_home + Vec3::new(o.x, o.y, o.z),
                     velocity: Vec3::new(r.x, r.y, r.z),
                     acceleration: Vec3::zeros(),
                 };
-                WbcCommand::single_foot(&torso, leg, foot, arms)
+                WbcCommand::single_foot(&torso, side, foot, arms)
             }
             (Manipulated::Gripper, Some(p)) => {
-                WbcCommand::single_gripper(&torso, leg, &p, arms[1 - leg])
+                WbcCommand::single_gripper(&torso, side, &p, other_arm)
             }
             (Manipulated::Gripper, None) => {
                 let gripper = offset_pose(m.gripper_home, o, r);
-                WbcCommand::single_gripper(&torso, leg, &gripper, arms[1 - leg])
+                WbcCommand::single_gripper(&torso, side, &gripper, other_arm)
             }
         })
     }

@@ -49,6 +49,7 @@ use crate::qp::{GoldfarbIdnani, QpError, QpProblem};
 use locoman_dynamics::algorithm::{cholesky, crba, frames, kinematics, rnea};
 use locoman_dynamics::{Data, DynamicsError, ReferenceFrame};
 use locoman_model::spatial::{log_so3, Mat3, Vec3};
+use locoman_model::Side;
 use locoman_model::{FrameIndex, Model};
 use nalgebra::{DMatrix, DVector};
 
@@ -258,35 +259,34 @@ impl WbcCommand {
         Self::base(false, torso, arms)
     }
 
-    /// Single-foot manipulation (Table III): torso 6D, then front `leg` (0 = FR, 1 = FL)
-    /// lifted to `foot`.
+    /// Single-foot manipulation (Table III): torso 6D, then the front leg on `side` lifted to
+    /// `foot`.
     pub fn single_foot(
         torso: &PoseTarget,
-        leg: usize,
+        side: Side,
         foot: PointTarget,
         arms: [OrientationTarget; 2],
     ) -> Self {
-        let leg = leg.min(1);
+        let leg = side.front_leg().index();
         let mut c = Self::base(false, torso, arms);
         c.contacts[leg] = false;
         c.swing_feet[leg] = Some(foot);
         c
     }
 
-    /// Single-gripper manipulation (Table III): torso 6D, then the gripper on front leg `side`
-    /// (0 = right, 1 = left) in 6D; the other arm holds.
+    /// Single-gripper manipulation (Table III): torso 6D, then the gripper on `side` in 6D
+    /// (its front leg lifted); the other arm holds.
     pub fn single_gripper(
         torso: &PoseTarget,
-        side: usize,
+        side: Side,
         gripper: &PoseTarget,
         other_arm: OrientationTarget,
     ) -> Self {
-        let side = side.min(1);
         let mut arms = [other_arm; 2];
-        arms[side] = gripper.orientation;
+        arms[side.index()] = gripper.orientation;
         let mut c = Self::base(false, torso, arms);
-        c.contacts[side] = false;
-        c.gripper_positions[side] = Some(gripper.position);
+        c.contacts[side.front_leg().index()] = false;
+        c.gripper_positions[side.index()] = Some(gripper.position);
         c
     }
 
@@ -482,6 +482,35 @@ impl QpBuffers {
 /// [`RobotLayout`](locoman_model::layout::RobotLayout) (a Go1 without arms has no gripper
 /// tasks).
 ///
+/// ```
+/// use locoman_control::wbic::{
+///     OrientationTarget, PointTarget, PoseTarget, WbcCommand, WbcConfig, WholeBodyController,
+/// };
+/// use locoman_model::assets::{self, ARM_RESET_Q};
+/// use locoman_model::spatial::{Mat3, Vec3};
+/// use locoman_model::Side;
+///
+/// let model = assets::locoman();
+/// let mut wbc = WholeBodyController::new(&model, WbcConfig::default())?;
+/// let q = assets::standing_configuration(&model, 0.28);
+/// let v = vec![0.0; model.nv];
+/// // Hold the torso where it stands and both arms folded.
+/// let torso = PoseTarget {
+///     position: PointTarget::hold(Vec3::new(0.0, 0.0, 0.28)),
+///     orientation: OrientationTarget::hold(Mat3::identity()),
+/// };
+/// let arms = Side::BOTH.map(|side| {
+///     let r = wbc.gripper_rotation_for_arm_angles(&q, side, ARM_RESET_Q[side.index()]);
+///     OrientationTarget::hold(r.unwrap())
+/// });
+/// let out = wbc.compute(&q, &v, &WbcCommand::stance(&torso, arms))?;
+/// assert_eq!(out.tau_ff.len(), 18);
+/// // The four feet carry the robot's weight.
+/// let fz: f64 = out.contact_forces.iter().map(|f| f.z).sum();
+/// assert!((fz - model.total_mass() * 9.81).abs() < 1.0, "{fz} N");
+/// # Ok::<(), locoman_control::wbic::WbcError>(())
+/// ```
+///
 /// Every buffer is allocated in [`WholeBodyController::new`]; a tick allocates nothing (see
 /// `tests/no_alloc.rs`).
 pub struct WholeBodyController {
@@ -609,22 +638,23 @@ impl WholeBodyController {
         self.has_safe.then_some(&self.last_safe)
     }
 
-    /// World rotation of a gripper whose arm joints were at `arm_q` (its leg as now): the
-    /// orientation target that holds an arm at joint angles through the orientation task.
+    /// World rotation of the gripper on `side` were its arm joints at `arm_q` (its leg as now):
+    /// the orientation target that holds an arm at joint angles through the orientation task.
     pub fn gripper_rotation_for_arm_angles(
         &mut self,
         q: &[f64],
-        gripper: usize,
+        side: Side,
         arm_q: [f64; 3],
     ) -> Result<Mat3, WbcError> {
+        let gripper = side.index();
         let Some(grippers) = self.grippers else {
             return Err(WbcError::BadInput {
                 reason: "the model has no grippers".into(),
             });
         };
-        if q.len() != self.model.nq || gripper > 1 {
+        if q.len() != self.model.nq {
             return Err(WbcError::BadInput {
-                reason: "configuration length or gripper index".into(),
+                reason: "configuration of the wrong length".into(),
             });
         }
         self.q_scratch.copy_from_slice(q);

@@ -84,12 +84,12 @@ impl Rig {
         [
             OrientationTarget::hold(
                 self.wbc
-                    .gripper_rotation_for_arm_angles(&q, 0, FOLDED[0])
+                    .gripper_rotation_for_arm_angles(&q, locoman_model::Side::Right, FOLDED[0])
                     .unwrap(),
             ),
             OrientationTarget::hold(
                 self.wbc
-                    .gripper_rotation_for_arm_angles(&q, 1, FOLDED[1])
+                    .gripper_rotation_for_arm_angles(&q, locoman_model::Side::Left, FOLDED[1])
                     .unwrap(),
             ),
         ]

@@ -303,6 +303,21 @@ impl LowCmd {
     /// The 614 wire bytes with the plain CRC. τ, Kp and Kd are rounded to their fixed-point
     /// resolution and saturated to the wire's range: check with [`MotorCmd::check_range`]
     /// first where saturation must not happen silently.
+    ///
+    /// ```
+    /// use locoman_real::go1::codec::{LowCmd, MODE_SERVO};
+    ///
+    /// let mut cmd = LowCmd::default();
+    /// cmd.motors[2].mode = MODE_SERVO; // FR calf
+    /// cmd.motors[2].q = -1.8;
+    /// cmd.motors[2].kp = 60.0;
+    /// let bytes = cmd.encode();
+    /// assert_eq!(bytes.len(), 614);
+    /// assert_eq!(LowCmd::decode(&bytes).unwrap(), cmd);
+    /// let mut broken = bytes;
+    /// broken[100] ^= 1;
+    /// assert!(LowCmd::decode(&broken).is_err(), "a flipped bit fails the CRC");
+    /// ```
     pub fn encode(&self) -> [u8; CMD_LENGTH] {
         self.encode_with(CrcMode::Plain)
     }
