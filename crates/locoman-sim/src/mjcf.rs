@@ -107,6 +107,13 @@ fn pose_attrs(p: &Se3) -> String {
     )
 }
 
+/// What the MJCF writer's recursion reads: the model, its limb frames, the options.
+struct Writer<'a> {
+    model: &'a Model,
+    limbs: LimbFrames,
+    options: &'a MjcfOptions,
+}
+
 /// The model's foot and gripper frames (from its layout; none for a model without one).
 struct LimbFrames {
     feet: Vec<FrameIndex>,
@@ -132,14 +139,8 @@ impl LimbFrames {
 
 /// Sites and sim-only jaw bodies attached to a joint body: the IMU at the free flyer, touch
 /// sites at the layout's foot frames, two jaws at its gripper frames.
-fn extras(
-    model: &Model,
-    limbs: &LimbFrames,
-    joint: JointIndex,
-    options: &MjcfOptions,
-    out: &mut String,
-    indent: usize,
-) {
+fn extras(w: &Writer<'_>, joint: JointIndex, out: &mut String, indent: usize) {
+    let (model, limbs, options) = (w.model, &w.limbs, w.options);
     let pad = " ".repeat(indent);
     if options.sensors && model.joint(joint).kind == JointKind::FreeFlyer {
         let _ = writeln!(out, r#"{pad}<site name="imu" pos="0 0 0" size="0.01"/>"#);
@@ -251,14 +252,8 @@ fn geoms(model: &Model, joint: JointIndex, options: &MjcfOptions, out: &mut Stri
     }
 }
 
-fn body(
-    model: &Model,
-    limbs: &LimbFrames,
-    joint: JointIndex,
-    options: &MjcfOptions,
-    out: &mut String,
-    indent: usize,
-) {
+fn body(w: &Writer<'_>, joint: JointIndex, out: &mut String, indent: usize) {
+    let (model, options) = (w.model, w.options);
     let pad = " ".repeat(indent);
     let j = model.joint(joint);
     let placement = if j.kind == JointKind::FreeFlyer {
@@ -313,10 +308,10 @@ fn body(
     if options.collision_geoms {
         geoms(model, joint, options, out, indent + 2);
     }
-    extras(model, limbs, joint, options, out, indent + 2);
+    extras(w, joint, out, indent + 2);
     for (k, child) in model.joints.iter().enumerate() {
         if child.parent == joint {
-            body(model, limbs, k + 1, options, out, indent + 2);
+            body(w, k + 1, out, indent + 2);
         }
     }
     let _ = writeln!(out, "{pad}</body>");
@@ -326,7 +321,12 @@ fn body(
 /// order as ours), exact inertias (`inertiafromgeom="false"`), radians.
 pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
     let mut out = String::new();
-    let limbs = LimbFrames::of(model);
+    let writer = Writer {
+        model,
+        limbs: LimbFrames::of(model),
+        options,
+    };
+    let limbs = &writer.limbs;
     let _ = writeln!(out, r#"<mujoco model="{}">"#, model.name);
     let _ = writeln!(
         out,
@@ -360,7 +360,7 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
     }
     for (k, j) in model.joints.iter().enumerate() {
         if j.parent == 0 {
-            body(model, &limbs, k + 1, options, &mut out, 4);
+            body(&writer, k + 1, &mut out, 4);
         }
     }
     out.push_str(&options.world_extra);
