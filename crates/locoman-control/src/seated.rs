@@ -67,7 +67,7 @@ pub struct SeatedBimanual {
 
 impl SeatedBimanual {
     /// A controller for a LocoMan model: both front limbs (leg and arm joints) and their
-    /// grippers from the model's [`RobotLayout`] ([`LayoutError::NoGrippers`] for a Go1).
+    /// grippers from the model's [`RobotLayout`] ([`LayoutError::NoGrippers`](locoman_model::LayoutError::NoGrippers) for a Go1).
     ///
     /// ```
     /// use locoman_control::seated::SeatedBimanual;
