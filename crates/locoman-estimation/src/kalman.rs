@@ -6,8 +6,9 @@
 //! the base on the ground at reset. A linear Kalman filter estimates
 //! `x = [p_w (3), v_w (3), foot_1 … foot_4 (3 each)]` (base position and velocity, foot-sphere
 //! centres, world frame):
-//! * predict with the accelerometer: `a_w = R a_b + g`, `p += v dt + ½ a dt²`, `v += a dt`,
-//!   feet still;
+//! * predict with the accelerometer: `a_w = R a_b + g`, `p += v dt + ½ a dt²`, `v += a dt`;
+//!   a foot in contact rolls on its sphere, its centre advancing `w ω_foot × r ẑ dt` (`w` its
+//!   contact weight), a swing foot stays;
 //! * correct with, per foot, its position relative to the base from leg kinematics
 //!   (`foot_i − p = R b_i`), the velocity it implies for a foot that stays (rolling) on the
 //!   ground (`v = −R(ω × b_i + ḃ_i) + ω_foot × r ẑ`), and its height (`foot_i,z = r`).
@@ -56,7 +57,7 @@ impl Default for KalmanConfig {
         Self {
             position_process: 0.002,
             acceleration_process: 0.1,
-            foot_process: 0.002,
+            foot_process: 0.0005,
             foot_position_measurement: 0.002,
             foot_velocity_measurement: 0.05,
             foot_height_measurement: 0.005,
@@ -211,6 +212,13 @@ impl KalmanEstimator {
         let mut u = SVector::<f64, NX>::zeros();
         u.fixed_rows_mut::<3>(0).copy_from(&(acc * (0.5 * dt * dt)));
         u.fixed_rows_mut::<3>(3).copy_from(&(acc * dt));
+        // A stance foot rolls: its centre moves with the foot's world angular velocity.
+        let omega_b = Vec3::from(r.gyro_b);
+        for k in 0..4 {
+            let roll = (rot * (omega_b + omega_f[k])).cross(&Vec3::z()) * self.legs.radius;
+            u.fixed_rows_mut::<3>(6 + 3 * k)
+                .copy_from(&(roll * (weights[k] * dt)));
+        }
         self.x = a * self.x + u;
         let mut q = SMatrix::<f64, NX, NX>::zeros();
         for i in 0..3 {
@@ -226,7 +234,6 @@ impl KalmanEstimator {
         }
         self.p = a * self.p * a.transpose() + q;
         // Correct.
-        let omega_b = Vec3::from(r.gyro_b);
         let mut h = SMatrix::<f64, NZ, NX>::zeros();
         let mut z = SVector::<f64, NZ>::zeros();
         let mut rn = SMatrix::<f64, NZ, NZ>::zeros();

@@ -37,21 +37,11 @@ impl Legs {
                 reason: "needs a floating base".into(),
             });
         }
-        let feet = RobotLayout::from_model(model)
-            .map_err(|e| EstimatorError::Model {
-                reason: e.to_string(),
-            })?
-            .feet();
-        // The foot link's collision sphere.
-        let foot_link = &model.frames[feet[0]].name;
-        let radius = model
-            .collisions
-            .iter()
-            .find_map(|c| match &c.shape {
-                locoman_model::Shape::Sphere { radius } if &c.link == foot_link => Some(*radius),
-                _ => None,
-            })
-            .unwrap_or(0.02);
+        let layout = RobotLayout::from_model(model).map_err(|e| EstimatorError::Model {
+            reason: e.to_string(),
+        })?;
+        let feet = layout.feet();
+        let radius = layout.legs()[0].foot_radius;
         Ok(Self {
             model: model.clone(),
             data: Data::new(model),

@@ -14,10 +14,34 @@ use locoman_sim::Scene;
 
 const FOLDED: [[f64; 3]; 2] = locoman_model::assets::ARM_RESET_Q;
 
+/// What a trot measured.
+struct Trot {
+    /// Velocity RMSE of the estimate, m/s.
+    rmse_v: f64,
+    /// Worst height error of the estimate, m.
+    worst_h: f64,
+    /// Worst orientation error of the estimate, rad.
+    worst_r: f64,
+    /// True mean horizontal velocity over the steady part (from [`STEADY_FROM_S`]), start
+    /// frame, m/s.
+    mean_v: Vec3,
+    /// Horizontal displacement over the steady part: estimated, true (start frame), m.
+    displacement: (Vec3, Vec3),
+}
+
+/// The commanded velocity ramps up in the first second and the shaping settles within the
+/// next: from here on the trot is steady.
+const STEADY_FROM_S: f64 = 2.0;
+
 /// 10 s of trotting at 0.15 / 0.05 m/s; the controller uses the filter's estimate when
-/// `on_estimate`. Returns (velocity RMSE, worst height error, worst orientation error, mean
-/// true velocity).
-fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
+/// `on_estimate`.
+fn run(on_estimate: bool) -> Trot {
+    run_at(on_estimate, (0.15, 0.05), None)
+}
+
+/// 10 s of trotting at `(vx, vy)` m/s and torso height `height` (m; `None`: where trotting
+/// begins); the controller uses the filter's estimate when `on_estimate`.
+fn run_at(on_estimate: bool, (vx, vy): (f64, f64), height: Option<f64>) -> Trot {
     let mut scene = Scene::default();
     scene.sim.noise = go1_noise(12);
     let mut rig = Rig::on_ground_truth(&scene);
@@ -36,9 +60,11 @@ fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default()).unwrap();
     let mut commander =
         LocomotionCommander::new(&model, GaitParams::default(), RaibertParams::default()).unwrap();
+    commander.set_height(height);
     let dt = robot.control_dt();
     let (mut sq_v, mut worst_h, mut worst_r, mut n) = (0.0, 0.0f64, 0.0f64, 0usize);
-    let p_start = Vec3::new(q0[0], q0[1], 0.0);
+    let mut steady_start: Option<(Vec3, Vec3)> = None;
+    let horizontal = |p: Vec3| Vec3::new(p.x, p.y, 0.0);
     for k in 0..(10.0 / dt) as usize {
         let t = k as f64 * dt;
         let ramp = (t / 1.0).clamp(0.0, 1.0);
@@ -63,8 +89,8 @@ fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
             &v,
             dt,
             VelocityCommand {
-                vx: 0.15 * ramp,
-                vy: 0.05 * ramp,
+                vx: vx * ramp,
+                vy: vy * ramp,
                 yaw_rate: 0.0,
             },
             arms,
@@ -80,6 +106,10 @@ fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
             continue;
         }
         let p = yaw0.transpose() * (Vec3::new(g.q[0], g.q[1], g.q[2]) - origin);
+        let p_est = Vec3::new(kf.q[0], kf.q[1], kf.q[2]);
+        if t >= STEADY_FROM_S && steady_start.is_none() {
+            steady_start = Some((horizontal(p_est), horizontal(p)));
+        }
         let r = yaw0.transpose() * quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]);
         let re = quat_xyzw_to_matrix(kf.q[3], kf.q[4], kf.q[5], kf.q[6]);
         worst_h = worst_h.max((kf.q[2] - p.z).abs());
@@ -88,28 +118,102 @@ fn run(on_estimate: bool) -> (f64, f64, f64, Vec3) {
         n += 1;
     }
     let g = rig.robot.ground_truth();
-    let mean_v = (Vec3::new(g.q[0], g.q[1], 0.0) - p_start) / 10.0;
-    ((sq_v / n as f64).sqrt(), worst_h, worst_r, mean_v)
+    let p_end = horizontal(yaw0.transpose() * (Vec3::new(g.q[0], g.q[1], g.q[2]) - origin));
+    let est_end = horizontal(Vec3::new(kf.q[0], kf.q[1], kf.q[2]));
+    let (est_start, true_start) = steady_start.expect("the run passes the steady start");
+    let true_d = p_end - true_start;
+    Trot {
+        rmse_v: (sq_v / n as f64).sqrt(),
+        worst_h,
+        worst_r,
+        mean_v: true_d / (10.0 - STEADY_FROM_S),
+        displacement: (est_end - est_start, true_d),
+    }
+}
+
+/// Relative error of `v` against the command `(vx, vy)`, m/s.
+fn speed_error(v: Vec3, (vx, vy): (f64, f64)) -> f64 {
+    ((v.x - vx).powi(2) + (v.y - vy).powi(2)).sqrt() / vx.hypot(vy)
 }
 
 #[test]
 fn kalman_filter_during_a_ten_second_trot() {
-    let (rmse_v, worst_h, worst_r, _) = run(false);
-    println!("KF during a 10 s trot: velocity RMSE {rmse_v:.4} m/s, height ≤ {:.1} mm, orientation ≤ {worst_r:.4} rad", worst_h * 1e3);
-    assert!(rmse_v <= 0.05 && worst_h <= 0.01 && worst_r <= 0.02);
+    let r = run(false);
+    let (est, truth) = r.displacement;
+    let short = (est - truth).norm() / truth.norm();
+    println!(
+        "KF during a 10 s trot: velocity RMSE {:.4} m/s, height ≤ {:.1} mm, orientation ≤ {:.4} rad, steady displacement {:.3} m estimated against {:.3} m true ({:.1} %)",
+        r.rmse_v,
+        r.worst_h * 1e3,
+        r.worst_r,
+        est.norm(),
+        truth.norm(),
+        short * 100.0
+    );
+    assert!(r.rmse_v <= 0.05 && r.worst_h <= 0.01 && r.worst_r <= 0.02);
+    assert!(
+        short <= 0.02,
+        "the estimate's displacement is {:.1} % off the truth",
+        short * 100.0
+    );
 }
 
 #[test]
 fn trotting_on_the_kalman_estimate() {
-    let (rmse_v, worst_h, worst_r, mean_v) = run(true);
+    let r = run(true);
+    let (est, truth) = r.displacement;
+    let short = (est - truth).norm() / truth.norm();
+    let err = speed_error(r.mean_v, (0.15, 0.05));
     println!(
-        "trot on the KF estimate: velocity RMSE {rmse_v:.4} m/s, height ≤ {:.1} mm, orientation ≤ {worst_r:.4} rad, true mean velocity ({:.3}, {:.3}) m/s",
-        worst_h * 1e3,
-        mean_v.x,
-        mean_v.y
+        "trot on the KF estimate: velocity RMSE {:.4} m/s, height ≤ {:.1} mm, orientation ≤ {:.4} rad, steady true velocity ({:.4}, {:.4}) m/s ({:.1} % off the command), displacement {:.1} % off the truth",
+        r.rmse_v,
+        r.worst_h * 1e3,
+        r.worst_r,
+        r.mean_v.x,
+        r.mean_v.y,
+        err * 100.0,
+        short * 100.0
     );
-    assert!(rmse_v <= 0.05 && worst_h <= 0.01 && worst_r <= 0.02);
-    let err = ((mean_v.x - 0.15).powi(2) + (mean_v.y - 0.05).powi(2)).sqrt()
-        / (0.15f64.powi(2) + 0.05f64.powi(2)).sqrt();
-    assert!(err <= 0.3, "velocity error {err} (includes the 1 s ramp)");
+    assert!(r.rmse_v <= 0.05 && r.worst_h <= 0.01 && r.worst_r <= 0.02);
+    assert!(
+        err <= 0.02,
+        "steady velocity {:.1} % off the command",
+        err * 100.0
+    );
+    assert!(
+        short <= 0.02,
+        "the estimate's displacement is {:.1} % off the truth",
+        short * 100.0
+    );
+}
+
+#[test]
+fn trotting_on_the_kalman_estimate_keeps_the_commanded_speed_fast_and_crouched() {
+    // Before the filter let stance feet roll: 0.321 m/s for 0.30, 8.9 % fast crouched.
+    for (command, height, name) in [
+        ((0.30, 0.0), None, "0.30 m/s"),
+        ((0.15, 0.0), Some(0.22), "0.15 m/s at 0.22 m"),
+    ] {
+        let r = run_at(true, command, height);
+        let (est, truth) = r.displacement;
+        let short = (est - truth).norm() / truth.norm();
+        let err = speed_error(r.mean_v, command);
+        println!(
+            "trot on the KF estimate, {name}: steady true velocity ({:.4}, {:.4}) m/s ({:.1} % off the command), displacement {:.1} % off the truth",
+            r.mean_v.x,
+            r.mean_v.y,
+            err * 100.0,
+            short * 100.0
+        );
+        assert!(
+            err <= 0.02,
+            "{name}: steady velocity {:.1} % off",
+            err * 100.0
+        );
+        assert!(
+            short <= 0.02,
+            "{name}: displacement {:.1} % off",
+            short * 100.0
+        );
+    }
 }

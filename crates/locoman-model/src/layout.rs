@@ -196,7 +196,7 @@ pub enum JointRole {
 }
 
 /// Handles of one leg.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct LegLayout {
     /// Which leg.
     pub leg: Leg,
@@ -206,8 +206,11 @@ pub struct LegLayout {
     pub q: [usize; 3],
     /// Their slots in `v` (velocity vector).
     pub v: [usize; 3],
-    /// The foot frame (contact point at the sphere's centre).
+    /// The foot frame, at the centre of the foot's sphere.
     pub foot: FrameIndex,
+    /// Radius of the foot's collision sphere, m (0 for a foot without one: a point foot). A
+    /// stance foot rolls on it: its contact point is this far below the centre.
+    pub foot_radius: f64,
 }
 
 impl LegLayout {
@@ -276,7 +279,7 @@ pub enum LayoutError {
 }
 
 /// Legs, feet, arms and grippers of a model as typed handles (see the module doc).
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RobotLayout {
     robot: String,
     legs: [LegLayout; 4],
@@ -329,12 +332,22 @@ impl RobotLayout {
             let foot_name = format!("{}_foot", leg.prefix());
             let foot = frame(&foot_name).ok_or_else(|| missing("foot frame", foot_name))?;
             let (q, v) = slots(&joints);
+            let foot_link = &model.frames[foot].name;
+            let foot_radius = model
+                .collisions
+                .iter()
+                .find_map(|c| match c.shape {
+                    crate::Shape::Sphere { radius } if &c.link == foot_link => Some(radius),
+                    _ => None,
+                })
+                .unwrap_or(0.0);
             legs.push(LegLayout {
                 leg,
                 joints,
                 q,
                 v,
                 foot,
+                foot_radius,
             });
         }
         let arm = |side: Side| -> Result<Option<ArmLayout>, String> {
@@ -553,6 +566,7 @@ mod tests {
             }
             assert_eq!(model.frames[l.foot].name, format!("{}_foot", leg.prefix()));
             assert_eq!(layout.foot_of(l.foot), Some(leg));
+            assert_eq!(l.foot_radius, 0.02, "Go1's foot sphere");
             assert_eq!(layout.arm_of(l.foot), None);
         }
         for side in Side::BOTH {
