@@ -57,7 +57,7 @@ impl Default for KalmanConfig {
         Self {
             position_process: 0.002,
             acceleration_process: 0.1,
-            foot_process: 0.0005,
+            foot_process: 0.001,
             foot_position_measurement: 0.002,
             foot_velocity_measurement: 0.05,
             foot_height_measurement: 0.005,

@@ -308,6 +308,12 @@ pub fn run_scenario(
                 .iter()
                 .any(|c| c.involves("hook") && c.involves("bar"));
             let lifted = p.z - BAR_REST_Z;
+            tracing::info!(
+                "bar lifted {:.1} mm, jaw centres {:.1} / {:.1} mm off its axis, on its hooks: {on_hooks}",
+                lifted * 1e3,
+                held[0] * 1e3,
+                held[1] * 1e3
+            );
             (
                 lifted,
                 lifted >= 0.03 && held.iter().all(|h| *h <= 0.025) && !on_hooks,
