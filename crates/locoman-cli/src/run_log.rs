@@ -100,6 +100,9 @@ pub struct RunLog {
     max_base_drift: f64,
     /// Whether the body touched anything (the bimanual seat's thighs on the floor included).
     pub body_contact: bool,
+    /// Whether the body touched anything but legs resting on the floor: a collision in every
+    /// posture (`GroundTruth::other_body_contact`).
+    pub other_body_contact: bool,
     /// Whether the trunk touched anything.
     pub torso_contact: bool,
 }
@@ -138,6 +141,7 @@ impl RunLog {
             min_base_height: f64::INFINITY,
             max_base_drift: 0.0,
             body_contact: false,
+            other_body_contact: false,
             torso_contact: false,
         })
     }
@@ -199,6 +203,7 @@ impl RunLog {
         }
         if let Some(t) = truth {
             self.body_contact |= t.body_contact;
+            self.other_body_contact |= t.other_body_contact;
             self.torso_contact |= t.touching("trunk");
         }
         if self.log.is_none() {
@@ -309,6 +314,9 @@ pub struct Summary {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_base_drift_m: Option<f64>,
     pub body_contact: bool,
+    /// Body contact other than legs resting on the floor (the bimanual seat's support): a
+    /// collision whatever the mode.
+    pub other_body_contact: bool,
     pub torso_contact: bool,
     pub controller: String,
     pub refused_ticks: usize,

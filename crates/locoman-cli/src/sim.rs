@@ -241,6 +241,7 @@ pub fn run(args: Args) -> Result<()> {
         min_base_height_m: log.min_base_height(),
         max_base_drift_m: log.max_base_drift(),
         body_contact: log.body_contact,
+        other_body_contact: log.other_body_contact,
         torso_contact: log.torso_contact,
         controller: match &args.mission {
             Some(m) => format!("mission {m}"),

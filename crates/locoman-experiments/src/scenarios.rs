@@ -13,8 +13,9 @@
 //! | `bimanual_grasp` | stand up onto the rear legs; both grippers reach under a bar about 1 m up, jaws up, grasp it and lift it | bar off its hooks by ≥ 3 cm, in both grippers' jaws |
 //!
 //! Every run must also keep the torso clear of everything (no body contact) and stay upright
-//! (tilt < 0.3 rad); seated scenarios rest on the rear thighs by design, so there only the trunk
-//! must stay clear and the tilt stay below 2 rad.
+//! (tilt < 0.3 rad); seated scenarios rest on the rear thighs by design, so there only legs
+//! resting on the floor may touch anything ([`locoman_robot::GroundTruth::collision`]) and the tilt stays below
+//! 2 rad.
 
 use locoman_commander::{Mission, MissionError};
 use locoman_model::spatial::{matrix_to_quat_xyzw, quat_xyzw_to_matrix, tilt, Mat3, Vec3};
@@ -258,11 +259,9 @@ pub fn run_scenario(
         }
         runtime.tick(&mut robot, &mut operator)?;
         let g = robot.ground_truth();
-        touched |= if s.seated {
-            g.touching("trunk")
-        } else {
-            g.body_contact
-        };
+        // Seated, the rear thighs rest on the floor by design (and the front calves push in
+        // the stand-up); anything else is a collision.
+        touched |= g.collision(s.seated);
         let r = quat_xyzw_to_matrix(g.q[3], g.q[4], g.q[5], g.q[6]);
         worst_tilt = worst_tilt.max(tilt(&r));
         each_tick(&robot, runtime.record());

@@ -169,13 +169,37 @@ pub struct GroundTruth {
     pub v: Vec<f64>,
     /// True normal contact force on each foot (FR, FL, RR, RL), N.
     pub foot_forces: [f64; 4],
-    /// Whether any part of the robot other than feet, arms and grippers touches something.
+    /// Whether any part of the robot other than feet, arms and grippers touches something:
+    /// [`Self::leg_floor_contact`] or [`Self::other_body_contact`].
     pub body_contact: bool,
+    /// Whether a thigh or calf (not a foot) rests on the floor: the bimanual seat's support on
+    /// the rear thighs, and the front calves' push in its stand-up; a fall in any other posture.
+    #[serde(default)]
+    pub leg_floor_contact: bool,
+    /// Whether any other part of the robot's body touches something — the trunk, a hip, a leg
+    /// link on anything but the floor: a collision in every posture.
+    #[serde(default)]
+    pub other_body_contact: bool,
     /// Every contact of the step (robot and scene).
     pub contacts: Vec<Contact>,
 }
 
 impl GroundTruth {
+    /// Whether the robot's body collided with something: any body contact, or with
+    /// `leg_support` (seated on the rear legs, or rising to it) any but legs resting on the
+    /// floor.
+    ///
+    /// ```
+    /// use locoman_robot::GroundTruth;
+    ///
+    /// let seated = GroundTruth { body_contact: true, leg_floor_contact: true, ..Default::default() };
+    /// assert!(!seated.collision(true), "the seat's thighs on the floor are intended");
+    /// assert!(seated.collision(false), "in stance a thigh on the floor is a fall");
+    /// ```
+    pub fn collision(&self, leg_support: bool) -> bool {
+        self.other_body_contact || (self.leg_floor_contact && !leg_support)
+    }
+
     /// Whether any contact of the step involves a shape whose name starts with `prefix`.
     pub fn touching(&self, prefix: &str) -> bool {
         self.contacts.iter().any(|c| c.involves(prefix))

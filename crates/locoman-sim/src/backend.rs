@@ -8,7 +8,8 @@ use crate::mjcf::{
 };
 use crate::mujoco::{JointAddress, MujocoModel, SimError};
 use crate::scene::Scene;
-use locoman_model::{FrameIndex, JointKind, Leg, Model, RobotLayout, Side};
+use locoman_model::layout::LegJoint;
+use locoman_model::{FrameIndex, JointKind, JointRole, Leg, Model, RobotLayout, Side};
 use locoman_robot::{
     Contact, GroundTruth, GroundTruthSource, Imu, JointCommand, Robot, RobotCommand, RobotError,
     SensorReadings,
@@ -205,7 +206,10 @@ pub struct SimRobot {
     feet: Vec<Option<usize>>,
     /// Per actuated joint: a manipulator joint (an arm servo, not a Go1 motor).
     arm_servo: Vec<bool>,
-    body_geom: Vec<bool>,
+    /// What each MuJoCo geom is to the body-contact flags.
+    body_geom: Vec<BodyGeom>,
+    /// MuJoCo's id of the floor geom, if the scene has one.
+    floor_geom: Option<usize>,
     readings: SensorReadings,
     truth: GroundTruth,
     rng: rand::rngs::Xoshiro256PlusPlus,
@@ -310,20 +314,31 @@ impl SimRobot {
             .map(|f| f.and_then(|f| sensor(&foot_sensor_name(&model.frames[f].name))))
             .collect();
         // The robot's own geoms (named `{link}_collision_{k}` by the MJCF writer) other than
-        // feet and arm links (which may touch what they grasp): a contact on one is a fall.
+        // feet and arm links (which may touch what they grasp): a contact on one is a body
+        // contact; on a thigh or calf link against the floor, a leg resting on the floor.
         let body_geom = (0..mj.ffi().ngeom as usize)
             .map(|g| {
                 let name = mj.id_to_name(MjtObjBase::mjOBJ_GEOM, g).unwrap_or("");
                 let link = name.split_once("_collision_").map(|(link, _)| link);
                 match (link.and_then(|l| model.frame_id(l)), &layout) {
                     (Some(f), Some(layout)) => {
-                        layout.foot_of(f).is_none() && layout.arm_of(f).is_none()
+                        if layout.foot_of(f).is_some() || layout.arm_of(f).is_some() {
+                            BodyGeom::NotBody
+                        } else if matches!(
+                            layout.frame_role(model, f),
+                            Some(JointRole::Leg(_, LegJoint::Thigh | LegJoint::Calf))
+                        ) {
+                            BodyGeom::LegLink
+                        } else {
+                            BodyGeom::Body
+                        }
                     }
-                    (Some(_), None) => true,
-                    (None, _) => false,
+                    (Some(_), None) => BodyGeom::Body,
+                    (None, _) => BodyGeom::NotBody,
                 }
             })
             .collect();
+        let floor_geom = id(MjtObjBase::mjOBJ_GEOM, "floor");
         let n = actuated.len();
         let stand = locoman_model::assets::standing_configuration(model, config.initial_height);
         let joints: Vec<JointCommand> = model
@@ -376,6 +391,7 @@ impl SimRobot {
                 .collect(),
             layout,
             body_geom,
+            floor_geom,
             readings: SensorReadings {
                 q: vec![0.0; n],
                 dq: vec![0.0; n],
@@ -604,11 +620,24 @@ impl SimRobot {
             let opening = 0.5 * (qpos[pair[0].1] + qpos[pair[1].1]);
             r.gripper_jaws[k] = opening / JAW_TRAVEL * JAW_MAX_ANGLE;
         }
-        let body_contact = self.sim.data.contact().iter().any(|c| {
-            c.geom
-                .iter()
-                .any(|&g| g >= 0 && self.body_geom.get(g as usize).copied().unwrap_or(false))
-        });
+        let class = |g: i32| {
+            usize::try_from(g)
+                .ok()
+                .and_then(|g| self.body_geom.get(g).copied())
+                .unwrap_or(BodyGeom::NotBody)
+        };
+        let on_floor = |g: i32| usize::try_from(g).ok() == self.floor_geom;
+        let (mut leg_floor_contact, mut other_body_contact) = (false, false);
+        for c in self.sim.data.contact() {
+            for (g, other) in [(c.geom[0], c.geom[1]), (c.geom[1], c.geom[0])] {
+                match class(g) {
+                    BodyGeom::LegLink if on_floor(other) => leg_floor_contact = true,
+                    BodyGeom::LegLink | BodyGeom::Body => other_body_contact = true,
+                    BodyGeom::NotBody => {}
+                }
+            }
+        }
+        let body_contact = leg_floor_contact || other_body_contact;
         let contacts = (0..self.sim.data.contact().len())
             .map(|k| {
                 let c = &self.sim.data.contact()[k];
@@ -632,9 +661,22 @@ impl SimRobot {
             v,
             foot_forces: feet,
             body_contact,
+            leg_floor_contact,
+            other_body_contact,
             contacts,
         };
     }
+}
+
+/// What a geom is to the body-contact flags of [`GroundTruth`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum BodyGeom {
+    /// Not the robot's body: a foot, an arm link, a jaw, the scene.
+    NotBody,
+    /// A thigh or calf link (a leg on the floor is the bimanual seat's support).
+    LegLink,
+    /// The trunk, a hip, any other link.
+    Body,
 }
 
 impl Robot for SimRobot {

@@ -216,3 +216,31 @@ fn the_floor_friction_of_a_scene_takes_effect() {
     );
     assert!(moved[1] < 0.05, "on friction 1.0 they hold: {moved:?} m");
 }
+
+#[test]
+fn the_trunk_on_the_floor_is_a_collision_in_every_posture() {
+    let model = assets::locoman();
+    let mut robot = SimRobot::new(&model, SimConfig::default(), &Scene::default()).unwrap();
+    // Upside down (half a turn about x), 15 cm up: the robot falls onto its back.
+    let mut q = assets::standing_configuration(&model, 0.15);
+    q[3..7].copy_from_slice(&[1.0, 0.0, 0.0, 0.0]);
+    robot.reset(&q).unwrap();
+    let damped = locoman_robot::RobotCommand {
+        joints: vec![locoman_robot::JointCommand::damping(1.0); 18],
+        gripper_jaws: [0.02; 2],
+    };
+    let mut hit = false;
+    for _ in 0..400 {
+        robot.write(&damped).unwrap();
+        robot.step().unwrap();
+        let g = robot.ground_truth();
+        assert_eq!(g.body_contact, g.leg_floor_contact || g.other_body_contact);
+        hit |= g.other_body_contact && g.touching("trunk");
+    }
+    let g = robot.ground_truth();
+    assert!(hit, "the trunk landed: {:?}", g.contacts);
+    assert!(
+        g.collision(true) && g.collision(false),
+        "a collision, seated or not"
+    );
+}
