@@ -3,14 +3,17 @@
 //! `workspace.png` (the point clouds) and `workspace.json` into the output folder.
 
 use anyhow::{Context, Result};
-use locoman_experiments::workspace::{volume_table, RobotWorkspace, VolumeRow, WorkspaceConfig};
+use locoman_experiments::workspace::{
+    volume_table, RobotWorkspace, TorsoFreedom, VolumeRow, WorkspaceConfig,
+};
 use locoman_viz::plot::workspace_png;
 use std::path::PathBuf;
 
 /// Arguments of `locoman workspace`.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Grid samples per limb and posture (each joint gets ⌊samples^(1/joints)⌋ values).
+    /// Grid samples per limb and posture, split between its base poses (each joint gets
+    /// ⌊(samples / poses)^(1/joints)⌋ values per pose).
     #[arg(long, default_value_t = WorkspaceConfig::default().samples)]
     samples: usize,
     /// Column spacing of the union-of-hulls volume, m.
@@ -28,6 +31,23 @@ pub struct Args {
     /// Print the table as JSON on stdout instead of text.
     #[arg(long)]
     json: bool,
+    /// Hold the trunk still (standing at its nominal pose, upright exactly vertical) instead of
+    /// moving it within the commander's torso limits and the seat's pitch range.
+    #[arg(long, conflicts_with = "torso")]
+    fixed_torso: bool,
+    /// The standing torso's range instead of the commander's: largest translation (m) and
+    /// rotation (rad) per axis, e.g. `0.03,0.2` (scaled down further where a stance leg would
+    /// leave its joint limits).
+    #[arg(long, value_parser = parse_torso)]
+    torso: Option<(f64, f64)>,
+}
+
+fn parse_torso(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s
+        .split_once(',')
+        .ok_or_else(|| format!("`{s}`: expected TRANSLATION_M,ROTATION_RAD"))?;
+    let num = |x: &str| x.trim().parse::<f64>().map_err(|e| format!("`{x}`: {e}"));
+    Ok((num(a)?, num(b)?))
 }
 
 /// Runs the analysis.
@@ -37,6 +57,15 @@ pub fn run(args: Args) -> Result<()> {
         grid_m: args.grid,
         voxel_m: args.voxel,
         threads: args.threads,
+        torso: match (args.fixed_torso, args.torso) {
+            (true, _) => TorsoFreedom::fixed(),
+            (false, Some((translation_m, rotation_rad))) => TorsoFreedom {
+                translation_m,
+                rotation_rad,
+                ..TorsoFreedom::commander()
+            },
+            (false, None) => TorsoFreedom::commander(),
+        },
     };
     let go1 = locoman_model::assets::go1();
     let locoman = locoman_model::assets::locoman();

@@ -3,14 +3,17 @@
 //! are collision-free and colliding ones are dropped.
 
 use locoman_experiments::workspace::{
-    posture_configuration, sample_limb, volume_table, Posture, RobotWorkspace, WorkspaceConfig,
+    posture_configuration, sample_limb, volume_table, Posture, RobotWorkspace, TorsoFreedom,
+    WorkspaceConfig,
 };
 use locoman_model::assets;
 use locoman_sim::CollisionQuery;
 
+/// A fixed trunk at 20 k samples per limb: the joints' own reach.
 fn coarse() -> WorkspaceConfig {
     WorkspaceConfig {
         samples: 20_000,
+        torso: TorsoFreedom::fixed(),
         ..WorkspaceConfig::default()
     }
 }
@@ -105,4 +108,61 @@ fn the_collision_query_sees_crossed_legs_and_the_floor() {
     set(&mut q, "1_FR_calf_joint", -0.888);
     query.set_configuration(&q).unwrap();
     assert!(query.touches(&limb));
+}
+
+#[test]
+fn with_the_torso_moving_as_the_commander_moves_it_the_volumes_come_to_fig_4() {
+    // The default analysis: 2 M samples per limb and posture over the torso's base poses.
+    let config = WorkspaceConfig::default();
+    let go1 = RobotWorkspace::sample(&assets::go1(), &config, &|_| {}).unwrap();
+    let locoman = RobotWorkspace::sample(&assets::locoman(), &config, &|_| {}).unwrap();
+    let rows = volume_table(&go1, &locoman, &config);
+    let off = |ours: f64, paper: f64| ours / paper - 1.0;
+    for row in &rows {
+        println!(
+            "{}: Go1 {:.3} m³ ({:+.1} % of {:.2}), LocoMan {:.3} m³ ({:+.1} % of {:.2})",
+            row.mode,
+            row.go1.hull_m3,
+            100.0 * off(row.go1.hull_m3, row.paper_go1_m3),
+            row.paper_go1_m3,
+            row.locoman.hull_m3,
+            100.0 * off(row.locoman.hull_m3, row.paper_locoman_m3),
+            row.paper_locoman_m3
+        );
+    }
+    let [single, bimanual, combined] = [&rows[0], &rows[1], &rows[2]];
+    // Within 10 % of Fig. 4: LocoMan single-arm, both robots combined.
+    assert!(
+        off(single.locoman.hull_m3, 0.68).abs() <= 0.10,
+        "{single:?}"
+    );
+    assert!(
+        off(combined.go1.hull_m3, 0.63).abs() <= 0.10,
+        "{combined:?}"
+    );
+    assert!(
+        off(combined.locoman.hull_m3, 1.14).abs() <= 0.10,
+        "{combined:?}"
+    );
+    // Go1 single-arm is 13 % over (its foot gains more from the torso than a gripper does) and
+    // bimanual 13–14 % under (the seat's height on the rear legs is not varied):
+    // docs/experiments.md. Both stay within 15 %, and above the fixed trunk's volumes.
+    assert!(off(single.go1.hull_m3, 0.34).abs() <= 0.15, "{single:?}");
+    assert!(
+        off(bimanual.go1.hull_m3, 0.38).abs() <= 0.15,
+        "{bimanual:?}"
+    );
+    assert!(
+        off(bimanual.locoman.hull_m3, 0.83).abs() <= 0.15,
+        "{bimanual:?}"
+    );
+    assert!(single.go1.hull_m3 > 0.30 && bimanual.locoman.hull_m3 > 0.65);
+    // Every limb's cloud comes from the moved torsos: the nominal pose and 76 directions
+    // standing, five seat pitches upright.
+    for ws in [&go1, &locoman] {
+        for l in &ws.limbs {
+            let expected = if l.posture == Posture::Stance { 77 } else { 5 };
+            assert_eq!(l.base_poses, expected, "{} {:?}", ws.robot, l.posture);
+        }
+    }
 }

@@ -15,13 +15,16 @@
 //! 3. **End effector.** Gripper centre = the point between the simulated jaws, 16 mm beyond the
 //!    `*_eef` frame along its z axis (`JAW_CENTRE_Z`); Go1 end effector = the `*_foot` frame. Both
 //!    on the URDF kinematics of `locoman-dynamics`.
+//! 4. **Torso.** The grid is repeated from every base pose of [`TorsoFreedom`] (the samples
+//!    split evenly between them, see [`poses`]): the torso moved within the commander's stance
+//!    limits with the stance feet planted, the seat leaning over its pitch range.
 //!
 //! Two postures, as in the paper's two manipulation modes:
 //! * **single-arm**: the standing robot (legs `(0, 0.9, −1.8)`, base at 0.2835 m, the height at
 //!   which the feet carry the weight), one front limb (the right; the left is its mirror);
-//! * **bimanual**: upright on the rear legs: the trunk vertical (pitched −π/2, nose up), the rear
-//!   legs at the reference's bimanual hold `(0, 2.35, −2.17)` with the feet on the floor; both front
-//!   limbs, each sampled on its own.
+//! * **bimanual**: upright on the rear legs: the trunk nose-up (vertical for a fixed trunk), the
+//!   rear legs at the reference's bimanual hold `(0, 2.35, −2.17)` with the feet on the floor;
+//!   both front limbs, each sampled on its own.
 //!
 //! # Volumes
 //! The paper does not say how it turned points into m³. We report two measures:
@@ -41,7 +44,7 @@
 use locoman_dynamics::algorithm::kinematics::{forward_kinematics, update_frame_placements};
 use locoman_dynamics::Data;
 use locoman_model::assets::standing_configuration;
-use locoman_model::layout::{ArmJoint, Leg, LegJoint, RobotLayout, Side};
+use locoman_model::layout::{ArmJoint, LegJoint, RobotLayout, Side};
 use locoman_model::spatial::Vec3;
 use locoman_model::Model;
 use locoman_sim::mjcf::JAW_CENTRE_Z;
@@ -49,14 +52,15 @@ use locoman_sim::{CollisionQuery, SimError};
 use std::collections::HashSet;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+pub mod poses;
+pub use poses::{standing_poses, upright_configuration, upright_poses, TorsoFreedom};
+
 /// Base height of the standing posture, m (the simulator's default start, feet carrying the
 /// weight).
 pub const STANCE_BASE_HEIGHT: f64 = 0.2835;
 /// Rear-leg joint angles `(hip, thigh, calf)` of the upright (bimanual) posture, rad: the
 /// reference's bimanual hold (docs/reference-notes.md §9).
 pub const UPRIGHT_REAR_LEG_Q: [f64; 3] = [0.0, 2.35, -2.17];
-/// Radius of the foot spheres, m: the upright base is lifted until the rear feet rest on the floor.
-const FOOT_RADIUS: f64 = 0.02;
 
 /// The paper's volumes (§V-B), m³: `(Go1, LocoMan)` for single-arm, bimanual, combined.
 pub const PAPER_VOLUMES_M3: [(f64, f64); 3] = [(0.34, 0.68), (0.38, 0.83), (0.63, 1.14)];
@@ -112,15 +116,19 @@ pub struct WorkspaceConfig {
     pub voxel_m: f64,
     /// Worker threads (0: one per available core).
     pub threads: usize,
+    /// How far the torso moves while a limb is sampled ([`TorsoFreedom::commander`]: the
+    /// commander's ranges; [`TorsoFreedom::fixed`]: a fixed trunk).
+    pub torso: TorsoFreedom,
 }
 
 impl Default for WorkspaceConfig {
     fn default() -> Self {
         Self {
-            samples: 200_000,
+            samples: 2_000_000,
             grid_m: 0.005,
             voxel_m: 0.03,
             threads: 0,
+            torso: TorsoFreedom::commander(),
         }
     }
 }
@@ -138,6 +146,7 @@ impl WorkspaceConfig {
                 })
             }
         };
+        self.torso.validate()?;
         check(
             "samples",
             self.samples as f64,
@@ -177,7 +186,9 @@ pub struct LimbWorkspace {
     pub side: Side,
     /// The posture.
     pub posture: Posture,
-    /// Values per sampled joint.
+    /// Base poses sampled from (1 for a fixed trunk).
+    pub base_poses: usize,
+    /// Values per sampled joint, per base pose.
     pub per_joint: usize,
     /// Samples tried.
     pub sampled: usize,
@@ -344,35 +355,31 @@ fn side_name<S: serde::Serializer>(side: &Side, s: S) -> Result<S::Ok, S::Error>
     s.collect_str(side)
 }
 
-/// The robot's configuration in `posture`, with every limb at its nominal pose.
+/// The robot's configuration in `posture`, with every limb at its nominal pose (upright: the
+/// trunk vertical).
 pub fn posture_configuration(model: &Model, posture: Posture) -> Result<Vec<f64>, WorkspaceError> {
-    let mut q = standing_configuration(model, STANCE_BASE_HEIGHT);
-    if posture == Posture::Stance {
-        return Ok(q);
+    match posture {
+        Posture::Stance => Ok(standing_configuration(model, STANCE_BASE_HEIGHT)),
+        Posture::Upright => upright_configuration(model, std::f64::consts::FRAC_PI_2),
     }
-    let layout = RobotLayout::from_model(model)?;
-    let rear = [Leg::RearRight, Leg::RearLeft].map(|l| layout.leg(l));
-    for leg in rear {
-        for (slot, value) in leg.q.iter().zip(UPRIGHT_REAR_LEG_Q) {
-            q[*slot] = value;
-        }
+}
+
+/// The base poses the limb on `side` is sampled from in `posture` under `torso`.
+fn base_poses(
+    model: &Model,
+    side: Side,
+    posture: Posture,
+    torso: &TorsoFreedom,
+) -> Result<Vec<Vec<f64>>, WorkspaceError> {
+    match posture {
+        Posture::Stance => standing_poses(model, side, torso),
+        Posture::Upright => upright_poses(model, torso),
     }
-    // Pitch −π/2 about the base y axis: the trunk's x axis points up (quaternion x y z w).
-    let s = std::f64::consts::FRAC_1_SQRT_2;
-    q[3..7].copy_from_slice(&[0.0, -s, 0.0, s]);
-    q[2] = 0.0;
-    let mut data = Data::new(model);
-    forward_kinematics(model, &mut data, &q).map_err(|_| WorkspaceError::Missing {
-        what: "valid configuration",
-        name: "upright".into(),
-    })?;
-    update_frame_placements(model, &mut data);
-    let mut lowest = f64::INFINITY;
-    for leg in rear {
-        lowest = lowest.min(data.o_m_f[leg.foot].translation.z);
-    }
-    q[2] = FOOT_RADIUS - lowest;
-    Ok(q)
+}
+
+/// Values per joint of a `k`-joint grid of at most `samples` points (at least 2).
+fn grid_values(samples: usize, k: usize) -> usize {
+    (((samples as f64).powf(1.0 / k as f64) + 1e-9).floor() as usize).max(2)
 }
 
 /// True when the model carries loco-manipulators.
@@ -380,15 +387,22 @@ pub fn has_grippers(model: &Model) -> bool {
     RobotLayout::from_model(model).is_ok_and(|l| l.has_grippers())
 }
 
-/// Samples the front limb on `side` of `model` in `posture`; `progress` is called with the
+/// Samples the front limb on `side` of `model` in `posture` from every base pose of
+/// `config.torso` (the joint grid split evenly between them); `progress` is called with the
 /// number of samples done since its last call (from worker threads).
 ///
 /// ```
-/// use locoman_experiments::workspace::{sample_limb, Posture, WorkspaceConfig};
+/// use locoman_experiments::workspace::{sample_limb, Posture, TorsoFreedom, WorkspaceConfig};
 /// use locoman_model::{assets, Side};
 ///
-/// // 4⁵ samples: the hip, thigh, calf and the arm's first two joints, four values each.
-/// let config = WorkspaceConfig { samples: 1024, threads: 1, ..WorkspaceConfig::default() };
+/// // A fixed trunk, 4⁵ samples: the hip, thigh, calf and the arm's first two joints, four
+/// // values each.
+/// let config = WorkspaceConfig {
+///     samples: 1024,
+///     threads: 1,
+///     torso: TorsoFreedom::fixed(),
+///     ..WorkspaceConfig::default()
+/// };
 /// let ws = sample_limb(&assets::locoman(), Side::Right, Posture::Stance, &config, &|_| {})?;
 /// assert_eq!((ws.per_joint, ws.sampled), (4, 1024));
 /// assert!(ws.rejected > 0, "some poses hit the robot or the floor");
@@ -416,10 +430,11 @@ pub fn sample_limb(
     };
     let hip = leg.joint(LegJoint::Hip);
     let limb = format!("{} limb", side);
+    let bases = base_poses(model, side, posture, &config.torso)?;
     let k = joints.len();
-    let per_joint = ((config.samples as f64).powf(1.0 / k as f64) + 1e-9).floor() as usize;
-    let per_joint = per_joint.max(2);
-    let total = per_joint.pow(k as u32);
+    let per_joint = grid_values(config.samples / bases.len(), k);
+    let grid = per_joint.pow(k as u32);
+    let total = grid * bases.len();
     let grids: Vec<(usize, Vec<f64>)> = joints
         .iter()
         .map(|&j| {
@@ -431,7 +446,6 @@ pub fn sample_limb(
             (jt.idx_q, values)
         })
         .collect();
-    let q0 = posture_configuration(model, posture)?;
     let threads = if config.threads == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
@@ -446,7 +460,7 @@ pub fn sample_limb(
                     let mut query = CollisionQuery::new(model, true)?;
                     let mask = query.subtree_mask(query.joint_body(hip)?);
                     let mut data = Data::new(model);
-                    let mut q = q0.clone();
+                    let mut q = bases[0].clone();
                     let (mut points, mut rejected) = (Vec::new(), 0);
                     loop {
                         let start = next.fetch_add(CHUNK, Ordering::Relaxed);
@@ -455,7 +469,8 @@ pub fn sample_limb(
                         }
                         let end = (start + CHUNK).min(total);
                         for index in start..end {
-                            let mut rest = index;
+                            q.copy_from_slice(&bases[index / grid]);
+                            let mut rest = index % grid;
                             for (iq, values) in &grids {
                                 q[*iq] = values[rest % per_joint];
                                 rest /= per_joint;
@@ -500,6 +515,7 @@ pub fn sample_limb(
     Ok(LimbWorkspace {
         side,
         posture,
+        base_poses: bases.len(),
         per_joint,
         sampled: total,
         rejected,
@@ -564,9 +580,14 @@ impl RobotWorkspace {
     /// Total samples [`Self::sample`] will try for `model` (for a progress bar).
     pub fn planned_samples(model: &Model, config: &WorkspaceConfig) -> usize {
         let k = if has_grippers(model) { 5 } else { 3 };
-        let per_joint =
-            (((config.samples as f64).powf(1.0 / k as f64) + 1e-9).floor() as usize).max(2);
-        4 * per_joint.pow(k)
+        let mut total = 0;
+        for posture in [Posture::Stance, Posture::Upright] {
+            for side in Side::BOTH {
+                let bases = base_poses(model, side, posture, &config.torso).map_or(1, |b| b.len());
+                total += bases * grid_values(config.samples / bases, k).pow(k as u32);
+            }
+        }
+        total
     }
 
     fn select(&self, posture: Option<Posture>, side: Option<Side>) -> Vec<&LimbWorkspace> {
