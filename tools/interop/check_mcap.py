@@ -45,7 +45,7 @@ def main(run_dir):
     min_z = math.inf
     p0 = None
     max_drift = 0.0
-    body_contact = torso_contact = False
+    body_contact = torso_contact = other_body_contact = False
     refused = sat_down = stale = 0
     requests = []
     has_truth = False
@@ -98,6 +98,7 @@ def main(run_dir):
                 has_truth |= m.has_truth
                 body_contact |= m.body_contact
                 torso_contact |= m.torso_contact
+                other_body_contact |= m.other_body_contact
             elif t == "/locoman/joints" and joints is None:
                 joints = list(m.name)
                 if not (len(m.position) == len(m.position_command) == len(m.kp) == len(joints)):
@@ -125,6 +126,8 @@ def main(run_dir):
             fail(f"largest drift {max_drift} against the summary's {summary['max_base_drift_m']}")
     if has_truth and (body_contact, torso_contact) != (summary["body_contact"], summary["torso_contact"]):
         fail(f"contacts {body_contact}, {torso_contact} against the summary's")
+    if has_truth and other_body_contact != summary["other_body_contact"]:
+        fail(f"other body contact {other_body_contact} against the summary's")
     for name, got in (("refused_ticks", refused), ("sat_down_ticks", sat_down), ("stale_ticks", stale)):
         if got != summary[name]:
             fail(f"{name}: {got} in the log, {summary[name]} in the summary")

@@ -428,12 +428,16 @@ impl Publisher {
                 s.true_foot_force = qa(t.foot_forces, res::EFFORT);
                 s.body_contact = t.body_contact;
                 s.torso_contact = t.torso_contact;
+                s.leg_floor_contact = t.leg_floor_contact;
+                s.other_body_contact = t.other_body_contact;
             }
             None => {
                 s.has_truth = false;
                 s.true_foot_force = [0.0; 4];
                 s.body_contact = false;
                 s.torso_contact = false;
+                s.leg_floor_contact = false;
+                s.other_body_contact = false;
             }
         }
         self.sensors_ch.log_with_time(&self.sensors, ns);

@@ -57,6 +57,10 @@ pub struct TruthFrame {
     pub body_contact: bool,
     /// Whether the trunk touches something.
     pub torso_contact: bool,
+    /// Whether a thigh or calf rests on the floor.
+    pub leg_floor_contact: bool,
+    /// Whether any other part of the body touches something.
+    pub other_body_contact: bool,
 }
 
 /// One tick as the log keeps it: the runtime's record (its directive left out: the targets
@@ -147,6 +151,8 @@ impl LogFrame {
                 f.foot_forces = t.foot_forces;
                 f.body_contact = t.body_contact;
                 f.torso_contact = t.touching("trunk");
+                f.leg_floor_contact = t.leg_floor_contact;
+                f.other_body_contact = t.other_body_contact;
             }
         }
     }

@@ -118,6 +118,10 @@ pub struct Sensors {
     pub body_contact: bool,
     /// Whether the trunk touches something.
     pub torso_contact: bool,
+    /// Whether a thigh or calf rests on the floor (the bimanual seat's support).
+    pub leg_floor_contact: bool,
+    /// Whether any other part of the body touches something: a collision in every posture.
+    pub other_body_contact: bool,
 }
 
 /// A floating base's pose and twist.

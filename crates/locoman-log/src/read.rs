@@ -302,6 +302,8 @@ impl Sensors {
                 7 => f32s(&w, &mut m.true_foot_force, c.at(f))?,
                 8 => m.body_contact = varint(&w)? != 0,
                 9 => m.torso_contact = varint(&w)? != 0,
+                10 => m.leg_floor_contact = varint(&w)? != 0,
+                11 => m.other_body_contact = varint(&w)? != 0,
                 _ => {}
             }
         }

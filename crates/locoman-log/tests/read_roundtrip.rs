@@ -75,13 +75,13 @@ proptest! {
 
     #[test]
     fn sensor_and_base_messages_round_trip(
-        a in f32s::<4>(), b in f32s::<3>(), flags in prop::array::uniform3(any::<bool>()),
+        a in f32s::<4>(), b in f32s::<3>(), flags in prop::array::uniform5(any::<bool>()),
         estimate in base(), truth in base(),
     ) {
         let s = Sensors {
             orientation: a, angular_velocity_b: b, linear_acceleration_b: b, foot_force: a,
             jaw: [a[0], a[1]], has_truth: flags[0], true_foot_force: a, body_contact: flags[1],
-            torso_contact: flags[2],
+            torso_contact: flags[2], leg_floor_contact: flags[3], other_body_contact: flags[4],
         };
         prop_assert_eq!(Sensors::decode(&encoded(&s)).unwrap(), s);
         let m = BaseStates { estimate, truth };
