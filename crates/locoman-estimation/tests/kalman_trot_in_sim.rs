@@ -136,11 +136,45 @@ fn speed_error(v: Vec3, (vx, vy): (f64, f64)) -> f64 {
     ((v.x - vx).powi(2) + (v.y - vy).powi(2)).sqrt() / vx.hypot(vy)
 }
 
+impl Trot {
+    /// How far the estimate's steady displacement is off the true one, relative.
+    fn displacement_error(&self) -> f64 {
+        let (est, truth) = self.displacement;
+        (est - truth).norm() / truth.norm()
+    }
+
+    /// Prints the steady part of a trot on the estimate at `command` and checks that the
+    /// true velocity and the estimate's displacement are both within `bound` (relative).
+    fn check_steady(&self, name: &str, command: (f64, f64), bound: f64) {
+        let (err, short) = (speed_error(self.mean_v, command), self.displacement_error());
+        println!(
+            "trot on the KF estimate, {name}: velocity RMSE {:.4} m/s, height ≤ {:.1} mm, orientation ≤ {:.4} rad, steady true velocity ({:.4}, {:.4}) m/s ({:.2} % off the command), displacement {:.2} % off the truth",
+            self.rmse_v,
+            self.worst_h * 1e3,
+            self.worst_r,
+            self.mean_v.x,
+            self.mean_v.y,
+            err * 100.0,
+            short * 100.0
+        );
+        assert!(
+            err <= bound,
+            "{name}: steady velocity {:.2} % off",
+            err * 100.0
+        );
+        assert!(
+            short <= bound,
+            "{name}: displacement {:.2} % off",
+            short * 100.0
+        );
+    }
+}
+
 #[test]
 fn kalman_filter_during_a_ten_second_trot() {
     let r = run(false);
     let (est, truth) = r.displacement;
-    let short = (est - truth).norm() / truth.norm();
+    let short = r.displacement_error();
     println!(
         "KF during a 10 s trot: velocity RMSE {:.4} m/s, height ≤ {:.1} mm, orientation ≤ {:.4} rad, steady displacement {:.3} m estimated against {:.3} m true ({:.1} %)",
         r.rmse_v,
@@ -153,7 +187,7 @@ fn kalman_filter_during_a_ten_second_trot() {
     assert!(r.rmse_v <= 0.05 && r.worst_h <= 0.01 && r.worst_r <= 0.02);
     assert!(
         short <= 0.02,
-        "the estimate's displacement is {:.1} % off the truth",
+        "displacement {:.1} % off the truth",
         short * 100.0
     );
 }
@@ -161,62 +195,15 @@ fn kalman_filter_during_a_ten_second_trot() {
 #[test]
 fn trotting_on_the_kalman_estimate() {
     let r = run(true);
-    let (est, truth) = r.displacement;
-    let short = (est - truth).norm() / truth.norm();
-    let err = speed_error(r.mean_v, (0.15, 0.05));
-    println!(
-        "trot on the KF estimate: velocity RMSE {:.4} m/s, height ≤ {:.1} mm, orientation ≤ {:.4} rad, steady true velocity ({:.4}, {:.4}) m/s ({:.2} % off the command), displacement {:.2} % off the truth",
-        r.rmse_v,
-        r.worst_h * 1e3,
-        r.worst_r,
-        r.mean_v.x,
-        r.mean_v.y,
-        err * 100.0,
-        short * 100.0
-    );
     assert!(r.rmse_v <= 0.05 && r.worst_h <= 0.01 && r.worst_r <= 0.02);
-    assert!(
-        err <= 0.02,
-        "steady velocity {:.1} % off the command",
-        err * 100.0
-    );
-    assert!(
-        short <= 0.02,
-        "the estimate's displacement is {:.1} % off the truth",
-        short * 100.0
-    );
+    r.check_steady("0.15 / 0.05 m/s", (0.15, 0.05), 0.02);
 }
 
 #[test]
 fn trotting_on_the_kalman_estimate_keeps_the_commanded_speed_fast_and_crouched() {
     // Before the filter let stance feet roll: 0.321 m/s for 0.30, 8.9 % fast crouched.
-    for (command, height, name) in [
-        ((0.30, 0.0), None, "0.30 m/s"),
-        ((0.15, 0.0), Some(0.22), "0.15 m/s at 0.22 m"),
-    ] {
-        let r = run_at(true, command, height);
-        let (est, truth) = r.displacement;
-        let short = (est - truth).norm() / truth.norm();
-        let err = speed_error(r.mean_v, command);
-        println!(
-            "trot on the KF estimate, {name}: steady true velocity ({:.4}, {:.4}) m/s ({:.2} % off the command), displacement {:.2} % off the truth",
-            r.mean_v.x,
-            r.mean_v.y,
-            err * 100.0,
-            short * 100.0
-        );
-        // Crouched the trot measures 1.99 % / 1.94 %: at the 2 %, so the bound here
-        // leaves half a percent for other hardware's rounding (docs/estimation.md).
-        let bound = if height.is_some() { 0.025 } else { 0.02 };
-        assert!(
-            err <= bound,
-            "{name}: steady velocity {:.2} % off",
-            err * 100.0
-        );
-        assert!(
-            short <= bound,
-            "{name}: displacement {:.2} % off",
-            short * 100.0
-        );
-    }
+    // Crouched the trot measures 1.99 % / 1.94 %: at the 2 %, so its bound leaves half
+    // a percent for other hardware's rounding (docs/estimation.md).
+    run_at(true, (0.30, 0.0), None).check_steady("0.30 m/s", (0.30, 0.0), 0.02);
+    run_at(true, (0.15, 0.0), Some(0.22)).check_steady("0.15 m/s at 0.22 m", (0.15, 0.0), 0.025);
 }
