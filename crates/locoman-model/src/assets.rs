@@ -75,15 +75,7 @@ pub fn lying_joint_angles(model: &Model) -> Vec<f64> {
 /// [`standing_configuration`] with the legs at [`LYING_LEG_Q`] and the base at `base_height`
 /// metres.
 pub fn lying_configuration(model: &Model, base_height: f64) -> Vec<f64> {
-    let mut q = standing_configuration(model, base_height);
-    if let Ok(layout) = RobotLayout::from_model(model) {
-        for leg in layout.legs() {
-            for (slot, angle) in leg.q.iter().zip(LYING_LEG_Q) {
-                q[*slot] = angle;
-            }
-        }
-    }
-    q
+    configuration_with_legs(model, base_height, LYING_LEG_Q)
 }
 
 /// A Go1's leg angles `(hip, thigh, calf)` standing, rad (docs/reference-notes.md §1).
@@ -103,13 +95,19 @@ pub const STANDING_LEG_Q: [f64; 3] = [0.0, 0.9, -1.8];
 /// assert_eq!(&q[..7], &[0.0, 0.0, 0.28, 0.0, 0.0, 0.0, 1.0]); // base upright at 0.28 m
 /// ```
 pub fn standing_configuration(model: &Model, base_height: f64) -> Vec<f64> {
+    configuration_with_legs(model, base_height, STANDING_LEG_Q)
+}
+
+/// A floating base upright at `base_height` m, every leg at `leg_q` (hip, thigh, calf), the
+/// arms folded at [`ARM_RESET_Q`], through the model's layout (other joints at zero).
+fn configuration_with_legs(model: &Model, base_height: f64, leg_q: [f64; 3]) -> Vec<f64> {
     let mut q = model.neutral_configuration();
     if model.base == BaseKind::Floating {
         q[2] = base_height;
     }
     if let Ok(layout) = RobotLayout::from_model(model) {
         for leg in layout.legs() {
-            for (slot, angle) in leg.q.iter().zip(STANDING_LEG_Q) {
+            for (slot, angle) in leg.q.iter().zip(leg_q) {
                 q[*slot] = angle;
             }
         }

@@ -101,24 +101,6 @@ impl Leg {
         self as usize
     }
 
-    /// The leg at position `index` of a per-leg array (`None` past 3).
-    pub fn from_index(index: usize) -> Option<Leg> {
-        Leg::ALL.get(index).copied()
-    }
-
-    /// The robot's side of this leg.
-    pub fn side(self) -> Side {
-        match self {
-            Leg::FrontRight | Leg::RearRight => Side::Right,
-            Leg::FrontLeft | Leg::RearLeft => Side::Left,
-        }
-    }
-
-    /// True for the front legs (the ones that carry loco-manipulators).
-    pub fn is_front(self) -> bool {
-        matches!(self, Leg::FrontRight | Leg::FrontLeft)
-    }
-
     /// The URDF name prefix (`1_FR` …), the one place names are spelled.
     fn prefix(self) -> &'static str {
         ["1_FR", "2_FL", "3_RR", "4_RL"][self.index()]
@@ -521,15 +503,6 @@ impl RobotLayout {
         matches!(self.actuated_roles.get(k), Some(Some(JointRole::Arm(..))))
     }
 
-    /// The role of the joint owning configuration slot `idx_q` (a 1-DoF joint's).
-    pub fn role_of_q(&self, model: &Model, idx_q: usize) -> Option<JointRole> {
-        model
-            .joints
-            .iter()
-            .position(|j| j.idx_q == idx_q && j.kind.nq() == 1)
-            .and_then(|k| self.joint_role(k + 1))
-    }
-
     /// The leg or arm a frame hangs on (its parent joint's role), e.g. to tell a foot's
     /// collision sphere from the trunk's.
     pub fn frame_role(&self, model: &Model, frame: FrameIndex) -> Option<JointRole> {
@@ -631,15 +604,16 @@ mod tests {
     }
 
     #[test]
-    fn q_slots_map_back_to_roles() {
+    fn slots_and_actuated_indices_map_back_to_roles() {
         let model = locoman();
         let layout = RobotLayout::from_model(&model).unwrap();
         let calf = layout.leg(Leg::RearLeft);
+        let calf_joint = calf.joint(LegJoint::Calf);
+        assert_eq!(model.joint(calf_joint).idx_q, calf.q[2]);
         assert_eq!(
-            layout.role_of_q(&model, calf.q[2]),
+            layout.actuated_roles()[layout.actuated_index(calf_joint).unwrap()],
             Some(JointRole::Leg(Leg::RearLeft, LegJoint::Calf))
         );
-        assert_eq!(layout.role_of_q(&model, 0), None, "base position slot");
         let arm = layout.arm(Side::Right).unwrap().joint(ArmJoint::Second);
         let k = layout.actuated_index(arm).unwrap();
         assert_eq!(model.actuated_joints().nth(k).unwrap().name, "1_FR_joint_2");

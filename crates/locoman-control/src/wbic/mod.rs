@@ -477,6 +477,13 @@ impl QpBuffers {
     }
 }
 
+/// A gripper of the model: its frame and its arm's `joint_1..3` slots in `q`.
+#[derive(Debug, Clone, Copy)]
+struct Gripper {
+    frame: FrameIndex,
+    arm_q: [usize; 3],
+}
+
 /// The whole-body controller for one model. Frames: the torso is the free flyer's frame
 /// (`root_joint`); feet and grippers are those of the model's
 /// [`RobotLayout`](locoman_model::layout::RobotLayout) (a Go1 without arms has no gripper
@@ -521,7 +528,7 @@ pub struct WholeBodyController {
     config: WbcConfig,
     torso: FrameIndex,
     feet: [FrameIndex; 4],
-    grippers: Option<[FrameIndex; 2]>,
+    grippers: Option<[Gripper; 2]>,
     last_safe: ControllerOutput,
     has_safe: bool,
     output: ControllerOutput,
@@ -575,7 +582,12 @@ impl WholeBodyController {
         };
         let layout = locoman_model::layout::RobotLayout::from_model(model)?;
         let feet = layout.feet();
-        let grippers = layout.grippers().ok();
+        let grippers = layout.arms().ok().map(|arms| {
+            arms.each_ref().map(|a| Gripper {
+                frame: a.gripper,
+                arm_q: a.q,
+            })
+        });
         let n = model.nv;
         let joints = model.actuated_joints().count();
         let output = ControllerOutput {
@@ -646,8 +658,7 @@ impl WholeBodyController {
         side: Side,
         arm_q: [f64; 3],
     ) -> Result<Mat3, WbcError> {
-        let gripper = side.index();
-        let Some(grippers) = self.grippers else {
+        let Some(gripper) = self.grippers.map(|g| g[side.index()]) else {
             return Err(WbcError::BadInput {
                 reason: "the model has no grippers".into(),
             });
@@ -658,16 +669,11 @@ impl WholeBodyController {
             });
         }
         self.q_scratch.copy_from_slice(q);
-        // The arm's three joints follow its leg's calf in joint order.
-        let eef_joint = self.model.frames[grippers[gripper]].parent_joint;
-        let mut j = eef_joint;
-        for value in arm_q.iter().rev() {
-            let joint = self.model.joint(j);
-            self.q_scratch[joint.idx_q] = *value;
-            j = joint.parent;
+        for (slot, value) in gripper.arm_q.iter().zip(arm_q) {
+            self.q_scratch[*slot] = value;
         }
         kinematics::forward_kinematics(&self.model, &mut self.data, &self.q_scratch)?;
-        let f = &self.model.frames[grippers[gripper]];
+        let f = &self.model.frames[gripper.frame];
         Ok(self.data.o_m_i[f.parent_joint].rotation * f.placement.rotation)
     }
 
@@ -798,7 +804,7 @@ impl WholeBodyController {
         if let Some(grippers) = self.grippers {
             for (k, target) in cmd.gripper_positions.iter().enumerate() {
                 if let Some(t) = target {
-                    self.point_rows(grippers[k], t, cmd.gains.gripper_position, row)?;
+                    self.point_rows(grippers[k].frame, t, cmd.gains.gripper_position, row)?;
                     row += 3;
                 }
             }
@@ -809,7 +815,12 @@ impl WholeBodyController {
         }
         if let Some(grippers) = self.grippers {
             for (k, target) in cmd.gripper_orientations.iter().enumerate() {
-                self.orientation_rows(grippers[k], target, cmd.gains.gripper_orientation, row)?;
+                self.orientation_rows(
+                    grippers[k].frame,
+                    target,
+                    cmd.gains.gripper_orientation,
+                    row,
+                )?;
                 self.task_rows[count] = (row, 3);
                 (row, count) = (row + 3, count + 1);
             }
