@@ -45,7 +45,7 @@ enum Command {
     Workspace(workspace::Args),
     /// The paper's trajectory tracking (Table IV, Fig. 5): 6D paths of the end effector and torso, MAEs and plots.
     Track(track::Args),
-    /// The paper's real-world tasks in simulation (drawer, door, grasp under a cabinet, carrying), with reports.
+    /// The paper's real-world tasks in simulation (drawer, door, grasps, carrying, charger, pouring, bimanual hoisting and socks), with reports.
     Scenario(scenario::Args),
     /// The robustness sweep: every mode under pushes, friction, mass errors, latency and IMU dropout.
     Robustness(robustness::Args),

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 #[derive(clap::Args)]
 pub struct Args {
     /// Which: drawer, door, cabinet_grasp, crawl_and_grasp, carry, bimanual_grasp, charger,
-    /// pouring, socks, or all.
+    /// pouring, hoisting, socks, or all.
     #[arg(default_value = "all")]
     name: String,
     /// Parent folder of the run folders.
@@ -22,8 +22,8 @@ pub struct Args {
     #[arg(long)]
     json: bool,
     /// Ideal actuators (exact PD torques, no latency) instead of the real robot's Go1 motors,
-    /// XC330 servos and latencies (the default of every scenario but bimanual_grasp and socks,
-    /// whose planned stand-up does not yet land on them).
+    /// XC330 servos and latencies (the default of every scenario but the seated ones,
+    /// bimanual_grasp, hoisting and socks, whose planned stand-up does not yet land on them).
     #[arg(long)]
     ideal_actuators: bool,
 }

@@ -7,7 +7,8 @@
 //! real robot's actuators. The crawl crouches to the bed it measures, so a bed 1.5 cm lower
 //! passes; with the old fixed crouch the robot gets stuck and the run stops with the reason; a
 //! bed too low to pass stops it at once. The door script opens a door five times heavier.
-//! Seated, both grippers pull two cloth socks off their pegs; a cup of balls is poured into a
+//! Seated, both grippers pull two cloth socks off their pegs and hoist a basket with a rope,
+//! hand over hand (also a heavier one); a cup of balls is poured into a
 //! glass, also when the glass has moved. The
 //! charger goes into a socket with 0.8 mm of clearance a side, also with the socket moved 3 cm,
 //! and the drawer opens with its handle 3 cm higher or lower (their scripts react to what they
@@ -120,6 +121,28 @@ fn the_door_script_opens_a_heavier_door() {
 fn seated_upright_both_grippers_pull_two_socks_off_their_pegs_about_1_m_up() {
     let held = check("socks", "bimanual");
     assert_eq!(held, 2.0);
+}
+
+/// Seated upright, the grippers hoist a basket hand over hand (Fig. 10a): each hauls the
+/// rope alone in turn, one always holding it, so that it never slips back by 2 cm; also a
+/// basket 20 % heavier. One heavier than the jaws' friction can hold (two fingers squeezing a
+/// 25 mm rope with 1.3 N each at μ = 1.5: 3.9 N, less the pulley's 0.2 N, for 4.4 N of
+/// weight) slips through them and the run fails.
+#[test]
+fn seated_upright_the_grippers_hoist_a_basket_hand_over_hand() {
+    let up = check("hoisting", "bimanual");
+    assert!(up >= 0.10, "{up}");
+    let heavier = [("mass = 0.25 }", "mass = 0.3 }")];
+    let up = passes_with("hoisting", &heavier).measure;
+    assert!(up >= 0.10, "{up}");
+    let mut s = scenario("hoisting").unwrap();
+    s.scene = Box::leak(
+        s.scene
+            .replace("mass = 0.25 }", "mass = 0.45 }")
+            .into_boxed_str(),
+    );
+    let r = run_scenario(&s, &mut |_, _| {}).unwrap();
+    assert!(!r.passed && r.measure < 0.05, "{r:?}");
 }
 
 #[test]

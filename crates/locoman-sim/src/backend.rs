@@ -337,6 +337,7 @@ impl SimRobot {
             joint_dynamics,
             jaw_actuator: config.actuators.jaw_actuator(),
             world_extra: scene.to_mjcf()?,
+            sections_extra: scene.tendons_mjcf(),
             ..MjcfOptions::default()
         };
         let sim = MujocoModel::new(model, &options)?;

@@ -47,6 +47,8 @@ pub struct MjcfOptions {
     pub jaw_actuator: JawActuator,
     /// Extra MJCF for the world body (scene objects).
     pub world_extra: String,
+    /// Extra top-level MJCF sections (the scene's tendons).
+    pub sections_extra: String,
 }
 
 /// A jaw finger's position actuator in MuJoCo.
@@ -94,6 +96,7 @@ impl Default for MjcfOptions {
             joint_dynamics: Vec::new(),
             jaw_actuator: IDEAL_JAW_ACTUATOR,
             world_extra: String::new(),
+            sections_extra: String::new(),
         }
     }
 }
@@ -412,6 +415,7 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
     }
     out.push_str(&options.world_extra);
     let _ = writeln!(out, "  </worldbody>");
+    out.push_str(&options.sections_extra);
     // Self-collisions between a body and its parent are off in MuJoCo already; the merged
     // rotor and thigh boxes of neighbouring leg links touch at rest, so exclude hip–thigh too.
     if options.actuators || options.gripper_jaws {

@@ -58,6 +58,15 @@
 //! spacing = 0.01          # m between neighbours
 //! radius = 0.004          # optional: each vertex's collision radius, m
 //! mass = 0.05             # kg, the whole cloth
+//!
+//! [[rope]]                # a rope over a pulley hoisting a basket off the floor
+//! name = "rope"
+//! pos = [0.28, 0.0, 0.935] # centre of the run the grippers take, m; it lies along y
+//! length = 0.8            # the run's length, m
+//! radius = 0.0125         # optional, m
+//! pulley = [0.28, -0.55, 0.935] # the rope leaves the run's −y end, turns here, hangs down
+//! basket = { size = [0.16, 0.16, 0.12], mass = 0.25 } # stands on the floor under the pulley
+//! friction = 0.2          # optional: the pulley's and eyelets' friction on the rope, N
 //! ```
 
 use crate::mujoco::SimError;
@@ -300,6 +309,87 @@ fn cloth_radius() -> f64 {
     0.004
 }
 
+/// A rope over a pulley, hoisting a basket (paper Fig. 10a). The grippers take it on its run:
+/// the stretch between two guide eyelets, horizontal along y, which in this model is a stiff
+/// rod (the body `<name>`) sliding along its own axis on the joint `<name>_slide` (m, positive
+/// hauls the rope in, towards +y). From the run's −y end the rope (the spatial tendon `<name>`,
+/// inextensible: a length limit) runs to the pulley and hangs straight down to the bail of the
+/// basket (the free body `<name>_basket`), 5 cm above its rim. Let go, the basket's weight
+/// pulls the run back until the basket rests on the floor again.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rope {
+    /// Unique name (the run's body and the tendon; `<name>_basket`, `<name>_slide`).
+    pub name: String,
+    /// Centre of the run at rest, m (world).
+    pub pos: [f64; 3],
+    /// The run's length, m.
+    pub length: f64,
+    /// The rope's radius, m.
+    #[serde(default = "rope_radius")]
+    pub radius: f64,
+    /// Where the rope turns down to the basket, m (world): beyond the run's −y end, above the
+    /// basket's bail.
+    pub pulley: [f64; 3],
+    /// The load.
+    pub basket: Basket,
+    /// Coulomb friction the rope meets when hauled (the pulley and the eyelets), N.
+    #[serde(default = "rope_friction")]
+    pub friction: f64,
+}
+
+/// The load a [`Rope`] hoists: an open box standing on the floor under the pulley.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Basket {
+    /// Full outer sizes x, y, z, m.
+    pub size: [f64; 3],
+    /// Mass, kg.
+    pub mass: f64,
+}
+
+fn rope_radius() -> f64 {
+    0.0125
+}
+
+fn rope_friction() -> f64 {
+    0.2
+}
+
+/// Height of a rope's bail above its basket's rim, m.
+const BAIL_HEIGHT: f64 = 0.05;
+
+/// How far a rope's tendon is longer than the path it starts on, m.
+const ROPE_SLACK: f64 = 0.005;
+
+impl Rope {
+    /// The basket's centre at rest (on the floor under the pulley), m (world).
+    pub fn basket_rest(&self) -> [f64; 3] {
+        [self.pulley[0], self.pulley[1], self.basket.size[2] / 2.0]
+    }
+
+    /// The bail's height at rest, m.
+    fn bail_rest_z(&self) -> f64 {
+        self.basket.size[2] + BAIL_HEIGHT
+    }
+
+    /// How far the run can be hauled in, m: until the bail is 5 cm under the pulley, or the
+    /// run's −y end reaches where its +y end started.
+    pub fn travel(&self) -> f64 {
+        (self.pulley[2] - self.bail_rest_z() - 0.05).min(self.length)
+    }
+
+    /// The rope's length from the run's −y end over the pulley to the bail, m, at rest.
+    fn rest_length(&self) -> f64 {
+        let end = [self.pos[0], self.pos[1] - self.length / 2.0, self.pos[2]];
+        let bail = [self.pulley[0], self.pulley[1], self.bail_rest_z()];
+        let d = |a: [f64; 3], b: [f64; 3]| {
+            ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+        };
+        d(end, self.pulley) + d(self.pulley, bail)
+    }
+}
+
 /// Thickness of a socket's back wall, m.
 const SOCKET_BACK: f64 = 0.01;
 
@@ -331,6 +421,9 @@ pub struct Scene {
     /// Cloths.
     #[serde(default, rename = "cloth")]
     pub cloths: Vec<Cloth>,
+    /// Ropes hoisting baskets.
+    #[serde(default, rename = "rope")]
+    pub ropes: Vec<Rope>,
     /// Simulation settings.
     #[serde(default)]
     pub sim: crate::backend::SimConfig,
@@ -603,7 +696,77 @@ impl Scene {
                 });
             }
         }
+        for r in &self.ropes {
+            unique("rope", &r.name)?;
+            finite(
+                format!("rope `{}` pos, pulley", r.name),
+                &[r.pos, r.pulley].concat(),
+            )?;
+            positive(
+                format!("rope `{}` length, radius, basket size and mass", r.name),
+                &[
+                    r.length,
+                    r.radius,
+                    r.basket.size[0],
+                    r.basket.size[1],
+                    r.basket.size[2],
+                    r.basket.mass,
+                ],
+            )?;
+            if !(r.friction >= 0.0 && r.friction.is_finite()) {
+                return Err(SimError::Config {
+                    reason: format!("rope `{}` friction = {} must be ≥ 0", r.name, r.friction),
+                });
+            }
+            if r.pulley[1] >= r.pos[1] - r.length / 2.0 {
+                return Err(SimError::Config {
+                    reason: format!(
+                        "rope `{}`: the pulley (y = {}) must lie beyond the run's −y end (y = {})",
+                        r.name,
+                        r.pulley[1],
+                        r.pos[1] - r.length / 2.0
+                    ),
+                });
+            }
+            if r.travel() < 0.1 {
+                return Err(SimError::Config {
+                    reason: format!(
+                        "rope `{}`: the pulley at {} m leaves the basket less than 10 cm to rise",
+                        r.name, r.pulley[2]
+                    ),
+                });
+            }
+        }
         Ok(())
+    }
+
+    /// A rope of the scene by name.
+    pub fn rope(&self, name: &str) -> Option<&Rope> {
+        self.ropes.iter().find(|r| r.name == name)
+    }
+
+    /// MJCF elements outside the world body: the ropes' tendons.
+    pub fn tendons_mjcf(&self) -> String {
+        let mut out = String::new();
+        if self.ropes.is_empty() {
+            return out;
+        }
+        let _ = writeln!(out, "  <tendon>");
+        for r in &self.ropes {
+            // Stiff limit (2 ms): the rope stretches well under a millimetre under the load.
+            let _ = writeln!(
+                out,
+                r#"    <spatial name="{n}" limited="true" range="0 {}" solreflimit="0.002 1" width="0.004" rgba="0.8 0.7 0.4 1">"#,
+                r.rest_length() + ROPE_SLACK,
+                n = r.name
+            );
+            for site in ["end", "pulley", "bail"] {
+                let _ = writeln!(out, r#"      <site site="{}_{site}"/>"#, r.name);
+            }
+            let _ = writeln!(out, "    </spatial>");
+        }
+        let _ = writeln!(out, "  </tendon>");
+        out
     }
 
     /// A cloth of the scene by name.
@@ -811,8 +974,93 @@ impl Scene {
             );
             let _ = writeln!(out, "    </flexcomp>");
         }
+        for r in &self.ropes {
+            rope_mjcf(r, &mut out);
+        }
         Ok(out)
     }
+}
+
+/// Writes rope `r`'s run, pulley and basket into the world body (its tendon is in
+/// [`Scene::tendons_mjcf`]).
+fn rope_mjcf(r: &Rope, out: &mut String) {
+    let [x, y, z] = r.pos;
+    let half = r.length / 2.0;
+    let _ = writeln!(out, r#"    <body name="{}" pos="{x} {y} {z}">"#, r.name);
+    let _ = writeln!(
+        out,
+        r#"      <joint name="{}_slide" type="slide" axis="0 1 0" range="0 {}" frictionloss="{}" damping="0.5" armature="0.01"/>"#,
+        r.name,
+        r.travel(),
+        r.friction
+    );
+    // About 0.2 kg/m, a thick rope's.
+    let mass = 0.2 * r.length;
+    let side = mass * r.length * r.length / 12.0;
+    let _ = writeln!(
+        out,
+        r#"      <inertial pos="0 0 0" mass="{mass}" diaginertia="{side} 1e-5 {side}"/>"#
+    );
+    let _ = writeln!(
+        out,
+        r#"      <geom name="{}_run" type="capsule" size="{} {}" quat="0.7071068 0.7071068 0 0" {MOVING_PART} friction="1.2 0.02 0.001" condim="4" solref="0.004 1" solmix="100" rgba="0.8 0.7 0.4 1"/>"#,
+        r.name,
+        r.radius,
+        half - r.radius
+    );
+    let _ = writeln!(
+        out,
+        r#"      <site name="{}_end" pos="0 {} 0"/>"#,
+        r.name, -half
+    );
+    let _ = writeln!(out, "    </body>");
+    let [px, py, pz] = r.pulley;
+    let _ = writeln!(
+        out,
+        r#"    <site name="{}_pulley" pos="{px} {py} {pz}" size="0.02" rgba="0.4 0.4 0.4 1"/>"#,
+        r.name
+    );
+    // The basket: a bottom and four walls, 5 mm thick, its bail's point above the middle.
+    let [bx, by, bz] = r.basket_rest();
+    let [sx, sy, sz] = r.basket.size.map(|v| v / 2.0);
+    let t = 0.0025;
+    let m = r.basket.mass;
+    let inertia = [
+        m * (sy * sy + sz * sz) / 3.0,
+        m * (sx * sx + sz * sz) / 3.0,
+        m * (sx * sx + sy * sy) / 3.0,
+    ];
+    let _ = writeln!(
+        out,
+        r#"    <body name="{}_basket" pos="{bx} {by} {bz}">"#,
+        r.name
+    );
+    let _ = writeln!(out, r#"      <freejoint name="{}_basket"/>"#, r.name);
+    let _ = writeln!(
+        out,
+        r#"      <inertial pos="0 0 0" mass="{m}" diaginertia="{} {} {}"/>"#,
+        inertia[0], inertia[1], inertia[2]
+    );
+    for (part, size, at) in [
+        ("bottom", [sx, sy, t], [0.0, 0.0, -sz + t]),
+        ("front", [t, sy, sz], [-sx + t, 0.0, 0.0]),
+        ("back", [t, sy, sz], [sx - t, 0.0, 0.0]),
+        ("left", [sx, t, sz], [0.0, sy - t, 0.0]),
+        ("right", [sx, t, sz], [0.0, -sy + t, 0.0]),
+    ] {
+        let _ = writeln!(
+            out,
+            r#"      <geom name="{}_basket_{part}" type="box" size="{} {} {}" pos="{} {} {}" rgba="0.6 0.4 0.2 1"/>"#,
+            r.name, size[0], size[1], size[2], at[0], at[1], at[2]
+        );
+    }
+    let _ = writeln!(
+        out,
+        r#"      <site name="{}_bail" pos="0 0 {}"/>"#,
+        r.name,
+        sz + BAIL_HEIGHT
+    );
+    let _ = writeln!(out, "    </body>");
 }
 
 /// Writes cup `c` (and its balls) into the world body.

@@ -94,6 +94,18 @@ fn bad_scenes_name_the_problem() {
         "[[cloth]]\nname = \"c\"\npos = [0.5, 0, 1]\ncount = [1, 5]\nspacing = 0.01\nmass = 0.01\n",
     );
     assert!(e.contains("cloth `c`") && e.contains("2–40"), "{e}");
+    let rope = |pulley: &str, mass: &str| {
+        format!("[[rope]]\nname = \"r\"\npos = [0.3, 0, 0.9]\nlength = 0.6\npulley = {pulley}\nbasket = {{ size = [0.1, 0.1, 0.1], mass = {mass} }}\n")
+    };
+    let e = config_error(&rope("[0.3, -0.2, 0.9]", "0.2"));
+    assert!(
+        e.contains("rope `r`") && e.contains("beyond the run"),
+        "{e}"
+    );
+    let e = config_error(&rope("[0.3, -0.5, 0.2]", "0.2"));
+    assert!(e.contains("rope `r`") && e.contains("10 cm to rise"), "{e}");
+    let e = config_error(&rope("[0.3, -0.5, 0.9]", "-1"));
+    assert!(e.contains("rope `r`") && e.contains("mass"), "{e}");
     assert!(matches!(
         Scene::builtin("moon"),
         Err(SimError::Config { .. })
@@ -275,4 +287,64 @@ fn a_socket_has_the_hole_its_file_asks_for() {
         );
     }
     assert!((face("back", 0, -1.0) - 0.535).abs() < 1e-12);
+}
+
+/// A rope over a pulley hoists its basket: the run hauled in with a steady pull more than the
+/// basket's weight raises it by as much as the run moved (the rope does not stretch), and let
+/// go, the basket's weight pulls the run back and the basket lands on the floor.
+#[test]
+fn a_rope_over_a_pulley_hoists_its_basket() {
+    use locoman_model::spatial::Vec3;
+    let scene = Scene::from_toml(
+        "[[rope]]\nname = \"r\"\npos = [0.6, 0.6, 0.9]\nlength = 0.6\npulley = [0.6, 0.15, 0.9]\nbasket = { size = [0.16, 0.16, 0.12], mass = 0.25 }\n",
+    )
+    .unwrap();
+    let rope = scene.rope("r").unwrap().clone();
+    let slide = |robot: &SimRobot| {
+        let a = robot.mujoco().joint_address("r_slide").unwrap();
+        robot.mujoco().data.qpos()[a.qpos]
+    };
+    let mut robot = standing_in(&scene, 200);
+    let rest = robot.mujoco().body_pose("r_basket").unwrap().0;
+    assert!(
+        (rest - Vec3::from(rope.basket_rest())).norm() < 2e-3,
+        "on the floor under the pulley: {rest:?}"
+    );
+    // 0.25 kg: 2.45 N of weight, 0.2 N of friction. Haul with 4 N along +y for 0.5 s.
+    let model = assets::locoman();
+    let q = assets::standing_configuration(&model, SimConfig::default().initial_height);
+    let cmd = stand_command(&model, &q);
+    robot
+        .mujoco_mut()
+        .set_external_wrench("r", Vec3::new(0.0, 4.0, 0.0), Vec3::zeros())
+        .unwrap();
+    for _ in 0..200 {
+        robot.write(&cmd).unwrap();
+        robot.step().unwrap();
+    }
+    let hauled = slide(&robot);
+    let up = robot.mujoco().body_pose("r_basket").unwrap().0 - rest;
+    assert!(hauled > 0.1, "hauled in {hauled} m");
+    // The 5 mm of slack comes first; the rope stretches < 2 mm.
+    assert!(
+        (up.z - (hauled - 0.005)).abs() < 0.004,
+        "the basket rose {} m for {hauled} m of rope",
+        up.z
+    );
+    // Let go: back down onto the floor, the run back to its start.
+    robot
+        .mujoco_mut()
+        .set_external_wrench("r", Vec3::zeros(), Vec3::zeros())
+        .unwrap();
+    for _ in 0..800 {
+        robot.write(&cmd).unwrap();
+        robot.step().unwrap();
+    }
+    let down = robot.mujoco().body_pose("r_basket").unwrap().0;
+    assert!((down.z - rest.z).abs() < 3e-3, "landed at {}", down.z);
+    assert!(
+        slide(&robot) < 0.01,
+        "the run slid back to {}",
+        slide(&robot)
+    );
 }

@@ -8,7 +8,7 @@ use locoman_robot::GroundTruthSource;
 use locoman_sim::{Scene, SimRobot};
 
 /// What a run tracked on the way, for the measures that judge all of it.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub(super) struct Tracked {
     /// The hand-over object's farthest distance from the jaw centre, m ([`Measure::Carried`]).
     pub farthest: f64,
@@ -18,6 +18,74 @@ pub(super) struct Tracked {
     pub start_xy: [f64; 2],
     /// A ball of the poured cup touched the robot ([`Measure::Poured`]).
     pub spilled_on_robot: bool,
+    /// The hoisting rope's run ([`Measure::Hoisted`]).
+    pub rope: Option<RopeTrack>,
+}
+
+/// What a run tracks of a hoisting rope's run ([`Measure::Hoisted`]).
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct RopeTrack {
+    /// The run's slide joint.
+    slide: String,
+    /// The run's geom.
+    run: String,
+    /// The jaws' shape-name prefix, right and left gripper.
+    jaws: [String; 2],
+    /// The run's slide last tick, m.
+    last: f64,
+    /// The farthest it was hauled, m.
+    peak: f64,
+    /// The most it slid back from its farthest, m.
+    pub slipped: f64,
+    /// How far it was hauled in while only the right (0) or only the left (1) gripper's jaws
+    /// touched it, m.
+    pub hauled_alone: [f64; 2],
+}
+
+impl RopeTrack {
+    /// Tracks scene rope `rope` on `robot` (which must have both grippers).
+    pub fn new(robot: &SimRobot, rope: &str) -> Result<Self, ScenarioError> {
+        let no_grippers = || ScenarioError::Measure("hoisting needs both grippers".into());
+        let layout = robot.layout().ok_or_else(no_grippers)?;
+        let frames = &robot.mujoco().model().frames;
+        let mut jaws = [String::new(), String::new()];
+        for (name, side) in jaws.iter_mut().zip(Side::BOTH) {
+            let arm = layout.arm(side).map_err(|_| no_grippers())?;
+            *name = format!("{}_jaw_", frames[arm.gripper].name);
+        }
+        Ok(Self {
+            slide: format!("{rope}_slide"),
+            run: format!("{rope}_run"),
+            jaws,
+            last: 0.0,
+            peak: 0.0,
+            slipped: 0.0,
+            hauled_alone: [0.0; 2],
+        })
+    }
+
+    /// Takes in one tick.
+    pub fn update(&mut self, robot: &SimRobot) {
+        let Some(slide) = scene_joint(robot, &self.slide) else {
+            return;
+        };
+        let contacts = &robot.ground_truth().contacts;
+        let holding = self.jaws.each_ref().map(|jaws| {
+            contacts.iter().any(|c| {
+                c.involves(&self.run)
+                    && c.shapes
+                        .iter()
+                        .any(|n| n.starts_with(jaws.as_str()) && n.ends_with("_pad"))
+            })
+        });
+        let step = slide - self.last;
+        if step > 0.0 && holding[0] != holding[1] {
+            self.hauled_alone[usize::from(holding[1])] += step;
+        }
+        self.last = slide;
+        self.peak = self.peak.max(slide);
+        self.slipped = self.slipped.max(self.peak - slide);
+    }
 }
 
 /// The measure's value and whether it meets its criterion, at the end of the run.
@@ -94,6 +162,27 @@ pub(super) fn evaluate(
         Measure::Poured { from, into } => {
             let share = poured(robot, scene, from, into)?;
             (share, share >= 0.8 && !tracked.spilled_on_robot)
+        }
+        Measure::Hoisted { rope } => {
+            let missing = || ScenarioError::Measure(format!("no rope {rope} in the scene"));
+            let r = scene.rope(rope).ok_or_else(missing)?;
+            let (p, _) = robot
+                .mujoco()
+                .body_pose(&format!("{rope}_basket"))
+                .ok_or_else(missing)?;
+            let off_floor = p.z - r.basket_rest()[2];
+            let t = tracked.rope.as_ref().ok_or_else(missing)?;
+            tracing::info!(
+                "basket {:.1} mm off the floor; hauled {:.1} mm by the right gripper alone, {:.1} mm by the left; slipped back at most {:.1} mm",
+                off_floor * 1e3,
+                t.hauled_alone[0] * 1e3,
+                t.hauled_alone[1] * 1e3,
+                t.slipped * 1e3
+            );
+            (
+                off_floor,
+                off_floor >= 0.10 && t.hauled_alone.iter().all(|h| *h >= 0.05) && t.slipped <= 0.02,
+            )
         }
     })
 }

@@ -12,6 +12,7 @@
 //! | `carry` | loco-manipulation: the gripper turns to its carrying pose, takes a cube handed over, trots 0.7 m | cube in the jaws and off the floor throughout |
 //! | `bimanual_grasp` | stand up onto the rear legs; both grippers reach under a bar about 1 m up, jaws up, grasp it and lift it | bar off its hooks by ≥ 3 cm, in both grippers' jaws |
 //! | `pouring` | right gripper: take a cup of 12 balls handed over, hold it over a glass and tilt it in steps to 1.9 rad by what it measures | ≥ 80 % of the balls in the glass, none on the robot |
+//! | `hoisting` | stand up onto the rear legs; haul a rope over a pulley hand over hand, the grippers taking turns to grasp its run (jaws up, as the bar) and pull it along, so that it never slips back | basket ≥ 10 cm off the floor; each gripper hauled ≥ 5 cm alone; slipped back ≤ 2 cm |
 //! | `socks` | stand up onto the rear legs; both grippers come under two socks (cloth) hung over pegs 0.95 m up, close on them and pull them off | both socks in the jaws, off their pegs |
 //! | `charger` | right gripper: take a charger handed over, line it up with a wall socket by what it measures ([`Align`]), push it in, let go, back off | ≥ 1 cm in a hole with ≤ 1 mm of clearance a side, let go and still in |
 //!
@@ -49,7 +50,7 @@ use scripts::{
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// No scenario of that name.
-    #[error("no scenario `{0}` (known: drawer, door, cabinet_grasp, crawl_and_grasp, carry, bimanual_grasp, charger, pouring, socks)")]
+    #[error("no scenario `{0}` (known: drawer, door, cabinet_grasp, crawl_and_grasp, carry, bimanual_grasp, charger, pouring, hoisting, socks)")]
     Unknown(String),
     /// The scene or the simulator refused.
     #[error("scene: {0}")]
@@ -121,6 +122,13 @@ pub enum Measure {
         /// The target cup (fixed).
         into: &'static str,
     },
+    /// How high the basket of a scene rope hangs at the end, m off the floor (≥ 0.10), hauled
+    /// hand over hand: each gripper alone hauled the rope in ≥ 5 cm, and it never slid back
+    /// more than 2 cm from the farthest it had been hauled.
+    Hoisted {
+        /// The rope (a scene rope).
+        rope: &'static str,
+    },
 }
 
 /// A scenario: scene and mission text, duration and what is measured.
@@ -170,7 +178,7 @@ const PLAIN: Scenario = Scenario {
 };
 
 /// The built-in scenarios.
-pub const SCENARIOS: [Scenario; 9] = [
+pub const SCENARIOS: [Scenario; 10] = [
     Scenario {
         name: "drawer",
         measure: Measure::DrawerOpen,
@@ -277,6 +285,17 @@ pub const SCENARIOS: [Scenario; 9] = [
             upright: true,
         }),
         react: &POURING_SCRIPT,
+        ..PLAIN
+    },
+    Scenario {
+        name: "hoisting",
+        measure: Measure::Hoisted { rope: "rope" },
+        scene: include_str!("../../../../assets/scenarios/hoisting.scene.toml"),
+        mission: include_str!("../../../../assets/scenarios/hoisting.mission.toml"),
+        duration_s: 36.0,
+        criterion: "basket hoisted ≥ 10 cm off the floor by a rope over a pulley, hand over hand: each gripper alone hauled ≥ 5 cm, the rope never slipped back more than 2 cm",
+        seated: true,
+        actuators: ActuatorModel::Ideal,
         ..PLAIN
     },
     Scenario {
@@ -422,6 +441,10 @@ pub fn run_scenario_with(
         dropped: false,
         start_xy: [g.q[0], g.q[1]],
         spilled_on_robot: false,
+        rope: match s.measure {
+            Measure::Hoisted { rope } => Some(measure::RopeTrack::new(&robot, rope)?),
+            _ => None,
+        },
     };
     let mut next_align = 0.0;
     let mut crouched = false;
@@ -523,6 +546,9 @@ pub fn run_scenario_with(
         let record = runtime.record();
         if let Some(e) = &record.refusal {
             last_refusal = Some(e.to_string());
+        }
+        if let Some(rope) = &mut tracked.rope {
+            rope.update(&robot);
         }
         each_tick(&robot, record);
         // A robot that is stuck stops the run with the reason, rather than running on.
