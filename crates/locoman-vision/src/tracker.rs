@@ -1,0 +1,227 @@
+//! One frame of every camera to the operator's shell poses: detection in each image, each
+//! shell's multi-view pose ([`crate::pose`]), a first-order filter over time, and a shell that
+//! is lost held at its last pose for [`TrackerSettings::hold_s`], then dropped (the teleop
+//! watchdog then sees no pose for that part, as for a silent network client).
+
+use crate::image::GrayImage;
+use crate::pose::{estimate_shell_pose, PoseSettings, ShellPose};
+use crate::rig::Rig;
+use crate::shell::{BodyPart, ShellSet};
+use crate::tags::{DetectorSettings, TagDetection, TagDetector};
+use crate::VisionError;
+use locoman_model::spatial::{exp_so3, log_so3, matrix_to_quat_xyzw, Se3};
+use locoman_teleop::human::{HumanFrame, TrackedPose};
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// The tracker's settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackerSettings {
+    /// The detector's.
+    pub detector: DetectorSettings,
+    /// The pose estimator's.
+    pub pose: PoseSettings,
+    /// Time constant of the pose filter, s (0: none).
+    pub smoothing_s: f64,
+    /// How long a lost shell holds its last pose, s.
+    pub hold_s: f64,
+}
+
+impl TrackerSettings {
+    /// The defaults: 20 ms of smoothing, a lost shell held for 0.25 s.
+    pub fn standard() -> Self {
+        Self {
+            smoothing_s: 0.02,
+            hold_s: 0.25,
+            ..Self::default()
+        }
+    }
+}
+
+/// What the tracker knows of one shell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShellTrack {
+    /// The filtered pose.
+    pub world_from_shell: Se3,
+    /// This frame's estimate (`None`: not seen this frame, held).
+    pub measured: Option<ShellPose>,
+    /// When it was last seen, s.
+    pub seen_at: f64,
+}
+
+/// Time spent on one frame, s.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FrameTiming {
+    /// Detection, per camera.
+    pub detect_s: Vec<f64>,
+    /// All shells' poses.
+    pub pose_s: f64,
+}
+
+/// The vision tracker: a rig, the shells, one detector.
+#[derive(Debug)]
+pub struct Tracker {
+    rig: Rig,
+    shells: ShellSet,
+    settings: TrackerSettings,
+    detector: TagDetector,
+    tracks: Vec<Option<ShellTrack>>,
+    detections: Vec<(usize, TagDetection)>,
+    per_shell: Vec<(usize, TagDetection)>,
+}
+
+impl Tracker {
+    /// A tracker of `shells` seen by `rig`.
+    pub fn new(rig: Rig, shells: ShellSet, settings: TrackerSettings) -> Result<Self, VisionError> {
+        let detector = TagDetector::new(shells.family, settings.detector)?;
+        let n = shells.shells.len();
+        Ok(Self {
+            rig,
+            shells,
+            settings,
+            detector,
+            tracks: vec![None; n],
+            detections: Vec::new(),
+            per_shell: Vec::new(),
+        })
+    }
+
+    /// The rig.
+    pub fn rig(&self) -> &Rig {
+        &self.rig
+    }
+
+    /// The shells.
+    pub fn shells(&self) -> &ShellSet {
+        &self.shells
+    }
+
+    /// Each shell's track (in [`ShellSet::shells`]' order); `None`: never seen, or lost longer
+    /// than the hold.
+    pub fn tracks(&self) -> &[Option<ShellTrack>] {
+        &self.tracks
+    }
+
+    /// The tags detected in the last frame: camera index and detection.
+    pub fn detections(&self) -> &[(usize, TagDetection)] {
+        &self.detections
+    }
+
+    /// Takes in one frame at `time_s`: one image per camera of the rig, in its order.
+    pub fn process(
+        &mut self,
+        time_s: f64,
+        images: &[GrayImage],
+    ) -> Result<FrameTiming, VisionError> {
+        if images.len() != self.rig.cameras.len() {
+            return Err(VisionError::Config {
+                what: "frame".into(),
+                reason: format!(
+                    "{} images for {} cameras",
+                    images.len(),
+                    self.rig.cameras.len()
+                ),
+            });
+        }
+        let mut timing = FrameTiming::default();
+        self.detections.clear();
+        for (k, (image, cam)) in images.iter().zip(&self.rig.cameras).enumerate() {
+            if [image.width, image.height] != cam.resolution.map(|n| n as usize) {
+                return Err(VisionError::ImageSize {
+                    camera: cam.name.clone(),
+                    got: [image.width, image.height],
+                    expected: cam.resolution,
+                });
+            }
+            let t0 = Instant::now();
+            let found = self.detector.detect(image)?;
+            timing.detect_s.push(t0.elapsed().as_secs_f64());
+            self.detections.extend(found.into_iter().map(|d| (k, d)));
+        }
+        let t0 = Instant::now();
+        for (s, shell) in self.shells.shells.iter().enumerate() {
+            self.per_shell.clear();
+            self.per_shell.extend(
+                self.detections
+                    .iter()
+                    .filter(|(_, d)| self.shells.tag(d.id).is_some_and(|(i, _)| i == s))
+                    .copied(),
+            );
+            let prior = self.tracks[s].map(|t| t.world_from_shell);
+            let measured = if self.per_shell.is_empty() {
+                None
+            } else {
+                estimate_shell_pose(
+                    &self.rig,
+                    shell,
+                    &self.per_shell,
+                    prior,
+                    &self.settings.pose,
+                )
+            };
+            self.tracks[s] = match (measured, self.tracks[s]) {
+                (Some(m), Some(old)) => {
+                    let dt = (time_s - old.seen_at).max(0.0);
+                    let a = if self.settings.smoothing_s > 0.0 {
+                        1.0 - (-dt / self.settings.smoothing_s).exp()
+                    } else {
+                        1.0
+                    };
+                    Some(ShellTrack {
+                        world_from_shell: blend(&old.world_from_shell, &m.world_from_shell, a),
+                        measured: Some(m),
+                        seen_at: time_s,
+                    })
+                }
+                (Some(m), None) => Some(ShellTrack {
+                    world_from_shell: m.world_from_shell,
+                    measured: Some(m),
+                    seen_at: time_s,
+                }),
+                (None, Some(old)) if time_s - old.seen_at <= self.settings.hold_s => {
+                    Some(ShellTrack {
+                        measured: None,
+                        ..old
+                    })
+                }
+                (None, _) => None,
+            };
+        }
+        timing.pose_s = t0.elapsed().as_secs_f64();
+        Ok(timing)
+    }
+
+    /// The tracked pose of the shell worn on `part`.
+    pub fn pose_of(&self, part: BodyPart) -> Option<Se3> {
+        let k = self.shells.index_of(part)?;
+        self.tracks[k].map(|t| t.world_from_shell)
+    }
+
+    /// The frame for the human-motion mapping (`clutch` as the operator holds it).
+    pub fn human_frame(&self, clutch: bool) -> HumanFrame {
+        let pose = |part| {
+            self.pose_of(part).map(|p: Se3| TrackedPose {
+                p: p.translation.into(),
+                q: matrix_to_quat_xyzw(&p.rotation),
+            })
+        };
+        HumanFrame {
+            clutch,
+            torso: pose(BodyPart::Torso),
+            right_palm: pose(BodyPart::RightPalm),
+            right_thumb: pose(BodyPart::RightThumb),
+            left_palm: pose(BodyPart::LeftPalm),
+            left_thumb: pose(BodyPart::LeftThumb),
+        }
+    }
+}
+
+/// `a` moved a fraction `t` of the way to `b` (position linearly, rotation along the geodesic).
+fn blend(a: &Se3, b: &Se3, t: f64) -> Se3 {
+    let w = log_so3(&(a.rotation.transpose() * b.rotation));
+    Se3::new(
+        a.rotation * exp_so3(&(w * t)),
+        a.translation + (b.translation - a.translation) * t,
+    )
+}

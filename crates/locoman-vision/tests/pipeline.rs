@@ -1,0 +1,195 @@
+//! The vision pipeline on the synthetic rig: tags drawn by our renderer at known poses are found
+//! by the AprilTag detector where the camera model puts them, and the shells' multi-view poses
+//! come back within the issue's bounds.
+
+use locoman_model::spatial::{rpy_to_matrix, Se3, Vec3};
+use locoman_vision::render::{render, Occluder, Patterns, RenderSettings};
+use locoman_vision::shell::BodyPart;
+use locoman_vision::{DetectorSettings, Rig, ShellSet, TagDetector};
+
+/// Poses of the five shells in front of the rig: torso at the origin facing +x, palms and
+/// thumbs where hands work.
+fn operator(jitter: [f64; 6]) -> Vec<Option<Se3>> {
+    let shells = ShellSet::builtin();
+    let [dx, dy, dz, r, p, y] = jitter;
+    shells
+        .shells
+        .iter()
+        .map(|s| {
+            let (pos, rpy) = match s.part {
+                BodyPart::Torso => ([0.0, 0.0, 1.25], [0.0, 0.0, 0.0]),
+                BodyPart::RightPalm => ([0.35, -0.2, 1.05], [0.0, -0.5, 0.0]),
+                BodyPart::LeftPalm => ([0.35, 0.2, 1.05], [0.0, -0.5, 0.0]),
+                BodyPart::RightThumb => ([0.36, -0.11, 1.03], [0.4, -0.6, 0.3]),
+                BodyPart::LeftThumb => ([0.36, 0.11, 1.03], [-0.4, -0.6, -0.3]),
+            };
+            Some(Se3::new(
+                rpy_to_matrix(rpy[0] + r, rpy[1] + p, rpy[2] + y),
+                Vec3::new(pos[0] + dx, pos[1] + dy, pos[2] + dz),
+            ))
+        })
+        .collect()
+}
+
+#[test]
+fn detected_corners_are_where_the_camera_model_puts_them() {
+    let rig = Rig::builtin();
+    let shells = ShellSet::builtin();
+    let patterns = Patterns::of(&shells).unwrap();
+    let poses = operator([0.0; 6]);
+    let clean = RenderSettings {
+        blur_px: 0.0,
+        noise: 0.0,
+        ..RenderSettings::default()
+    };
+    let mut detector = TagDetector::new(shells.family, DetectorSettings::default()).unwrap();
+    let mut worst: f64 = 0.0;
+    let mut found = 0;
+    let mut bias = nalgebra::Vector2::zeros();
+    let mut errs = Vec::new();
+    for cam in &rig.cameras {
+        let image = render(cam, &shells, &poses, &patterns, &clean, &[], 0);
+        let detections = detector.detect(&image).unwrap();
+        for d in &detections {
+            let (s, tag) = shells.tag(d.id).expect("only the shells' tags");
+            let pose = poses[s].unwrap();
+            for k in 0..4 {
+                let truth = cam.project(&pose.act_point(&tag.corners[k])).unwrap();
+                worst = worst.max((truth - d.corners[k]).norm());
+                bias += d.corners[k] - truth;
+                errs.push((truth - d.corners[k]).norm());
+            }
+            found += 1;
+        }
+        println!("{}: {} tags", cam.name, detections.len());
+    }
+    errs.sort_by(f64::total_cmp);
+    println!(
+        "{found} tags, worst corner {worst:.3} px, mean offset {:?}, median {:.3}",
+        bias / (4.0 * found as f64),
+        errs[errs.len() / 2]
+    );
+    assert!(found >= 40, "{found}");
+    let bias = bias / (4.0 * found as f64);
+    assert!(
+        bias.norm() < 0.05,
+        "corners offset by {bias:?} px on average"
+    );
+    assert!(
+        errs[errs.len() / 2] < 0.2 && worst < 0.75,
+        "median {} px, worst {worst} px",
+        errs[errs.len() / 2]
+    );
+}
+
+/// Errors of the multi-view poses of every shell over `frames` operator poses, each shell's
+/// position (m) and rotation (rad) errors, and how many shell-frames were not tracked.
+fn pose_errors(
+    settings: &RenderSettings,
+    frames: usize,
+    occlude: Option<usize>,
+) -> (Vec<f64>, Vec<f64>, usize, Vec<f64>) {
+    use locoman_model::spatial::log_so3;
+    use locoman_vision::{Tracker, TrackerSettings};
+    let rig = Rig::builtin();
+    let shells = ShellSet::builtin();
+    let patterns = Patterns::of(&shells).unwrap();
+    let mut tracker = Tracker::new(
+        rig.clone(),
+        shells.clone(),
+        TrackerSettings {
+            smoothing_s: 0.0,
+            hold_s: 0.0,
+            ..TrackerSettings::standard()
+        },
+    )
+    .unwrap();
+    let (mut dp, mut dr, mut lost, mut stds) = (Vec::new(), Vec::new(), 0, Vec::new());
+    for f in 0..frames {
+        let a = f as f64;
+        let jitter = [
+            0.05 * (0.7 * a).sin(),
+            0.05 * (1.1 * a).cos(),
+            0.04 * (0.9 * a).sin(),
+            0.3 * (0.5 * a).sin(),
+            0.3 * (0.8 * a).cos(),
+            0.4 * (0.6 * a).sin(),
+        ];
+        let poses = operator(jitter);
+        let images: Vec<_> = rig
+            .cameras
+            .iter()
+            .enumerate()
+            .map(|(k, cam)| {
+                let cover = [Occluder {
+                    rect: [0.0, 0.0, 1280.0, 720.0],
+                    level: 60.0,
+                }];
+                let occluders: &[Occluder] = if occlude == Some(k) { &cover } else { &[] };
+                render(
+                    cam, &shells, &poses, &patterns, settings, occluders, f as u64,
+                )
+            })
+            .collect();
+        tracker.process(f as f64 / 30.0, &images).unwrap();
+        for (s, truth) in poses.iter().enumerate() {
+            let truth = truth.unwrap();
+            match tracker.tracks()[s] {
+                Some(t) => {
+                    let e = t.world_from_shell;
+                    dp.push((e.translation - truth.translation).norm());
+                    dr.push(log_so3(&(truth.rotation.transpose() * e.rotation)).norm());
+                    if let Some(m) = t.measured {
+                        stds.push(m.std_position_m);
+                    }
+                }
+                None => lost += 1,
+            }
+        }
+    }
+    (dp, dr, lost, stds)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Three 1280 × 720 cameras 1.5 m away, blur, sensor noise and uneven lighting: every shell
+/// tracked in every frame, the median pose error ≤ 2 mm and ≤ 0.01 rad (issue #16).
+#[test]
+fn three_cameras_give_every_shell_within_2_mm_and_10_mrad() {
+    let settings = RenderSettings {
+        blur_px: 0.7,
+        noise: 3.0,
+        gain: 0.8,
+        ramp: 0.4,
+        ..RenderSettings::default()
+    };
+    let (dp, dr, lost, stds) = pose_errors(&settings, 12, None);
+    let (mp, mr) = (median(dp.clone()), median(dr.clone()));
+    let worst = dp.iter().copied().fold(0.0, f64::max);
+    println!("position median {:.2} mm (worst {:.2}), rotation median {:.4} rad, lost {lost}, reported std median {:.2} mm", mp * 1e3, worst * 1e3, mr, median(stds) * 1e3);
+    assert_eq!(lost, 0);
+    assert!(mp <= 0.002 && mr <= 0.01, "{mp} m, {mr} rad");
+}
+
+/// One of the three cameras covered (the front one, which sees the most): every shell is still
+/// tracked from the other two, within the same bounds.
+#[test]
+fn with_one_camera_covered_every_shell_is_still_tracked() {
+    let settings = RenderSettings {
+        blur_px: 0.7,
+        noise: 3.0,
+        ..RenderSettings::default()
+    };
+    let (dp, dr, lost, _) = pose_errors(&settings, 6, Some(0));
+    let (mp, mr) = (median(dp), median(dr));
+    println!(
+        "front covered: position median {:.2} mm, rotation median {:.4} rad, lost {lost}",
+        mp * 1e3,
+        mr
+    );
+    assert_eq!(lost, 0);
+    assert!(mp <= 0.002 && mr <= 0.01, "{mp} m, {mr} rad");
+}
