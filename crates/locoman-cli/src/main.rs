@@ -14,6 +14,7 @@ mod scenario;
 mod sim;
 mod teleop;
 mod track;
+mod vision;
 mod workspace;
 
 use anyhow::Result;
@@ -57,6 +58,8 @@ enum Command {
     Real(real::Args),
     /// Time the library's algorithms (median and p99) and compare with a baseline run.
     Bench(bench::Args),
+    /// The vision teleoperation platform: synthetic runs, shell poses from a replay.
+    Vision(vision::Args),
 }
 
 fn main() -> Result<()> {
@@ -78,6 +81,7 @@ fn main() -> Result<()> {
         Command::Teleop(args) => teleop::run(args),
         Command::PlanStandup(args) => plan_standup::run(args),
         Command::Real(args) => real::run(args),
+        Command::Vision(args) => vision::run(args),
     };
     match result {
         // A closed pipe (`locoman model | head`) is the reader's choice, not a failure.

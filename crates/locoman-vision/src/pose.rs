@@ -10,7 +10,9 @@
 //!    residual of a corner is its projection minus its detected pixel; Huber weights
 //!    (iteratively re-weighted) keep a mis-detected corner from pulling the pose; the guess that
 //!    ends with the lowest robust cost wins (one tag's homography can be the mirrored solution
-//!    of a planar target, which the other tags and views then reject).
+//!    of a planar target, which the other tags and views then reject) — except that the
+//!    solution from the last frame's pose is kept while its cost is within [`PRIOR_TIE`] of the
+//!    lowest: a single small tag seen by one camera has two such poses of about the same cost.
 //! 3. **Quality**: the re-projection RMS, and the covariance of the pose from the Gauss–Newton
 //!    normal matrix scaled by the residual variance, given as the standard deviations of the
 //!    shell's position (m) and rotation (rad).
@@ -29,6 +31,10 @@ use nalgebra::{Matrix3x6, SMatrix, SVector, Vector2};
 use serde::{Deserialize, Serialize};
 
 type Mat6 = SMatrix<f64, 6, 6>;
+
+/// The solution from the last frame's pose is kept while its robust cost is within this factor
+/// of the lowest.
+const PRIOR_TIE: f64 = 1.5;
 type Vec6 = SVector<f64, 6>;
 
 /// One corner seen: by which camera, where it is on the shell, where it was detected.
@@ -279,11 +285,24 @@ pub fn estimate_shell_pose(
             Some(cam.world_from_camera * camera_from_tag * tag.shell_from_tag.inverse())
         })
         .collect();
+    let from_homographies = guesses.len();
     guesses.extend(prior);
-    let best = guesses
+    let solved: Vec<(usize, (Se3, f64, Mat6, f64))> = guesses
         .into_iter()
-        .filter_map(|g| refine(rig, &corners, g, settings))
-        .min_by(|x, y| x.1.total_cmp(&y.1))?;
+        .enumerate()
+        .filter_map(|(k, g)| Some((k, refine(rig, &corners, g, settings)?)))
+        .collect();
+    let lowest = solved
+        .iter()
+        .map(|(_, r)| r.1)
+        .fold(f64::INFINITY, f64::min);
+    // One small tag seen by one camera has two poses of about the same cost (a planar
+    // target's mirror ambiguity): between such, the one continuing from the last frame wins.
+    let best = solved
+        .iter()
+        .find(|(k, r)| *k >= from_homographies && r.1 <= PRIOR_TIE * lowest + 1e-9)
+        .or_else(|| solved.iter().find(|(_, r)| r.1 == lowest))
+        .map(|(_, r)| *r)?;
     let (pose, _, normal, sq) = best;
     let n = corners.len();
     let rms = (sq / n as f64).sqrt();

@@ -2,6 +2,14 @@
 //! shell's multi-view pose ([`crate::pose`]), a first-order filter over time, and a shell that
 //! is lost held at its last pose for [`TrackerSettings::hold_s`], then dropped (the teleop
 //! watchdog then sees no pose for that part, as for a silent network client).
+//!
+//! **Regions of interest.** Detection is most of the cost (on this project's 2-core VM about
+//! 80 ms for a 1280 × 720 image at full resolution, 24 ms decimated by 2, against under a
+//! millisecond for all five shells' poses). So while every shell is tracked, each camera's
+//! image is searched only around where the tracked shells project (their tags' outlines, grown
+//! by [`TrackerSettings::roi_margin_px`]), at full resolution; the whole image is searched,
+//! decimated, on the first frame, every [`TrackerSettings::full_search_every`] frames, and
+//! whenever a shell is not tracked.
 
 use crate::image::GrayImage;
 use crate::pose::{estimate_shell_pose, PoseSettings, ShellPose};
@@ -26,14 +34,28 @@ pub struct TrackerSettings {
     pub smoothing_s: f64,
     /// How long a lost shell holds its last pose, s.
     pub hold_s: f64,
+    /// Regions of interest grow by this around the tracked shells, px (0: always search the
+    /// whole image).
+    pub roi_margin_px: f64,
+    /// The whole image is searched every this many frames even while every shell is tracked.
+    pub full_search_every: usize,
 }
 
 impl TrackerSettings {
-    /// The defaults: 20 ms of smoothing, a lost shell held for 0.25 s.
+    /// The defaults: 20 ms of smoothing, a lost shell held for 0.25 s, the whole image searched
+    /// decimated by 2, regions of interest 48 px around the tracked shells, and a whole-image
+    /// search every 15 frames.
     pub fn standard() -> Self {
         Self {
+            detector: DetectorSettings {
+                decimate: 2.0,
+                threads: 2,
+                ..DetectorSettings::default()
+            },
             smoothing_s: 0.02,
             hold_s: 0.25,
+            roi_margin_px: 48.0,
+            full_search_every: 15,
             ..Self::default()
         }
     }
@@ -65,7 +87,13 @@ pub struct Tracker {
     rig: Rig,
     shells: ShellSet,
     settings: TrackerSettings,
+    /// The whole-image detector.
     detector: TagDetector,
+    /// The regions' detector, at full resolution.
+    fine: TagDetector,
+    /// A region's pixels, reused.
+    crop: GrayImage,
+    frames: usize,
     tracks: Vec<Option<ShellTrack>>,
     detections: Vec<(usize, TagDetection)>,
     per_shell: Vec<(usize, TagDetection)>,
@@ -75,12 +103,22 @@ impl Tracker {
     /// A tracker of `shells` seen by `rig`.
     pub fn new(rig: Rig, shells: ShellSet, settings: TrackerSettings) -> Result<Self, VisionError> {
         let detector = TagDetector::new(shells.family, settings.detector)?;
+        let fine = TagDetector::new(
+            shells.family,
+            DetectorSettings {
+                decimate: 1.0,
+                ..settings.detector
+            },
+        )?;
         let n = shells.shells.len();
         Ok(Self {
             rig,
             shells,
             settings,
             detector,
+            fine,
+            crop: GrayImage::filled(1, 1, 0),
+            frames: 0,
             tracks: vec![None; n],
             detections: Vec::new(),
             per_shell: Vec::new(),
@@ -126,6 +164,10 @@ impl Tracker {
         }
         let mut timing = FrameTiming::default();
         self.detections.clear();
+        let whole = self.settings.roi_margin_px <= 0.0
+            || self.frames % self.settings.full_search_every.max(1) == 0
+            || self.tracks.iter().any(|t| t.is_none());
+        self.frames += 1;
         for (k, (image, cam)) in images.iter().zip(&self.rig.cameras).enumerate() {
             if [image.width, image.height] != cam.resolution.map(|n| n as usize) {
                 return Err(VisionError::ImageSize {
@@ -135,9 +177,25 @@ impl Tracker {
                 });
             }
             let t0 = Instant::now();
-            let found = self.detector.detect(image)?;
+            if whole {
+                let found = self.detector.detect(image)?;
+                self.detections.extend(found.into_iter().map(|d| (k, d)));
+            } else {
+                for region in self.regions(k) {
+                    crop(image, region, &mut self.crop);
+                    for mut d in self.fine.detect(&self.crop)? {
+                        if self.detections.iter().any(|(c, o)| *c == k && o.id == d.id) {
+                            continue;
+                        }
+                        for p in &mut d.corners {
+                            p.x += region[0] as f64;
+                            p.y += region[1] as f64;
+                        }
+                        self.detections.push((k, d));
+                    }
+                }
+            }
             timing.detect_s.push(t0.elapsed().as_secs_f64());
-            self.detections.extend(found.into_iter().map(|d| (k, d)));
         }
         let t0 = Instant::now();
         for (s, shell) in self.shells.shells.iter().enumerate() {
@@ -192,6 +250,77 @@ impl Tracker {
         Ok(timing)
     }
 
+    /// The regions of camera `k`'s image to search, `[u0, v0, u1, v1)` px: around each tracked
+    /// shell's tags, grown by the margin, clipped to the image, overlapping ones merged.
+    fn regions(&self, k: usize) -> Vec<[usize; 4]> {
+        let cam = &self.rig.cameras[k];
+        let [w, h] = cam.resolution.map(|n| n as f64);
+        let m = self.settings.roi_margin_px;
+        let mut boxes: Vec<[f64; 4]> = Vec::new();
+        for (shell, track) in self.shells.shells.iter().zip(&self.tracks) {
+            let Some(t) = track else { continue };
+            let mut b = [
+                f64::INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::NEG_INFINITY,
+            ];
+            for tag in &shell.tags {
+                for c in &tag.corners {
+                    if let Some(px) = cam.project(&t.world_from_shell.act_point(c)) {
+                        b = [
+                            b[0].min(px.x),
+                            b[1].min(px.y),
+                            b[2].max(px.x),
+                            b[3].max(px.y),
+                        ];
+                    }
+                }
+            }
+            let b = [
+                (b[0] - m).max(0.0),
+                (b[1] - m).max(0.0),
+                (b[2] + m).min(w),
+                (b[3] + m).min(h),
+            ];
+            if b[2] - b[0] >= 16.0 && b[3] - b[1] >= 16.0 {
+                boxes.push(b);
+            }
+        }
+        // Merge overlapping boxes until none overlap.
+        let mut merged = true;
+        while merged {
+            merged = false;
+            'outer: for i in 0..boxes.len() {
+                for j in i + 1..boxes.len() {
+                    let (a, b) = (boxes[i], boxes[j]);
+                    if a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3] {
+                        boxes[i] = [
+                            a[0].min(b[0]),
+                            a[1].min(b[1]),
+                            a[2].max(b[2]),
+                            a[3].max(b[3]),
+                        ];
+                        boxes.swap_remove(j);
+                        merged = true;
+                        break 'outer;
+                    }
+                }
+            }
+        }
+        boxes
+            .iter()
+            .map(|b| {
+                [
+                    b[0] as usize,
+                    b[1] as usize,
+                    b[2].ceil() as usize,
+                    b[3].ceil() as usize,
+                ]
+            })
+            .collect()
+    }
+
     /// The tracked pose of the shell worn on `part`.
     pub fn pose_of(&self, part: BodyPart) -> Option<Se3> {
         let k = self.shells.index_of(part)?;
@@ -214,6 +343,19 @@ impl Tracker {
             left_palm: pose(BodyPart::LeftPalm),
             left_thumb: pose(BodyPart::LeftThumb),
         }
+    }
+}
+
+/// Copies `region` (`[u0, v0, u1, v1)`, px) of `image` into `out`.
+fn crop(image: &GrayImage, region: [usize; 4], out: &mut GrayImage) {
+    let [u0, v0, u1, v1] = region;
+    let (u1, v1) = (u1.min(image.width), v1.min(image.height));
+    out.width = u1 - u0;
+    out.height = v1 - v0;
+    out.data.clear();
+    for v in v0..v1 {
+        out.data
+            .extend_from_slice(&image.data[v * image.width + u0..v * image.width + u1]);
     }
 }
 

@@ -82,13 +82,11 @@ fn detected_corners_are_where_the_camera_model_puts_them() {
     );
 }
 
-/// Errors of the multi-view poses of every shell over `frames` operator poses, each shell's
-/// position (m) and rotation (rad) errors, and how many shell-frames were not tracked.
-fn pose_errors(
-    settings: &RenderSettings,
-    frames: usize,
-    occlude: Option<usize>,
-) -> (Vec<f64>, Vec<f64>, usize, Vec<f64>) {
+/// Per shell, the position (m) and rotation (rad) errors of its multi-view pose over `frames`
+/// operator poses; how many shell-frames were not tracked; the reported position deviations.
+type Errors = (Vec<(Vec<f64>, Vec<f64>)>, usize, Vec<f64>);
+
+fn pose_errors(settings: &RenderSettings, frames: usize, occlude: Option<usize>) -> Errors {
     use locoman_model::spatial::log_so3;
     use locoman_vision::{Tracker, TrackerSettings};
     let rig = Rig::builtin();
@@ -104,7 +102,8 @@ fn pose_errors(
         },
     )
     .unwrap();
-    let (mut dp, mut dr, mut lost, mut stds) = (Vec::new(), Vec::new(), 0, Vec::new());
+    let mut errors = vec![(Vec::new(), Vec::new()); shells.shells.len()];
+    let (mut lost, mut stds) = (0, Vec::new());
     for f in 0..frames {
         let a = f as f64;
         let jitter = [
@@ -137,8 +136,10 @@ fn pose_errors(
             match tracker.tracks()[s] {
                 Some(t) => {
                     let e = t.world_from_shell;
-                    dp.push((e.translation - truth.translation).norm());
-                    dr.push(log_so3(&(truth.rotation.transpose() * e.rotation)).norm());
+                    errors[s].0.push((e.translation - truth.translation).norm());
+                    errors[s]
+                        .1
+                        .push(log_so3(&(truth.rotation.transpose() * e.rotation)).norm());
                     if let Some(m) = t.measured {
                         stds.push(m.std_position_m);
                     }
@@ -147,7 +148,28 @@ fn pose_errors(
             }
         }
     }
-    (dp, dr, lost, stds)
+    (errors, lost, stds)
+}
+
+/// Each shell's median position and rotation error, printed, and the worst position error.
+fn medians(label: &str, errors: &[(Vec<f64>, Vec<f64>)]) -> Vec<(f64, f64)> {
+    let shells = ShellSet::builtin();
+    errors
+        .iter()
+        .zip(&shells.shells)
+        .map(|((p, r), s)| {
+            let worst = p.iter().copied().fold(0.0, f64::max);
+            let m = (median(p.clone()), median(r.clone()));
+            println!(
+                "{label}: {:>11}: {:.2} mm (worst {:.2}), {:.4} rad",
+                s.name,
+                m.0 * 1e3,
+                worst * 1e3,
+                m.1
+            );
+            m
+        })
+        .collect()
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -156,7 +178,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// Three 1280 × 720 cameras 1.5 m away, blur, sensor noise and uneven lighting: every shell
-/// tracked in every frame, the median pose error ≤ 2 mm and ≤ 0.01 rad (issue #16).
+/// tracked in every frame, each shell's median pose error ≤ 2 mm and ≤ 0.01 rad (issue #16).
 #[test]
 fn three_cameras_give_every_shell_within_2_mm_and_10_mrad() {
     let settings = RenderSettings {
@@ -166,12 +188,15 @@ fn three_cameras_give_every_shell_within_2_mm_and_10_mrad() {
         ramp: 0.4,
         ..RenderSettings::default()
     };
-    let (dp, dr, lost, stds) = pose_errors(&settings, 12, None);
-    let (mp, mr) = (median(dp.clone()), median(dr.clone()));
-    let worst = dp.iter().copied().fold(0.0, f64::max);
-    println!("position median {:.2} mm (worst {:.2}), rotation median {:.4} rad, lost {lost}, reported std median {:.2} mm", mp * 1e3, worst * 1e3, mr, median(stds) * 1e3);
+    let (errors, lost, stds) = pose_errors(&settings, 12, None);
+    println!(
+        "lost {lost}, reported position std median {:.2} mm",
+        median(stds) * 1e3
+    );
     assert_eq!(lost, 0);
-    assert!(mp <= 0.002 && mr <= 0.01, "{mp} m, {mr} rad");
+    for (mp, mr) in medians("three cameras", &errors) {
+        assert!(mp <= 0.002 && mr <= 0.01, "{mp} m, {mr} rad");
+    }
 }
 
 /// One of the three cameras covered (the front one, which sees the most): every shell is still
@@ -183,13 +208,9 @@ fn with_one_camera_covered_every_shell_is_still_tracked() {
         noise: 3.0,
         ..RenderSettings::default()
     };
-    let (dp, dr, lost, _) = pose_errors(&settings, 6, Some(0));
-    let (mp, mr) = (median(dp), median(dr));
-    println!(
-        "front covered: position median {:.2} mm, rotation median {:.4} rad, lost {lost}",
-        mp * 1e3,
-        mr
-    );
+    let (errors, lost, _) = pose_errors(&settings, 6, Some(0));
     assert_eq!(lost, 0);
-    assert!(mp <= 0.002 && mr <= 0.01, "{mp} m, {mr} rad");
+    for (mp, mr) in medians("front covered", &errors) {
+        assert!(mp <= 0.002 && mr <= 0.01, "{mp} m, {mr} rad");
+    }
 }
