@@ -314,6 +314,7 @@ pub fn run(args: Args) -> Result<()> {
             input,
             args.listen,
             args.teleop_config.as_deref(),
+            None,
         )?),
         None => None,
     };

@@ -39,6 +39,9 @@ pub enum Input {
     Gamepad,
     /// JSON over UDP (protocol v1, see `locoman_teleop::net`), also human-motion frames.
     Net,
+    /// The vision platform: tag-covered shells seen by a camera rig (`--rig`, `--shell`),
+    /// from a recorded run (`--replay`).
+    Vision,
 }
 
 /// Arguments of `locoman teleop`.
@@ -77,6 +80,12 @@ pub struct Args {
     /// Record the session: `DIR/run.mcap` (open it in Foxglove).
     #[arg(long, value_name = "DIR")]
     out: Option<std::path::PathBuf>,
+    /// The vision input's rig and shells.
+    #[command(flatten)]
+    vision: crate::vision::Setup,
+    /// The vision input's recorded run (a replay folder, e.g. from `locoman vision render`).
+    #[arg(long, value_name = "DIR")]
+    replay: Option<std::path::PathBuf>,
 }
 
 /// An input source, polled once per control tick.
@@ -98,6 +107,13 @@ enum Source {
     Net {
         server: NetServer,
         human: HumanMapper,
+    },
+    Vision {
+        frames: std::sync::mpsc::Receiver<
+            Result<locoman_vision::input::VisionFrame, locoman_vision::VisionError>,
+        >,
+        human: HumanMapper,
+        ended: bool,
     },
 }
 
@@ -211,6 +227,43 @@ impl Source {
                     }
                 }
             }
+            Source::Vision {
+                frames,
+                human,
+                ended,
+            } => loop {
+                let frame = match frames.try_recv() {
+                    Ok(f) => f?,
+                    Err(std::sync::mpsc::TryRecvError::Empty) => break,
+                    Err(std::sync::mpsc::TryRecvError::Disconnected) => {
+                        if !*ended {
+                            *ended = true;
+                            out.notes.push(
+                                "vision: the replay has ended; the watchdog holds the robot".into(),
+                            );
+                        }
+                        break;
+                    }
+                };
+                if let Some(mode) = frame.request {
+                    out.commands
+                        .push((Client::Local, None, OperatorCommand::Request { mode }));
+                }
+                // No shell tracked: nothing is sent, and the watchdog takes over.
+                if frame.tracked == 0 {
+                    continue;
+                }
+                let current = CurrentTargets::of(commander);
+                let cmds = human
+                    .commands(&frame.human, state, &current)
+                    .map_err(anyhow::Error::msg)?;
+                if cmds.is_empty() {
+                    out.commands
+                        .push((Client::Local, None, OperatorCommand::Heartbeat));
+                }
+                out.commands
+                    .extend(cmds.into_iter().map(|c| (Client::Local, None, c)));
+            },
         }
         Ok(out)
     }
@@ -247,6 +300,7 @@ impl Teleop {
         input: Input,
         listen: SocketAddr,
         config: Option<&std::path::Path>,
+        vision: Option<(&crate::vision::Setup, &std::path::Path)>,
     ) -> Result<Self> {
         let config = match config {
             Some(f) => {
@@ -276,6 +330,30 @@ impl Teleop {
                     .with_context(|| format!("binding the network stream to {listen}"))?,
                 human: HumanMapper::new(HumanMapping::default()),
             },
+            Input::Vision => {
+                let Some((setup, replay)) = vision else {
+                    anyhow::bail!(
+                        "--input vision needs --replay DIR: live cameras are not supported yet \
+                         (issue #16); `locoman vision render` writes a synthetic run"
+                    );
+                };
+                let (rig, shells) = setup.load()?;
+                let replay = locoman_vision::replay::Replay::open(replay, &rig)?;
+                let tracker = locoman_vision::Tracker::new(
+                    rig,
+                    shells,
+                    locoman_vision::TrackerSettings::standard(),
+                )?;
+                // The replay's time 0 is when the commander takes over (after the settle).
+                let start = Instant::now() + Duration::from_secs_f64(locoman_runtime::SETTLE_S);
+                let (frames, _thread) =
+                    locoman_vision::input::VisionSource::new(tracker, replay).spawn_paced(start);
+                Source::Vision {
+                    frames,
+                    human: HumanMapper::new(HumanMapping::default()),
+                    ended: false,
+                }
+            }
         };
         let nl = if input == Input::Keyboard {
             "\r\n"
@@ -293,6 +371,10 @@ impl Teleop {
                 &format!(
                     "network stream: JSON over UDP on {listen} (protocol v1; send a heartbeat every 100 ms)"
                 ),
+            ),
+            Input::Vision => say(
+                nl,
+                "vision: the recorded run's shells drive the robot (its clutch and mode requests too)",
             ),
         }
         Ok(Self {
@@ -443,7 +525,12 @@ pub fn run(args: Args) -> Result<()> {
         .with_context(|| format!("starting the live view on {}", args.view))?;
         Some(view)
     };
-    let mut teleop = Teleop::new(args.input, args.listen, args.config.as_deref())?;
+    let mut teleop = Teleop::new(
+        args.input,
+        args.listen,
+        args.config.as_deref(),
+        args.replay.as_deref().map(|r| (&args.vision, r)),
+    )?;
     // The keyboard input's Space goes through the command path; the listener leaves the
     // terminal to it.
     let estop = EstopListener::start(args.estop_listen, teleop.estop_flag.clone(), false)

@@ -70,12 +70,18 @@ struct RenderArgs {
     /// The replay folder to write.
     #[arg(long, default_value = "runs/vision/synthetic")]
     out: PathBuf,
-    /// Length of the run, s.
-    #[arg(long, default_value_t = 4.0)]
-    duration: f64,
+    /// Length of the run, s (default: the clutch time and one 8 s loop of the palm's path).
+    #[arg(long)]
+    duration: Option<f64>,
     /// Frames a second.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 15.0)]
     fps: f64,
+    /// The mode the operator asks for at the first frame (`none`: no request).
+    #[arg(long, default_value = "single_gripper_right")]
+    request: String,
+    /// The operator engages the clutch (and starts moving) at this time, s.
+    #[arg(long, default_value_t = 4.5)]
+    clutch_from: f64,
     /// Sensor noise, grey levels.
     #[arg(long, default_value_t = 2.0)]
     noise: f64,
@@ -115,8 +121,23 @@ pub fn run(args: Args) -> Result<()> {
 
 fn render(a: RenderArgs) -> Result<()> {
     let (rig, shells) = a.setup.load()?;
-    if !(a.duration > 0.0 && a.fps > 0.0 && a.duration * a.fps <= 100_000.0) {
-        anyhow::bail!("--duration and --fps must be positive (and at most 100000 frames)");
+    let request = match a.request.as_str() {
+        "none" => None,
+        name => Some(
+            serde_json::from_value::<locoman_commander::Mode>(serde_json::Value::String(
+                name.into(),
+            ))
+            .with_context(|| format!("--request {name}: not a mode (e.g. single_gripper_right, bimanual, stance, none)"))?,
+        ),
+    };
+    let motion = OperatorMotion {
+        request,
+        clutch_from_s: a.clutch_from,
+        ..OperatorMotion::default()
+    };
+    let duration = a.duration.unwrap_or(motion.clutch_from_s + motion.period_s);
+    if !(duration > 0.0 && a.fps > 0.0 && duration * a.fps <= 100_000.0 && a.clutch_from >= 0.0) {
+        anyhow::bail!("--duration and --fps must be positive (and at most 100000 frames), --clutch-from not negative");
     }
     let mut occluders = vec![Vec::new(); rig.cameras.len()];
     if let Some(name) = &a.cover {
@@ -136,13 +157,13 @@ fn render(a: RenderArgs) -> Result<()> {
         blur_px: a.blur,
         ..RenderSettings::default()
     };
-    let frames = (a.duration * a.fps).round() as usize;
+    let frames = (duration * a.fps).round() as usize;
     let bar = indicatif::ProgressBar::new(frames as u64);
     write_replay(
         &a.out,
         &rig,
         &shells,
-        &OperatorMotion::default(),
+        &motion,
         frames,
         a.fps,
         &settings,

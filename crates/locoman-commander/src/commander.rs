@@ -215,6 +215,12 @@ impl Commander {
         self.shared.manip_target
     }
 
+    /// The manipulation offset the mode tracks now: the target as approached at
+    /// [`OFFSET_RATES`] (what the foot or gripper task is given).
+    pub fn manipulation_offset_tracked(&self) -> TorsoOffset {
+        self.shared.manip_offset
+    }
+
     /// Sets the locomotion velocity (used in locomotion), clamped to
     /// [`crate::mission::MAX_SPEED`]. A non-finite value is an error and changes nothing.
     pub fn set_velocity(&mut self, v: VelocityCommand) -> Result<(), CommandError> {

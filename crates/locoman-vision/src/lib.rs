@@ -16,12 +16,14 @@
 //!   shells held and then dropped, into a `HumanFrame`;
 //! * [`render`]: a synthetic rig, our own renderer of the tag-covered shells into each camera
 //!   at known poses (blur, noise, lighting, occlusion), so tests have ground truth;
+//! * [`input`]: the platform as a teleoperation input, on a thread of its own;
 //! * [`replay`]: recorded runs, a folder of images per camera; [`synthetic`] writes them from
 //!   an operator's motion with the true poses beside;
 //! * [`image`]: grey images and their PGM files (the replay format).
 
 pub mod camera;
 pub mod image;
+pub mod input;
 pub mod pose;
 pub mod render;
 pub mod replay;

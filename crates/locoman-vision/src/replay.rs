@@ -2,7 +2,8 @@
 //! replayed through the same pipeline.
 //!
 //! ```text
-//! DIR/frames.jsonl        one JSON object a frame: {"t": s, "clutch": bool, "truth": {...}}
+//! DIR/frames.jsonl        one JSON object a frame: {"t": s, "clutch": bool,
+//!                         "request": mode (optional), "truth": {...} (optional)}
 //! DIR/<camera>/000000.pgm one image a camera a frame, numbered from 0, the camera named as
 //!                         in the rig
 //! ```
@@ -27,6 +28,9 @@ pub struct FrameInfo {
     /// The operator's clutch.
     #[serde(default)]
     pub clutch: bool,
+    /// A mode the operator asked for at this frame (from the keyboard, beside the cameras).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub request: Option<locoman_commander::Mode>,
     /// True poses by body part (`torso`, `right_palm`, …), where known.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub truth: BTreeMap<String, TrackedPose>,

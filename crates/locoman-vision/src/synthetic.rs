@@ -13,8 +13,9 @@ use std::f64::consts::TAU;
 use std::path::Path;
 
 /// The operator's motion: standing at the origin facing +x, the left hand still, the right
-/// palm moving in 6D around its start over `period_s` (position and turn amplitudes below) and
-/// the right thumb opening and closing; the clutch held from `clutch_from_s`.
+/// palm moving in 6D from its start over `period_s` (forwards and back along x, out to the left
+/// and back along y, up and down along z twice, never below its start; turning about all three
+/// axes) and the right thumb opening and closing; the clutch held from `clutch_from_s`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OperatorMotion {
     /// One loop of the palm's path, s.
@@ -25,8 +26,10 @@ pub struct OperatorMotion {
     pub turn_rad: [f64; 3],
     /// The right thumb's angle to the palm swings between these, rad.
     pub thumb_rad: (f64, f64),
-    /// The clutch is engaged from this time on, s.
+    /// The clutch is engaged from this time on, s (the palm starts moving then).
     pub clutch_from_s: f64,
+    /// A mode the operator asks for at the first frame.
+    pub request: Option<locoman_commander::Mode>,
 }
 
 impl Default for OperatorMotion {
@@ -37,6 +40,7 @@ impl Default for OperatorMotion {
             turn_rad: [0.2, 0.15, 0.25],
             thumb_rad: (0.3, 0.9),
             clutch_from_s: 0.5,
+            request: None,
         }
     }
 }
@@ -62,7 +66,8 @@ impl OperatorMotion {
         let offset = Vec3::new(
             self.reach_m[0] * s,
             self.reach_m[1] * (1.0 - phase.cos()),
-            self.reach_m[2] * (2.0 * phase).sin(),
+            // Up only: the gripper's home on the robot is near the floor.
+            self.reach_m[2] * (1.0 - (2.0 * phase).cos()) / 2.0,
         );
         let turn = rpy_to_matrix(
             self.turn_rad[0] * s,
@@ -149,6 +154,7 @@ pub fn write_replay(
         let line = FrameInfo {
             t,
             clutch: t >= motion.clutch_from_s,
+            request: if k == 0 { motion.request } else { None },
             truth,
         };
         index.push_str(&serde_json::to_string(&line).expect("plain data"));

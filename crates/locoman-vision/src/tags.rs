@@ -197,6 +197,12 @@ pub struct TagDetector {
     buffer: Option<apriltag::Image>,
 }
 
+// SAFETY: the C detector (with its worker pool) and its image buffer are owned by this value
+// alone and hold no thread-local state; AprilTag's detector may run on any thread, one call at
+// a time, which `detect(&mut self)` ensures. Moving it to another thread is therefore sound
+// (it stays `!Sync`).
+unsafe impl Send for TagDetector {}
+
 impl std::fmt::Debug for TagDetector {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("TagDetector")
