@@ -29,6 +29,8 @@ pub enum Target {
     Sim,
     /// One whole-body controller tick per operation mode.
     Wbc,
+    /// The vision platform: detection and shell poses for three 720p cameras, per frame.
+    Vision,
 }
 
 /// Arguments of `locoman bench`.
@@ -150,7 +152,7 @@ fn timer_overhead() -> f64 {
 }
 
 /// The row of timings `samples` (ns, any order): median and p99.
-fn row_of(name: &str, mut samples: Vec<f64>) -> Row {
+pub(crate) fn row_of(name: &str, mut samples: Vec<f64>) -> Row {
     samples.sort_by(f64::total_cmp);
     Row {
         name: name.to_string(),
@@ -210,6 +212,9 @@ pub fn run(args: Args) -> Result<()> {
     }
     if let Target::Wbc = args.target {
         return run_wbc(&args);
+    }
+    if let Target::Vision = args.target {
+        return crate::bench_vision::run(args.json);
     }
     let model = args.robot.load()?;
     let frame = match &args.frame {
@@ -380,7 +385,7 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-fn print_table(report: &Report, baseline: Option<&Report>) {
+pub(crate) fn print_table(report: &Report, baseline: Option<&Report>) {
     println!(
         "{} on `{}` (nv = {}), {} calls per algorithm, best of {} rounds, times per call in µs",
         report.implementation, report.robot, report.nv, report.samples, report.rounds

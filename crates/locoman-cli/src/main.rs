@@ -2,6 +2,7 @@
 //! layer over the library crates.
 
 mod bench;
+mod bench_vision;
 mod demo;
 mod dynamics;
 mod model_summary;

@@ -44,12 +44,12 @@ pub struct TrackerSettings {
 impl TrackerSettings {
     /// The defaults: 20 ms of smoothing, a lost shell held for 0.25 s, the whole image searched
     /// decimated by 2, regions of interest 48 px around the tracked shells, and a whole-image
-    /// search every 15 frames.
+    /// search every 15 frames; one detector thread a camera (the cameras run in parallel).
     pub fn standard() -> Self {
         Self {
             detector: DetectorSettings {
                 decimate: 2.0,
-                threads: 2,
+                threads: 1,
                 ..DetectorSettings::default()
             },
             smoothing_s: 0.02,
@@ -81,18 +81,56 @@ pub struct FrameTiming {
     pub pose_s: f64,
 }
 
-/// The vision tracker: a rig, the shells, one detector.
+/// One camera's detection: its detectors and buffers, run on a thread of its own each frame.
+#[derive(Debug)]
+struct CameraWorker {
+    /// The whole-image detector.
+    whole: TagDetector,
+    /// The regions' detector, at full resolution.
+    fine: TagDetector,
+    /// A region's pixels, reused.
+    crop: GrayImage,
+    /// This frame's regions (`[u0, v0, u1, v1)`, px), or `None`: search the whole image.
+    regions: Option<Vec<[usize; 4]>>,
+    /// This frame's detections.
+    found: Vec<TagDetection>,
+}
+
+impl CameraWorker {
+    /// Detects in `image` (as `regions` says); the time it took, s.
+    fn detect(&mut self, image: &GrayImage) -> Result<f64, VisionError> {
+        let t0 = Instant::now();
+        self.found.clear();
+        match &self.regions {
+            None => self.found = self.whole.detect(image)?,
+            Some(regions) => {
+                for &region in regions {
+                    crop(image, region, &mut self.crop);
+                    for mut d in self.fine.detect(&self.crop)? {
+                        if self.found.iter().any(|o| o.id == d.id) {
+                            continue;
+                        }
+                        for p in &mut d.corners {
+                            p.x += region[0] as f64;
+                            p.y += region[1] as f64;
+                        }
+                        self.found.push(d);
+                    }
+                }
+            }
+        }
+        Ok(t0.elapsed().as_secs_f64())
+    }
+}
+
+/// The vision tracker: a rig, the shells, a detector per camera (the cameras' images are
+/// searched in parallel, one thread each).
 #[derive(Debug)]
 pub struct Tracker {
     rig: Rig,
     shells: ShellSet,
     settings: TrackerSettings,
-    /// The whole-image detector.
-    detector: TagDetector,
-    /// The regions' detector, at full resolution.
-    fine: TagDetector,
-    /// A region's pixels, reused.
-    crop: GrayImage,
+    workers: Vec<CameraWorker>,
     frames: usize,
     tracks: Vec<Option<ShellTrack>>,
     detections: Vec<(usize, TagDetection)>,
@@ -102,22 +140,31 @@ pub struct Tracker {
 impl Tracker {
     /// A tracker of `shells` seen by `rig`.
     pub fn new(rig: Rig, shells: ShellSet, settings: TrackerSettings) -> Result<Self, VisionError> {
-        let detector = TagDetector::new(shells.family, settings.detector)?;
-        let fine = TagDetector::new(
-            shells.family,
-            DetectorSettings {
-                decimate: 1.0,
-                ..settings.detector
-            },
-        )?;
+        let workers = rig
+            .cameras
+            .iter()
+            .map(|_| {
+                Ok(CameraWorker {
+                    whole: TagDetector::new(shells.family, settings.detector)?,
+                    fine: TagDetector::new(
+                        shells.family,
+                        DetectorSettings {
+                            decimate: 1.0,
+                            ..settings.detector
+                        },
+                    )?,
+                    crop: GrayImage::filled(1, 1, 0),
+                    regions: None,
+                    found: Vec::new(),
+                })
+            })
+            .collect::<Result<Vec<_>, VisionError>>()?;
         let n = shells.shells.len();
         Ok(Self {
             rig,
             shells,
             settings,
-            detector,
-            fine,
-            crop: GrayImage::filled(1, 1, 0),
+            workers,
             frames: 0,
             tracks: vec![None; n],
             detections: Vec::new(),
@@ -164,10 +211,12 @@ impl Tracker {
         }
         let mut timing = FrameTiming::default();
         self.detections.clear();
-        let whole = self.settings.roi_margin_px <= 0.0
-            || self.frames % self.settings.full_search_every.max(1) == 0
-            || self.tracks.iter().any(|t| t.is_none());
-        self.frames += 1;
+        // Each camera's whole image is searched on the first frame, whenever a shell is not
+        // tracked, and every `full_search_every` frames, the cameras staggered so that no
+        // frame searches them all.
+        let every = self.settings.full_search_every.max(1);
+        let lost = self.settings.roi_margin_px <= 0.0 || self.tracks.iter().any(|t| t.is_none());
+        let n = self.rig.cameras.len();
         for (k, (image, cam)) in images.iter().zip(&self.rig.cameras).enumerate() {
             if [image.width, image.height] != cam.resolution.map(|n| n as usize) {
                 return Err(VisionError::ImageSize {
@@ -176,26 +225,30 @@ impl Tracker {
                     expected: cam.resolution,
                 });
             }
-            let t0 = Instant::now();
-            if whole {
-                let found = self.detector.detect(image)?;
-                self.detections.extend(found.into_iter().map(|d| (k, d)));
-            } else {
-                for region in self.regions(k) {
-                    crop(image, region, &mut self.crop);
-                    for mut d in self.fine.detect(&self.crop)? {
-                        if self.detections.iter().any(|(c, o)| *c == k && o.id == d.id) {
-                            continue;
-                        }
-                        for p in &mut d.corners {
-                            p.x += region[0] as f64;
-                            p.y += region[1] as f64;
-                        }
-                        self.detections.push((k, d));
-                    }
-                }
-            }
-            timing.detect_s.push(t0.elapsed().as_secs_f64());
+            let whole = lost || (self.frames + k * every / n.max(1)) % every == 0;
+            self.workers[k].regions = if whole { None } else { Some(self.regions(k)) };
+        }
+        self.frames += 1;
+        let times: Vec<Result<f64, VisionError>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = self
+                .workers
+                .iter_mut()
+                .zip(images)
+                .map(|(w, image)| scope.spawn(move || w.detect(image)))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join().unwrap_or_else(|_| {
+                        Err(VisionError::Detector("a detection thread panicked".into()))
+                    })
+                })
+                .collect()
+        });
+        for (k, t) in times.into_iter().enumerate() {
+            timing.detect_s.push(t?);
+            self.detections
+                .extend(self.workers[k].found.iter().map(|d| (k, *d)));
         }
         let t0 = Instant::now();
         for (s, shell) in self.shells.shells.iter().enumerate() {

@@ -214,3 +214,66 @@ fn with_one_camera_covered_every_shell_is_still_tracked() {
         assert!(mp <= 0.002 && mr <= 0.01, "{mp} m, {mr} rad");
     }
 }
+
+/// Every camera covered: each shell holds its last pose for the hold time (marked as not seen),
+/// then is dropped, and the human-motion frame then has no pose for it (so the teleop watchdog
+/// takes over, as for a silent network client).
+#[test]
+fn lost_shells_hold_their_last_pose_then_drop_out() {
+    use locoman_vision::{Tracker, TrackerSettings};
+    let rig = Rig::builtin();
+    let shells = ShellSet::builtin();
+    let patterns = Patterns::of(&shells).unwrap();
+    let settings = TrackerSettings::standard();
+    let mut tracker = Tracker::new(rig.clone(), shells.clone(), settings).unwrap();
+    let poses = operator([0.0; 6]);
+    let cover = [Occluder {
+        rect: [0.0, 0.0, 1280.0, 720.0],
+        level: 60.0,
+    }];
+    let fps = 30.0;
+    let mut last_seen = None;
+    for k in 0..16 {
+        let t = k as f64 / fps;
+        let blind = k >= 4;
+        let images: Vec<_> = rig
+            .cameras
+            .iter()
+            .map(|c| {
+                let o: &[Occluder] = if blind { &cover } else { &[] };
+                render(
+                    c,
+                    &shells,
+                    &poses,
+                    &patterns,
+                    &RenderSettings::default(),
+                    o,
+                    k,
+                )
+            })
+            .collect();
+        tracker.process(t, &images).unwrap();
+        let frame = tracker.human_frame(true);
+        if !blind {
+            assert!(tracker
+                .tracks()
+                .iter()
+                .all(|t| t.is_some_and(|t| t.measured.is_some())));
+            last_seen = Some((t, tracker.pose_of(BodyPart::RightPalm).unwrap()));
+        } else if t - last_seen.unwrap().0 <= settings.hold_s {
+            for track in tracker.tracks() {
+                let track = track.expect("held");
+                assert!(track.measured.is_none(), "held, not seen");
+            }
+            let held = tracker.pose_of(BodyPart::RightPalm).unwrap();
+            assert_eq!(held, last_seen.unwrap().1, "the last pose, unchanged");
+            assert!(frame.right_palm.is_some());
+        } else {
+            assert!(
+                tracker.tracks().iter().all(|t| t.is_none()),
+                "dropped at {t}"
+            );
+            assert!(frame.right_palm.is_none() && frame.torso.is_none());
+        }
+    }
+}
