@@ -3,6 +3,7 @@
 
 mod bench;
 mod bench_vision;
+mod calibrate;
 mod demo;
 mod dynamics;
 mod model_summary;
@@ -61,6 +62,8 @@ enum Command {
     Bench(bench::Args),
     /// The vision teleoperation platform: synthetic runs, shell poses from a replay.
     Vision(vision::Args),
+    /// Calibrate a camera rig (intrinsics, distortion, poses) from images of a tag board.
+    Calibrate(calibrate::Args),
 }
 
 fn main() -> Result<()> {
@@ -83,6 +86,7 @@ fn main() -> Result<()> {
         Command::PlanStandup(args) => plan_standup::run(args),
         Command::Real(args) => real::run(args),
         Command::Vision(args) => vision::run(args),
+        Command::Calibrate(args) => calibrate::run(args),
     };
     match result {
         // A closed pipe (`locoman model | head`) is the reader's choice, not a failure.

@@ -29,6 +29,21 @@ enum Command {
     Render(RenderArgs),
     /// Estimate the shells' poses in every frame of a replay folder.
     Poses(PosesArgs),
+    /// Write a synthetic calibration session: the tag board seen by the calibration rig, for `locoman calibrate`.
+    RenderBoard(RenderBoardArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct RenderBoardArgs {
+    /// The folder to write (`DIR/<camera>/000000.pgm`, …).
+    #[arg(long, default_value = "runs/vision/board")]
+    out: PathBuf,
+    /// Frames with the board held up (after the one with it on the table).
+    #[arg(long, default_value_t = 24)]
+    frames: usize,
+    /// The table's height in the first frame, m.
+    #[arg(long, default_value_t = 0.8)]
+    table: f64,
 }
 
 /// Where the rig and the shells come from.
@@ -116,6 +131,27 @@ pub fn run(args: Args) -> Result<()> {
     match args.command {
         Command::Render(a) => render(a),
         Command::Poses(a) => poses(a),
+        Command::RenderBoard(a) => {
+            let rig = Rig::calibration();
+            let board = locoman_vision::calibrate::Board::builtin();
+            let poses = locoman_vision::synthetic::board_session(a.table, a.frames);
+            locoman_vision::synthetic::write_board_images(
+                &a.out,
+                &rig,
+                &board,
+                &poses,
+                &RenderSettings::default(),
+            )?;
+            println!(
+                "{} frames of {} cameras (assets/vision/calibration_rig.toml) → {}; then: locoman calibrate --images {} --height {}",
+                poses.len(),
+                rig.cameras.len(),
+                a.out.display(),
+                a.out.display(),
+                a.table
+            );
+            Ok(())
+        }
     }
 }
 

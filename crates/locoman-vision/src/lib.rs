@@ -6,7 +6,8 @@
 //!
 //! The data flow, one module a stage:
 //! * [`rig`]: the cameras (intrinsics, distortion, resolution, pose in the world) from a TOML
-//!   rig file; [`camera`] is the projection model;
+//!   rig file; [`camera`] is the projection model; [`calibrate`] makes a rig file from images of
+//!   a tag board;
 //! * [`shell`]: the shells, each a set of tags (family, id, size, pose on the shell) from a TOML
 //!   shell file; the paper's five ship in `assets/vision/shells/`;
 //! * [`tags`]: AprilTag detection in each image;
@@ -21,6 +22,7 @@
 //!   an operator's motion with the true poses beside;
 //! * [`image`]: grey images and their PGM files (the replay format).
 
+pub mod calibrate;
 pub mod camera;
 pub mod image;
 pub mod input;

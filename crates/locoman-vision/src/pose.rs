@@ -34,7 +34,7 @@ type Mat6 = SMatrix<f64, 6, 6>;
 
 /// The solution from the last frame's pose is kept while its robust cost is within this factor
 /// of the lowest.
-const PRIOR_TIE: f64 = 1.5;
+pub const PRIOR_TIE: f64 = 1.5;
 type Vec6 = SVector<f64, 6>;
 
 /// One corner seen: by which camera, where it is on the shell, where it was detected.

@@ -187,6 +187,13 @@ impl Rig {
         Self::from_toml(include_str!("../../../assets/vision/rig.toml"))
             .expect("the shipped rig is valid (tested)")
     }
+
+    /// The calibration rig shipped in `assets/vision/calibration_rig.toml`: three distorted
+    /// cameras 2 m up, for synthetic calibration sessions.
+    pub fn calibration() -> Self {
+        Self::from_toml(include_str!("../../../assets/vision/calibration_rig.toml"))
+            .expect("the shipped calibration rig is valid (tested)")
+    }
 }
 
 #[cfg(test)]
@@ -197,6 +204,7 @@ mod tests {
     fn the_shipped_rig_loads_and_bad_rigs_name_the_problem() {
         let rig = Rig::builtin();
         assert_eq!(rig.cameras.len(), 3);
+        assert_eq!(Rig::calibration().cameras.len(), 3);
         let one = |extra: &str| {
             format!("[[camera]]\nname = \"a\"\nresolution = [640, 480]\nfocal = [500.0, 500.0]\nprincipal = [320.0, 240.0]\nposition = [1.0, 0.0, 1.0]\n{extra}")
         };

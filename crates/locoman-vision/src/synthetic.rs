@@ -6,7 +6,7 @@ use crate::replay::{image_path, FrameInfo};
 use crate::rig::Rig;
 use crate::shell::{BodyPart, ShellSet};
 use crate::VisionError;
-use locoman_model::spatial::{matrix_to_quat_xyzw, rpy_to_matrix, Se3, Vec3};
+use locoman_model::spatial::{matrix_to_quat_xyzw, rpy_to_matrix, Mat3, Se3, Vec3};
 use locoman_teleop::human::TrackedPose;
 use std::collections::BTreeMap;
 use std::f64::consts::TAU;
@@ -163,4 +163,63 @@ pub fn write_replay(
     }
     let path = dir.join("frames.jsonl");
     std::fs::write(&path, index).map_err(|e| io(&path, e))
+}
+
+/// The board poses of a synthetic calibration session: frame 0 the board flat, face up, on a
+/// table `table_m` up at (0.3, 0, table) (the world frame's), then `held` frames of it held up
+/// facing the cameras (+x), moved over ±0.2 / ±0.45 / ±0.3 m and turned by up to 0.4 / 0.35 /
+/// 0.6 rad.
+pub fn board_session(table_m: f64, held: usize) -> Vec<Se3> {
+    let mut poses = vec![Se3::new(Mat3::identity(), Vec3::new(0.3, 0.0, table_m))];
+    // Facing +x: the board's z along world x, its y up.
+    let facing = rpy_to_matrix(0.0, std::f64::consts::FRAC_PI_2, 0.0)
+        * rpy_to_matrix(0.0, 0.0, std::f64::consts::FRAC_PI_2);
+    for k in 0..held {
+        let a = k as f64;
+        let turn = rpy_to_matrix(
+            0.4 * (1.3 * a).sin(),
+            0.35 * (0.9 * a).cos(),
+            0.6 * (0.7 * a).sin(),
+        );
+        let at = Vec3::new(
+            0.3 + 0.2 * (0.5 * a).sin(),
+            0.45 * (1.1 * a).sin(),
+            1.0 + 0.3 * (0.8 * a).cos(),
+        );
+        poses.push(Se3::new(turn * facing, at));
+    }
+    poses
+}
+
+/// Renders `board` at `poses` into every camera of `rig` as `dir/<camera>/<frame>.pgm` (the
+/// input of `locoman calibrate`).
+pub fn write_board_images(
+    dir: &Path,
+    rig: &Rig,
+    board: &crate::calibrate::Board,
+    poses: &[Se3],
+    settings: &RenderSettings,
+) -> Result<(), VisionError> {
+    let shells = ShellSet::new(vec![board.shell()?])?;
+    let patterns = Patterns::of(&shells)?;
+    for cam in &rig.cameras {
+        let folder = dir.join(&cam.name);
+        std::fs::create_dir_all(&folder).map_err(|e| VisionError::Io {
+            path: folder.clone(),
+            reason: e.to_string(),
+        })?;
+        for (k, p) in poses.iter().enumerate() {
+            render(
+                cam,
+                &shells,
+                &[Some(*p)],
+                &patterns,
+                settings,
+                &[],
+                k as u64,
+            )
+            .write(&image_path(dir, &cam.name, k))?;
+        }
+    }
+    Ok(())
 }
