@@ -115,43 +115,12 @@ pub fn board_view(board: &Shell, detections: &[TagDetection]) -> View {
     out
 }
 
-/// The homography from board-plane points to pixels (normalised DLT).
+/// The homography from board-plane points to pixels (at least 8 corners: two tags).
 fn homography(view: &View) -> Option<Mat3> {
-    let n = view.len();
-    if n < 8 {
+    if view.len() < 8 {
         return None;
     }
-    let normaliser = |pts: &mut dyn Iterator<Item = Vector2<f64>>| {
-        let v: Vec<Vector2<f64>> = pts.collect();
-        let mean = v.iter().sum::<Vector2<f64>>() / v.len() as f64;
-        let spread = v.iter().map(|p| (p - mean).norm()).sum::<f64>() / v.len() as f64;
-        let s = std::f64::consts::SQRT_2 / spread.max(1e-12);
-        Mat3::new(s, 0.0, -s * mean.x, 0.0, s, -s * mean.y, 0.0, 0.0, 1.0)
-    };
-    let tb = normaliser(&mut view.iter().map(|(b, _)| *b));
-    let tp = normaliser(&mut view.iter().map(|(_, p)| *p));
-    let mut a = DMatrix::<f64>::zeros(2 * n, 9);
-    for (k, (b, p)) in view.iter().enumerate() {
-        let x = tb * Vec3::new(b.x, b.y, 1.0);
-        let u = tp * Vec3::new(p.x, p.y, 1.0);
-        let (x, y, uu, vv) = (x.x, x.y, u.x, u.y);
-        let r1 = [x, y, 1.0, 0.0, 0.0, 0.0, -uu * x, -uu * y, -uu];
-        let r2 = [0.0, 0.0, 0.0, x, y, 1.0, -vv * x, -vv * y, -vv];
-        for j in 0..9 {
-            a[(2 * k, j)] = r1[j];
-            a[(2 * k + 1, j)] = r2[j];
-        }
-    }
-    let ata = a.transpose() * &a;
-    let eig = ata.symmetric_eigen();
-    let (k, _) = eig
-        .eigenvalues
-        .iter()
-        .enumerate()
-        .min_by(|x, y| x.1.total_cmp(y.1))?;
-    let h = eig.eigenvectors.column(k);
-    let hn = Mat3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
-    Some(tp.try_inverse()? * hn * tb)
+    crate::homography::homography(view)
 }
 
 /// Zhang's closed-form intrinsics (zero skew) from three or more homographies.
@@ -167,26 +136,18 @@ fn zhang_intrinsics(hs: &[Mat3]) -> Option<[f64; 4]> {
             hi[2] * hj[2],
         ]
     };
-    let mut a = DMatrix::<f64>::zeros(2 * hs.len() + 1, 6);
-    for (k, h) in hs.iter().enumerate() {
+    let mut normal = nalgebra::SMatrix::<f64, 6, 6>::zeros();
+    for h in hs {
         let h = h / h.norm();
-        let v12 = v(&h, 0, 1);
+        let v12 = nalgebra::SVector::<f64, 6>::from(v(&h, 0, 1));
         let (v11, v22) = (v(&h, 0, 0), v(&h, 1, 1));
-        for j in 0..6 {
-            a[(2 * k, j)] = v12[j];
-            a[(2 * k + 1, j)] = v11[j] - v22[j];
-        }
+        let d = nalgebra::SVector::<f64, 6>::from(std::array::from_fn(|j| v11[j] - v22[j]));
+        normal += v12 * v12.transpose() + d * d.transpose();
     }
     // Zero skew: b12 = 0.
-    a[(2 * hs.len(), 1)] = 1.0;
-    let ata = a.transpose() * &a;
-    let eig = ata.symmetric_eigen();
-    let (k, _) = eig
-        .eigenvalues
-        .iter()
-        .enumerate()
-        .min_by(|x, y| x.1.total_cmp(y.1))?;
-    let mut b = eig.eigenvectors.column(k).into_owned();
+    normal[(1, 1)] += 1.0;
+    let mut b =
+        crate::homography::least_eigenvector(DMatrix::from_column_slice(6, 6, normal.as_slice()))?;
     if b[0] < 0.0 {
         b = -b;
     }

@@ -24,6 +24,7 @@
 
 pub mod calibrate;
 pub mod camera;
+pub mod homography;
 pub mod image;
 pub mod input;
 pub mod pose;

@@ -108,50 +108,12 @@ pub fn shell_corners<'a>(
 
 /// The pose of a tag of `tag` in `camera` from its four detected corners (planar homography).
 fn tag_in_camera(camera: &Camera, tag: &ShellTag, pixels: &[Pixel; 4]) -> Option<Se3> {
-    let mut a = SMatrix::<f64, 8, 9>::zeros();
+    let mut pairs = [(Vector2::zeros(), Vector2::zeros()); 4];
     for (k, px) in pixels.iter().enumerate() {
-        let n = camera.intrinsics.normalised(*px)?;
         let [x, y] = TAG_CORNERS[k].map(|c| c * tag.size / 2.0);
-        let (u, v) = (n.x, n.y);
-        a.set_row(
-            2 * k,
-            &nalgebra::RowSVector::<f64, 9>::from_row_slice(&[
-                x,
-                y,
-                1.0,
-                0.0,
-                0.0,
-                0.0,
-                -u * x,
-                -u * y,
-                -u,
-            ]),
-        );
-        a.set_row(
-            2 * k + 1,
-            &nalgebra::RowSVector::<f64, 9>::from_row_slice(&[
-                0.0,
-                0.0,
-                0.0,
-                x,
-                y,
-                1.0,
-                -v * x,
-                -v * y,
-                -v,
-            ]),
-        );
+        pairs[k] = (Vector2::new(x, y), camera.intrinsics.normalised(*px)?);
     }
-    // The null vector of the 8 × 9 system: the eigenvector of AᵀA with the least eigenvalue.
-    let ata = a.transpose() * a;
-    let eig = ata.symmetric_eigen();
-    let (k, _) = eig
-        .eigenvalues
-        .iter()
-        .enumerate()
-        .min_by(|x, y| x.1.total_cmp(y.1))?;
-    let h = eig.eigenvectors.column(k);
-    let hm = Mat3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
+    let hm = crate::homography::homography(&pairs)?;
     let (h1, h2, h3) = (
         hm.column(0).into_owned(),
         hm.column(1).into_owned(),
