@@ -55,10 +55,7 @@ pub struct Board {
 }
 
 fn bad(reason: impl Into<String>) -> VisionError {
-    VisionError::Config {
-        what: "calibration".into(),
-        reason: reason.into(),
-    }
+    crate::config_error("calibration", reason)
 }
 
 impl Board {

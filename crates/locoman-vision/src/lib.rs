@@ -97,3 +97,11 @@ pub enum VisionError {
         expected: [u32; 2],
     },
 }
+
+/// A [`VisionError::Config`] about `what`.
+pub(crate) fn config_error(what: impl Into<String>, reason: impl Into<String>) -> VisionError {
+    VisionError::Config {
+        what: what.into(),
+        reason: reason.into(),
+    }
+}

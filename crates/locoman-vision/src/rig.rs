@@ -15,7 +15,7 @@
 //! ```
 
 use crate::camera::{Camera, Intrinsics};
-use crate::VisionError;
+use crate::{config_error as bad, VisionError};
 use locoman_model::spatial::{quat_xyzw_to_matrix, Se3, Vec3};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -58,13 +58,6 @@ struct RigFile {
 pub struct Rig {
     /// The cameras, in the file's order.
     pub cameras: Vec<Camera>,
-}
-
-fn bad(what: impl Into<String>, reason: impl Into<String>) -> VisionError {
-    VisionError::Config {
-        what: what.into(),
-        reason: reason.into(),
-    }
 }
 
 impl CameraSpec {

@@ -19,7 +19,7 @@
 //! ```
 
 use crate::tags::{TagFamily, TAG_CORNERS};
-use crate::VisionError;
+use crate::{config_error as bad, VisionError};
 use locoman_model::spatial::{Mat3, Se3, Vec3};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -107,13 +107,6 @@ pub struct Shell {
     pub family: TagFamily,
     /// Its tags.
     pub tags: Vec<ShellTag>,
-}
-
-fn bad(what: impl Into<String>, reason: impl Into<String>) -> VisionError {
-    VisionError::Config {
-        what: what.into(),
-        reason: reason.into(),
-    }
 }
 
 impl Shell {
