@@ -114,8 +114,17 @@ enum Source {
         >,
         human: HumanMapper,
         ended: bool,
+        /// Each shell's box (centre in its frame, half sizes), drawn in the live view.
+        outlines: Vec<(locoman_model::spatial::Vec3, [f64; 3])>,
+        /// The live view's recorder, when the shells are shown in it.
+        view: Option<Arc<Mutex<ReportRecorder>>>,
     },
 }
+
+/// Where the vision input's operator is drawn in the live view: their tracked space moved 1.2 m
+/// to the robot's left and 0.3 m back, so that they stand beside it.
+const OPERATOR_IN_VIEW: locoman_model::spatial::Vec3 =
+    locoman_model::spatial::Vec3::new(-0.3, 1.2, 0.0);
 
 /// Where to answer a network message: its sender and sequence number.
 type ReplyTo = Option<(SocketAddr, u64)>;
@@ -231,6 +240,8 @@ impl Source {
                 frames,
                 human,
                 ended,
+                outlines,
+                view,
             } => loop {
                 let frame = match frames.try_recv() {
                     Ok(f) => f?,
@@ -248,6 +259,19 @@ impl Source {
                 if let Some(mode) = frame.request {
                     out.commands
                         .push((Client::Local, None, OperatorCommand::Request { mode }));
+                }
+                if let Some(rec) = view {
+                    let poses: Vec<_> = frame
+                        .shells
+                        .iter()
+                        .zip(outlines.iter())
+                        .map(|(p, (centre, _))| {
+                            p.map(|p| (p.act_point(centre) + OPERATOR_IN_VIEW, p.rotation))
+                        })
+                        .collect();
+                    if let Ok(mut r) = rec.lock() {
+                        r.set_extra_poses(&poses);
+                    }
                 }
                 // No shell tracked: nothing is sent, and the watchdog takes over.
                 if frame.tracked == 0 {
@@ -338,6 +362,7 @@ impl Teleop {
                     );
                 };
                 let (rig, shells) = setup.load()?;
+                let outlines = shells.shells.iter().map(|s| s.outline()).collect();
                 let replay = locoman_vision::replay::Replay::open(replay, &rig)?;
                 let tracker = locoman_vision::Tracker::new(
                     rig,
@@ -352,6 +377,8 @@ impl Teleop {
                     frames,
                     human: HumanMapper::new(HumanMapping::default()),
                     ended: false,
+                    outlines,
+                    view: None,
                 }
             }
         };
@@ -393,6 +420,21 @@ impl Teleop {
     /// Writes a line over the status line.
     pub(crate) fn say(&self, text: &str) {
         say(self.nl, text);
+    }
+
+    /// With the vision input, draws the operator's tracked shells in the live view of
+    /// `recorder`, beside the robot (their tracked poses moved by [`OPERATOR_IN_VIEW`]).
+    pub(crate) fn show_shells_in(&mut self, recorder: &Arc<Mutex<ReportRecorder>>) {
+        if let Source::Vision { outlines, view, .. } = &mut self.source {
+            let boxes = outlines
+                .iter()
+                .map(|(_, half)| locoman_sim::SceneShape::Box(*half))
+                .collect();
+            if let Ok(mut r) = recorder.lock() {
+                r.set_extras(boxes);
+            }
+            *view = Some(recorder.clone());
+        }
     }
 }
 
@@ -531,6 +573,7 @@ pub fn run(args: Args) -> Result<()> {
         args.config.as_deref(),
         args.replay.as_deref().map(|r| (&args.vision, r)),
     )?;
+    teleop.show_shells_in(&recorder);
     // The keyboard input's Space goes through the command path; the listener leaves the
     // terminal to it.
     let estop = EstopListener::start(args.estop_listen, teleop.estop_flag.clone(), false)

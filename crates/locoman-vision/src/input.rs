@@ -26,6 +26,8 @@ pub struct VisionFrame {
     pub request: Option<Mode>,
     /// Shells tracked (seen, or held).
     pub tracked: usize,
+    /// Each shell's tracked pose, in the order of the tracker's shells (`None`: not tracked).
+    pub shells: Vec<Option<locoman_model::spatial::Se3>>,
     /// Time the tracker took, s.
     pub cost_s: f64,
 }
@@ -71,6 +73,12 @@ impl VisionSource {
                 human: self.tracker.human_frame(info.clutch),
                 request: info.request,
                 tracked: self.tracker.tracks().iter().flatten().count(),
+                shells: self
+                    .tracker
+                    .tracks()
+                    .iter()
+                    .map(|t| t.map(|t| t.world_from_shell))
+                    .collect(),
                 cost_s: started.elapsed().as_secs_f64(),
             })
         });

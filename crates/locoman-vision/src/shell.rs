@@ -110,6 +110,21 @@ pub struct Shell {
 }
 
 impl Shell {
+    /// The box around the shell's tags, for drawing it: its centre in the shell frame (m) and
+    /// its half sizes along the shell's axes (m, at least 5 mm).
+    pub fn outline(&self) -> (Vec3, [f64; 3]) {
+        let (mut lo, mut hi) = (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY));
+        for c in self.tags.iter().flat_map(|t| t.corners.iter()) {
+            lo = lo.inf(c);
+            hi = hi.sup(c);
+        }
+        let half = (hi - lo) / 2.0;
+        (
+            (lo + hi) / 2.0,
+            [half.x, half.y, half.z].map(|h| h.max(0.005)),
+        )
+    }
+
     /// Parses a shell file's text.
     pub fn from_toml(text: &str) -> Result<Self, VisionError> {
         let file: ShellFile = toml::from_str(text).map_err(|e| bad("shell", e.to_string()))?;

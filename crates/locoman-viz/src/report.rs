@@ -122,6 +122,10 @@ pub struct ReportRecorder {
     scene: Vec<SceneShape>,
     scene_geoms: Vec<usize>,
     scene_poses: Vec<(Vec3, Mat3)>,
+    /// Shapes drawn after the simulator's scene geoms ([`Self::set_extras`]) and their latest
+    /// poses.
+    extras: Vec<SceneShape>,
+    extra_poses: Vec<(Vec3, Mat3)>,
     /// The Rerun recording written beside the report, and whether its scene is logged.
     #[cfg(feature = "rerun")]
     rrd: Option<(crate::rrd::RrdRecorder, bool)>,
@@ -172,6 +176,8 @@ impl ReportRecorder {
             scene: Vec::new(),
             scene_geoms: Vec::new(),
             scene_poses: Vec::new(),
+            extras: Vec::new(),
+            extra_poses: Vec::new(),
             #[cfg(feature = "rerun")]
             rrd: None,
         }
@@ -199,6 +205,22 @@ impl ReportRecorder {
     /// order of [`ReportSample::scene_poses`]. Set it before the first frame.
     pub fn set_scene(&mut self, shapes: Vec<SceneShape>) {
         self.scene = shapes;
+    }
+
+    /// Shapes drawn beside the simulator's scene by [`Self::record_tick`] (the vision
+    /// platform's shells, say), posed by [`Self::set_extra_poses`]. Set them before the first
+    /// frame.
+    pub fn set_extras(&mut self, shapes: Vec<SceneShape>) {
+        self.extra_poses = vec![(Vec3::repeat(1e3), Mat3::identity()); shapes.len()];
+        self.extras = shapes;
+    }
+
+    /// The poses of the shapes of [`Self::set_extras`] from now on, in their order (world, m); a
+    /// missing one is not drawn.
+    pub fn set_extra_poses(&mut self, poses: &[Option<(Vec3, Mat3)>]) {
+        for (slot, pose) in self.extra_poses.iter_mut().zip(poses) {
+            *slot = pose.unwrap_or((Vec3::repeat(1e3), Mat3::identity()));
+        }
     }
 
     /// Records `sample` if a replay frame is due (every `1 / REPLAY_HZ` s); cheap otherwise.
@@ -349,12 +371,14 @@ impl ReportRecorder {
         if self.frames.is_empty() {
             let geoms = robot.mujoco().scene_geoms();
             self.scene = geoms.iter().map(|g| g.shape).collect();
+            self.scene.extend(self.extras.iter().copied());
             self.scene_geoms = geoms.iter().map(|g| g.id).collect();
         }
         let mut poses = std::mem::take(&mut self.scene_poses);
         robot
             .mujoco()
             .geom_poses_into(self.scene_geoms.iter().copied(), &mut poses);
+        poses.extend(self.extra_poses.iter().copied());
         let result = self.record_state(truth, &poses, tick);
         self.scene_poses = poses;
         result
