@@ -84,8 +84,27 @@ pub struct Args {
     #[command(flatten)]
     vision: crate::vision::Setup,
     /// The vision input's recorded run (a replay folder, e.g. from `locoman vision render`).
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, value_name = "DIR", conflicts_with = "streams")]
     replay: Option<std::path::PathBuf>,
+    /// The vision input's live cameras: raw grey frame streams, one per camera of the rig
+    /// (`front=/tmp/front,left=…`: FIFOs fed by `ffmpeg -f v4l2 … -f rawvideo -pix_fmt gray`);
+    /// each camera's newest frame is used, the clutch is held engaged.
+    #[arg(long, value_delimiter = ',', value_parser = crate::vision::stream_spec)]
+    streams: Vec<(String, std::path::PathBuf)>,
+    /// With `--streams`: the mode to ask for with the first frame (e.g. single_gripper_right).
+    #[arg(long, value_name = "MODE")]
+    request: Option<String>,
+}
+
+/// Where the vision input's frames come from.
+pub(crate) enum VisionFeed<'a> {
+    /// A replay folder.
+    Replay(&'a std::path::Path),
+    /// Live raw streams, camera by camera, and a mode to ask for at the start.
+    Streams(
+        &'a [(String, std::path::PathBuf)],
+        Option<locoman_commander::Mode>,
+    ),
 }
 
 /// An input source, polled once per control tick.
@@ -125,6 +144,26 @@ enum Source {
 /// to the robot's left and 0.3 m back, so that they stand beside it.
 const OPERATOR_IN_VIEW: locoman_model::spatial::Vec3 =
     locoman_model::spatial::Vec3::new(-0.3, 1.2, 0.0);
+
+/// The vision input's feed from the arguments (`None`: neither `--replay` nor `--streams`).
+fn vision_feed(args: &Args) -> Result<Option<VisionFeed<'_>>> {
+    if let Some(dir) = &args.replay {
+        return Ok(Some(VisionFeed::Replay(dir)));
+    }
+    if args.streams.is_empty() {
+        return Ok(None);
+    }
+    let request = match &args.request {
+        None => None,
+        Some(name) => Some(
+            serde_json::from_value::<locoman_commander::Mode>(serde_json::Value::String(
+                name.clone(),
+            ))
+            .with_context(|| format!("--request {name}: not a mode (e.g. single_gripper_right)"))?,
+        ),
+    };
+    Ok(Some(VisionFeed::Streams(&args.streams, request)))
+}
 
 /// Where to answer a network message: its sender and sequence number.
 type ReplyTo = Option<(SocketAddr, u64)>;
@@ -324,7 +363,7 @@ impl Teleop {
         input: Input,
         listen: SocketAddr,
         config: Option<&std::path::Path>,
-        vision: Option<(&crate::vision::Setup, &std::path::Path)>,
+        vision: Option<(&crate::vision::Setup, VisionFeed<'_>)>,
     ) -> Result<Self> {
         let config = match config {
             Some(f) => {
@@ -355,24 +394,36 @@ impl Teleop {
                 human: HumanMapper::new(HumanMapping::default()),
             },
             Input::Vision => {
-                let Some((setup, replay)) = vision else {
+                let Some((setup, feed)) = vision else {
                     anyhow::bail!(
-                        "--input vision needs --replay DIR: live cameras are not supported yet \
-                         (issue #16); `locoman vision render` writes a synthetic run"
+                        "--input vision needs --replay DIR (a recorded run; `locoman vision render` \
+                         writes a synthetic one) or --streams CAMERA=PATH,... (live cameras)"
                     );
                 };
                 let (rig, shells) = setup.load()?;
                 let outlines = shells.shells.iter().map(|s| s.outline()).collect();
-                let replay = locoman_vision::replay::Replay::open(replay, &rig)?;
                 let tracker = locoman_vision::Tracker::new(
-                    rig,
+                    rig.clone(),
                     shells,
                     locoman_vision::TrackerSettings::standard(),
                 )?;
-                // The replay's time 0 is when the commander takes over (after the settle).
+                let source = match feed {
+                    VisionFeed::Replay(dir) => locoman_vision::input::VisionSource::new(
+                        tracker,
+                        locoman_vision::replay::Replay::open(dir, &rig)?,
+                    ),
+                    VisionFeed::Streams(specs, request) => {
+                        locoman_vision::input::VisionSource::from_streams(
+                            tracker,
+                            locoman_vision::stream::StreamSet::open_named(&rig, specs, true)?,
+                            // After the settle, when the command path takes requests.
+                            request.map(|m| (m, locoman_runtime::SETTLE_S + 0.1)),
+                        )
+                    }
+                };
+                // A replay's time 0 is when the commander takes over (after the settle).
                 let start = Instant::now() + Duration::from_secs_f64(locoman_runtime::SETTLE_S);
-                let (frames, _thread) =
-                    locoman_vision::input::VisionSource::new(tracker, replay).spawn_paced(start);
+                let (frames, _thread) = source.spawn_paced(start);
                 Source::Vision {
                     frames,
                     human: HumanMapper::new(HumanMapping::default()),
@@ -571,7 +622,7 @@ pub fn run(args: Args) -> Result<()> {
         args.input,
         args.listen,
         args.config.as_deref(),
-        args.replay.as_deref().map(|r| (&args.vision, r)),
+        vision_feed(&args)?.map(|f| (&args.vision, f)),
     )?;
     teleop.show_shells_in(&recorder);
     // The keyboard input's Space goes through the command path; the listener leaves the

@@ -8,13 +8,15 @@
 use anyhow::{Context, Result};
 use locoman_model::spatial::log_so3;
 use locoman_teleop::human::TrackedPose;
+use locoman_vision::input::VisionSource;
 use locoman_vision::render::{Occluder, RenderSettings};
 use locoman_vision::replay::Replay;
+use locoman_vision::stream::StreamSet;
 use locoman_vision::synthetic::{part_name, tracked, write_replay, OperatorMotion};
 use locoman_vision::{Rig, Shell, ShellSet, Tracker, TrackerSettings};
 use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Arguments of `locoman vision`.
 #[derive(clap::Args, Debug)]
@@ -55,6 +57,17 @@ pub struct Setup {
     /// Shell files (TOML, one per body part; default: the paper's five, assets/vision/shells).
     #[arg(long = "shell", value_name = "FILE")]
     shells: Vec<PathBuf>,
+}
+
+/// One `camera=path` stream argument.
+pub fn stream_spec(arg: &str) -> Result<(String, PathBuf), String> {
+    let (name, path) = arg
+        .split_once('=')
+        .ok_or_else(|| format!("`{arg}`: a stream is CAMERA=PATH (e.g. front=/tmp/front)"))?;
+    if name.is_empty() || path.is_empty() {
+        return Err(format!("`{arg}`: a stream is CAMERA=PATH"));
+    }
+    Ok((name.to_string(), PathBuf::from(path)))
 }
 
 impl Setup {
@@ -113,8 +126,12 @@ struct PosesArgs {
     #[command(flatten)]
     setup: Setup,
     /// The replay folder.
-    #[arg(long)]
-    replay: PathBuf,
+    #[arg(long, required_unless_present = "streams", conflicts_with = "streams")]
+    replay: Option<PathBuf>,
+    /// Raw grey frame streams instead, one per camera (`front=FILE,left=FILE,…`: files, FIFOs,
+    /// `ffmpeg … -f rawvideo -pix_fmt gray` output), read frame by frame.
+    #[arg(long, value_delimiter = ',', value_parser = stream_spec)]
+    streams: Vec<(String, PathBuf)>,
     /// One JSON object a frame on stdout instead of a summary.
     #[arg(long)]
     json: bool,
@@ -235,32 +252,48 @@ struct ShellOut {
 struct FrameOut {
     t: f64,
     shells: BTreeMap<&'static str, ShellOut>,
-    detect_ms: Vec<f64>,
-    pose_ms: f64,
+    /// The tracker's time on the frame (reading it included), ms.
+    cost_ms: f64,
 }
 
 fn poses(a: PosesArgs) -> Result<()> {
     let (rig, shells) = a.setup.load()?;
-    let replay = Replay::open(&a.replay, &rig)?;
     let mut settings = TrackerSettings::standard();
     settings.detector.decimate = a.decimate;
     settings.detector.threads = a.threads;
-    let mut tracker = Tracker::new(rig, shells, settings)?;
+    let tracker = Tracker::new(rig.clone(), shells, settings)?;
+    let (mut source, truth, label) = match &a.replay {
+        Some(dir) => {
+            let replay = Replay::open(dir, &rig)?;
+            let truth: Vec<_> = replay.frames.iter().map(|f| f.truth.clone()).collect();
+            (
+                VisionSource::new(tracker, replay),
+                truth,
+                dir.display().to_string(),
+            )
+        }
+        None => {
+            let set = StreamSet::open_named(&rig, &a.streams, false)?;
+            (
+                VisionSource::from_streams(tracker, set, None),
+                Vec::new(),
+                "the streams".into(),
+            )
+        }
+    };
     let mut out = std::io::stdout().lock();
     let mut errors: BTreeMap<&'static str, (Vec<f64>, Vec<f64>, usize)> = BTreeMap::new();
     let mut times = Vec::new();
-    for (k, info) in replay.frames.iter().enumerate() {
-        let images = replay
-            .images(k)
-            .with_context(|| format!("frame {k} of {}", a.replay.display()))?;
-        let timing = tracker.process(info.t, &images)?;
-        times.push(timing.detect_s.iter().sum::<f64>() + timing.pose_s);
-        let mut frame = FrameOut {
-            t: info.t,
+    let mut k = 0;
+    while let Some(frame) = source.next_frame() {
+        let frame = frame.with_context(|| format!("frame {k} of {label}"))?;
+        times.push(frame.cost_s);
+        let mut line = FrameOut {
+            t: frame.t,
             shells: BTreeMap::new(),
-            detect_ms: timing.detect_s.iter().map(|s| s * 1e3).collect(),
-            pose_ms: timing.pose_s * 1e3,
+            cost_ms: frame.cost_s * 1e3,
         };
+        let tracker = source.tracker();
         for (shell, track) in tracker.shells().shells.iter().zip(tracker.tracks()) {
             let name = part_name(shell.part);
             let entry = errors.entry(name).or_default();
@@ -268,16 +301,12 @@ fn poses(a: PosesArgs) -> Result<()> {
                 entry.2 += 1;
                 continue;
             };
-            let truth = info.truth.get(name).map(|p| {
+            let e = truth.get(k).and_then(|m| m.get(name)).map(|p| {
                 let [x, y, z, w] = p.q;
+                let r = locoman_model::spatial::quat_xyzw_to_matrix(x, y, z, w);
                 (
-                    locoman_model::spatial::Vec3::from(p.p),
-                    locoman_model::spatial::quat_xyzw_to_matrix(x, y, z, w),
-                )
-            });
-            let e = truth.map(|(p, r)| {
-                (
-                    (t.world_from_shell.translation - p).norm(),
+                    (t.world_from_shell.translation - locoman_model::spatial::Vec3::from(p.p))
+                        .norm(),
                     log_so3(&(r.transpose() * t.world_from_shell.rotation)).norm(),
                 )
             });
@@ -286,7 +315,7 @@ fn poses(a: PosesArgs) -> Result<()> {
                 entry.1.push(er);
             }
             let m = t.measured;
-            frame.shells.insert(
+            line.shells.insert(
                 name,
                 ShellOut {
                     pose: tracked(&t.world_from_shell),
@@ -304,13 +333,14 @@ fn poses(a: PosesArgs) -> Result<()> {
         if a.json {
             // Written as one io call, so that a closed pipe is an io error (the caller's
             // choice, not a failure).
-            let mut line = serde_json::to_string(&frame)?;
-            line.push('\n');
-            out.write_all(line.as_bytes())?;
+            let mut text = serde_json::to_string(&line)?;
+            text.push('\n');
+            out.write_all(text.as_bytes())?;
         }
+        k += 1;
     }
     if !a.json {
-        summary(&a.replay, replay.frames.len(), &errors, &times);
+        summary(&label, k, &errors, &times);
     }
     Ok(())
 }
@@ -321,15 +351,14 @@ fn median(v: &mut [f64]) -> f64 {
 }
 
 fn summary(
-    dir: &Path,
+    label: &str,
     frames: usize,
     errors: &BTreeMap<&'static str, (Vec<f64>, Vec<f64>, usize)>,
     times: &[f64],
 ) {
     let mut t = times.to_vec();
     println!(
-        "{frames} frames of {}; detection and poses {:.1} ms a frame (median, all cameras)",
-        dir.display(),
+        "{frames} frames of {label}; reading, detection and poses {:.1} ms a frame (median, all cameras)",
         median(&mut t) * 1e3
     );
     for (name, (p, r, lost)) in errors {

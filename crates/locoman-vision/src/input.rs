@@ -1,5 +1,5 @@
-//! The vision platform as a teleoperation input: the frames of a replay folder through the
-//! tracker into [`VisionFrame`]s, the operator's tracked body for the human-motion mapping of
+//! The vision platform as a teleoperation input: the frames of a replay folder or of the
+//! cameras' streams ([`crate::stream`]) through the tracker into [`VisionFrame`]s, the operator's tracked body for the human-motion mapping of
 //! `locoman-teleop`, with what else the operator did at that frame (the clutch, a mode request
 //! recorded beside the images).
 //!
@@ -8,6 +8,7 @@
 //! its time, and hands the frames over through a channel that the loop polls.
 
 use crate::replay::Replay;
+use crate::stream::StreamSet;
 use crate::tracker::Tracker;
 use crate::VisionError;
 use locoman_commander::Mode;
@@ -32,12 +33,26 @@ pub struct VisionFrame {
     pub cost_s: f64,
 }
 
-/// A replay folder read through the tracker, frame by frame.
+/// Where a source's frames come from.
+#[derive(Debug)]
+enum Frames {
+    /// A replay folder, frame by frame, each at its recorded time.
+    Replay { replay: Replay, next: usize },
+    /// Raw streams (live cameras, video files): frame sets as they come, timed by the wall
+    /// clock; the clutch held throughout and one mode request with the first frame.
+    Streams {
+        set: StreamSet,
+        start: Instant,
+        /// A mode to ask for, and from when on, s.
+        request: Option<(Mode, f64)>,
+    },
+}
+
+/// A replay folder or the cameras' streams, read through the tracker, frame by frame.
 #[derive(Debug)]
 pub struct VisionSource {
     tracker: Tracker,
-    replay: Replay,
-    next: usize,
+    frames: Frames,
 }
 
 impl VisionSource {
@@ -45,14 +60,27 @@ impl VisionSource {
     pub fn new(tracker: Tracker, replay: Replay) -> Self {
         Self {
             tracker,
-            replay,
-            next: 0,
+            frames: Frames::Replay { replay, next: 0 },
         }
     }
 
-    /// The replay's frame times, s.
-    pub fn times(&self) -> Vec<f64> {
-        self.replay.frames.iter().map(|f| f.t).collect()
+    /// The frame sets of `streams` through `tracker`, as they come (times from now on). With no
+    /// operator's clutch beside the cameras it is held engaged, so the robot follows the
+    /// operator from the first frame in which the shells are seen; `request`, a mode to ask
+    /// for with the first frame at or after its time (s: the robot must have stood up).
+    pub fn from_streams(
+        tracker: Tracker,
+        streams: StreamSet,
+        request: Option<(Mode, f64)>,
+    ) -> Self {
+        Self {
+            tracker,
+            frames: Frames::Streams {
+                set: streams,
+                start: Instant::now(),
+                request,
+            },
+        }
     }
 
     /// The tracker.
@@ -60,18 +88,45 @@ impl VisionSource {
         &self.tracker
     }
 
+    /// When frame `k` of a replay is due, s (`None` for streams, due as they come, or past the
+    /// last frame).
+    fn due(&self) -> Option<f64> {
+        match &self.frames {
+            Frames::Replay { replay, next } => replay.frames.get(*next).map(|f| f.t),
+            Frames::Streams { .. } => None,
+        }
+    }
+
     /// Processes the next frame; `None` after the last.
     pub fn next_frame(&mut self) -> Option<Result<VisionFrame, VisionError>> {
-        let k = self.next;
-        let info = self.replay.frames.get(k)?.clone();
-        self.next += 1;
         let started = Instant::now();
-        let result = self.replay.images(k).and_then(|images| {
-            self.tracker.process(info.t, &images)?;
+        let (t, clutch, request, images) = match &mut self.frames {
+            Frames::Replay { replay, next } => {
+                let k = *next;
+                let info = replay.frames.get(k)?.clone();
+                *next += 1;
+                (info.t, info.clutch, info.request, replay.images(k))
+            }
+            Frames::Streams {
+                set,
+                start,
+                request,
+            } => {
+                let images = set.next_set()?;
+                let t = start.elapsed().as_secs_f64();
+                let due = request.filter(|(_, at)| t >= *at).map(|(m, _)| m);
+                if due.is_some() {
+                    *request = None;
+                }
+                (t, true, due, images)
+            }
+        };
+        let result = images.and_then(|images| {
+            self.tracker.process(t, &images)?;
             Ok(VisionFrame {
-                t: info.t,
-                human: self.tracker.human_frame(info.clutch),
-                request: info.request,
+                t,
+                human: self.tracker.human_frame(clutch),
+                request,
                 tracked: self.tracker.tracks().iter().flatten().count(),
                 shells: self
                     .tracker
@@ -85,9 +140,9 @@ impl VisionSource {
         Some(result)
     }
 
-    /// Runs the source on a thread of its own, frame `k` no earlier than `start` plus its time;
-    /// the frames (or the error that ended it) come through the channel, which closes after the
-    /// last.
+    /// Runs the source on a thread of its own (a replay's frame `k` no earlier than `start`
+    /// plus its time; streams as their frames come); the frames (or the error that ended it)
+    /// come through the channel, which closes after the last.
     pub fn spawn_paced(
         mut self,
         start: Instant,
@@ -96,19 +151,19 @@ impl VisionSource {
         std::thread::JoinHandle<()>,
     ) {
         let (tx, rx) = mpsc::channel();
-        let handle = std::thread::spawn(move || {
-            while let Some(t) = self.replay.frames.get(self.next).map(|f| f.t) {
+        let handle = std::thread::spawn(move || loop {
+            if let Some(t) = self.due() {
                 let due = start + Duration::from_secs_f64(t.max(0.0));
                 if let Some(wait) = due.checked_duration_since(Instant::now()) {
                     std::thread::sleep(wait);
                 }
-                let Some(frame) = self.next_frame() else {
-                    break;
-                };
-                let failed = frame.is_err();
-                if tx.send(frame).is_err() || failed {
-                    break;
-                }
+            }
+            let Some(frame) = self.next_frame() else {
+                break;
+            };
+            let failed = frame.is_err();
+            if tx.send(frame).is_err() || failed {
+                break;
             }
         });
         (rx, handle)

@@ -18,6 +18,7 @@
 //! * [`render`]: a synthetic rig, our own renderer of the tag-covered shells into each camera
 //!   at known poses (blur, noise, lighting, occlusion), so tests have ground truth;
 //! * [`input`]: the platform as a teleoperation input, on a thread of its own;
+//! * [`stream`]: live cameras and video files as raw grey frame streams (from `ffmpeg`, say);
 //! * [`replay`]: recorded runs, a folder of images per camera; [`synthetic`] writes them from
 //!   an operator's motion with the true poses beside;
 //! * [`image`]: grey images and their PGM files (the replay format).
@@ -32,6 +33,7 @@ pub mod render;
 pub mod replay;
 pub mod rig;
 pub mod shell;
+pub mod stream;
 pub mod synthetic;
 pub mod tags;
 pub mod tracker;
