@@ -86,7 +86,8 @@ fn detected_corners_are_where_the_camera_model_puts_them() {
 /// operator poses; how many shell-frames were not tracked; the reported position deviations.
 type Errors = (Vec<(Vec<f64>, Vec<f64>)>, usize, Vec<f64>);
 
-fn pose_errors(settings: &RenderSettings, frames: usize, occlude: Option<usize>) -> Errors {
+/// `occluders[k]`: what covers camera `k`'s view (none past the list's end).
+fn pose_errors(settings: &RenderSettings, frames: usize, occluders: &[Vec<Occluder>]) -> Errors {
     use locoman_model::spatial::log_so3;
     use locoman_vision::{Tracker, TrackerSettings};
     let rig = Rig::builtin();
@@ -120,14 +121,8 @@ fn pose_errors(settings: &RenderSettings, frames: usize, occlude: Option<usize>)
             .iter()
             .enumerate()
             .map(|(k, cam)| {
-                let cover = [Occluder {
-                    rect: [0.0, 0.0, 1280.0, 720.0],
-                    level: 60.0,
-                }];
-                let occluders: &[Occluder] = if occlude == Some(k) { &cover } else { &[] };
-                render(
-                    cam, &shells, &poses, &patterns, settings, occluders, f as u64,
-                )
+                let blocked = occluders.get(k).map_or(&[][..], |o| o.as_slice());
+                render(cam, &shells, &poses, &patterns, settings, blocked, f as u64)
             })
             .collect();
         tracker.process(f as f64 / 30.0, &images).unwrap();
@@ -188,7 +183,7 @@ fn three_cameras_give_every_shell_within_2_mm_and_10_mrad() {
         ramp: 0.4,
         ..RenderSettings::default()
     };
-    let (errors, lost, stds) = pose_errors(&settings, 12, None);
+    let (errors, lost, stds) = pose_errors(&settings, 12, &[]);
     println!(
         "lost {lost}, reported position std median {:.2} mm",
         median(stds) * 1e3
@@ -208,7 +203,11 @@ fn with_one_camera_covered_every_shell_is_still_tracked() {
         noise: 3.0,
         ..RenderSettings::default()
     };
-    let (errors, lost, _) = pose_errors(&settings, 6, Some(0));
+    let cover = vec![Occluder {
+        rect: [0.0, 0.0, 1280.0, 720.0],
+        level: 60.0,
+    }];
+    let (errors, lost, _) = pose_errors(&settings, 6, &[cover]);
     assert_eq!(lost, 0);
     for (mp, mr) in medians("front covered", &errors) {
         assert!(mp <= 0.002 && mr <= 0.01, "{mp} m, {mr} rad");
@@ -275,5 +274,27 @@ fn lost_shells_hold_their_last_pose_then_drop_out() {
             );
             assert!(frame.right_palm.is_none() && frame.torso.is_none());
         }
+    }
+}
+
+/// Partial occlusion: an arm across the front camera's view, over the hands (a grey bar over
+/// some of their tags): every shell is still tracked within the same bounds. (With the left
+/// camera's middle covered too, so that the thumbs are seen by one camera only, their median
+/// error grew to 3.2 and 6.2 mm: a lone small tag gives depth poorly; docs/teleop.md.)
+#[test]
+fn with_part_of_a_view_covered_every_shell_is_still_tracked() {
+    let settings = RenderSettings {
+        blur_px: 0.7,
+        noise: 3.0,
+        ..RenderSettings::default()
+    };
+    let arm = vec![Occluder {
+        rect: [0.0, 400.0, 1280.0, 560.0],
+        level: 80.0,
+    }];
+    let (errors, lost, _) = pose_errors(&settings, 6, &[arm]);
+    assert_eq!(lost, 0);
+    for (mp, mr) in medians("partly covered", &errors) {
+        assert!(mp <= 0.002 && mr <= 0.01, "{mp} m, {mr} rad");
     }
 }
