@@ -3,7 +3,10 @@
 //! per scenario with `report.html` (3D replay and plots) and `result.json`.
 
 use anyhow::{Context, Result};
-use locoman_experiments::scenarios::{run_scenario_with, scenario, ScenarioResult, SCENARIOS};
+use locoman_experiments::parallel;
+use locoman_experiments::scenarios::{
+    run_scenario_with, scenario, Scenario, ScenarioResult, SCENARIOS,
+};
 use locoman_sim::ActuatorModel;
 use locoman_viz::report::ReportRecorder;
 use std::path::PathBuf;
@@ -26,9 +29,59 @@ pub struct Args {
     /// bimanual_grasp, hoisting and socks, whose planned stand-up does not yet land on them).
     #[arg(long)]
     ideal_actuators: bool,
+    /// Scenarios run at once, one a thread (0: one per core); the results do not depend on it.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
 }
 
-/// Runs the scenarios; fails when one misses its criterion.
+/// Runs scenario `s` into its run folder under `args.out`, with a progress bar in `bars`.
+fn run_one(
+    s: &Scenario,
+    args: &Args,
+    model: &locoman_model::Model,
+    bars: &indicatif::MultiProgress,
+) -> Result<ScenarioResult> {
+    let dir = args.out.join(s.name);
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut recorder = ReportRecorder::new(model);
+    let mut record_error = None;
+    let bar = bars.add(
+        indicatif::ProgressBar::new((s.duration_s * 400.0) as u64).with_style(
+            indicatif::ProgressStyle::with_template("{msg:14} {bar:30} {pos}/{len} ticks")
+                .expect("static template"),
+        ),
+    );
+    bar.set_message(s.name);
+    let actuators = if args.ideal_actuators {
+        ActuatorModel::Ideal
+    } else {
+        s.actuators
+    };
+    let result = run_scenario_with(s, actuators, &mut |robot, runner| {
+        bar.inc(1);
+        if let Err(e) = recorder.record_tick(robot, Some(runner)) {
+            record_error.get_or_insert(e);
+        }
+    })?;
+    bar.finish_and_clear();
+    if let Some(e) = record_error {
+        return Err(e.into());
+    }
+    let summary = serde_json::to_value(&result)?;
+    std::fs::write(
+        dir.join("result.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )?;
+    recorder.write_report(
+        &dir,
+        &format!("scenario `{}`: {}", s.name, s.criterion),
+        &summary,
+        &["result.json"],
+    )?;
+    Ok(result)
+}
+
+/// Runs the scenarios (on `--threads` threads); fails when one misses its criterion.
 pub fn run(args: Args) -> Result<()> {
     let list = if args.name == "all" {
         SCENARIOS.to_vec()
@@ -36,43 +89,14 @@ pub fn run(args: Args) -> Result<()> {
         vec![scenario(&args.name)?]
     };
     let model = locoman_model::assets::locoman();
+    let bars = indicatif::MultiProgress::new();
+    let threads = parallel::thread_count(args.threads);
+    let outcomes = parallel::map_in_order(&list, threads, &|_| {}, |_, s| {
+        run_one(s, &args, &model, &bars)
+    });
     let mut results: Vec<ScenarioResult> = Vec::new();
-    for s in &list {
-        let dir = args.out.join(s.name);
-        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        let mut recorder = ReportRecorder::new(&model);
-        let mut record_error = None;
-        let bar = indicatif::ProgressBar::new((s.duration_s * 400.0) as u64).with_style(
-            indicatif::ProgressStyle::with_template("{msg:14} {bar:30} {pos}/{len} ticks")
-                .expect("static template"),
-        );
-        bar.set_message(s.name);
-        let actuators = if args.ideal_actuators {
-            ActuatorModel::Ideal
-        } else {
-            s.actuators
-        };
-        let result = run_scenario_with(s, actuators, &mut |robot, runner| {
-            bar.inc(1);
-            if let Err(e) = recorder.record_tick(robot, Some(runner)) {
-                record_error.get_or_insert(e);
-            }
-        })?;
-        bar.finish_and_clear();
-        if let Some(e) = record_error {
-            return Err(e.into());
-        }
-        let summary = serde_json::to_value(&result)?;
-        std::fs::write(
-            dir.join("result.json"),
-            serde_json::to_string_pretty(&summary)?,
-        )?;
-        recorder.write_report(
-            &dir,
-            &format!("scenario `{}`: {}", s.name, s.criterion),
-            &summary,
-            &["result.json"],
-        )?;
+    for (s, outcome) in list.iter().zip(outcomes) {
+        let result = outcome.with_context(|| format!("scenario `{}`", s.name))?;
         if !args.json {
             println!(
                 "{:<14} {}  measure {:.4}  ({}){}  → {}",
@@ -85,7 +109,7 @@ pub fn run(args: Args) -> Result<()> {
                     (None, true) => ", torso contact".into(),
                     (None, false) => String::new(),
                 },
-                dir.join("report.html").display()
+                args.out.join(s.name).join("report.html").display()
             );
         }
         results.push(result);

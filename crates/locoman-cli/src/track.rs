@@ -39,6 +39,10 @@ pub struct Args {
     /// servo bus, measured against the bench's simulator.
     #[arg(long)]
     hil: bool,
+    /// Tasks run at once, one a thread (0: one per core; the bench runs one at a time); the
+    /// results do not depend on it.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
 }
 
 /// One task through the real backend on a fresh bench (see `--hil`).
@@ -109,22 +113,32 @@ pub fn run(args: Args) -> Result<()> {
     };
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let bar = indicatif::ProgressBar::new((tasks.len() * 100) as u64).with_style(
-        indicatif::ProgressStyle::with_template("{bar:30} {msg} ({eta})").expect("static template"),
+    // The tasks on every core (the bench's emulators take fixed ports: one at a time there).
+    let threads = if args.hil {
+        1
+    } else {
+        locoman_experiments::parallel::thread_count(args.threads)
+    };
+    let bar = indicatif::ProgressBar::new(tasks.len() as u64).with_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} tasks ({eta})")
+            .expect("static template"),
     );
-    let mut results: Vec<TrackResult> = Vec::new();
-    for (k, task) in tasks.iter().enumerate() {
-        bar.set_message(task.name.clone());
-        let mut progress = |f: f64| bar.set_position((k * 100) as u64 + (f * 100.0) as u64);
-        let result = if args.hil {
-            run_task_on_bench(task, &config, &mut progress)?
-        } else {
-            run_task(task, &config, &mut progress)?
-        };
-        let png = args.out.join(format!("{}.png", file_name(&task.name)));
-        tracking_png(&png, task, &result)?;
-        results.push(result);
-    }
+    let outcomes = locoman_experiments::parallel::map_in_order(
+        &tasks,
+        threads,
+        &|n| bar.set_position(n as u64),
+        |_, task| -> Result<TrackResult> {
+            let result = if args.hil {
+                run_task_on_bench(task, &config, &mut |_| {})?
+            } else {
+                run_task(task, &config, &mut |_| {})?
+            };
+            let png = args.out.join(format!("{}.png", file_name(&task.name)));
+            tracking_png(&png, task, &result)?;
+            Ok(result)
+        },
+    );
+    let results = outcomes.into_iter().collect::<Result<Vec<TrackResult>>>()?;
     bar.finish_and_clear();
     let report = serde_json::json!({ "tasks": tasks, "results": results });
     std::fs::write(

@@ -15,6 +15,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod parallel;
 pub mod robustness;
 mod runtime_config;
 pub mod scenarios;

@@ -20,8 +20,6 @@ use locoman_runtime::SETTLE_S;
 use locoman_runtime::{MissionOperator, Runtime};
 use locoman_sim::{Fault, Scene, SimRobot};
 use serde::Serialize;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 /// How long a case runs after its fault starts, s.
 pub const AFTER_FAULT_S: f64 = 3.0;
@@ -389,33 +387,12 @@ pub fn run_all(
     threads: usize,
     done: &(dyn Fn(usize) + Sync),
 ) -> Vec<Result<CaseResult, RobustnessError>> {
-    let next = AtomicUsize::new(0);
-    let finished = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<CaseResult, RobustnessError>>>> =
-        Mutex::new((0..cases.len()).map(|_| None).collect());
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1) {
-            s.spawn(|| loop {
-                // The runtime's warnings of every case would bury the progress; what went wrong
-                // is in each result.
-                let _quiet =
-                    tracing::subscriber::set_default(tracing::subscriber::NoSubscriber::default());
-                let k = next.fetch_add(1, Ordering::SeqCst);
-                let Some(case) = cases.get(k) else { break };
-                let r = run_case(case);
-                if let Ok(mut all) = results.lock() {
-                    all[k] = Some(r);
-                }
-                done(finished.fetch_add(1, Ordering::SeqCst) + 1);
-            });
-        }
-    });
-    results
-        .into_inner()
-        .unwrap_or_default()
-        .into_iter()
-        .map(|r| r.expect("every case ran"))
-        .collect()
+    crate::parallel::map_in_order(cases, threads, done, |_, case| {
+        // The runtime's warnings of every case would bury the progress; what went wrong is in
+        // each result.
+        let _quiet = tracing::subscriber::set_default(tracing::subscriber::NoSubscriber::default());
+        run_case(case)
+    })
 }
 
 /// One row of the summary: a mode under a fault, over its directions and seeds.

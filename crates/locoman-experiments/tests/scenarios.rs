@@ -226,3 +226,20 @@ fn a_bed_too_low_to_crawl_under_stops_the_run_at_once() {
     let reason = r.aborted.expect("the run stops");
     assert!(reason.contains("does not fit"), "{reason}");
 }
+
+/// Scenarios run on several threads give exactly what they give one after the other: each run
+/// builds its own simulator and controller (issue #17's sweeps on every core).
+#[test]
+fn scenario_results_do_not_depend_on_the_thread_count() {
+    use locoman_experiments::parallel::map_in_order;
+    let list = [
+        scenario("bimanual_grasp").unwrap(),
+        scenario("carry").unwrap(),
+    ];
+    let run = |threads| {
+        map_in_order(&list, threads, &|_| {}, |_, s| {
+            format!("{:?}", run_scenario(s, &mut |_, _| {}).unwrap())
+        })
+    };
+    assert_eq!(run(2), run(1));
+}
