@@ -45,11 +45,15 @@ pub struct Args {
     #[arg(long, value_name = "NAME|FILE")]
     mission: Option<String>,
     /// After the stand-up: teleoperation through the one checked command path (rate limits,
-    /// watchdog, e-stop), from the keyboard, a gamepad or the network stream (which also takes
-    /// human-motion frames), as `locoman teleop`. An e-stop from it latches the safety layer's
+    /// watchdog, e-stop), from the keyboard, a gamepad, the network stream (which also takes
+    /// human-motion frames) or the vision platform, as `locoman teleop`. An e-stop from it latches the safety layer's
     /// damping; its `reset_estop` stands the robot up slowly again before the runtime restarts.
     #[arg(long, value_enum, conflicts_with = "mission")]
     input: Option<crate::teleop::Input>,
+    /// With `--input vision`: the rig, the shells and the replay or the cameras' streams, as
+    /// `locoman teleop`.
+    #[command(flatten)]
+    vision: crate::teleop::VisionArgs,
     /// The network stream's UDP address (with `--input net`).
     #[arg(long, default_value_t = SocketAddr::from(([127, 0, 0, 1], locoman_teleop::net::DEFAULT_PORT)))]
     listen: SocketAddr,
@@ -196,6 +200,9 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     // Every input is checked before anything moves.
+    if args.input == Some(crate::teleop::Input::Vision) {
+        args.vision.check()?;
+    }
     let mission = args
         .mission
         .as_deref()
@@ -314,7 +321,7 @@ pub fn run(args: Args) -> Result<()> {
             input,
             args.listen,
             args.teleop_config.as_deref(),
-            None,
+            args.vision.feed()?.map(|f| (&args.vision.setup, f)),
         )?),
         None => None,
     };

@@ -80,9 +80,17 @@ pub struct Args {
     /// Record the session: `DIR/run.mcap` (open it in Foxglove).
     #[arg(long, value_name = "DIR")]
     out: Option<std::path::PathBuf>,
+    /// The vision input's setup and feed.
+    #[command(flatten)]
+    vision: VisionArgs,
+}
+
+/// The vision input's arguments (`locoman teleop` and `locoman real`).
+#[derive(clap::Args, Debug)]
+pub(crate) struct VisionArgs {
     /// The vision input's rig and shells.
     #[command(flatten)]
-    vision: crate::vision::Setup,
+    pub(crate) setup: crate::vision::Setup,
     /// The vision input's recorded run (a replay folder, e.g. from `locoman vision render`).
     #[arg(long, value_name = "DIR", conflicts_with = "streams")]
     replay: Option<std::path::PathBuf>,
@@ -94,6 +102,53 @@ pub struct Args {
     /// With `--streams`: the mode to ask for with the first frame (e.g. single_gripper_right).
     #[arg(long, value_name = "MODE")]
     request: Option<String>,
+}
+
+impl VisionArgs {
+    /// The feed (`None`: neither `--replay` nor `--streams`).
+    pub(crate) fn feed(&self) -> Result<Option<VisionFeed<'_>>> {
+        if let Some(dir) = &self.replay {
+            return Ok(Some(VisionFeed::Replay(dir)));
+        }
+        if self.streams.is_empty() {
+            return Ok(None);
+        }
+        let request = match &self.request {
+            None => None,
+            Some(name) => Some(
+                serde_json::from_value::<locoman_commander::Mode>(serde_json::Value::String(
+                    name.clone(),
+                ))
+                .with_context(|| {
+                    format!("--request {name}: not a mode (e.g. single_gripper_right)")
+                })?,
+            ),
+        };
+        Ok(Some(VisionFeed::Streams(&self.streams, request)))
+    }
+
+    /// Checks the rig, the shells and the feed before anything moves.
+    pub(crate) fn check(&self) -> Result<()> {
+        let (rig, _) = self.setup.load()?;
+        match self.feed()? {
+            None => anyhow::bail!(
+                "--input vision needs --replay DIR (a recorded run) or --streams CAMERA=PATH,… (live cameras)"
+            ),
+            Some(VisionFeed::Replay(dir)) => {
+                locoman_vision::replay::Replay::open(dir, &rig)?;
+            }
+            Some(VisionFeed::Streams(specs, _)) => {
+                for (name, path) in specs {
+                    anyhow::ensure!(
+                        rig.cameras.iter().any(|c| &c.name == name),
+                        "--streams: camera `{name}` is not in the rig"
+                    );
+                    anyhow::ensure!(path.exists(), "--streams: {} does not exist", path.display());
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Where the vision input's frames come from.
@@ -144,26 +199,6 @@ enum Source {
 /// to the robot's left and 0.3 m back, so that they stand beside it.
 const OPERATOR_IN_VIEW: locoman_model::spatial::Vec3 =
     locoman_model::spatial::Vec3::new(-0.3, 1.2, 0.0);
-
-/// The vision input's feed from the arguments (`None`: neither `--replay` nor `--streams`).
-fn vision_feed(args: &Args) -> Result<Option<VisionFeed<'_>>> {
-    if let Some(dir) = &args.replay {
-        return Ok(Some(VisionFeed::Replay(dir)));
-    }
-    if args.streams.is_empty() {
-        return Ok(None);
-    }
-    let request = match &args.request {
-        None => None,
-        Some(name) => Some(
-            serde_json::from_value::<locoman_commander::Mode>(serde_json::Value::String(
-                name.clone(),
-            ))
-            .with_context(|| format!("--request {name}: not a mode (e.g. single_gripper_right)"))?,
-        ),
-    };
-    Ok(Some(VisionFeed::Streams(&args.streams, request)))
-}
 
 /// Where to answer a network message: its sender and sequence number.
 type ReplyTo = Option<(SocketAddr, u64)>;
@@ -622,7 +657,7 @@ pub fn run(args: Args) -> Result<()> {
         args.input,
         args.listen,
         args.config.as_deref(),
-        vision_feed(&args)?.map(|f| (&args.vision, f)),
+        args.vision.feed()?.map(|f| (&args.vision.setup, f)),
     )?;
     teleop.show_shells_in(&recorder);
     // The keyboard input's Space goes through the command path; the listener leaves the
