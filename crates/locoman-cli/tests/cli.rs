@@ -598,3 +598,40 @@ fn a_rerun_recording_without_the_feature_is_a_clear_error_and_writes_nothing() {
     assert!(!ok && err.contains("--features rerun"), "{err}");
     assert!(!dir.exists(), "a run folder was written");
 }
+
+/// The vision commands refuse what they cannot use, naming it, before anything runs.
+#[test]
+fn vision_inputs_that_do_not_exist_are_clear_errors() {
+    let missing = std::env::temp_dir().join(format!("locoman-no-replay-{}", std::process::id()));
+    let m = missing.to_str().unwrap();
+    let (ok, _, err) = locoman(&["vision", "poses", "--replay", m], None);
+    assert!(!ok && err.contains("frames.jsonl"), "{err}");
+    let (ok, _, err) = locoman(&["vision", "poses", "--streams", "front"], None);
+    assert!(!ok && err.contains("CAMERA=PATH"), "{err}");
+    let (ok, _, err) = locoman(
+        &[
+            "teleop",
+            "--input",
+            "vision",
+            "--no-view",
+            "--duration",
+            "1",
+        ],
+        None,
+    );
+    assert!(!ok && err.contains("--replay"), "{err}");
+    let (ok, _, err) = locoman(&["calibrate", "--images", m], None);
+    assert!(!ok && err.contains(m), "{err}");
+    let (ok, _, err) = locoman(
+        &[
+            "real",
+            "--dry-run",
+            "--input",
+            "vision",
+            "--streams",
+            &format!("front={m}"),
+        ],
+        None,
+    );
+    assert!(!ok && err.contains("does not exist"), "{err}");
+}
