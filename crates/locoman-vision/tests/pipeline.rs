@@ -198,18 +198,26 @@ fn three_cameras_give_every_shell_within_2_mm_and_10_mrad() {
 /// tracked from the other two, within the same bounds.
 #[test]
 fn with_one_camera_covered_every_shell_is_still_tracked() {
+    tracked_within_bounds_behind(
+        "front covered",
+        Occluder {
+            rect: [0.0, 0.0, 1280.0, 720.0],
+            level: 60.0,
+        },
+    );
+}
+
+/// Six frames with `occluder` in front of the front camera (blur 0.7 px, noise 3): every shell
+/// tracked in every frame, each one's median error within 2 mm / 0.01 rad.
+fn tracked_within_bounds_behind(label: &str, occluder: Occluder) {
     let settings = RenderSettings {
         blur_px: 0.7,
         noise: 3.0,
         ..RenderSettings::default()
     };
-    let cover = vec![Occluder {
-        rect: [0.0, 0.0, 1280.0, 720.0],
-        level: 60.0,
-    }];
-    let (errors, lost, _) = pose_errors(&settings, 6, &[cover]);
+    let (errors, lost, _) = pose_errors(&settings, 6, &[vec![occluder]]);
     assert_eq!(lost, 0);
-    for (mp, mr) in medians("front covered", &errors) {
+    for (mp, mr) in medians(label, &errors) {
         assert!(mp <= 0.002 && mr <= 0.01, "{mp} m, {mr} rad");
     }
 }
@@ -283,18 +291,11 @@ fn lost_shells_hold_their_last_pose_then_drop_out() {
 /// error grew to 3.2 and 6.2 mm: a lone small tag gives depth poorly; docs/teleop.md.)
 #[test]
 fn with_part_of_a_view_covered_every_shell_is_still_tracked() {
-    let settings = RenderSettings {
-        blur_px: 0.7,
-        noise: 3.0,
-        ..RenderSettings::default()
-    };
-    let arm = vec![Occluder {
-        rect: [0.0, 400.0, 1280.0, 560.0],
-        level: 80.0,
-    }];
-    let (errors, lost, _) = pose_errors(&settings, 6, &[arm]);
-    assert_eq!(lost, 0);
-    for (mp, mr) in medians("partly covered", &errors) {
-        assert!(mp <= 0.002 && mr <= 0.01, "{mp} m, {mr} rad");
-    }
+    tracked_within_bounds_behind(
+        "partly covered",
+        Occluder {
+            rect: [0.0, 400.0, 1280.0, 560.0],
+            level: 80.0,
+        },
+    );
 }
