@@ -34,6 +34,27 @@ pub struct Args {
     threads: usize,
 }
 
+/// Beads drawn along each rope of a scene.
+const ROPE_BEADS: usize = 24;
+/// Their radius, m.
+const ROPE_BEAD_M: f64 = 0.006;
+
+/// [`ROPE_BEADS`] points spread along the polyline `path` by length, as poses.
+fn rope_beads(
+    path: &[nalgebra::Vector3<f64>; 3],
+) -> impl Iterator<Item = Option<(nalgebra::Vector3<f64>, nalgebra::Matrix3<f64>)>> + '_ {
+    let (a, b) = ((path[1] - path[0]).norm(), (path[2] - path[1]).norm());
+    (0..ROPE_BEADS).map(move |k| {
+        let d = (a + b) * k as f64 / (ROPE_BEADS - 1) as f64;
+        let p = if d <= a {
+            path[0] + (path[1] - path[0]) * (d / a.max(1e-9))
+        } else {
+            path[1] + (path[2] - path[1]) * ((d - a) / b.max(1e-9))
+        };
+        Some((p, nalgebra::Matrix3::identity()))
+    })
+}
+
 /// Runs scenario `s` into its run folder under `args.out`, with a progress bar in `bars`.
 fn run_one(
     s: &Scenario,
@@ -44,6 +65,14 @@ fn run_one(
     let dir = args.out.join(s.name);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let mut recorder = ReportRecorder::new(model);
+    // The scene's ropes (MuJoCo tendons, which the scene's geoms do not include) drawn as beads
+    // along their path.
+    let ropes = locoman_sim::Scene::from_toml(s.scene)?.ropes;
+    recorder.set_extras(vec![
+        locoman_sim::SceneShape::Sphere(ROPE_BEAD_M);
+        ropes.len() * ROPE_BEADS
+    ]);
+    let mut beads = Vec::with_capacity(ropes.len() * ROPE_BEADS);
     let mut record_error = None;
     let bar = bars.add(
         indicatif::ProgressBar::new((s.duration_s * 400.0) as u64).with_style(
@@ -59,6 +88,18 @@ fn run_one(
     };
     let result = run_scenario_with(s, actuators, &mut |robot, runner| {
         bar.inc(1);
+        beads.clear();
+        for rope in &ropes {
+            let sim = robot.mujoco();
+            let (Some(run), Some(basket)) = (
+                sim.body_pose(&rope.name),
+                sim.body_pose(&format!("{}_basket", rope.name)),
+            ) else {
+                continue;
+            };
+            beads.extend(rope_beads(&rope.path(run, basket)));
+        }
+        recorder.set_extra_poses(&beads);
         if let Err(e) = recorder.record_tick(robot, Some(runner)) {
             record_error.get_or_insert(e);
         }

@@ -379,6 +379,19 @@ impl Rope {
         (self.pulley[2] - self.bail_rest_z() - 0.05).min(self.length)
     }
 
+    /// The rope's path now: the run's −y end, the pulley and the bail (world, m), from the
+    /// poses of the run's body `<name>` and of the basket `<name>_basket` (position, rotation).
+    pub fn path(
+        &self,
+        run: (nalgebra::Vector3<f64>, nalgebra::Matrix3<f64>),
+        basket: (nalgebra::Vector3<f64>, nalgebra::Matrix3<f64>),
+    ) -> [nalgebra::Vector3<f64>; 3] {
+        let end = run.0 + run.1 * nalgebra::Vector3::new(0.0, -self.length / 2.0, 0.0);
+        let bail = basket.0
+            + basket.1 * nalgebra::Vector3::new(0.0, 0.0, self.basket.size[2] / 2.0 + BAIL_HEIGHT);
+        [end, nalgebra::Vector3::from(self.pulley), bail]
+    }
+
     /// The rope's length from the run's −y end over the pulley to the bail, m, at rest.
     fn rest_length(&self) -> f64 {
         let end = [self.pos[0], self.pos[1] - self.length / 2.0, self.pos[2]];
