@@ -68,6 +68,7 @@ fn run_one(
     // The scene's ropes (MuJoCo tendons, which the scene's geoms do not include) drawn as beads
     // along their path.
     let ropes = locoman_sim::Scene::from_toml(s.scene)?.ropes;
+    let baskets: Vec<String> = ropes.iter().map(|r| format!("{}_basket", r.name)).collect();
     recorder.set_extras(vec![
         locoman_sim::SceneShape::Sphere(ROPE_BEAD_M);
         ropes.len() * ROPE_BEADS
@@ -89,12 +90,10 @@ fn run_one(
     let result = run_scenario_with(s, actuators, &mut |robot, runner| {
         bar.inc(1);
         beads.clear();
-        for rope in &ropes {
+        for (rope, basket) in ropes.iter().zip(&baskets) {
             let sim = robot.mujoco();
-            let (Some(run), Some(basket)) = (
-                sim.body_pose(&rope.name),
-                sim.body_pose(&format!("{}_basket", rope.name)),
-            ) else {
+            let (Some(run), Some(basket)) = (sim.body_pose(&rope.name), sim.body_pose(basket))
+            else {
                 continue;
             };
             beads.extend(rope_beads(&rope.path(run, basket)));

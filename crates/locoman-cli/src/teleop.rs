@@ -115,14 +115,9 @@ impl VisionArgs {
         }
         let request = match &self.request {
             None => None,
-            Some(name) => Some(
-                serde_json::from_value::<locoman_commander::Mode>(serde_json::Value::String(
-                    name.clone(),
-                ))
-                .with_context(|| {
-                    format!("--request {name}: not a mode (e.g. single_gripper_right)")
-                })?,
-            ),
+            Some(name) => Some(name.parse::<locoman_commander::Mode>().with_context(|| {
+                format!("--request {name}: not a mode (e.g. single_gripper_right)")
+            })?),
         };
         Ok(Some(VisionFeed::Streams(&self.streams, request)))
     }

@@ -176,12 +176,11 @@ fn render(a: RenderArgs) -> Result<()> {
     let (rig, shells) = a.setup.load()?;
     let request = match a.request.as_str() {
         "none" => None,
-        name => Some(
-            serde_json::from_value::<locoman_commander::Mode>(serde_json::Value::String(
-                name.into(),
-            ))
-            .with_context(|| format!("--request {name}: not a mode (e.g. single_gripper_right, bimanual, stance, none)"))?,
-        ),
+        name => Some(name.parse::<locoman_commander::Mode>().with_context(|| {
+            format!(
+                "--request {name}: not a mode (e.g. single_gripper_right, bimanual, stance, none)"
+            )
+        })?),
     };
     let motion = OperatorMotion {
         request,
