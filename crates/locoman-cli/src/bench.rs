@@ -38,44 +38,54 @@ pub enum Target {
 pub struct Args {
     /// What to benchmark.
     #[arg(value_enum)]
-    target: Target,
+    pub(crate) target: Target,
     #[command(flatten)]
-    robot: RobotArgs,
+    pub(crate) robot: RobotArgs,
     /// Timed calls per algorithm.
     #[arg(long, default_value_t = 20_000)]
-    samples: usize,
+    pub(crate) samples: usize,
     /// Frame used by the frame benchmarks (default: the right gripper, else the last frame).
     #[arg(long)]
-    frame: Option<String>,
+    pub(crate) frame: Option<String>,
     /// Repeat the whole suite this many times and keep, per algorithm, the round with the
     /// lowest median (shared machines are noisy; this is also what the Pinocchio harness does).
     #[arg(long, default_value_t = 5)]
-    rounds: usize,
+    pub(crate) rounds: usize,
     /// Only these algorithms (comma-separated names, as printed).
     #[arg(long, value_delimiter = ',')]
-    only: Vec<String>,
+    pub(crate) only: Vec<String>,
     /// Print JSON instead of a table.
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
     /// Also write the results as JSON to this file (to serve as a later baseline).
     #[arg(long, value_name = "FILE")]
-    save: Option<PathBuf>,
+    pub(crate) save: Option<PathBuf>,
     /// Previous runs' JSON to compare with, side by side (several files, comma-separated, are
     /// merged: per algorithm the lowest median).
     #[arg(long, value_name = "FILE", value_delimiter = ',')]
-    baseline: Vec<PathBuf>,
+    pub(crate) baseline: Vec<PathBuf>,
     /// With `bench sim`: also write `scene.mjcf` and `initial.json` (state, controls, steps) to
     /// this folder, for `tools/bench/sim_python.py` to time the same loop in Python.
     #[arg(long, value_name = "DIR")]
-    export: Option<PathBuf>,
+    pub(crate) export: Option<PathBuf>,
     /// Do not measure: report these saved runs of ours instead (merged like --baseline). With
     /// runs saved alternately with the baseline's, both sides see the same machine conditions.
     #[arg(long, value_name = "FILE", value_delimiter = ',')]
-    from: Vec<PathBuf>,
+    pub(crate) from: Vec<PathBuf>,
+    /// With `bench wbc`: also time each stage of the tick (median and p99 per stage and mode).
+    #[arg(long)]
+    pub(crate) stages: bool,
+    /// With `bench wbc`: a JSON printed by the reference harness
+    /// (`../shared/tools/refwbc/run.sh`) to print the speed-up against, per mode.
+    #[arg(long, value_name = "FILE")]
+    pub(crate) reference: Option<PathBuf>,
+    /// With `bench wbc`: also time the ticks with clarabel in place of the dense QP.
+    #[arg(long)]
+    pub(crate) clarabel: bool,
 }
 
 /// Reads and merges saved reports: per algorithm, the entry with the lowest median.
-fn merged(paths: &[PathBuf]) -> Result<Option<Report>> {
+pub(crate) fn merged(paths: &[PathBuf]) -> Result<Option<Report>> {
     let mut out: Option<Report> = None;
     for path in paths {
         let text =
@@ -139,7 +149,7 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[idx]
 }
 
-fn timer_overhead() -> f64 {
+pub(crate) fn timer_overhead() -> f64 {
     let mut s: Vec<f64> = (0..20_000)
         .map(|_| {
             let t = Instant::now();
@@ -162,7 +172,7 @@ pub(crate) fn row_of(name: &str, mut samples: Vec<f64>) -> Row {
 }
 
 /// Times `f(k)` for `samples` calls with `k` cycling over the states.
-fn time<F: FnMut(usize)>(
+pub(crate) fn time<F: FnMut(usize)>(
     name: &str,
     samples: usize,
     overhead: f64,
@@ -182,7 +192,7 @@ fn time<F: FnMut(usize)>(
 }
 
 /// The row of the round with the lowest median among `rounds` (at least one) runs of `one`.
-fn best_round(rounds: usize, mut one: impl FnMut() -> Row) -> Row {
+pub(crate) fn best_round(rounds: usize, mut one: impl FnMut() -> Row) -> Row {
     let mut best = one();
     for _ in 1..rounds.max(1) {
         let row = one();
@@ -211,7 +221,7 @@ pub fn run(args: Args) -> Result<()> {
         return run_sim(&args);
     }
     if let Target::Wbc = args.target {
-        return run_wbc(&args);
+        return crate::bench_wbc::run(&args);
     }
     if let Target::Vision = args.target {
         return crate::bench_vision::run(args.json);
@@ -575,166 +585,4 @@ fn print_rates(report: &Report) {
         };
         println!("{:<24} {:>10.0} {unit}", r.name, 1e9 / r.median_ns);
     }
-}
-
-/// `locoman bench wbc`: one WBIC tick (dynamics, hierarchy, QP, torques) per mode, on the
-/// standing LocoMan with small random perturbations of the state.
-fn run_wbc(args: &Args) -> Result<()> {
-    use locoman_control::wbic::{
-        OrientationTarget, PointTarget, SafetyLimits, TaskGains, WbcCommand, WbcConfig,
-        WholeBodyController,
-    };
-    use locoman_model::spatial::{quat_xyzw_to_matrix, Vec3};
-    use rand::RngExt;
-    let model = args.robot.load()?;
-    let base = locoman_model::assets::standing_configuration(&model, 0.28);
-    let mut results = Vec::new();
-    for solver in [
-        locoman_control::wbic::QpSolver::GoldfarbIdnani,
-        locoman_control::wbic::QpSolver::Clarabel,
-    ] {
-        let suffix = match solver {
-            locoman_control::wbic::QpSolver::GoldfarbIdnani => "",
-            locoman_control::wbic::QpSolver::Clarabel => " (clarabel)",
-        };
-        let mut wbc = WholeBodyController::new(
-            &model,
-            WbcConfig {
-                qp_solver: solver,
-                ..WbcConfig::default()
-            },
-        )?;
-        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(3);
-        let states: Vec<(Vec<f64>, Vec<f64>)> = (0..64)
-            .map(|_| {
-                let mut q = base.clone();
-                for j in model.actuated_joints() {
-                    q[j.idx_q] += rng.random_range(-0.02..0.02);
-                }
-                let v = (0..model.nv)
-                    .map(|_| rng.random_range(-0.05..0.05))
-                    .collect();
-                (q, v)
-            })
-            .collect();
-        let q0 = &states[0].0;
-        let p = Vec3::new(q0[0], q0[1], q0[2]);
-        let r = quat_xyzw_to_matrix(q0[3], q0[4], q0[5], q0[6]);
-        let mut grip = [OrientationTarget::hold(r); 2];
-        for (g, side) in grip.iter_mut().zip(locoman_model::Side::BOTH) {
-            let joint_2 = [-0.05, 0.05][side.index()];
-            *g = OrientationTarget::hold(wbc.gripper_rotation_for_arm_angles(
-                q0,
-                side,
-                [-1.6, joint_2, 0.0],
-            )?);
-        }
-        let grippers = locoman_model::RobotLayout::from_model(&model)
-            .and_then(|l| l.grippers())
-            .context("the WBC bench needs a robot with grippers")?;
-        let eef = |side: locoman_model::Side, wbc_model: &locoman_model::Model| -> Vec3 {
-            let mut data = locoman_dynamics::Data::new(wbc_model);
-            locoman_dynamics::algorithm::kinematics::forward_kinematics(wbc_model, &mut data, q0)
-                .expect("valid");
-            let f = &wbc_model.frames[grippers[side.index()]];
-            (data.o_m_i[f.parent_joint] * f.placement).translation
-        };
-        let stance = WbcCommand {
-            torso_position: PointTarget::hold(p),
-            torso_orientation: OrientationTarget::hold(r),
-            contacts: [true; 4],
-            swing_feet: [None; 4],
-            gripper_positions: [None, None],
-            gripper_orientations: grip,
-            gains: TaskGains::manipulation(),
-            limits: SafetyLimits::locomotion(),
-            torso_tasks: true,
-        };
-        let mut single = stance.clone();
-        single.contacts[0] = false;
-        single.gripper_positions[0] =
-            Some(PointTarget::hold(eef(locoman_model::Side::Right, &model)));
-        let mut bimanual = single.clone();
-        bimanual.contacts[1] = false;
-        bimanual.gripper_positions[1] =
-            Some(PointTarget::hold(eef(locoman_model::Side::Left, &model)));
-        let samples = args.samples.clamp(100, 5000);
-        let overhead = timer_overhead();
-        for (name, cmd) in [
-            ("four_feet_stance", &stance),
-            ("three_feet_one_gripper", &single),
-            ("two_feet_two_grippers", &bimanual),
-        ] {
-            let mut failure = None;
-            let row = best_round(args.rounds, || {
-                time(
-                    &format!("{name}{suffix}"),
-                    samples,
-                    overhead,
-                    states.len(),
-                    |k| {
-                        let (q, v) = &states[k];
-                        if let Err(e) = black_box(wbc.compute(q, v, cmd)) {
-                            failure.get_or_insert(e);
-                        }
-                    },
-                )
-            });
-            if let Some(e) = failure {
-                return Err(e.into());
-            }
-            results.push(row);
-        }
-    }
-    // The seated bimanual controller (no QP): both grippers held near their seated poses.
-    if let Ok(mut seated) = locoman_control::seated::SeatedBimanual::new(&model) {
-        let mut q = locoman_model::assets::standing_configuration(&model, 0.37);
-        let half = -1.75f64 / 2.0;
-        q[3..7].copy_from_slice(&[0.0, half.sin(), 0.0, half.cos()]);
-        let v = vec![0.01; model.nv];
-        let target = |y: f64| locoman_control::wbic::PoseTarget {
-            position: PointTarget::hold(Vec3::new(0.3, y, 0.6)),
-            orientation: OrientationTarget::hold(quat_xyzw_to_matrix(0.0, 0.0, 0.0, 1.0)),
-        };
-        let targets = [target(-0.16), target(0.16)];
-        let n = model.actuated_joints().count();
-        let (hold_q, zeros): (Vec<f64>, Vec<f64>) = (
-            model.actuated_joints().map(|j| q[j.idx_q]).collect(),
-            vec![0.0; n],
-        );
-        let hold = locoman_control::seated::HoldTargets {
-            q_des: &hold_q,
-            dq_des: &zeros,
-            tau_ff: &zeros,
-        };
-        let samples = args.samples.clamp(100, 5000);
-        let overhead = timer_overhead();
-        seated.compute(&q, &v, &targets, hold)?;
-        results.push(best_round(args.rounds, || {
-            time("seated_bimanual (no QP)", samples, overhead, 1, |_| {
-                let _ = black_box(seated.compute(&q, &v, &targets, hold));
-            })
-        }));
-    }
-    let samples = args.samples.clamp(100, 5000);
-    let overhead = timer_overhead();
-    let report = Report {
-        implementation: "locoman-rs WBIC (Goldfarb–Idnani QP; clarabel rows for comparison)".into(),
-        robot: model.name.clone(),
-        nv: model.nv,
-        samples,
-        rounds: args.rounds.max(1),
-        timer_overhead_ns: overhead,
-        results,
-    };
-    if let Some(path) = &args.save {
-        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")?;
-    }
-    let baseline = merged(&args.baseline)?;
-    if args.json {
-        println!("{}", serde_json::to_string_pretty(&report)?);
-    } else {
-        print_table(&report, baseline.as_ref());
-    }
-    Ok(())
 }

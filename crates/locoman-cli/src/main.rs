@@ -3,6 +3,7 @@
 
 mod bench;
 mod bench_vision;
+mod bench_wbc;
 mod calibrate;
 mod demo;
 mod dynamics;
