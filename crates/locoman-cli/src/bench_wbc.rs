@@ -243,7 +243,9 @@ pub(crate) fn run(args: &Args) -> Result<()> {
     if args.stages {
         wbc.set_stage_timing(true);
         for case in &cases {
-            let mut per_stage: Vec<Vec<f64>> = vec![Vec::with_capacity(samples); WbcStage::COUNT];
+            let mut per_stage: Vec<Vec<f64>> = (0..WbcStage::COUNT)
+                .map(|_| Vec::with_capacity(samples))
+                .collect();
             for k in 0..samples + samples.min(2000) {
                 wbc.compute(&q, &v, &case.cmd)?;
                 if k >= samples.min(2000) {

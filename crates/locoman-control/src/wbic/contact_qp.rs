@@ -1,15 +1,21 @@
 //! Stage 6 of the tick: the contact QP of Eq. 7 over the base-acceleration relaxation `δ` and
 //! the stance forces `f`: minimise `½ δᵀWδ + ½ w_f |f|²` subject to the full floating-base rows
-//! `M_bb δ − J_c,bᵀ f = −(M_b q̈_cmd + h_b)` (the coupling `M_bj q̈_j` included, the equality
-//! exact), friction pyramids and normal-force bounds.
+//! `M_bb δ − J_c,bᵀ f = r`, `r = −(M_b q̈_cmd + h_b)` (the coupling `M_bj q̈_j` included, the
+//! equality exact), friction pyramids and normal-force bounds.
+//!
+//! The six equalities are eliminated before the solver sees the problem: they give
+//! `δ = δ₀ + A f` with `δ₀ = M_bb⁻¹ r` and `A = M_bb⁻¹ J_c,bᵀ` (one 6 × 6 Cholesky), so the QP
+//! is over the `3 n_c` forces alone, `½ fᵀ (AᵀWA + w_f I) f + (AᵀW δ₀)ᵀ f`, with inequality
+//! rows only. Same minimiser (the problem is strictly convex), and in stance none of the
+//! inequalities is active, so the dual solver stops at the unconstrained minimum.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
 
 use super::contact_set::ContactSet;
 use super::{QpSolver, WbcConfig, WbcError};
 use crate::qp::{GoldfarbIdnani, QpProblem};
 
-/// Preallocated buffers of the contact QP for one number of stance feet.
+/// Preallocated buffers of the reduced QP for one number of stance feet.
 #[derive(Debug, Clone)]
 struct QpBuffers {
     hessian: DMatrix<f64>,
@@ -22,13 +28,13 @@ struct QpBuffers {
 
 impl QpBuffers {
     fn new(nc: usize) -> Self {
-        let nx = 6 + 3 * nc;
+        let nf = 3 * nc;
         Self {
-            hessian: DMatrix::zeros(nx, nx),
-            gradient: DVector::zeros(nx),
-            eq_matrix: DMatrix::zeros(6, nx),
-            eq_rhs: DVector::zeros(6),
-            ineq_matrix: DMatrix::zeros(6 * nc, nx),
+            hessian: DMatrix::zeros(nf, nf),
+            gradient: DVector::zeros(nf),
+            eq_matrix: DMatrix::zeros(0, nf),
+            eq_rhs: DVector::zeros(0),
+            ineq_matrix: DMatrix::zeros(6 * nc, nf),
             ineq_rhs: DVector::zeros(6 * nc),
         }
     }
@@ -39,6 +45,8 @@ impl QpBuffers {
 pub(super) struct ContactQp {
     solver: GoldfarbIdnani,
     buffers: Vec<QpBuffers>,
+    /// `A = M_bb⁻¹ J_c,bᵀ`, 6 × 12.
+    a: DMatrix<f64>,
     #[cfg(feature = "clarabel")]
     clarabel_x: Vec<f64>,
 }
@@ -47,8 +55,9 @@ impl ContactQp {
     /// Buffers for up to four stance feet.
     pub fn new() -> Self {
         Self {
-            solver: GoldfarbIdnani::new(18, 36),
+            solver: GoldfarbIdnani::new(12, 24),
             buffers: (0..=4).map(QpBuffers::new).collect(),
+            a: DMatrix::zeros(6, 12),
             #[cfg(feature = "clarabel")]
             clarabel_x: Vec::new(),
         }
@@ -67,66 +76,78 @@ impl ContactQp {
         forces: &mut DVector<f64>,
     ) -> Result<(), WbcError> {
         let nc = contacts.count;
+        let nf = 3 * nc;
+        // r = −(M_b q̈ + h_b); δ₀ = M_bb⁻¹ r; A = M_bb⁻¹ J_c,bᵀ.
+        let mbb: Matrix6<f64> = mass.fixed_view::<6, 6>(0, 0).into_owned();
+        let chol = mbb.cholesky().ok_or_else(|| WbcError::BadInput {
+            reason: "the base block of the mass matrix is not positive definite".into(),
+        })?;
+        let mut r = Vector6::zeros();
+        for (i, ri) in r.iter_mut().enumerate() {
+            *ri = -nle[i] - (0..ddq.len()).map(|k| mass[(i, k)] * ddq[k]).sum::<f64>();
+        }
+        let delta0 = chol.solve(&r);
+        for c in 0..nf {
+            let col = Vector6::from_fn(|i, _| contacts.jc[(c, i)]);
+            self.a.set_column(c, &chol.solve(&col));
+        }
+        let w = &config.base_weights;
         let b = &mut self.buffers[nc];
-        let nx = 6 + 3 * nc;
-        b.hessian.fill(0.0);
-        for k in 0..6 {
-            b.hessian[(k, k)] = config.base_weights[k];
-        }
-        for k in 6..nx {
-            b.hessian[(k, k)] = config.force_weight;
-        }
-        b.eq_matrix
-            .view_mut((0, 0), (6, 6))
-            .copy_from(&mass.view((0, 0), (6, 6)));
-        for r in 0..6 {
-            for c in 0..3 * nc {
-                b.eq_matrix[(r, 6 + c)] = -contacts.jc[(c, r)];
+        // H = Aᵀ W A + w_f I, g = Aᵀ W δ₀.
+        for i in 0..nf {
+            for j in i..nf {
+                let h: f64 = (0..6).map(|k| self.a[(k, i)] * w[k] * self.a[(k, j)]).sum();
+                b.hessian[(i, j)] = h;
+                b.hessian[(j, i)] = h;
             }
+            b.hessian[(i, i)] += config.force_weight;
+            b.gradient[i] = (0..6).map(|k| self.a[(k, i)] * w[k] * delta0[k]).sum();
         }
-        b.eq_rhs.gemv(-1.0, &mass.rows(0, 6), ddq, 0.0);
-        b.eq_rhs -= &nle.rows(0, 6);
         let mu = config.friction;
         let (fmin, fmax) = config.normal_force;
         b.ineq_matrix.fill(0.0);
         for c in 0..nc {
-            let (x, y, z) = (6 + 3 * c, 7 + 3 * c, 8 + 3 * c);
-            let r = 6 * c;
-            b.ineq_matrix[(r, z)] = 1.0;
-            b.ineq_rhs[r] = fmin;
-            b.ineq_matrix[(r + 1, z)] = -1.0;
-            b.ineq_rhs[r + 1] = -fmax;
+            let (x, y, z) = (3 * c, 3 * c + 1, 3 * c + 2);
+            let row = 6 * c;
+            b.ineq_matrix[(row, z)] = 1.0;
+            b.ineq_rhs[row] = fmin;
+            b.ineq_matrix[(row + 1, z)] = -1.0;
+            b.ineq_rhs[row + 1] = -fmax;
             for (k, (col, sign)) in [(x, 1.0), (x, -1.0), (y, 1.0), (y, -1.0)]
                 .iter()
                 .enumerate()
             {
-                b.ineq_matrix[(r + 2 + k, *col)] = *sign;
-                b.ineq_matrix[(r + 2 + k, z)] = mu;
-                b.ineq_rhs[r + 2 + k] = 0.0;
+                b.ineq_matrix[(row + 2 + k, *col)] = *sign;
+                b.ineq_matrix[(row + 2 + k, z)] = mu;
+                b.ineq_rhs[row + 2 + k] = 0.0;
             }
         }
-        let problem = QpProblem {
-            hessian: &b.hessian,
-            gradient: &b.gradient,
-            eq_matrix: &b.eq_matrix,
-            eq_rhs: &b.eq_rhs,
-            ineq_matrix: &b.ineq_matrix,
-            ineq_rhs: &b.ineq_rhs,
-        };
-        let sol: &[f64] = match config.qp_solver {
-            QpSolver::GoldfarbIdnani => self.solver.solve(&problem)?,
-            #[cfg(feature = "clarabel")]
-            QpSolver::Clarabel => {
-                crate::qp::clarabel_backend::solve(&problem, &mut self.clarabel_x)?;
-                &self.clarabel_x
+        let f: &[f64] = if nf == 0 {
+            &[]
+        } else {
+            let problem = QpProblem {
+                hessian: &b.hessian,
+                gradient: &b.gradient,
+                eq_matrix: &b.eq_matrix,
+                eq_rhs: &b.eq_rhs,
+                ineq_matrix: &b.ineq_matrix,
+                ineq_rhs: &b.ineq_rhs,
+            };
+            match config.qp_solver {
+                QpSolver::GoldfarbIdnani => self.solver.solve(&problem)?,
+                #[cfg(feature = "clarabel")]
+                QpSolver::Clarabel => {
+                    crate::qp::clarabel_backend::solve(&problem, &mut self.clarabel_x)?;
+                    &self.clarabel_x
+                }
             }
         };
-        for (a, s) in ddq.iter_mut().zip(&sol[..6]) {
-            *a += s;
+        // δ = δ₀ + A f.
+        for k in 0..6 {
+            let delta = delta0[k] + (0..nf).map(|c| self.a[(k, c)] * f[c]).sum::<f64>();
+            ddq[k] += delta;
         }
-        forces
-            .rows_mut(0, 3 * nc)
-            .copy_from_slice(&sol[6..6 + 3 * nc]);
+        forces.rows_mut(0, nf).copy_from_slice(&f[..nf]);
         Ok(())
     }
 }

@@ -1,33 +1,211 @@
 //! Stage 4 of the tick: the prioritised hierarchy (Eq. 1, 5, 6) inside the contact null space.
 //!
-//! `Δq` and `q̇_cmd` come from the kinematic levels (SVD pseudo-inverses, projectors
-//! `N_i = N_{i−1} − J_pre⁺ J_pre`), `q̈_cmd` from the dynamic levels (dynamically consistent
-//! inverses with the Cholesky factor of `M`, projectors `N_i = N_{i−1} − J̄_pre J_pre`). The
-//! contact level is solved once per tick and every pass of the joint-limit task starts from it.
+//! `Δq` and `q̇_cmd` come from the kinematic levels, `Δq += J_pre⁺ (e − J Δq)` and
+//! `q̇ += J_pre⁺ (ẋ − J q̇)` with `J_pre = J N` and `N_i = N_{i−1} − J_pre⁺ J_pre`; `q̈_cmd` from
+//! the dynamic levels, `q̈ += J̄_pre (ẍ − J̇q̇ − J q̈)` with the dynamically consistent
+//! inverses `J̄ = M⁻¹ J_preᵀ (J_pre M⁻¹ J_preᵀ)⁺` (Kim et al.; the same equations as the
+//! paper's appendix B, with the projector recursion of docs/controller.md).
+//!
+//! How, without forming a projector or `M⁻¹`:
+//! * Every projector is `N = I − B Bᵀ`, with `B` an orthonormal basis of the rows of the levels
+//!   above, grown by each level's `W` (`W Wᵀ = J_pre⁺ J_pre`, from the level's small Gram
+//!   matrix, [`super::pinv`]). So `J N = J − (J B) Bᵀ` costs `O(k n r)` on the task's nonzero
+//!   columns, and a level appends `W` instead of updating an `n × n` matrix.
+//! * The dynamic levels run in `M`-orthonormal coordinates `y`, `q̈ = Z y` with
+//!   `Z = U⁻ᵀ D^{-1/2}` from the tree-sparse factor `M = U D Uᵀ`, so `Z Zᵀ = M⁻¹`. There a
+//!   task's Jacobian is `Ĵ = J Z` (one half-solve with `U` per row, keeping `J`'s sparsity),
+//!   `J_pre M⁻¹ J_preᵀ = Ĵ_pre Ĵ_preᵀ` and `J̄_pre = Z Ĵ_pre⁺`: the dynamic hierarchy is the
+//!   kinematic one on `Ĵ`, with the thresholds of the dynamically consistent inverse, and `q̈`
+//!   costs one more half-solve at the end.
+//!
+//! The contact level is solved once per tick; every pass of the joint-limit task starts from it.
+//! Results equal the projector form's to round-off (`tests/recorded_states.rs`, 1e-9).
 
+use locoman_dynamics::algorithm::cholesky;
 use locoman_dynamics::Data;
 use locoman_model::Model;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 
 use super::contact_set::ContactSet;
-use super::pinv::{dynamically_consistent_pinv_into, pinv_into, PinvWorkspace};
-use super::small_gemm::gemm;
+use super::pinv::Whitener;
 use super::tasks::{TaskStack, LIMIT_ROW, MAX_TASK_ROWS};
+
+/// Dot product with four accumulators (the compiler may not reorder a plain sum).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// `y += alpha x`.
+#[inline]
+fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// One Euclidean hierarchy: the orthonormal basis of the rows solved so far, and a level's
+/// buffers. Column-major storage throughout (`n`-long columns).
+#[derive(Debug, Clone)]
+struct Levels {
+    n: usize,
+    /// `B`: columns `0..rank` orthonormal.
+    basis: Vec<f64>,
+    rank: usize,
+    /// The level's rows, transposed (`n × k`), then `J_preᵀ`.
+    rows_t: Vec<f64>,
+    /// The nonzero entries of each row, `n` slots per row.
+    support: Vec<usize>,
+    support_len: Vec<usize>,
+    /// `J B`, `k × rank` (row `a` at `a * n_max`).
+    jb: Vec<f64>,
+    /// Each solution's residual `b − J x`, `k` per solution.
+    residual: Vec<f64>,
+    /// `T t` for one solution.
+    whitened: Vec<f64>,
+    whitener: Whitener,
+    /// Square singular values (kinematic thresholds) or eigenvalues (dynamic).
+    squared_singular: bool,
+}
+
+impl Levels {
+    fn new(n: usize, k_max: usize, squared_singular: bool) -> Self {
+        let columns = n + k_max;
+        Self {
+            n,
+            basis: vec![0.0; n * columns],
+            rank: 0,
+            rows_t: vec![0.0; n * k_max],
+            support: vec![0; n * k_max],
+            support_len: vec![0; k_max],
+            jb: vec![0.0; k_max * columns],
+            residual: vec![0.0; 2 * k_max],
+            whitened: vec![0.0; k_max],
+            whitener: Whitener::new(k_max),
+            squared_singular,
+        }
+    }
+
+    /// Row `a` of the level (transposed), to fill.
+    fn row_mut(&mut self, a: usize) -> &mut [f64] {
+        &mut self.rows_t[a * self.n..(a + 1) * self.n]
+    }
+
+    /// Solves the level whose `k` rows are in `rows_t`: each `solutions[i]` moves by
+    /// `J_pre⁺ (targets[i] − J solutions[i])`, and the level's row space joins the basis.
+    fn solve<const R: usize>(
+        &mut self,
+        k: usize,
+        targets: [&[f64]; R],
+        solutions: [&mut [f64]; R],
+    ) {
+        let n = self.n;
+        let stride = n + self.whitener.t.nrows();
+        // Supports and residuals on the original rows.
+        for a in 0..k {
+            let row = &self.rows_t[a * n..(a + 1) * n];
+            let sup = &mut self.support[a * n..(a + 1) * n];
+            let mut len = 0;
+            for (i, &x) in row.iter().enumerate() {
+                if x != 0.0 {
+                    sup[len] = i;
+                    len += 1;
+                }
+            }
+            self.support_len[a] = len;
+            for (s, (target, x)) in targets.iter().zip(&solutions).enumerate() {
+                let sup = &self.support[a * n..a * n + len];
+                let jx: f64 = sup.iter().map(|&i| row[i] * x[i]).sum();
+                self.residual[s * k + a] = target[a] - jx;
+            }
+        }
+        // J_pre = J − (J B) Bᵀ.
+        if self.rank > 0 {
+            for a in 0..k {
+                let sup = &self.support[a * n..a * n + self.support_len[a]];
+                let row = &self.rows_t[a * n..(a + 1) * n];
+                for c in 0..self.rank {
+                    let col = &self.basis[c * n..(c + 1) * n];
+                    self.jb[a * stride + c] = sup.iter().map(|&i| row[i] * col[i]).sum();
+                }
+            }
+            for a in 0..k {
+                let (row, basis) = (&mut self.rows_t[a * n..(a + 1) * n], &self.basis);
+                for c in 0..self.rank {
+                    axpy(-self.jb[a * stride + c], &basis[c * n..(c + 1) * n], row);
+                }
+            }
+        }
+        // The Gram matrix of J_pre, and T with Tᵀ T = G⁺.
+        for a in 0..k {
+            for b in a..k {
+                let g = dot(
+                    &self.rows_t[a * n..(a + 1) * n],
+                    &self.rows_t[b * n..(b + 1) * n],
+                );
+                self.whitener.gram[(a, b)] = g;
+                self.whitener.gram[(b, a)] = g;
+            }
+        }
+        // At most `n` orthonormal directions exist; the buffer has room for `n + k_max`, so a
+        // level past round-off never writes out of it.
+        let capacity = self.basis.len() / n;
+        let r = self
+            .whitener
+            .factor(k, self.squared_singular)
+            .min(capacity - self.rank);
+        // W = J_preᵀ Tᵀ into the basis' next columns.
+        let t = &self.whitener.t;
+        for c in 0..r {
+            let col = &mut self.basis[(self.rank + c) * n..(self.rank + c + 1) * n];
+            col.fill(0.0);
+            for a in 0..k {
+                let tca = t[(c, a)];
+                if tca != 0.0 {
+                    axpy(tca, &self.rows_t[a * n..(a + 1) * n], col);
+                }
+            }
+        }
+        // x += W (T residual).
+        for (s, x) in solutions.into_iter().enumerate() {
+            for c in 0..r {
+                self.whitened[c] = (0..k).map(|a| t[(c, a)] * self.residual[s * k + a]).sum();
+            }
+            for c in 0..r {
+                let col = &self.basis[(self.rank + c) * n..(self.rank + c + 1) * n];
+                axpy(self.whitened[c], col, x);
+            }
+        }
+        self.rank += r;
+    }
+}
 
 /// The hierarchy's buffers and its results.
 #[derive(Debug, Clone)]
 pub(super) struct Hierarchy {
-    n_kin: DMatrix<f64>,
-    n_dyn: DMatrix<f64>,
-    contact_n_kin: DMatrix<f64>,
-    contact_n_dyn: DMatrix<f64>,
-    contact_ddq: DVector<f64>,
-    j_pre: DMatrix<f64>,
-    j_pre_pinv: DMatrix<f64>,
-    j_dyn: DMatrix<f64>,
-    j_dyn_bar: DMatrix<f64>,
-    task_vec: DVector<f64>,
-    ws: PinvWorkspace,
+    kinematic: Levels,
+    dynamic: Levels,
+    contact_rank: (usize, usize),
+    /// `y` of the contact level.
+    contact_y: Vec<f64>,
+    /// `M`-orthonormal coordinates of `q̈`.
+    y: Vec<f64>,
+    /// The dynamic level's targets `ẍ − J̇q̇`.
+    acc_target: Vec<f64>,
+    /// `D^{-1/2}`.
+    inv_sqrt_d: Vec<f64>,
     /// The joint position step `Δq`, rad (velocity indexing).
     pub delta_q: DVector<f64>,
     /// The commanded velocity `q̇_cmd`.
@@ -41,70 +219,65 @@ impl Hierarchy {
     pub fn new(nv: usize) -> Self {
         // The largest level: a task level, the contacts (12) or the joint-limit task (nv − 6).
         let k = MAX_TASK_ROWS.max(12).max(nv);
-        let n = nv;
         Self {
-            n_kin: DMatrix::zeros(n, n),
-            n_dyn: DMatrix::zeros(n, n),
-            contact_n_kin: DMatrix::zeros(n, n),
-            contact_n_dyn: DMatrix::zeros(n, n),
-            contact_ddq: DVector::zeros(n),
-            j_pre: DMatrix::zeros(k, n),
-            j_pre_pinv: DMatrix::zeros(n, k),
-            j_dyn: DMatrix::zeros(k, n),
-            j_dyn_bar: DMatrix::zeros(n, k),
-            task_vec: DVector::zeros(k),
-            ws: PinvWorkspace::new(k, n),
-            delta_q: DVector::zeros(n),
-            qdot: DVector::zeros(n),
-            ddq: DVector::zeros(n),
+            kinematic: Levels::new(nv, k, true),
+            dynamic: Levels::new(nv, k, false),
+            contact_rank: (0, 0),
+            contact_y: vec![0.0; nv],
+            y: vec![0.0; nv],
+            acc_target: vec![0.0; k],
+            inv_sqrt_d: vec![0.0; nv],
+            delta_q: DVector::zeros(nv),
+            qdot: DVector::zeros(nv),
+            ddq: DVector::zeros(nv),
         }
     }
 
-    /// The contact level, once per tick: the null-space projectors of the stance feet's
-    /// Jacobian and the acceleration that keeps the feet still (each pass of
-    /// [`Self::solve`] starts from them).
-    pub fn solve_contacts(&mut self, model: &Model, data: &Data, contacts: &ContactSet) {
-        self.n_kin.fill_with_identity();
-        self.n_dyn.fill_with_identity();
-        self.ddq.fill(0.0);
-        let nc = contacts.count;
-        if nc > 0 {
-            let (jc, k) = (&contacts.jc, 3 * nc);
-            pinv_into(jc, k, &mut self.ws, &mut self.j_pre_pinv);
-            gemm(
-                &mut self.n_kin,
-                -1.0,
-                &self.j_pre_pinv.columns(0, k),
-                &jc.rows(0, k),
-                1.0,
-            );
-            dynamically_consistent_pinv_into(model, data, jc, k, &mut self.ws, &mut self.j_dyn_bar);
-            gemm(
-                &mut self.n_dyn,
-                -1.0,
-                &self.j_dyn_bar.columns(0, k),
-                &jc.rows(0, k),
-                1.0,
-            );
-            self.ddq.gemv(
-                -1.0,
-                &self.j_dyn_bar.columns(0, k),
-                &contacts.drift.rows(0, k),
-                0.0,
-            );
+    /// Row `a` of the dynamic level: `Ĵᵀ = D^{-1/2} U⁻¹ jᵀ` of the Jacobian row `jᵀ` written there.
+    fn make_m_orthonormal(&mut self, model: &Model, data: &Data, a: usize) {
+        let row = self.dynamic.row_mut(a);
+        cholesky::solve_unit_upper_in_place(model, data, row).expect("sizes agree");
+        for (x, s) in row.iter_mut().zip(&self.inv_sqrt_d) {
+            *x *= s;
         }
-        self.contact_n_kin.copy_from(&self.n_kin);
-        self.contact_n_dyn.copy_from(&self.n_dyn);
-        self.contact_ddq.copy_from(&self.ddq);
+    }
+
+    /// The contact level, once per tick: the bases of the stance feet's rows and the
+    /// acceleration that keeps the feet still (each pass of [`Self::solve`] starts from them).
+    pub fn solve_contacts(&mut self, model: &Model, data: &Data, contacts: &ContactSet) {
+        for (s, d) in self.inv_sqrt_d.iter_mut().zip(data.chol_d.iter()) {
+            *s = 1.0 / d.sqrt();
+        }
+        self.kinematic.rank = 0;
+        self.dynamic.rank = 0;
+        self.y.fill(0.0);
+        let k = 3 * contacts.count;
+        if k > 0 {
+            for a in 0..k {
+                for (i, x) in self.kinematic.row_mut(a).iter_mut().enumerate() {
+                    *x = contacts.jc[(a, i)];
+                }
+                let (src, dst) = (&self.kinematic, &mut self.dynamic);
+                dst.rows_t[a * dst.n..(a + 1) * dst.n]
+                    .copy_from_slice(&src.rows_t[a * src.n..(a + 1) * src.n]);
+                self.make_m_orthonormal(model, data, a);
+                self.acc_target[a] = -contacts.drift[a];
+            }
+            // Δq and q̇ do not move on the contact level (its targets are zero).
+            self.kinematic.solve(k, [], []);
+            self.dynamic
+                .solve(k, [&self.acc_target[..k]], [self.y.as_mut_slice()]);
+        }
+        self.contact_rank = (self.kinematic.rank, self.dynamic.rank);
+        self.contact_y.copy_from_slice(&self.y);
     }
 
     /// `Δq`, `q̇_cmd` and `q̈_cmd` from the regular tasks of `stack`, inside the contact null
     /// space of [`Self::solve_contacts`], led by the joint-limit task's first `limited` rows
     /// (at [`LIMIT_ROW`]) if any.
     pub fn solve(&mut self, model: &Model, data: &Data, stack: &TaskStack, limited: usize) {
-        self.n_kin.copy_from(&self.contact_n_kin);
-        self.n_dyn.copy_from(&self.contact_n_dyn);
-        self.ddq.copy_from(&self.contact_ddq);
+        (self.kinematic.rank, self.dynamic.rank) = self.contact_rank;
+        self.y.copy_from_slice(&self.contact_y);
         self.delta_q.fill(0.0);
         self.qdot.fill(0.0);
         // The joint-limit task (rows from LIMIT_ROW) leads, when joints are held at limits.
@@ -116,50 +289,44 @@ impl Hierarchy {
                 (false, l) => stack.rows[l],
             };
             let limit_level = limited > 0 && level == 0;
-            let j = stack.j.rows(start, k);
-            // Kinematic levels: J_pre = J N, Δq += J_pre⁺ (e − J Δq), q̇ += J_pre⁺ (ẋ − J q̇).
-            gemm(&mut self.j_pre.rows_mut(0, k), 1.0, &j, &self.n_kin, 0.0);
-            pinv_into(&self.j_pre, k, &mut self.ws, &mut self.j_pre_pinv);
-            let pinv_k = self.j_pre_pinv.columns(0, k);
-            let mut t = self.task_vec.rows_mut(0, k);
-            t.copy_from(&stack.err.rows(start, k));
-            t.gemv(-1.0, &j, &self.delta_q, 1.0);
-            self.delta_q.gemv(1.0, &pinv_k, &t, 1.0);
-            t.copy_from(&stack.vel.rows(start, k));
-            t.gemv(-1.0, &j, &self.qdot, 1.0);
-            self.qdot.gemv(1.0, &pinv_k, &t, 1.0);
-            gemm(&mut self.n_kin, -1.0, &pinv_k, &self.j_pre.rows(0, k), 1.0);
+            for a in 0..k {
+                for (i, x) in self.kinematic.row_mut(a).iter_mut().enumerate() {
+                    *x = stack.j[(start + a, i)];
+                }
+            }
+            let n = self.kinematic.n;
+            if !limit_level {
+                for a in 0..k {
+                    let (src, dst) = (&self.kinematic, &mut self.dynamic);
+                    dst.rows_t[a * n..(a + 1) * n].copy_from_slice(&src.rows_t[a * n..(a + 1) * n]);
+                    self.make_m_orthonormal(model, data, a);
+                    self.acc_target[a] = stack.acc[start + a] - stack.drift[start + a];
+                }
+            }
+            // Kinematic level.
+            self.kinematic.solve(
+                k,
+                [
+                    &stack.err.as_slice()[start..start + k],
+                    &stack.vel.as_slice()[start..start + k],
+                ],
+                [self.delta_q.as_mut_slice(), self.qdot.as_mut_slice()],
+            );
             if limit_level {
                 // The joint-limit task shapes the joint targets only: q̈ and the torques
                 // stay those of the tasks (a held joint's PD does the holding), so a joint
                 // that touches its limit and leaves it again does not jolt the torques.
                 continue;
             }
-            // Dynamic level: q̈ += J̄_pre (ẍ − J̇q̇ − J q̈).
-            gemm(&mut self.j_dyn.rows_mut(0, k), 1.0, &j, &self.n_dyn, 0.0);
-            dynamically_consistent_pinv_into(
-                model,
-                data,
-                &self.j_dyn,
-                k,
-                &mut self.ws,
-                &mut self.j_dyn_bar,
-            );
-            t.copy_from(&stack.acc.rows(start, k));
-            t -= &stack.drift.rows(start, k);
-            t.gemv(-1.0, &j, &self.ddq, 1.0);
-            self.ddq.gemv(1.0, &self.j_dyn_bar.columns(0, k), &t, 1.0);
-            // N_i = N_{i−1}(I − J_pre⁺ J_pre) = N_{i−1} − J_pre⁺ J_pre, because N_{i−1} is a
-            // symmetric idempotent projector and J_pre = J N_{i−1} (so N_{i−1} J_pre⁺ = J_pre⁺);
-            // likewise for the dynamically consistent projector, which is idempotent and
-            // M⁻¹-symmetric. This costs O(k n²) per task instead of O(n³).
-            gemm(
-                &mut self.n_dyn,
-                -1.0,
-                &self.j_dyn_bar.columns(0, k),
-                &self.j_dyn.rows(0, k),
-                1.0,
-            );
+            // Dynamic level, in M-orthonormal coordinates.
+            self.dynamic
+                .solve(k, [&self.acc_target[..k]], [self.y.as_mut_slice()]);
         }
+        // q̈ = U⁻ᵀ D^{-1/2} y.
+        for ((a, y), s) in self.ddq.iter_mut().zip(&self.y).zip(&self.inv_sqrt_d) {
+            *a = y * s;
+        }
+        cholesky::solve_unit_upper_transposed_in_place(model, data, self.ddq.as_mut_slice())
+            .expect("sizes agree");
     }
 }

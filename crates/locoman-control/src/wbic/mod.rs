@@ -6,12 +6,14 @@
 //! 2. the prioritised tasks (torso position, torso orientation, swing feet / manipulated
 //!    grippers, gripper orientations), projected into the contact null space `N₀` and each
 //!    other's null spaces: `Δq`, `q̇_cmd` (Eq. 1, 5) with SVD pseudo-inverses and `q̈_cmd`
-//!    (Eq. 6) with dynamically consistent ones (Cholesky of `M`, no explicit `M⁻¹`);
+//!    (Eq. 6) with dynamically consistent ones (the tree-sparse factor of `M`, no explicit
+//!    `M⁻¹`, no projector formed: `hierarchy.rs` says how);
 //!    task accelerations are PD with the damping sign of Eq. 2 (`+Kd (ẋ_des − ẋ)`),
 //!    orientation errors by the SO(3) log map;
 //! 3. the QP of Eq. 7 over the base-acceleration relaxation `δ` and the stance forces `f`:
 //!    the full floating-base rows `M_b q̈ + h_b = J_c,bᵀ f` (the coupling `M_bj q̈_j` included),
-//!    friction pyramids and normal-force bounds, solved by [`crate::qp::GoldfarbIdnani`];
+//!    friction pyramids and normal-force bounds, solved by [`crate::qp::GoldfarbIdnani`] over
+//!    the forces alone once the equalities are eliminated (`contact_qp.rs`);
 //! 4. torques by Eq. 8, `τ = M q̈ + h − J_cᵀ f`, clipped to the actuator limits, and joint PD
 //!    targets `q_des = q + Δq`, `q̇_des = q̇_cmd` for Eq. 9.
 //!
@@ -42,7 +44,7 @@
 //! ([`WholeBodyController::set_stage_timing`]; `locoman bench wbc --stages` prints them).
 //!
 //! Nothing allocates per tick: every matrix is sized once for the largest stack, and the
-//! pseudo-inverses run on preallocated buffers ([`pinv`] module doc).
+//! pseudo-inverses run on preallocated buffers (`pinv.rs`; [`pinv`] is the SVD reference).
 
 mod command;
 mod config;
@@ -54,7 +56,6 @@ mod joint_limits;
 mod pinv;
 mod rigid_body;
 mod safety;
-mod small_gemm;
 mod stages;
 mod tasks;
 mod torques;
@@ -65,7 +66,7 @@ pub use command::{
 };
 pub use config::{QpSolver, WbcConfig};
 pub use error::{SafetyQuantity, WbcError};
-pub use pinv::{dynamically_consistent_pinv_into, pinv, pinv_into, PinvWorkspace, PINV_TOLERANCE};
+pub use pinv::{pinv, PINV_TOLERANCE};
 pub use safety::DELTA_Q_CLAMP_BAND;
 pub use stages::WbcStage;
 

@@ -1,49 +1,20 @@
-//! Pseudo-inverses used by the task hierarchy, allocation-free.
+//! The pseudo-inverses of the task hierarchy, allocation-free, through the small Gram matrix
+//! of a task's rows: [`Whitener`] factors `G = J Jᵀ` (or `J M⁻¹ Jᵀ` in `M`-orthonormal
+//! coordinates) so that `J⁺ = Jᵀ G⁺` is applied without being formed.
 //!
-//! `J⁺ = Jᵀ (J Jᵀ)⁺`, with `(J Jᵀ)⁺` from the eigen-decomposition of the small Gram matrix
-//! (cyclic Jacobi, written here because it runs on preallocated buffers; nalgebra's SVD
-//! allocates). The eigenvalues of `J Jᵀ` are the squared singular values of `J`, so this is the
-//! SVD pseudo-inverse with singular values below `PINV_TOLERANCE · max(1, σ_max)` treated as
-//! zero (an absolute floor of 1e-6 for Jacobians in metres and radians, relative for large ones).
-//!
-//! The dynamically consistent inverse `J̄ = M⁻¹ Jᵀ (J M⁻¹ Jᵀ)⁺` gets `M⁻¹ Jᵀ` from the
-//! tree-sparse factor of `M` (never an explicit inverse) and inverts the small `J M⁻¹ Jᵀ` the same
-//! way, so rank-deficient tasks do not blow up.
+//! `G⁺` comes from the Cholesky factor when no eigenvalue falls under the threshold, else from
+//! the eigen-decomposition (cyclic Jacobi, written here because it runs on preallocated
+//! buffers; nalgebra's SVD allocates). The eigenvalues of `J Jᵀ` are the squared singular
+//! values of `J`, so this is the SVD pseudo-inverse with singular values below
+//! `PINV_TOLERANCE · max(1, σ_max)` treated as zero (an absolute floor of 1e-6 for Jacobians in
+//! metres and radians, relative for large ones); the dynamically consistent inverse applies
+//! the threshold to the eigenvalues of `J M⁻¹ Jᵀ` themselves, so rank-deficient tasks do not
+//! blow up.
 
-use super::small_gemm::{gemm, gemm_tr};
-use locoman_dynamics::algorithm::cholesky;
-use locoman_dynamics::Data;
-use locoman_model::Model;
 use nalgebra::{DMatrix, DVector};
 
 /// Singular-value threshold of the pseudo-inverses (see the module doc).
 pub const PINV_TOLERANCE: f64 = 1e-6;
-
-/// Scratch space for pseudo-inverses of matrices with up to `k_max` rows and `n` columns.
-#[derive(Debug, Clone)]
-pub struct PinvWorkspace {
-    gram: DMatrix<f64>,
-    vecs: DMatrix<f64>,
-    inv: DMatrix<f64>,
-    tmp: DMatrix<f64>,
-    values: DVector<f64>,
-    /// `M⁻¹ Jᵀ`, n × k_max.
-    minv_jt: DMatrix<f64>,
-}
-
-impl PinvWorkspace {
-    /// Buffers for up to `k_max` rows of `n` columns.
-    pub fn new(k_max: usize, n: usize) -> Self {
-        Self {
-            gram: DMatrix::zeros(k_max, k_max),
-            vecs: DMatrix::zeros(k_max, k_max),
-            inv: DMatrix::zeros(k_max, k_max),
-            tmp: DMatrix::zeros(n, k_max),
-            values: DVector::zeros(k_max),
-            minv_jt: DMatrix::zeros(n, k_max),
-        }
-    }
-}
 
 /// Eigen-decomposition of the symmetric `k × k` top-left block of `a` by cyclic Jacobi
 /// rotations: eigenvalues into `values`, eigenvectors into the columns of `vecs`. `a` is
@@ -106,167 +77,14 @@ fn symmetric_eigen(
     }
 }
 
-/// Inverse of the symmetric positive definite `k × k` block of `ws.gram` into `ws.inv` by
-/// Cholesky; `None` if a pivot is not positive. Returns the Frobenius norm of the inverse.
-fn spd_inverse(ws: &mut PinvWorkspace, k: usize) -> Option<f64> {
-    // L (lower) into `vecs`.
-    let (a, l) = (&ws.gram, &mut ws.vecs);
-    for i in 0..k {
-        for j in 0..=i {
-            let mut s = a[(i, j)];
-            for t in 0..j {
-                s -= l[(i, t)] * l[(j, t)];
-            }
-            if i == j {
-                if s.is_nan() || s <= 0.0 {
-                    return None;
-                }
-                l[(i, i)] = s.sqrt();
-            } else {
-                l[(i, j)] = s / l[(j, j)];
-            }
-        }
-    }
-    // inv = L⁻ᵀ L⁻¹, column by column: solve L y = e_c, then Lᵀ x = y.
-    let mut frob = 0.0;
-    for c in 0..k {
-        for i in 0..k {
-            let mut s = if i == c { 1.0 } else { 0.0 };
-            for t in 0..i {
-                s -= l[(i, t)] * ws.values[t];
-            }
-            ws.values[i] = s / l[(i, i)];
-        }
-        for i in (0..k).rev() {
-            let mut s = ws.values[i];
-            for t in i + 1..k {
-                s -= l[(t, i)] * ws.inv[(t, c)];
-            }
-            let x = s / l[(i, i)];
-            ws.inv[(i, c)] = x;
-            frob += x * x;
-        }
-    }
-    Some(frob.sqrt())
-}
-
-/// `ws.inv = (sym)⁺` for the symmetric positive semi-definite `k × k` block in `ws.gram`, with
-/// eigenvalues below the threshold treated as zero. Fast path: when the Cholesky inverse exists
-/// and `1 / ‖A⁻¹‖_F` (a lower bound of the smallest eigenvalue) clears the threshold, no
-/// eigenvalue is cut and the inverse *is* the pseudo-inverse; otherwise the eigen-decomposition
-/// decides.
-fn psd_pinv(ws: &mut PinvWorkspace, k: usize, squared_singular: bool) {
-    let lmax_bound = (0..k).map(|i| ws.gram[(i, i)]).sum::<f64>(); // trace ≥ λ_max
-    let smax_bound = if squared_singular {
-        lmax_bound.max(0.0).sqrt()
-    } else {
-        lmax_bound
-    };
-    let tol_fast = PINV_TOLERANCE * smax_bound.max(1.0);
-    let cut_fast = if squared_singular {
-        tol_fast * tol_fast
-    } else {
-        tol_fast
-    };
-    if let Some(frob) = spd_inverse(ws, k) {
-        if frob.is_finite() && 1.0 / frob > cut_fast {
-            return;
-        }
-    }
-    symmetric_eigen(&mut ws.gram, k, &mut ws.vecs, &mut ws.values);
-    let lmax = (0..k).fold(0.0f64, |m, i| m.max(ws.values[i]));
-    // For a Gram matrix the eigenvalues are σ²: compare σ with the threshold.
-    let smax = if squared_singular {
-        lmax.max(0.0).sqrt()
-    } else {
-        lmax
-    };
-    let tol = PINV_TOLERANCE * smax.max(1.0);
-    let cut = if squared_singular { tol * tol } else { tol };
-    for i in 0..k {
-        for j in 0..k {
-            let mut s = 0.0;
-            for e in 0..k {
-                let l = ws.values[e];
-                if l > cut {
-                    s += ws.vecs[(i, e)] * ws.vecs[(j, e)] / l;
-                }
-            }
-            ws.inv[(i, j)] = s;
-        }
-    }
-}
-
-/// `out (n × k) = J⁺` for the first `k` rows of `j` (k × n or taller).
-pub fn pinv_into(j: &DMatrix<f64>, k: usize, ws: &mut PinvWorkspace, out: &mut DMatrix<f64>) {
-    let n = j.ncols();
-    let jk = j.rows(0, k);
-    // Gram matrix J Jᵀ (symmetric: the upper triangle, mirrored).
-    for r in 0..k {
-        for c in r..k {
-            let v = jk.row(r).dot(&jk.row(c));
-            ws.gram[(r, c)] = v;
-            ws.gram[(c, r)] = v;
-        }
-    }
-    psd_pinv(ws, k, true);
-    gemm_tr(
-        &mut out.view_mut((0, 0), (n, k)),
-        1.0,
-        &jk,
-        &ws.inv.view((0, 0), (k, k)),
-        0.0,
-    );
-}
-
-/// `out (n × k) = J̄ = M⁻¹ Jᵀ (J M⁻¹ Jᵀ)⁺` for the first `k` rows of `j`, with `M` already
-/// factorised in `data`.
-pub fn dynamically_consistent_pinv_into(
-    model: &Model,
-    data: &Data,
-    j: &DMatrix<f64>,
-    k: usize,
-    ws: &mut PinvWorkspace,
-    out: &mut DMatrix<f64>,
-) {
-    let n = j.ncols();
-    for c in 0..k {
-        for r in 0..n {
-            ws.minv_jt[(r, c)] = j[(c, r)];
-        }
-        let col = &mut ws.minv_jt.as_mut_slice()[c * n..(c + 1) * n];
-        cholesky::solve_in_place(model, data, col).expect("sizes agree");
-    }
-    let jk = j.rows(0, k);
-    gemm(
-        &mut ws.gram.view_mut((0, 0), (k, k)),
-        1.0,
-        &jk,
-        &ws.minv_jt.columns(0, k),
-        0.0,
-    );
-    // Symmetrise against round-off before the eigen-decomposition.
-    for r in 0..k {
-        for c in r + 1..k {
-            let m = 0.5 * (ws.gram[(r, c)] + ws.gram[(c, r)]);
-            ws.gram[(r, c)] = m;
-            ws.gram[(c, r)] = m;
-        }
-    }
-    psd_pinv(ws, k, false);
-    gemm(
-        &mut out.view_mut((0, 0), (n, k)),
-        1.0,
-        &ws.minv_jt.columns(0, k),
-        &ws.inv.view((0, 0), (k, k)),
-        0.0,
-    );
-    let _ = &ws.tmp;
-}
-
 /// Reference Moore–Penrose pseudo-inverse by nalgebra's SVD (allocates; for tests), same
-/// threshold.
+/// threshold. A wide matrix goes through its transpose: nalgebra 0.35's SVD of a wide,
+/// rank-deficient matrix does not recompose it (a 2 × 24 matrix of rank 1 came back 2.2 off),
+/// while the tall one is exact.
 pub fn pinv(a: &DMatrix<f64>) -> DMatrix<f64> {
+    if a.nrows() < a.ncols() {
+        return pinv(&a.transpose()).transpose();
+    }
     let svd = a.clone().svd(true, true);
     let smax = svd.singular_values.iter().fold(0.0f64, |m, s| m.max(*s));
     let tol = PINV_TOLERANCE * smax.max(1.0);
@@ -279,4 +97,184 @@ pub fn pinv(a: &DMatrix<f64>) -> DMatrix<f64> {
         }
     }
     out
+}
+
+/// Scratch space and result of [`Whitener::factor`] for Gram matrices up to `k_max × k_max`.
+///
+/// For a symmetric positive semi-definite `G` (a Gram matrix `J Jᵀ`) it finds `T` (`r × k`)
+/// with `Tᵀ T = G⁺`, thresholded exactly as the pseudo-inverses above: then
+/// `W = Jᵀ Tᵀ` (`n × r`) is an orthonormal basis of `J`'s row space, `W Wᵀ = J⁺ J`, and
+/// `J⁺ t = W (T t)`. Fast path: the Cholesky factor `G = L Lᵀ`, `T = L⁻¹`, when
+/// `1 / ‖G⁻¹‖_F` clears the threshold (no eigenvalue is cut); otherwise the eigen-decomposition
+/// `G = V Λ Vᵀ` and `T = Λ_r^{-1/2} V_rᵀ` over the eigenvalues kept.
+#[derive(Debug, Clone)]
+pub(super) struct Whitener {
+    /// `G`, column-major `k_max × k_max`; overwritten by the factorisation.
+    pub gram: DMatrix<f64>,
+    /// `T`, row `c` at `t[(c, ..)]`, `k_max × k_max`.
+    pub t: DMatrix<f64>,
+    /// Rows of `T` of the last factorisation.
+    pub rank: usize,
+    l: DMatrix<f64>,
+    vecs: DMatrix<f64>,
+    values: DVector<f64>,
+}
+
+impl Whitener {
+    /// Buffers for Gram matrices up to `k_max × k_max`.
+    pub fn new(k_max: usize) -> Self {
+        Self {
+            gram: DMatrix::zeros(k_max, k_max),
+            t: DMatrix::zeros(k_max, k_max),
+            rank: 0,
+            l: DMatrix::zeros(k_max, k_max),
+            vecs: DMatrix::zeros(k_max, k_max),
+            values: DVector::zeros(k_max),
+        }
+    }
+
+    /// Factors the `k × k` block of `gram` (see the type's doc); `squared_singular`: its
+    /// eigenvalues are squared singular values of `J` (the kinematic pseudo-inverse), else the
+    /// threshold applies to the eigenvalues themselves (the dynamically consistent one).
+    /// Returns the rank kept.
+    pub fn factor(&mut self, k: usize, squared_singular: bool) -> usize {
+        let trace = (0..k).map(|i| self.gram[(i, i)]).sum::<f64>(); // ≥ λ_max
+        let cut = |lmax: f64| {
+            let smax = if squared_singular {
+                lmax.max(0.0).sqrt()
+            } else {
+                lmax
+            };
+            let tol = PINV_TOLERANCE * smax.max(1.0);
+            if squared_singular {
+                tol * tol
+            } else {
+                tol
+            }
+        };
+        if self.cholesky_inverse(k) {
+            // ‖G⁻¹‖_F with G⁻¹ = Tᵀ T.
+            let mut frob2 = 0.0;
+            for i in 0..k {
+                for j in 0..k {
+                    let mut s = 0.0;
+                    for c in i.max(j)..k {
+                        s += self.t[(c, i)] * self.t[(c, j)];
+                    }
+                    frob2 += s * s;
+                }
+            }
+            let frob = frob2.sqrt();
+            if frob.is_finite() && 1.0 / frob > cut(trace) {
+                self.rank = k;
+                return k;
+            }
+        }
+        symmetric_eigen(&mut self.gram, k, &mut self.vecs, &mut self.values);
+        let lmax = (0..k).fold(0.0f64, |m, i| m.max(self.values[i]));
+        let cut = cut(lmax);
+        let mut r = 0;
+        for e in 0..k {
+            let l = self.values[e];
+            if l > cut {
+                let s = 1.0 / l.sqrt();
+                for a in 0..k {
+                    self.t[(r, a)] = self.vecs[(a, e)] * s;
+                }
+                r += 1;
+            }
+        }
+        self.rank = r;
+        r
+    }
+
+    /// `G = L Lᵀ` and `T = L⁻¹` (lower triangular, zero above); false if a pivot is not
+    /// positive.
+    fn cholesky_inverse(&mut self, k: usize) -> bool {
+        let (a, l) = (&self.gram, &mut self.l);
+        for i in 0..k {
+            for j in 0..=i {
+                let mut s = a[(i, j)];
+                for t in 0..j {
+                    s -= l[(i, t)] * l[(j, t)];
+                }
+                if i == j {
+                    if s.is_nan() || s <= 0.0 {
+                        return false;
+                    }
+                    l[(i, i)] = s.sqrt();
+                } else {
+                    l[(i, j)] = s / l[(j, j)];
+                }
+            }
+        }
+        // L⁻¹ column by column: L x = e_c.
+        let t = &mut self.t;
+        for c in 0..k {
+            for i in 0..c {
+                t[(i, c)] = 0.0;
+            }
+            for i in c..k {
+                let mut s = if i == c { 1.0 } else { 0.0 };
+                for p in c..i {
+                    s -= l[(i, p)] * t[(p, c)];
+                }
+                t[(i, c)] = s / l[(i, i)];
+            }
+        }
+        true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// `Jᵀ Tᵀ T` (= `J⁺` by the whitener) and `W = Jᵀ Tᵀ`.
+    fn whitened_pinv(j: &DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+        let k = j.nrows();
+        let mut w = Whitener::new(k);
+        w.gram
+            .view_mut((0, 0), (k, k))
+            .copy_from(&(j * j.transpose()));
+        let r = w.factor(k, true);
+        let t = w.t.view((0, 0), (r, k)).into_owned();
+        let basis = j.transpose() * t.transpose();
+        (&basis * &t, basis)
+    }
+
+    proptest! {
+        /// Against nalgebra's SVD, full-rank and with repeated rows (rank deficient): the same
+        /// pseudo-inverse, and an orthonormal basis of the row space.
+        #[test]
+        fn the_whitener_gives_the_svd_pseudo_inverse(
+            entries in proptest::collection::vec(-1.0f64..1.0, 6 * 24),
+            k in 1usize..=6,
+            repeat in any::<bool>(),
+        ) {
+            let mut j = DMatrix::from_row_slice(6, 24, &entries).rows(0, k).into_owned();
+            if repeat && k > 1 {
+                let first = j.row(0).into_owned();
+                j.row_mut(k - 1).copy_from(&(first * 2.0));
+            }
+            let (p, basis) = whitened_pinv(&j);
+            let reference = pinv(&j);
+            // Relative to the pseudo-inverse's size (near-singular draws make it large).
+            let error = (&p - &reference).amax() / reference.amax().max(1.0);
+            prop_assert!(error < 1e-9, "{error} (entries up to {})", reference.amax());
+            let gram = basis.transpose() * &basis;
+            let identity = DMatrix::<f64>::identity(gram.nrows(), gram.ncols());
+            prop_assert!((gram - identity).amax() < 1e-9);
+            // The rank the SVD sees with the same threshold.
+            let svd = j.transpose().svd(false, false);
+            let smax = svd.singular_values.max();
+            let rank = svd
+                .singular_values
+                .iter()
+                .filter(|s| **s > PINV_TOLERANCE * smax.max(1.0))
+                .count();
+            prop_assert_eq!(basis.ncols(), rank);
+        }
+    }
 }

@@ -86,26 +86,55 @@ pub fn decompose(model: &Model, data: &mut Data) -> Result<(), DynamicsError> {
 
 /// Solves `M x = b` in place (`b` becomes `x`) with the factor of [`decompose`].
 pub fn solve_in_place(model: &Model, data: &Data, b: &mut [f64]) -> Result<(), DynamicsError> {
-    let n = model.nv;
-    if b.len() != n {
+    solve_unit_upper_in_place(model, data, b)?;
+    for (x, dk) in b.iter_mut().zip(data.chol_d.iter()) {
+        *x /= dk;
+    }
+    solve_unit_upper_transposed_in_place(model, data, b)
+}
+
+fn check_length(model: &Model, b: &[f64]) -> Result<(), DynamicsError> {
+    if b.len() != model.nv {
         return Err(DynamicsError::WrongLength {
             what: "b",
-            expected: n,
+            expected: model.nv,
             got: b.len(),
         });
     }
-    let u = &data.chol_u;
-    // U y = b, from the last row up.
+    Ok(())
+}
+
+/// Solves `U y = b` in place with the unit upper-triangular factor of [`decompose`] (the first
+/// half of [`solve_in_place`]): with `D` this gives `M⁻¹ = U⁻ᵀ D⁻¹ U⁻¹` in halves, e.g. the
+/// `M`-orthonormal coordinates `D^{-1/2} U⁻¹ Jᵀ` of a Jacobian. A `b` that is zero on a DoF and
+/// all its descendants stays exactly zero there.
+pub fn solve_unit_upper_in_place(
+    model: &Model,
+    data: &Data,
+    b: &mut [f64],
+) -> Result<(), DynamicsError> {
+    check_length(model, b)?;
+    let (n, u) = (model.nv, &data.chol_u);
+    // From the last row up.
     for i in (0..n).rev() {
         let end = model.dof_subtree_end[i];
         if end > i + 1 {
             b[i] -= dot(&u[i * n + i + 1..i * n + end], &b[i + 1..end]);
         }
     }
-    for (x, dk) in b.iter_mut().zip(data.chol_d.iter()) {
-        *x /= dk;
-    }
-    // Uᵀ x = z, from the first row down: once x_i is final, remove it from its descendants.
+    Ok(())
+}
+
+/// Solves `Uᵀ x = z` in place with the factor of [`decompose`] (the last half of
+/// [`solve_in_place`]).
+pub fn solve_unit_upper_transposed_in_place(
+    model: &Model,
+    data: &Data,
+    b: &mut [f64],
+) -> Result<(), DynamicsError> {
+    check_length(model, b)?;
+    let (n, u) = (model.nv, &data.chol_u);
+    // From the first row down: once x_i is final, remove it from its descendants.
     for i in 0..n {
         let end = model.dof_subtree_end[i];
         let xi = b[i];
@@ -134,4 +163,42 @@ pub fn solve_matrix(model: &Model, data: &Data, b: &mut DMatrix<f64>) -> Result<
         solve_in_place(model, data, col.as_mut_slice())?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algorithm::crba;
+    use crate::sampling::random_state;
+    use rand::SeedableRng;
+
+    /// The halves give `M`-orthonormal coordinates: the columns of `Z = U⁻ᵀ D^{-1/2}` satisfy
+    /// `Zᵀ M Z = I`, and `U⁻¹` keeps a right-hand side's zeros on a DoF and its subtree.
+    #[test]
+    fn the_half_solves_give_m_orthonormal_coordinates() {
+        let model = locoman_model::assets::locoman();
+        let mut data = Data::new(&model);
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(5);
+        let (q, _, _) = random_state(&model, &mut rng);
+        crba::crba(&model, &mut data, &q).unwrap();
+        decompose(&model, &mut data).unwrap();
+        let n = model.nv;
+        let mut z = DMatrix::zeros(n, n);
+        for c in 0..n {
+            let mut col = vec![0.0; n];
+            col[c] = 1.0 / data.chol_d[c].sqrt();
+            solve_unit_upper_transposed_in_place(&model, &data, &mut col).unwrap();
+            z.column_mut(c).copy_from_slice(&col);
+        }
+        let identity = z.transpose() * &data.mass_matrix * &z;
+        assert!((identity - DMatrix::<f64>::identity(n, n)).amax() < 1e-9);
+        // A right-hand side on the last DoF alone: U⁻¹ touches only its ancestors.
+        let mut b = vec![0.0; n];
+        b[n - 1] = 1.0;
+        solve_unit_upper_in_place(&model, &data, &mut b).unwrap();
+        for (i, x) in b.iter().enumerate() {
+            let ancestor = i == n - 1 || model.dof_ancestors[n - 1].contains(&i);
+            assert!(ancestor || *x == 0.0, "DoF {i}: {x}");
+        }
+    }
 }
