@@ -66,9 +66,10 @@ struct Levels {
     rank: usize,
     /// The level's rows, transposed (`n × k`), then `J_preᵀ`.
     rows_t: Vec<f64>,
-    /// The nonzero entries of each row, `n` slots per row.
-    support: Vec<usize>,
-    support_len: Vec<usize>,
+    /// The runs of nonzero entries of each row, `[start, end)`, up to `n / 2 + 1` per row
+    /// (a frame's row is the base and one limb: two or three runs).
+    runs: Vec<(usize, usize)>,
+    run_count: Vec<usize>,
     /// `J B`, `k × rank` (row `a` at `a * n_max`).
     jb: Vec<f64>,
     /// Each solution's residual `b − J x`, `k` per solution.
@@ -88,8 +89,8 @@ impl Levels {
             basis: vec![0.0; n * columns],
             rank: 0,
             rows_t: vec![0.0; n * k_max],
-            support: vec![0; n * k_max],
-            support_len: vec![0; k_max],
+            runs: vec![(0, 0); (n / 2 + 1) * k_max],
+            run_count: vec![0; k_max],
             jb: vec![0.0; k_max * columns],
             residual: vec![0.0; 2 * k_max],
             whitened: vec![0.0; k_max],
@@ -113,32 +114,41 @@ impl Levels {
     ) {
         let n = self.n;
         let stride = n + self.whitener.t.nrows();
-        // Supports and residuals on the original rows.
+        let max_runs = n / 2 + 1;
+        // Runs of nonzeros and residuals on the original rows.
         for a in 0..k {
             let row = &self.rows_t[a * n..(a + 1) * n];
-            let sup = &mut self.support[a * n..(a + 1) * n];
-            let mut len = 0;
-            for (i, &x) in row.iter().enumerate() {
-                if x != 0.0 {
-                    sup[len] = i;
-                    len += 1;
+            let runs = &mut self.runs[a * max_runs..(a + 1) * max_runs];
+            let mut count = 0;
+            let mut i = 0;
+            while i < n {
+                if row[i] == 0.0 {
+                    i += 1;
+                    continue;
                 }
+                let start = i;
+                while i < n && row[i] != 0.0 {
+                    i += 1;
+                }
+                runs[count] = (start, i);
+                count += 1;
             }
-            self.support_len[a] = len;
+            self.run_count[a] = count;
+            let runs = &self.runs[a * max_runs..a * max_runs + count];
             for (s, (target, x)) in targets.iter().zip(&solutions).enumerate() {
-                let sup = &self.support[a * n..a * n + len];
-                let jx: f64 = sup.iter().map(|&i| row[i] * x[i]).sum();
+                let jx: f64 = runs.iter().map(|&(b, e)| dot(&row[b..e], &x[b..e])).sum();
                 self.residual[s * k + a] = target[a] - jx;
             }
         }
         // J_pre = J − (J B) Bᵀ.
         if self.rank > 0 {
             for a in 0..k {
-                let sup = &self.support[a * n..a * n + self.support_len[a]];
+                let runs = &self.runs[a * max_runs..a * max_runs + self.run_count[a]];
                 let row = &self.rows_t[a * n..(a + 1) * n];
                 for c in 0..self.rank {
                     let col = &self.basis[c * n..(c + 1) * n];
-                    self.jb[a * stride + c] = sup.iter().map(|&i| row[i] * col[i]).sum();
+                    self.jb[a * stride + c] =
+                        runs.iter().map(|&(b, e)| dot(&row[b..e], &col[b..e])).sum();
                 }
             }
             for a in 0..k {
@@ -236,7 +246,7 @@ impl Hierarchy {
     /// Row `a` of the dynamic level: `Ĵᵀ = D^{-1/2} U⁻¹ jᵀ` of the Jacobian row `jᵀ` written there.
     fn make_m_orthonormal(&mut self, model: &Model, data: &Data, a: usize) {
         let row = self.dynamic.row_mut(a);
-        cholesky::solve_unit_upper_in_place(model, data, row).expect("sizes agree");
+        cholesky::solve_unit_upper_sparse_in_place(model, data, row).expect("sizes agree");
         for (x, s) in row.iter_mut().zip(&self.inv_sqrt_d) {
             *x *= s;
         }

@@ -77,26 +77,33 @@ fn symmetric_eigen(
     }
 }
 
-/// Reference Moore–Penrose pseudo-inverse by nalgebra's SVD (allocates; for tests), same
-/// threshold. A wide matrix goes through its transpose: nalgebra 0.35's SVD of a wide,
-/// rank-deficient matrix does not recompose it (a 2 × 24 matrix of rank 1 came back 2.2 off),
-/// while the tall one is exact.
+/// Reference Moore–Penrose pseudo-inverse (allocates; for tests), same threshold, by
+/// nalgebra's symmetric eigen-decomposition of the smaller Gram matrix: `A⁺ = Aᵀ (A Aᵀ)⁺` for a
+/// wide `A`, `(Aᵀ A)⁺ Aᵀ` for a tall one, eigenvalues `σ²` at or under `tol²` dropped. Not
+/// nalgebra's SVD: in 0.35 it mis-factors exactly rank-deficient matrices (a 2 × 24 matrix of
+/// rank 1 came back 2.2 off its recomposition, and its transpose's pseudo-inverse 0.05 off).
 pub fn pinv(a: &DMatrix<f64>) -> DMatrix<f64> {
-    if a.nrows() < a.ncols() {
-        return pinv(&a.transpose()).transpose();
-    }
-    let svd = a.clone().svd(true, true);
-    let smax = svd.singular_values.iter().fold(0.0f64, |m, s| m.max(*s));
-    let tol = PINV_TOLERANCE * smax.max(1.0);
-    let u = svd.u.as_ref().expect("computed");
-    let vt = svd.v_t.as_ref().expect("computed");
-    let mut out = DMatrix::zeros(a.ncols(), a.nrows());
-    for (k, s) in svd.singular_values.iter().enumerate() {
-        if *s > tol {
-            out += (vt.row(k).transpose() / *s) * u.column(k).transpose();
+    let wide = a.nrows() <= a.ncols();
+    let gram = if wide {
+        a * a.transpose()
+    } else {
+        a.transpose() * a
+    };
+    let eigen = nalgebra::SymmetricEigen::new(gram);
+    let lmax = eigen.eigenvalues.iter().fold(0.0f64, |m, l| m.max(*l));
+    let tol = PINV_TOLERANCE * lmax.max(0.0).sqrt().max(1.0);
+    let mut inverse = DMatrix::zeros(eigen.eigenvalues.len(), eigen.eigenvalues.len());
+    for (k, l) in eigen.eigenvalues.iter().enumerate() {
+        if *l > tol * tol {
+            let v = eigen.eigenvectors.column(k);
+            inverse += (v * v.transpose()) / *l;
         }
     }
-    out
+    if wide {
+        a.transpose() * inverse
+    } else {
+        inverse * a.transpose()
+    }
 }
 
 /// Scratch space and result of [`Whitener::factor`] for Gram matrices up to `k_max × k_max`.
@@ -153,19 +160,18 @@ impl Whitener {
             }
         };
         if self.cholesky_inverse(k) {
-            // ‖G⁻¹‖_F with G⁻¹ = Tᵀ T.
+            // ‖G⁻¹‖_F = ‖Tᵀ T‖_F ≤ ‖T‖_F², so 1 / ‖T‖_F² ≤ λ_min: when it clears the threshold,
+            // no eigenvalue is cut (a bound within √k of the one from ‖G⁻¹‖_F itself).
+            let t = self.t.as_slice();
+            let rows = self.t.nrows();
             let mut frob2 = 0.0;
-            for i in 0..k {
-                for j in 0..k {
-                    let mut s = 0.0;
-                    for c in i.max(j)..k {
-                        s += self.t[(c, i)] * self.t[(c, j)];
-                    }
-                    frob2 += s * s;
-                }
+            for c in 0..k {
+                frob2 += t[c * rows + c..c * rows + k]
+                    .iter()
+                    .map(|x| x * x)
+                    .sum::<f64>();
             }
-            let frob = frob2.sqrt();
-            if frob.is_finite() && 1.0 / frob > cut(trace) {
+            if frob2.is_finite() && 1.0 / frob2 > cut(trace) {
                 self.rank = k;
                 return k;
             }
@@ -245,7 +251,7 @@ mod tests {
     }
 
     proptest! {
-        /// Against nalgebra's SVD, full-rank and with repeated rows (rank deficient): the same
+        /// Against the reference pseudo-inverse, full-rank and with repeated rows (rank deficient): the same
         /// pseudo-inverse, and an orthonormal basis of the row space.
         #[test]
         fn the_whitener_gives_the_svd_pseudo_inverse(
@@ -266,14 +272,12 @@ mod tests {
             let gram = basis.transpose() * &basis;
             let identity = DMatrix::<f64>::identity(gram.nrows(), gram.ncols());
             prop_assert!((gram - identity).amax() < 1e-9);
-            // The rank the SVD sees with the same threshold.
-            let svd = j.transpose().svd(false, false);
-            let smax = svd.singular_values.max();
-            let rank = svd
-                .singular_values
-                .iter()
-                .filter(|s| **s > PINV_TOLERANCE * smax.max(1.0))
-                .count();
+            // The rank the SVD sees with the same threshold (singular values from the
+            // eigenvalues of J Jᵀ; see `pinv` on nalgebra's SVD).
+            let values = nalgebra::SymmetricEigen::new(&j * j.transpose()).eigenvalues;
+            let lmax = values.max();
+            let tol = PINV_TOLERANCE * lmax.max(0.0).sqrt().max(1.0);
+            let rank = values.iter().filter(|l| **l > tol * tol).count();
             prop_assert_eq!(basis.ncols(), rank);
         }
     }

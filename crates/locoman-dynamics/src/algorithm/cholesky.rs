@@ -125,6 +125,54 @@ pub fn solve_unit_upper_in_place(
     Ok(())
 }
 
+/// [`solve_unit_upper_in_place`] for a sparse `b` (a frame Jacobian's row: the base and one
+/// limb): only the DoFs that are nonzero or ancestors of a nonzero are touched, each with a dot
+/// product over its nonzero descendants alone. Same result; models with more than 64 DoFs take
+/// the dense path.
+pub fn solve_unit_upper_sparse_in_place(
+    model: &Model,
+    data: &Data,
+    b: &mut [f64],
+) -> Result<(), DynamicsError> {
+    check_length(model, b)?;
+    let n = model.nv;
+    if n > 64 {
+        return solve_unit_upper_in_place(model, data, b);
+    }
+    // The nonzeros and their ancestors, as a bit set.
+    let mut set = 0u64;
+    for (k, x) in b.iter().enumerate() {
+        if *x != 0.0 && set & (1 << k) == 0 {
+            set |= 1 << k;
+            for &a in &model.dof_ancestors[k] {
+                set |= 1 << a;
+            }
+        }
+    }
+    let u = &data.chol_u;
+    let mut rows = set;
+    while rows != 0 {
+        let i = 63 - rows.leading_zeros() as usize;
+        rows &= !(1 << i);
+        let end = model.dof_subtree_end[i];
+        // Descendants i+1..end that are in the set.
+        let below = if end >= 64 {
+            u64::MAX
+        } else {
+            (1u64 << end) - 1
+        };
+        let mut cols = set & below & !((1u64 << (i + 1)) - 1);
+        let mut s = 0.0;
+        while cols != 0 {
+            let k = cols.trailing_zeros() as usize;
+            cols &= cols - 1;
+            s += u[i * n + k] * b[k];
+        }
+        b[i] -= s;
+    }
+    Ok(())
+}
+
 /// Solves `Uᵀ x = z` in place with the factor of [`decompose`] (the last half of
 /// [`solve_in_place`]).
 pub fn solve_unit_upper_transposed_in_place(
@@ -192,6 +240,17 @@ mod tests {
         }
         let identity = z.transpose() * &data.mass_matrix * &z;
         assert!((identity - DMatrix::<f64>::identity(n, n)).amax() < 1e-9);
+        // The sparse solve agrees with the dense one on a Jacobian-like right-hand side.
+        let mut dense = vec![0.0; n];
+        for k in [0, 3, 5, n - 4, n - 2] {
+            dense[k] = 1.0 + k as f64;
+        }
+        let mut sparse = dense.clone();
+        solve_unit_upper_in_place(&model, &data, &mut dense).unwrap();
+        solve_unit_upper_sparse_in_place(&model, &data, &mut sparse).unwrap();
+        for (d, s) in dense.iter().zip(&sparse) {
+            assert!((d - s).abs() < 1e-12, "{d} vs {s}");
+        }
         // A right-hand side on the last DoF alone: U⁻¹ touches only its ancestors.
         let mut b = vec![0.0; n];
         b[n - 1] = 1.0;
