@@ -79,6 +79,10 @@ pub struct Args {
     /// (`../shared/tools/refwbc/run.sh`) to print the speed-up against, per mode.
     #[arg(long, value_name = "FILE")]
     pub(crate) reference: Option<PathBuf>,
+    /// With `bench sim`: time the closed loop of `locoman sim` instead (whole loop, physics
+    /// alone, controller alone; `--samples` control ticks).
+    #[arg(long)]
+    pub(crate) closed_loop: bool,
     /// With `bench wbc`: also time the ticks with clarabel in place of the dense QP.
     #[arg(long)]
     pub(crate) clarabel: bool,
@@ -459,6 +463,9 @@ struct SimExport {
 
 /// `locoman bench sim`.
 fn run_sim(args: &Args) -> Result<()> {
+    if args.closed_loop {
+        return crate::bench_closed_loop::run(args);
+    }
     use locoman_robot::Robot;
     let model = args.robot.load()?;
     let scene = locoman_sim::Scene::default();

@@ -2,6 +2,7 @@
 //! layer over the library crates.
 
 mod bench;
+mod bench_closed_loop;
 mod bench_vision;
 mod bench_wbc;
 mod calibrate;

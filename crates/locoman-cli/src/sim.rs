@@ -86,7 +86,7 @@ pub enum Controller {
 /// The default `locoman sim` operator: sways the torso in stance about its start pose, faded
 /// in over 1 s (a 6 s period, within the commander's torso approach rates of 0.05 m/s and
 /// 0.2 rad/s, so the commander follows it without lag).
-struct Sway;
+pub(crate) struct Sway;
 
 impl Sway {
     /// Amplitudes: x, y, z (m) and roll, pitch, yaw (rad).
