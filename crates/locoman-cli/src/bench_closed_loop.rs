@@ -115,7 +115,12 @@ pub(crate) fn run(args: &Args) -> Result<()> {
     );
     for (name, seconds, rate, unit) in [
         ("physics alone", physics, steps / physics, "steps/s"),
-        ("controller alone", controller, ticks as f64 / controller, "ticks/s"),
+        (
+            "controller alone",
+            controller,
+            ticks as f64 / controller,
+            "ticks/s",
+        ),
         ("whole loop", wall, ticks as f64 / wall, "ticks/s"),
     ] {
         println!(

@@ -233,11 +233,14 @@ impl KalmanEstimator {
             }
         }
         self.p = a * self.p * a.transpose() + q;
-        // Correct.
-        let mut h = SMatrix::<f64, NZ, NX>::zeros();
-        let mut z = SVector::<f64, NZ>::zeros();
-        let mut rn = SMatrix::<f64, NZ, NZ>::zeros();
+        // Correct. H is a selector (each row: one or two ±1 entries), so H P and H P Hᵀ are
+        // sums of rows and columns of P; with S = H P Hᵀ + R = L Lᵀ and V = L⁻¹ H P,
+        // K S Kᵀ = Vᵀ V and K (z − H x) = Vᵀ L⁻¹ (z − H x): one triangular solve, no gain
+        // matrix, and P stays exactly symmetric.
         // Rows 0..12: relative positions; 12..24: velocities; 24..28: heights.
+        let mut z = SVector::<f64, NZ>::zeros();
+        let mut rn = [0.0; NZ];
+        let mut rows = [[(0usize, 0.0f64); 2]; NZ];
         for k in 0..4 {
             let w = weights[k].max(1e-3);
             let rel = rot * b[k];
@@ -245,34 +248,50 @@ impl KalmanEstimator {
                 + (rot * (omega_b + omega_f[k])).cross(&Vec3::z()) * self.legs.radius;
             for i in 0..3 {
                 let row = 3 * k + i;
-                h[(row, i)] = -1.0;
-                h[(row, 6 + 3 * k + i)] = 1.0;
+                rows[row] = [(i, -1.0), (6 + 3 * k + i, 1.0)];
                 z[row] = rel[i];
-                rn[(row, row)] = c.foot_position_measurement.powi(2);
+                rn[row] = c.foot_position_measurement.powi(2);
                 let row = 12 + 3 * k + i;
-                h[(row, 3 + i)] = 1.0;
+                rows[row] = [(3 + i, 1.0), (0, 0.0)];
                 z[row] = v_meas[i];
-                rn[(row, row)] = c.foot_velocity_measurement.powi(2) / w;
+                rn[row] = c.foot_velocity_measurement.powi(2) / w;
             }
             let row = 24 + k;
-            h[(row, 6 + 3 * k + 2)] = 1.0;
+            rows[row] = [(6 + 3 * k + 2, 1.0), (0, 0.0)];
             z[row] = self.legs.radius;
-            rn[(row, row)] = c.foot_height_measurement.powi(2) / w;
+            rn[row] = c.foot_height_measurement.powi(2) / w;
         }
-        let s = h * self.p * h.transpose() + rn;
-        let Some(chol) = s.cholesky() else {
-            return Err(EstimatorError::BadMeasurement {
-                reason: "innovation covariance not positive definite".into(),
-            });
+        let mut hp = SMatrix::<f64, NZ, NX>::zeros();
+        let mut innovation = z;
+        for (m, terms) in rows.iter().enumerate() {
+            for &(j, coef) in terms.iter().filter(|t| t.1 != 0.0) {
+                for col in 0..NX {
+                    hp[(m, col)] += coef * self.p[(j, col)];
+                }
+                innovation[m] -= coef * self.x[j];
+            }
+        }
+        let mut s = SMatrix::<f64, NZ, NZ>::zeros();
+        for (m2, terms) in rows.iter().enumerate() {
+            for &(j, coef) in terms.iter().filter(|t| t.1 != 0.0) {
+                for m1 in 0..NZ {
+                    s[(m1, m2)] += coef * hp[(m1, j)];
+                }
+            }
+            s[(m2, m2)] += rn[m2];
+        }
+        let not_pd = || EstimatorError::BadMeasurement {
+            reason: "innovation covariance not positive definite".into(),
         };
-        let innovation = z - h * self.x;
-        // K = P Hᵀ S⁻¹ without forming S⁻¹.
-        let pht = self.p * h.transpose();
-        let k_gain = chol.solve(&pht.transpose()).transpose();
-        self.x += k_gain * innovation;
-        let ikh = SMatrix::<f64, NX, NX>::identity() - k_gain * h;
-        // Joseph form keeps P symmetric positive definite.
-        self.p = ikh * self.p * ikh.transpose() + k_gain * rn * k_gain.transpose();
+        let chol = s.cholesky().ok_or_else(not_pd)?;
+        let l = chol.l_dirty();
+        if !(l.solve_lower_triangular_mut(&mut hp) && l.solve_lower_triangular_mut(&mut innovation))
+        {
+            return Err(not_pd());
+        }
+        // x += K (z − H x) = Vᵀ L⁻¹ (z − H x); P −= K S Kᵀ = Vᵀ V.
+        self.x += hp.tr_mul(&innovation);
+        self.p -= hp.tr_mul(&hp);
         self.write_state(r, &rot);
         Ok(())
     }
