@@ -338,6 +338,7 @@ impl SimRobot {
             jaw_actuator: config.actuators.jaw_actuator(),
             world_extra: scene.to_mjcf()?,
             sections_extra: scene.tendons_mjcf(),
+            excluded_body_pairs: crate::self_collision::builtin_exclusions(model),
             ..MjcfOptions::default()
         };
         let sim = MujocoModel::new(model, &options)?;
@@ -570,11 +571,6 @@ impl SimRobot {
     /// Physics steps per control step.
     pub fn substeps(&self) -> usize {
         self.substeps
-    }
-
-    /// Total (potential, kinetic) energy as MuJoCo computes it, J.
-    pub fn energy(&self) -> [f64; 2] {
-        *self.sim.data.energy()
     }
 
     /// One physics step with the joint PD and the faults acting now; returns the applied

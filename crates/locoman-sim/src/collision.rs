@@ -83,6 +83,32 @@ impl CollisionQuery {
         })
     }
 
+    /// The body pairs (MuJoCo ids, smaller first) of the contacts of the last
+    /// [`Self::set_configuration`] that penetrate (distance below zero).
+    pub fn penetrating_body_pairs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let geom_body = self.sim.mj.geom_bodyid();
+        self.sim
+            .data
+            .contact()
+            .iter()
+            .filter(|c| c.dist < 0.0)
+            .filter_map(move |c| {
+                let body = |g: i32| {
+                    usize::try_from(g)
+                        .ok()
+                        .and_then(|g| geom_body.get(g))
+                        .map(|&b| b as usize)
+                };
+                let (a, b) = (body(c.geom[0])?, body(c.geom[1])?);
+                Some((a.min(b), a.max(b)))
+            })
+    }
+
+    /// The compiled model (names, parents).
+    pub fn mujoco(&self) -> &MujocoModel {
+        &self.sim
+    }
+
     /// Number of contacts found by the last [`Self::set_configuration`].
     pub fn contact_count(&self) -> usize {
         self.sim.data.contact().len()

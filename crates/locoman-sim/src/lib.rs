@@ -23,6 +23,7 @@ pub mod faults;
 pub mod mjcf;
 pub mod mujoco;
 pub mod scene;
+pub mod self_collision;
 
 pub use actuators::{ActuatorConfig, ActuatorModel};
 pub use backend::{SensorNoise, SimConfig, SimRobot};

@@ -49,6 +49,12 @@ pub struct MjcfOptions {
     pub world_extra: String,
     /// Extra top-level MJCF sections (the scene's tendons).
     pub sections_extra: String,
+    /// Have MuJoCo compute the potential and kinetic energy every step (`mjData.energy`; off
+    /// by default: nothing in a run reads it, and it costs about 3 % of a step).
+    pub energy: bool,
+    /// Robot body pairs (MuJoCo body names) never tested for contact: pairs that cannot touch
+    /// within the joint ranges ([`crate::self_collision`]).
+    pub excluded_body_pairs: Vec<(String, String)>,
 }
 
 /// A jaw finger's position actuator in MuJoCo.
@@ -97,6 +103,8 @@ impl Default for MjcfOptions {
             jaw_actuator: IDEAL_JAW_ACTUATOR,
             world_extra: String::new(),
             sections_extra: String::new(),
+            energy: false,
+            excluded_body_pairs: Vec::new(),
         }
     }
 }
@@ -393,9 +401,10 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
         Integrator::ImplicitFast => "implicitfast",
         Integrator::Rk4 => "RK4",
     };
+    let energy = if options.energy { "enable" } else { "disable" };
     let _ = writeln!(
         out,
-        r#"  <option timestep="{}" gravity="{} {} {}" integrator="{integrator}" cone="elliptic" impratio="10"><flag contact="{contact}" energy="enable"/></option>"#,
+        r#"  <option timestep="{}" gravity="{} {} {}" integrator="{integrator}" cone="elliptic" impratio="10"><flag contact="{contact}" energy="{energy}"/></option>"#,
         options.timestep, g.x, g.y, g.z
     );
     let _ = writeln!(out, "  <worldbody>");
@@ -416,6 +425,13 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
     out.push_str(&options.world_extra);
     let _ = writeln!(out, "  </worldbody>");
     out.push_str(&options.sections_extra);
+    if !options.excluded_body_pairs.is_empty() {
+        let _ = writeln!(out, "  <contact>");
+        for (a, b) in &options.excluded_body_pairs {
+            let _ = writeln!(out, r#"    <exclude body1="{a}" body2="{b}"/>"#);
+        }
+        let _ = writeln!(out, "  </contact>");
+    }
     // Self-collisions between a body and its parent are off in MuJoCo already; the merged
     // rotor and thigh boxes of neighbouring leg links touch at rest, so exclude hip–thigh too.
     if options.actuators || options.gripper_jaws {

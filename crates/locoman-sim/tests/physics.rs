@@ -26,6 +26,7 @@ fn free_fall_conserves_energy() {
     let options = MjcfOptions {
         integrator: Integrator::Rk4,
         timestep: 0.0005,
+        energy: true,
         ..MjcfOptions::rigid_body_only()
     };
     let mut sim = MujocoModel::new(&model, &options).unwrap();
