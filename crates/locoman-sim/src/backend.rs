@@ -99,6 +99,10 @@ pub struct SimConfig {
     pub initial_height: f64,
     /// Sensor imperfections.
     pub noise: SensorNoise,
+    /// Skip contact tests between the robot's body pairs that cannot touch within the joint
+    /// ranges ([`crate::self_collision`]; the built-in LocoMan's list). On by default; off
+    /// tests every pair as MuJoCo does by default (the same runs, slower).
+    pub exclude_unreachable_self_contacts: bool,
 }
 
 impl Default for SimConfig {
@@ -113,6 +117,7 @@ impl Default for SimConfig {
             armature: 0.0,
             initial_height: 0.2835,
             noise: SensorNoise::default(),
+            exclude_unreachable_self_contacts: true,
         }
     }
 }
@@ -338,7 +343,11 @@ impl SimRobot {
             jaw_actuator: config.actuators.jaw_actuator(),
             world_extra: scene.to_mjcf()?,
             sections_extra: scene.tendons_mjcf(),
-            excluded_body_pairs: crate::self_collision::builtin_exclusions(model),
+            excluded_body_pairs: if config.exclude_unreachable_self_contacts {
+                crate::self_collision::builtin_exclusions(model)
+            } else {
+                Vec::new()
+            },
             ..MjcfOptions::default()
         };
         let sim = MujocoModel::new(model, &options)?;

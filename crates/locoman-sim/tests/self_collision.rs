@@ -45,3 +45,32 @@ fn the_simulated_robot_excludes_the_stored_pairs() {
     // A plain Go1 has no stored list.
     assert!(builtin_exclusions(&locoman_model::assets::go1()).is_empty());
 }
+
+/// The exclusions change no run: the tour's trot and single-gripper 6D motion (20 s, the WBIC
+/// on the Kalman-filter estimate) end in the same state with and without them.
+#[test]
+fn excluding_the_pairs_changes_no_run() {
+    let mission = include_str!("../../../assets/missions/tour.toml");
+    let run = |exclude: bool| {
+        let mut rig = locoman_runtime::testkit::MissionRig::new("flat", mission);
+        let scene = locoman_sim::Scene::builtin("flat").unwrap();
+        let config = locoman_sim::SimConfig {
+            exclude_unreachable_self_contacts: exclude,
+            ..scene.sim.clone()
+        };
+        rig.robot = locoman_sim::SimRobot::new(&rig.model, config, &scene).unwrap();
+        let dt = locoman_robot::Robot::control_dt(&rig.robot);
+        for _ in 0..(20.0 / dt) as usize {
+            rig.tick();
+        }
+        locoman_robot::GroundTruthSource::ground_truth(&rig.robot)
+            .q
+            .clone()
+    };
+    let (with, without) = (run(true), run(false));
+    let worst = with
+        .iter()
+        .zip(&without)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(worst < 1e-9, "the runs differ by {worst}");
+}
