@@ -21,7 +21,7 @@
 //! The contact level is solved once per tick; every pass of the joint-limit task starts from it.
 //! Results equal the projector form's to round-off (`tests/recorded_states.rs`, 1e-9).
 
-use locoman_dynamics::algorithm::cholesky;
+use locoman_dynamics::algorithm::cholesky::{self, dot4 as dot};
 use locoman_dynamics::Data;
 use locoman_model::Model;
 use nalgebra::DVector;
@@ -29,24 +29,6 @@ use nalgebra::DVector;
 use super::contact_set::ContactSet;
 use super::pinv::Whitener;
 use super::tasks::{TaskStack, LIMIT_ROW, MAX_TASK_ROWS};
-
-/// Dot product with four accumulators (the compiler may not reorder a plain sum).
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
-    let mut acc = [0.0f64; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        acc[0] += x[0] * y[0];
-        acc[1] += x[1] * y[1];
-        acc[2] += x[2] * y[2];
-        acc[3] += x[3] * y[3];
-    }
-    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
 
 /// `y += alpha x`.
 #[inline]

@@ -16,9 +16,10 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// Dot product with four independent accumulators: the long descendant ranges of the base DoFs
-/// would otherwise be one serial chain of dependent floating-point additions.
+/// would otherwise be one serial chain of dependent floating-point additions (the compiler may
+/// not reorder a plain sum). Also the controller's dense kernel.
 #[inline]
-fn dot4(a: &[f64], b: &[f64]) -> f64 {
+pub fn dot4(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0f64; 4];
