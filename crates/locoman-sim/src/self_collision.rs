@@ -96,9 +96,10 @@ pub fn touching_pairs(
 }
 
 /// The stored exclusions for `model`: LocoMan's list when the model is the built-in LocoMan (by
-/// name, with every listed body present), none otherwise.
+/// name, floating base, with every listed body present), none otherwise (a welded base has no
+/// `base` body, and its ranges differ).
 pub fn builtin_exclusions(model: &Model) -> Vec<BodyPair> {
-    if model.name != "locoman" {
+    if model.name != "locoman" || model.base != locoman_model::BaseKind::Floating {
         return Vec::new();
     }
     let text = include_str!("../../../assets/locoman/self_collision_exclusions.toml");
