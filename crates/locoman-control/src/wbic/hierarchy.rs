@@ -38,6 +38,23 @@ fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
+/// `a · b` over the overlap of their runs of nonzeros (each list sorted, `[start, end)`).
+fn sparse_dot(a: &[f64], runs_a: &[(usize, usize)], b: &[f64], runs_b: &[(usize, usize)]) -> f64 {
+    let (mut i, mut j, mut sum) = (0, 0, 0.0);
+    while i < runs_a.len() && j < runs_b.len() {
+        let (start, end) = (runs_a[i].0.max(runs_b[j].0), runs_a[i].1.min(runs_b[j].1));
+        if start < end {
+            sum += dot(&a[start..end], &b[start..end]);
+        }
+        if runs_a[i].1 < runs_b[j].1 {
+            i += 1;
+        } else {
+            j += 1;
+        }
+    }
+    sum
+}
+
 /// One Euclidean hierarchy: the orthonormal basis of the rows solved so far, and a level's
 /// buffers. Column-major storage throughout (`n`-long columns).
 #[derive(Debug, Clone)]
@@ -140,13 +157,24 @@ impl Levels {
                 }
             }
         }
-        // The Gram matrix of J_pre, and T with Tᵀ T = G⁺.
+        // The Gram matrix of J_pre, and T with Tᵀ T = G⁺. On a first level (nothing above)
+        // J_pre = J keeps its runs: two feet share only the base columns.
+        let sparse = self.rank == 0;
         for a in 0..k {
             for b in a..k {
-                let g = dot(
+                let (row_a, row_b) = (
                     &self.rows_t[a * n..(a + 1) * n],
                     &self.rows_t[b * n..(b + 1) * n],
                 );
+                let g = if sparse {
+                    let (ra, rb) = (
+                        &self.runs[a * max_runs..a * max_runs + self.run_count[a]],
+                        &self.runs[b * max_runs..b * max_runs + self.run_count[b]],
+                    );
+                    sparse_dot(row_a, ra, row_b, rb)
+                } else {
+                    dot(row_a, row_b)
+                };
                 self.whitener.gram[(a, b)] = g;
                 self.whitener.gram[(b, a)] = g;
             }
@@ -165,8 +193,16 @@ impl Levels {
             col.fill(0.0);
             for a in 0..k {
                 let tca = t[(c, a)];
-                if tca != 0.0 {
-                    axpy(tca, &self.rows_t[a * n..(a + 1) * n], col);
+                if tca == 0.0 {
+                    continue;
+                }
+                let row = &self.rows_t[a * n..(a + 1) * n];
+                if sparse {
+                    for &(b, e) in &self.runs[a * max_runs..a * max_runs + self.run_count[a]] {
+                        axpy(tca, &row[b..e], &mut col[b..e]);
+                    }
+                } else {
+                    axpy(tca, row, col);
                 }
             }
         }

@@ -11,6 +11,7 @@
 //! the threshold to the eigenvalues of `J M⁻¹ Jᵀ` themselves, so rank-deficient tasks do not
 //! blow up.
 
+use locoman_dynamics::algorithm::cholesky::dot4;
 use nalgebra::{DMatrix, DVector};
 
 /// Singular-value threshold of the pseudo-inverses (see the module doc).
@@ -195,37 +196,34 @@ impl Whitener {
     }
 
     /// `G = L Lᵀ` and `T = L⁻¹` (lower triangular, zero above); false if a pivot is not
-    /// positive.
+    /// positive. `L` is kept row by row and `T` column by column, so both inner loops are dot
+    /// products over contiguous slices.
     fn cholesky_inverse(&mut self, k: usize) -> bool {
-        let (a, l) = (&self.gram, &mut self.l);
+        let km = self.gram.nrows();
+        let (a, l) = (self.gram.as_slice(), self.l.as_mut_slice());
         for i in 0..k {
             for j in 0..=i {
-                let mut s = a[(i, j)];
-                for t in 0..j {
-                    s -= l[(i, t)] * l[(j, t)];
-                }
+                // l[i * km + t]: row i of L.
+                let s = a[j * km + i] - dot4(&l[i * km..i * km + j], &l[j * km..j * km + j]);
                 if i == j {
                     if s.is_nan() || s <= 0.0 {
                         return false;
                     }
-                    l[(i, i)] = s.sqrt();
+                    l[i * km + i] = s.sqrt();
                 } else {
-                    l[(i, j)] = s / l[(j, j)];
+                    l[i * km + j] = s / l[j * km + j];
                 }
             }
         }
-        // L⁻¹ column by column: L x = e_c.
-        let t = &mut self.t;
+        // L⁻¹ column by column (t[c * km + i] = T[i, c]): L x = e_c.
+        let t = self.t.as_mut_slice();
         for c in 0..k {
-            for i in 0..c {
-                t[(i, c)] = 0.0;
-            }
+            let col = &mut t[c * km..(c + 1) * km];
+            col[..c].fill(0.0);
             for i in c..k {
-                let mut s = if i == c { 1.0 } else { 0.0 };
-                for p in c..i {
-                    s -= l[(i, p)] * t[(p, c)];
-                }
-                t[(i, c)] = s / l[(i, i)];
+                let s =
+                    if i == c { 1.0 } else { 0.0 } - dot4(&l[i * km + c..i * km + i], &col[c..i]);
+                col[i] = s / l[i * km + i];
             }
         }
         true
