@@ -201,6 +201,8 @@ impl Whitener {
     fn cholesky_inverse(&mut self, k: usize) -> bool {
         let km = self.gram.nrows();
         let (a, l) = (self.gram.as_slice(), self.l.as_mut_slice());
+        // 1 / L[i, i]: a multiplication in the inner loops instead of a division.
+        let inv = self.values.as_mut_slice();
         for i in 0..k {
             for j in 0..=i {
                 // l[i * km + t]: row i of L.
@@ -209,9 +211,11 @@ impl Whitener {
                     if s.is_nan() || s <= 0.0 {
                         return false;
                     }
-                    l[i * km + i] = s.sqrt();
+                    let d = s.sqrt();
+                    l[i * km + i] = d;
+                    inv[i] = 1.0 / d;
                 } else {
-                    l[i * km + j] = s / l[j * km + j];
+                    l[i * km + j] = s * inv[j];
                 }
             }
         }
@@ -220,10 +224,9 @@ impl Whitener {
         for c in 0..k {
             let col = &mut t[c * km..(c + 1) * km];
             col[..c].fill(0.0);
-            for i in c..k {
-                let s =
-                    if i == c { 1.0 } else { 0.0 } - dot4(&l[i * km + c..i * km + i], &col[c..i]);
-                col[i] = s / l[i * km + i];
+            col[c] = inv[c];
+            for i in c + 1..k {
+                col[i] = -dot4(&l[i * km + c..i * km + i], &col[c..i]) * inv[i];
             }
         }
         true

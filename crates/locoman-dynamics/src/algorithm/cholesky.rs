@@ -150,26 +150,33 @@ pub fn solve_unit_upper_sparse_in_place(
             }
         }
     }
+    // The set's runs of consecutive DoFs (a frame's chain: the base and one limb).
+    let mut runs = [(0usize, 0usize); 32];
+    let mut count = 0;
+    let mut rest = set;
+    while rest != 0 {
+        let first = rest.trailing_zeros() as usize;
+        let len = (!(rest >> first)).trailing_zeros() as usize;
+        runs[count] = (first, first + len);
+        count += 1;
+        rest &= !((((1u128 << len) - 1) as u64) << first);
+    }
     let u = &data.chol_u;
-    let mut rows = set;
-    while rows != 0 {
-        let i = 63 - rows.leading_zeros() as usize;
-        rows &= !(1 << i);
-        let end = model.dof_subtree_end[i];
-        // Descendants i+1..end that are in the set.
-        let below = if end >= 64 {
-            u64::MAX
-        } else {
-            (1u64 << end) - 1
-        };
-        let mut cols = set & below & !((1u64 << (i + 1)) - 1);
-        let mut s = 0.0;
-        while cols != 0 {
-            let k = cols.trailing_zeros() as usize;
-            cols &= cols - 1;
-            s += u[i * n + k] * b[k];
+    // From the last row up, over the set's rows; each row's dot product over the set's DoFs
+    // among its descendants i+1..end, one slice per run.
+    for r in (0..count).rev() {
+        let (first, stop) = runs[r];
+        for i in (first..stop).rev() {
+            let end = model.dof_subtree_end[i];
+            let mut s = 0.0;
+            for &(lo, hi) in &runs[r..count] {
+                let (lo, hi) = (lo.max(i + 1), hi.min(end));
+                if lo < hi {
+                    s += dot4(&u[i * n + lo..i * n + hi], &b[lo..hi]);
+                }
+            }
+            b[i] -= s;
         }
-        b[i] -= s;
     }
     Ok(())
 }
