@@ -206,9 +206,8 @@ impl KalmanEstimator {
         let c = self.config;
         // Predict.
         let acc = rot * Vec3::from(r.accelerometer_b) + self.legs.model.gravity;
-        let mut a = SMatrix::<f64, NX, NX>::identity();
-        a.fixed_view_mut::<3, 3>(0, 3)
-            .copy_from(&(Mat3::identity() * dt));
+        // A = I + N with N[i, 3 + i] = dt (position integrates velocity): A x and A P Aᵀ by
+        // that structure, O(n²) instead of two dense 18 × 18 products.
         let mut u = SVector::<f64, NX>::zeros();
         u.fixed_rows_mut::<3>(0).copy_from(&(acc * (0.5 * dt * dt)));
         u.fixed_rows_mut::<3>(3).copy_from(&(acc * dt));
@@ -219,7 +218,10 @@ impl KalmanEstimator {
             u.fixed_rows_mut::<3>(6 + 3 * k)
                 .copy_from(&(roll * (weights[k] * dt)));
         }
-        self.x = a * self.x + u;
+        for i in 0..3 {
+            self.x[i] += dt * self.x[3 + i];
+        }
+        self.x += u;
         let mut q = SMatrix::<f64, NX, NX>::zeros();
         for i in 0..3 {
             q[(i, i)] = c.position_process.powi(2) * dt;
@@ -232,7 +234,18 @@ impl KalmanEstimator {
                 q[(6 + 3 * k + i, 6 + 3 * k + i)] = s;
             }
         }
-        self.p = a * self.p * a.transpose() + q;
+        // A P Aᵀ = P + N P + P Nᵀ + N P Nᵀ.
+        let old = self.p;
+        for i in 0..3 {
+            for c in 0..NX {
+                self.p[(i, c)] += dt * old[(3 + i, c)];
+                self.p[(c, i)] += dt * old[(c, 3 + i)];
+            }
+            for j in 0..3 {
+                self.p[(i, j)] += dt * dt * old[(3 + i, 3 + j)];
+            }
+        }
+        self.p += q;
         // Correct. H is a selector (each row: one or two ±1 entries), so H P and H P Hᵀ are
         // sums of rows and columns of P; with S = H P Hᵀ + R = L Lᵀ and V = L⁻¹ H P,
         // K S Kᵀ = Vᵀ V and K (z − H x) = Vᵀ L⁻¹ (z − H x): one triangular solve, no gain
@@ -291,7 +304,16 @@ impl KalmanEstimator {
         }
         // x += K (z − H x) = Vᵀ L⁻¹ (z − H x); P −= K S Kᵀ = Vᵀ V.
         self.x += hp.tr_mul(&innovation);
-        self.p -= hp.tr_mul(&hp);
+        // Vᵀ V, symmetric: the lower triangle, mirrored.
+        for i in 0..NX {
+            for j in 0..=i {
+                let d = hp.column(i).dot(&hp.column(j));
+                self.p[(i, j)] -= d;
+                if i != j {
+                    self.p[(j, i)] -= d;
+                }
+            }
+        }
         self.write_state(r, &rot);
         Ok(())
     }
