@@ -112,24 +112,36 @@ pub fn pd_command(
     tau_ff: &[f64],
     set: GainSet,
 ) -> RobotCommand {
-    let joints = roles
-        .iter()
-        .enumerate()
-        .map(|(i, role)| {
-            let (kp, kd) = joint_gains(set, *role);
-            JointCommand {
-                q_des: q_des.get(i).copied().unwrap_or(f64::NAN),
-                dq_des: dq_des.get(i).copied().unwrap_or(f64::NAN),
-                tau_ff: tau_ff.get(i).copied().unwrap_or(f64::NAN),
-                kp,
-                kd,
-            }
-        })
-        .collect();
-    RobotCommand {
-        joints,
-        gripper_jaws: [0.02, 0.02],
-    }
+    let mut out = RobotCommand {
+        joints: Vec::with_capacity(roles.len()),
+        gripper_jaws: [0.0; 2],
+    };
+    pd_command_into(roles, q_des, dq_des, tau_ff, set, &mut out);
+    out
+}
+
+/// [`pd_command`] into `out`, reusing its joint buffer (no allocation once it has room for
+/// every joint): the control loop's form.
+pub fn pd_command_into(
+    roles: &[Option<JointRole>],
+    q_des: &[f64],
+    dq_des: &[f64],
+    tau_ff: &[f64],
+    set: GainSet,
+    out: &mut RobotCommand,
+) {
+    out.joints.clear();
+    out.joints.extend(roles.iter().enumerate().map(|(i, role)| {
+        let (kp, kd) = joint_gains(set, *role);
+        JointCommand {
+            q_des: q_des.get(i).copied().unwrap_or(f64::NAN),
+            dq_des: dq_des.get(i).copied().unwrap_or(f64::NAN),
+            tau_ff: tau_ff.get(i).copied().unwrap_or(f64::NAN),
+            kp,
+            kd,
+        }
+    }));
+    out.gripper_jaws = [0.02, 0.02];
 }
 
 /// Coulomb friction of the leg motors fed forward: each leg joint's `τ_ff` gains

@@ -139,7 +139,7 @@ pub struct Imu {
 }
 
 /// What the robot's own sensors report at one tick.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, PartialEq, Default, Serialize, Deserialize)]
 pub struct SensorReadings {
     /// Time since start, s.
     pub time: f64,
@@ -155,6 +155,31 @@ pub struct SensorReadings {
     pub foot_forces: [f64; 4],
     /// Measured jaw openings of the right and left gripper, rad.
     pub gripper_jaws: [f64; 2],
+}
+
+impl Clone for SensorReadings {
+    fn clone(&self) -> Self {
+        Self {
+            time: self.time,
+            q: self.q.clone(),
+            dq: self.dq.clone(),
+            tau: self.tau.clone(),
+            imu: self.imu,
+            foot_forces: self.foot_forces,
+            gripper_jaws: self.gripper_jaws,
+        }
+    }
+
+    /// Field by field, reusing this one's buffers (the derived one would allocate every call).
+    fn clone_from(&mut self, source: &Self) {
+        self.time = source.time;
+        self.q.clone_from(&source.q);
+        self.dq.clone_from(&source.dq);
+        self.tau.clone_from(&source.tau);
+        self.imu = source.imu;
+        self.foot_forces = source.foot_forces;
+        self.gripper_jaws = source.gripper_jaws;
+    }
 }
 
 /// One contact the simulator found.

@@ -7,7 +7,7 @@
 //! in a while, not every tick.
 
 use locoman_commander::JointTargets;
-use locoman_control::joint_pd::{actuated_roles, pd_command, FrictionCompensation, GainSet};
+use locoman_control::joint_pd::{actuated_roles, pd_command_into, FrictionCompensation, GainSet};
 use locoman_control::joint_ramp::JointRamp;
 use locoman_control::wbic::WbcError;
 use locoman_model::layout::JointRole;
@@ -59,6 +59,9 @@ pub struct CommandPolicy {
     sit_down: Option<JointRamp>,
     /// Friction fed forward on the leg motors of the controllers' commands.
     friction: FrictionCompensation,
+    /// A used command's joint buffer, for the next command ([`Self::recycle`]): the loop
+    /// allocates nothing per tick.
+    spare: Vec<JointCommand>,
 }
 
 impl CommandPolicy {
@@ -72,6 +75,7 @@ impl CommandPolicy {
             sat_down: 0,
             sit_down: None,
             friction: FrictionCompensation::OFF,
+            spare: Vec::new(),
         }
     }
 
@@ -80,6 +84,31 @@ impl CommandPolicy {
     pub fn with_friction_compensation(mut self, friction: FrictionCompensation) -> Self {
         self.friction = friction;
         self
+    }
+
+    /// Hands back a command this policy made once it has been sent, so that the next one reuses
+    /// its buffer.
+    pub fn recycle(&mut self, used: RobotCommand) {
+        if used.joints.capacity() > self.spare.capacity() {
+            self.spare = used.joints;
+        }
+    }
+
+    /// A command on the spare buffer (empty until filled).
+    fn fresh(&mut self) -> RobotCommand {
+        RobotCommand {
+            joints: std::mem::take(&mut self.spare),
+            gripper_jaws: [0.0; 2],
+        }
+    }
+
+    /// Remembers `c` as the last safe command, reusing the old one's buffer.
+    fn remember(&mut self, c: &RobotCommand) {
+        match self.last.as_mut() {
+            Some(last) => last.copy_from(c),
+            None => self.last = Some(c.clone()),
+        }
+        self.refusing_since = None;
     }
 
     /// Whether the robot is sitting down (or held down) after the controller kept refusing:
@@ -108,7 +137,8 @@ impl CommandPolicy {
         set: GainSet,
         jaws: [f64; 2],
     ) -> (RobotCommand, CommandSource) {
-        let mut c = pd_command(&self.roles, &j.q_des, &j.dq_des, &j.tau_ff, set);
+        let mut c = self.fresh();
+        pd_command_into(&self.roles, &j.q_des, &j.dq_des, &j.tau_ff, set, &mut c);
         for (role, cmd) in self.roles.iter().zip(c.joints.iter_mut()) {
             if matches!(role, Some(JointRole::Leg(..)) | None) {
                 (cmd.kp, cmd.kd) = j.leg_gains;
@@ -116,8 +146,7 @@ impl CommandPolicy {
         }
         self.friction.apply(&self.roles, &mut c);
         c.gripper_jaws = jaws;
-        self.last = Some(c.clone());
-        self.refusing_since = None;
+        self.remember(&c);
         (c, CommandSource::Controller)
     }
 
@@ -144,11 +173,11 @@ impl CommandPolicy {
         }
         match result {
             Ok((q_des, dq_des, tau_ff)) => {
-                let mut c = pd_command(&self.roles, q_des, dq_des, tau_ff, set);
+                let mut c = self.fresh();
+                pd_command_into(&self.roles, q_des, dq_des, tau_ff, set, &mut c);
                 self.friction.apply(&self.roles, &mut c);
                 c.gripper_jaws = jaws;
-                self.last = Some(c.clone());
-                self.refusing_since = None;
+                self.remember(&c);
                 (c, CommandSource::Controller)
             }
             Err(e) => {
@@ -167,10 +196,9 @@ impl CommandPolicy {
                 if self.refused % 400 == 1 {
                     tracing::warn!("whole-body controller refused a tick at t = {time:.3} s: {e}");
                 }
-                (
-                    self.last.clone().unwrap_or_else(|| stand.clone()),
-                    CommandSource::LastSafe,
-                )
+                let mut c = self.fresh();
+                c.copy_from(self.last.as_ref().unwrap_or(stand));
+                (c, CommandSource::LastSafe)
             }
         }
     }

@@ -600,7 +600,8 @@ impl Runtime {
                 }
             };
             let rec = &mut self.record;
-            rec.command = command;
+            let sent = std::mem::replace(&mut rec.command, command);
+            self.commands.recycle(sent);
             rec.source = source;
             rec.directive = Some(directive);
             self.copy_estimate();
