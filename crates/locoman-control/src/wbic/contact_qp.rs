@@ -9,7 +9,7 @@
 //! rows only. Same minimiser (the problem is strictly convex), and in stance none of the
 //! inequalities is active, so the dual solver stops at the unconstrained minimum.
 
-use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix6, SMatrix, Vector6};
 
 use super::contact_set::ContactSet;
 use super::{QpSolver, WbcConfig, WbcError};
@@ -27,15 +27,36 @@ struct QpBuffers {
 }
 
 impl QpBuffers {
-    fn new(nc: usize) -> Self {
+    /// The buffers for `nc` stance feet, with the friction pyramids and normal-force bounds of
+    /// `config` (they do not change from tick to tick).
+    fn new(nc: usize, config: &WbcConfig) -> Self {
         let nf = 3 * nc;
+        let mut ineq_matrix = DMatrix::zeros(6 * nc, nf);
+        let mut ineq_rhs = DVector::zeros(6 * nc);
+        let mu = config.friction;
+        let (fmin, fmax) = config.normal_force;
+        for c in 0..nc {
+            let (x, y, z) = (3 * c, 3 * c + 1, 3 * c + 2);
+            let row = 6 * c;
+            ineq_matrix[(row, z)] = 1.0;
+            ineq_rhs[row] = fmin;
+            ineq_matrix[(row + 1, z)] = -1.0;
+            ineq_rhs[row + 1] = -fmax;
+            for (k, (col, sign)) in [(x, 1.0), (x, -1.0), (y, 1.0), (y, -1.0)]
+                .iter()
+                .enumerate()
+            {
+                ineq_matrix[(row + 2 + k, *col)] = *sign;
+                ineq_matrix[(row + 2 + k, z)] = mu;
+            }
+        }
         Self {
             hessian: DMatrix::zeros(nf, nf),
             gradient: DVector::zeros(nf),
             eq_matrix: DMatrix::zeros(0, nf),
             eq_rhs: DVector::zeros(0),
-            ineq_matrix: DMatrix::zeros(6 * nc, nf),
-            ineq_rhs: DVector::zeros(6 * nc),
+            ineq_matrix,
+            ineq_rhs,
         }
     }
 }
@@ -45,19 +66,19 @@ impl QpBuffers {
 pub(super) struct ContactQp {
     solver: GoldfarbIdnani,
     buffers: Vec<QpBuffers>,
-    /// `A = M_bb⁻¹ J_c,bᵀ`, 6 × 12.
-    a: DMatrix<f64>,
+    /// `J_c,bᵀ`, then `A = M_bb⁻¹ J_c,bᵀ`: 6 × 12, zero past the stance feet's columns.
+    a: SMatrix<f64, 6, 12>,
     #[cfg(feature = "clarabel")]
     clarabel_x: Vec<f64>,
 }
 
 impl ContactQp {
-    /// Buffers for up to four stance feet.
-    pub fn new() -> Self {
+    /// Buffers for up to four stance feet, with `config`'s friction and force bounds.
+    pub fn new(config: &WbcConfig) -> Self {
         Self {
             solver: GoldfarbIdnani::new(12, 24),
-            buffers: (0..=4).map(QpBuffers::new).collect(),
-            a: DMatrix::zeros(6, 12),
+            buffers: (0..=4).map(|nc| QpBuffers::new(nc, config)).collect(),
+            a: SMatrix::zeros(),
             #[cfg(feature = "clarabel")]
             clarabel_x: Vec::new(),
         }
@@ -87,40 +108,27 @@ impl ContactQp {
             *ri = -nle[i] - (0..ddq.len()).map(|k| mass[(i, k)] * ddq[k]).sum::<f64>();
         }
         let delta0 = chol.solve(&r);
+        self.a.fill(0.0);
         for c in 0..nf {
-            let col = Vector6::from_fn(|i, _| contacts.jc[(c, i)]);
-            self.a.set_column(c, &chol.solve(&col));
+            for i in 0..6 {
+                self.a[(i, c)] = contacts.jc[(c, i)];
+            }
         }
-        let w = &config.base_weights;
+        chol.solve_mut(&mut self.a);
+        // H = Aᵀ W A + w_f I and g = Aᵀ W δ₀, with W A by rows.
+        let mut wa = self.a;
+        for k in 0..6 {
+            wa.row_mut(k).scale_mut(config.base_weights[k]);
+        }
+        let h = self.a.tr_mul(&wa);
+        let g = wa.tr_mul(&delta0);
         let b = &mut self.buffers[nc];
-        // H = Aᵀ W A + w_f I, g = Aᵀ W δ₀.
         for i in 0..nf {
-            for j in i..nf {
-                let h: f64 = (0..6).map(|k| self.a[(k, i)] * w[k] * self.a[(k, j)]).sum();
-                b.hessian[(i, j)] = h;
-                b.hessian[(j, i)] = h;
+            for j in 0..nf {
+                b.hessian[(i, j)] = h[(i, j)];
             }
             b.hessian[(i, i)] += config.force_weight;
-            b.gradient[i] = (0..6).map(|k| self.a[(k, i)] * w[k] * delta0[k]).sum();
-        }
-        let mu = config.friction;
-        let (fmin, fmax) = config.normal_force;
-        b.ineq_matrix.fill(0.0);
-        for c in 0..nc {
-            let (x, y, z) = (3 * c, 3 * c + 1, 3 * c + 2);
-            let row = 6 * c;
-            b.ineq_matrix[(row, z)] = 1.0;
-            b.ineq_rhs[row] = fmin;
-            b.ineq_matrix[(row + 1, z)] = -1.0;
-            b.ineq_rhs[row + 1] = -fmax;
-            for (k, (col, sign)) in [(x, 1.0), (x, -1.0), (y, 1.0), (y, -1.0)]
-                .iter()
-                .enumerate()
-            {
-                b.ineq_matrix[(row + 2 + k, *col)] = *sign;
-                b.ineq_matrix[(row + 2 + k, z)] = mu;
-                b.ineq_rhs[row + 2 + k] = 0.0;
-            }
+            b.gradient[i] = g[i];
         }
         let f: &[f64] = if nf == 0 {
             &[]
@@ -144,8 +152,8 @@ impl ContactQp {
         };
         // δ = δ₀ + A f.
         for k in 0..6 {
-            let delta = delta0[k] + (0..nf).map(|c| self.a[(k, c)] * f[c]).sum::<f64>();
-            ddq[k] += delta;
+            let af: f64 = (0..nf).map(|c| self.a[(k, c)] * f[c]).sum();
+            ddq[k] += delta0[k] + af;
         }
         forces.rows_mut(0, nf).copy_from_slice(&f[..nf]);
         Ok(())

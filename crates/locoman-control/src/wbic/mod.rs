@@ -186,6 +186,7 @@ impl WholeBodyController {
             contact_forces: Vec::with_capacity(4),
             ddq: Vec::with_capacity(n),
         };
+        let qp = ContactQp::new(&config);
         Ok(Self {
             model: model.clone(),
             data: Data::new(model),
@@ -203,7 +204,7 @@ impl WholeBodyController {
             stack: TaskStack::new(n),
             limits: JointLimitTask::new(n),
             hierarchy: Hierarchy::new(n),
-            qp: ContactQp::new(),
+            qp,
             tau: DVector::zeros(n),
             forces: DVector::zeros(12),
             last_safe: output.clone(),
