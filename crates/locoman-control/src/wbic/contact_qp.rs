@@ -66,8 +66,6 @@ impl QpBuffers {
 pub(super) struct ContactQp {
     solver: GoldfarbIdnani,
     buffers: Vec<QpBuffers>,
-    /// `J_c,bᵀ`, then `A = M_bb⁻¹ J_c,bᵀ`: 6 × 12, zero past the stance feet's columns.
-    a: SMatrix<f64, 6, 12>,
     #[cfg(feature = "clarabel")]
     clarabel_x: Vec<f64>,
 }
@@ -78,7 +76,6 @@ impl ContactQp {
         Self {
             solver: GoldfarbIdnani::new(12, 24),
             buffers: (0..=4).map(|nc| QpBuffers::new(nc, config)).collect(),
-            a: SMatrix::zeros(),
             #[cfg(feature = "clarabel")]
             clarabel_x: Vec::new(),
         }
@@ -108,28 +105,25 @@ impl ContactQp {
             *ri = -nle[i] - (0..ddq.len()).map(|k| mass[(i, k)] * ddq[k]).sum::<f64>();
         }
         let delta0 = chol.solve(&r);
-        self.a.fill(0.0);
+        // J_c,bᵀ (zero past the stance feet's columns), then A = M_bb⁻¹ J_c,bᵀ.
+        let mut a = SMatrix::<f64, 6, 12>::zeros();
         for c in 0..nf {
             for i in 0..6 {
-                self.a[(i, c)] = contacts.jc[(c, i)];
+                a[(i, c)] = contacts.jc[(c, i)];
             }
         }
-        chol.solve_mut(&mut self.a);
+        chol.solve_mut(&mut a);
         // H = Aᵀ W A + w_f I and g = Aᵀ W δ₀, with W A by rows.
-        let mut wa = self.a;
+        let mut wa = a;
         for k in 0..6 {
             wa.row_mut(k).scale_mut(config.base_weights[k]);
         }
-        let h = self.a.tr_mul(&wa);
-        let g = wa.tr_mul(&delta0);
         let b = &mut self.buffers[nc];
+        b.hessian.copy_from(&a.tr_mul(&wa).view((0, 0), (nf, nf)));
         for i in 0..nf {
-            for j in 0..nf {
-                b.hessian[(i, j)] = h[(i, j)];
-            }
             b.hessian[(i, i)] += config.force_weight;
-            b.gradient[i] = g[i];
         }
+        b.gradient.copy_from(&wa.tr_mul(&delta0).rows(0, nf));
         let f: &[f64] = if nf == 0 {
             &[]
         } else {
@@ -152,7 +146,7 @@ impl ContactQp {
         };
         // δ = δ₀ + A f.
         for k in 0..6 {
-            let af: f64 = (0..nf).map(|c| self.a[(k, c)] * f[c]).sum();
+            let af: f64 = (0..nf).map(|c| a[(k, c)] * f[c]).sum();
             ddq[k] += delta0[k] + af;
         }
         forces.rows_mut(0, nf).copy_from_slice(&f[..nf]);

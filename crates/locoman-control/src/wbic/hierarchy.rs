@@ -56,10 +56,13 @@ fn sparse_dot(a: &[f64], runs_a: &[(usize, usize)], b: &[f64], runs_b: &[(usize,
 }
 
 /// One Euclidean hierarchy: the orthonormal basis of the rows solved so far, and a level's
-/// buffers. Column-major storage throughout (`n`-long columns).
+/// buffers. The basis and the level's rows are stored as `n`-long columns.
 #[derive(Debug, Clone)]
 struct Levels {
     n: usize,
+    /// Columns of room in the basis: `n + k_max` (at most `n` are independent; the rest keeps a
+    /// level past round-off inside the buffer).
+    cap: usize,
     /// `B`: columns `0..rank` orthonormal.
     basis: Vec<f64>,
     rank: usize,
@@ -69,7 +72,7 @@ struct Levels {
     /// (a frame's row is the base and one limb: two or three runs).
     runs: Vec<(usize, usize)>,
     run_count: Vec<usize>,
-    /// `J B`, `k × rank` (row `a` at `a * n_max`).
+    /// `J B`, `k × rank` (row `a` at `a * cap`).
     jb: Vec<f64>,
     /// Each solution's residual `b − J x`, `k` per solution.
     residual: Vec<f64>,
@@ -82,15 +85,16 @@ struct Levels {
 
 impl Levels {
     fn new(n: usize, k_max: usize, squared_singular: bool) -> Self {
-        let columns = n + k_max;
+        let cap = n + k_max;
         Self {
             n,
-            basis: vec![0.0; n * columns],
+            cap,
+            basis: vec![0.0; n * cap],
             rank: 0,
             rows_t: vec![0.0; n * k_max],
             runs: vec![(0, 0); (n / 2 + 1) * k_max],
             run_count: vec![0; k_max],
-            jb: vec![0.0; k_max * columns],
+            jb: vec![0.0; k_max * cap],
             residual: vec![0.0; 2 * k_max],
             whitened: vec![0.0; k_max],
             whitener: Whitener::new(k_max),
@@ -103,6 +107,13 @@ impl Levels {
         &mut self.rows_t[a * self.n..(a + 1) * self.n]
     }
 
+    /// Row `a` of the level from a row of a Jacobian matrix.
+    fn set_row<'a>(&mut self, a: usize, row: impl Iterator<Item = &'a f64>) {
+        for (x, v) in self.row_mut(a).iter_mut().zip(row) {
+            *x = *v;
+        }
+    }
+
     /// Solves the level whose `k` rows are in `rows_t`: each `solutions[i]` moves by
     /// `J_pre⁺ (targets[i] − J solutions[i])`, and the level's row space joins the basis.
     fn solve<const R: usize>(
@@ -111,8 +122,7 @@ impl Levels {
         targets: [&[f64]; R],
         solutions: [&mut [f64]; R],
     ) {
-        let n = self.n;
-        let stride = n + self.whitener.t.nrows();
+        let (n, cap) = (self.n, self.cap);
         let max_runs = n / 2 + 1;
         // Runs of nonzeros and residuals on the original rows.
         for a in 0..k {
@@ -146,14 +156,14 @@ impl Levels {
                 let row = &self.rows_t[a * n..(a + 1) * n];
                 for c in 0..self.rank {
                     let col = &self.basis[c * n..(c + 1) * n];
-                    self.jb[a * stride + c] =
+                    self.jb[a * cap + c] =
                         runs.iter().map(|&(b, e)| dot(&row[b..e], &col[b..e])).sum();
                 }
             }
             for a in 0..k {
                 let (row, basis) = (&mut self.rows_t[a * n..(a + 1) * n], &self.basis);
                 for c in 0..self.rank {
-                    axpy(-self.jb[a * stride + c], &basis[c * n..(c + 1) * n], row);
+                    axpy(-self.jb[a * cap + c], &basis[c * n..(c + 1) * n], row);
                 }
             }
         }
@@ -179,13 +189,10 @@ impl Levels {
                 self.whitener.gram[(b, a)] = g;
             }
         }
-        // At most `n` orthonormal directions exist; the buffer has room for `n + k_max`, so a
-        // level past round-off never writes out of it.
-        let capacity = self.basis.len() / n;
         let r = self
             .whitener
             .factor(k, self.squared_singular)
-            .min(capacity - self.rank);
+            .min(cap - self.rank);
         // W = J_preᵀ Tᵀ into the basis' next columns.
         let t = &self.whitener.t;
         for c in 0..r {
@@ -261,13 +268,17 @@ impl Hierarchy {
         }
     }
 
-    /// Row `a` of the dynamic level: `Ĵᵀ = D^{-1/2} U⁻¹ jᵀ` of the Jacobian row `jᵀ` written there.
-    fn make_m_orthonormal(&mut self, model: &Model, data: &Data, a: usize) {
-        let row = self.dynamic.row_mut(a);
+    /// Row `a` of the dynamic level: `Ĵᵀ = D^{-1/2} U⁻¹ jᵀ` of the kinematic level's row `a`,
+    /// with the target `acc_target` (`ẍ − J̇q̇`).
+    fn set_dynamic_row(&mut self, model: &Model, data: &Data, a: usize, acc_target: f64) {
+        let n = self.kinematic.n;
+        let row = &mut self.dynamic.rows_t[a * n..(a + 1) * n];
+        row.copy_from_slice(&self.kinematic.rows_t[a * n..(a + 1) * n]);
         cholesky::solve_unit_upper_sparse_in_place(model, data, row).expect("sizes agree");
         for (x, s) in row.iter_mut().zip(&self.inv_sqrt_d) {
             *x *= s;
         }
+        self.acc_target[a] = acc_target;
     }
 
     /// The contact level, once per tick: the bases of the stance feet's rows and the
@@ -282,14 +293,8 @@ impl Hierarchy {
         let k = 3 * contacts.count;
         if k > 0 {
             for a in 0..k {
-                for (i, x) in self.kinematic.row_mut(a).iter_mut().enumerate() {
-                    *x = contacts.jc[(a, i)];
-                }
-                let (src, dst) = (&self.kinematic, &mut self.dynamic);
-                dst.rows_t[a * dst.n..(a + 1) * dst.n]
-                    .copy_from_slice(&src.rows_t[a * src.n..(a + 1) * src.n]);
-                self.make_m_orthonormal(model, data, a);
-                self.acc_target[a] = -contacts.drift[a];
+                self.kinematic.set_row(a, contacts.jc.row(a).iter());
+                self.set_dynamic_row(model, data, a, -contacts.drift[a]);
             }
             // Δq and q̇ do not move on the contact level (its targets are zero).
             self.kinematic.solve(k, [], []);
@@ -318,17 +323,10 @@ impl Hierarchy {
             };
             let limit_level = limited > 0 && level == 0;
             for a in 0..k {
-                for (i, x) in self.kinematic.row_mut(a).iter_mut().enumerate() {
-                    *x = stack.j[(start + a, i)];
-                }
-            }
-            let n = self.kinematic.n;
-            if !limit_level {
-                for a in 0..k {
-                    let (src, dst) = (&self.kinematic, &mut self.dynamic);
-                    dst.rows_t[a * n..(a + 1) * n].copy_from_slice(&src.rows_t[a * n..(a + 1) * n]);
-                    self.make_m_orthonormal(model, data, a);
-                    self.acc_target[a] = stack.acc[start + a] - stack.drift[start + a];
+                self.kinematic.set_row(a, stack.j.row(start + a).iter());
+                if !limit_level {
+                    let target = stack.acc[start + a] - stack.drift[start + a];
+                    self.set_dynamic_row(model, data, a, target);
                 }
             }
             // Kinematic level.

@@ -113,16 +113,15 @@ pub fn pinv(a: &DMatrix<f64>) -> DMatrix<f64> {
 /// with `Tᵀ T = G⁺`, thresholded exactly as the pseudo-inverses above: then
 /// `W = Jᵀ Tᵀ` (`n × r`) is an orthonormal basis of `J`'s row space, `W Wᵀ = J⁺ J`, and
 /// `J⁺ t = W (T t)`. Fast path: the Cholesky factor `G = L Lᵀ`, `T = L⁻¹`, when
-/// `1 / ‖G⁻¹‖_F` clears the threshold (no eigenvalue is cut); otherwise the eigen-decomposition
-/// `G = V Λ Vᵀ` and `T = Λ_r^{-1/2} V_rᵀ` over the eigenvalues kept.
+/// `1 / ‖L⁻¹‖_F²` (a lower bound of the smallest eigenvalue) clears the threshold, so no
+/// eigenvalue is cut; otherwise the eigen-decomposition `G = V Λ Vᵀ` and
+/// `T = Λ_r^{-1/2} V_rᵀ` over the eigenvalues kept.
 #[derive(Debug, Clone)]
 pub(super) struct Whitener {
     /// `G`, column-major `k_max × k_max`; overwritten by the factorisation.
     pub gram: DMatrix<f64>,
-    /// `T`, row `c` at `t[(c, ..)]`, `k_max × k_max`.
+    /// `T`, row `c` at `t[(c, ..)]`, `k_max × k_max`; [`Whitener::factor`] says how many rows.
     pub t: DMatrix<f64>,
-    /// Rows of `T` of the last factorisation.
-    pub rank: usize,
     l: DMatrix<f64>,
     vecs: DMatrix<f64>,
     values: DVector<f64>,
@@ -134,7 +133,6 @@ impl Whitener {
         Self {
             gram: DMatrix::zeros(k_max, k_max),
             t: DMatrix::zeros(k_max, k_max),
-            rank: 0,
             l: DMatrix::zeros(k_max, k_max),
             vecs: DMatrix::zeros(k_max, k_max),
             values: DVector::zeros(k_max),
@@ -173,7 +171,6 @@ impl Whitener {
                     .sum::<f64>();
             }
             if frob2.is_finite() && 1.0 / frob2 > cut(trace) {
-                self.rank = k;
                 return k;
             }
         }
@@ -191,7 +188,6 @@ impl Whitener {
                 r += 1;
             }
         }
-        self.rank = r;
         r
     }
 
