@@ -51,12 +51,27 @@ impl JointCommand {
 }
 
 /// A whole-robot command for one control tick.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobotCommand {
     /// Per actuated joint, in model order.
     pub joints: Vec<JointCommand>,
     /// Jaw opening targets of the right and left gripper, rad (larger = more open).
     pub gripper_jaws: [f64; 2],
+}
+
+impl Clone for RobotCommand {
+    fn clone(&self) -> Self {
+        Self {
+            joints: self.joints.clone(),
+            gripper_jaws: self.gripper_jaws,
+        }
+    }
+
+    /// [`RobotCommand::copy_from`]: reuses this command's joint buffer (the derived one would
+    /// allocate every call).
+    fn clone_from(&mut self, source: &Self) {
+        self.copy_from(source);
+    }
 }
 
 impl RobotCommand {

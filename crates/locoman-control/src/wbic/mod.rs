@@ -336,13 +336,8 @@ impl WholeBodyController {
         );
         let nc = self.contacts.count;
         torques::write_output(model, q, h, &self.tau, &self.forces, nc, &mut self.output);
-        // Field by field: `Vec::clone_from` reuses capacity (a derived `clone_from` would not).
-        let (safe, out) = (&mut self.last_safe, &self.output);
-        safe.q_des.clone_from(&out.q_des);
-        safe.dq_des.clone_from(&out.dq_des);
-        safe.tau_ff.clone_from(&out.tau_ff);
-        safe.contact_forces.clone_from(&out.contact_forces);
-        safe.ddq.clone_from(&out.ddq);
+        // Reuses the buffers (ControllerOutput's clone_from).
+        self.last_safe.clone_from(&self.output);
         self.has_safe = true;
         self.clock.lap(WbcStage::Torques);
         Ok(&self.output)
