@@ -16,23 +16,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let model = locoman_model::assets::locoman();
     let pairs = never_touching_pairs(&model, SAMPLES, SEED)?;
     // One pair per line (what `toml` writes is one long line).
-    println!(
-        "about = \"LocoMan body pairs that never penetrate in {SAMPLES} configurations sampled uniformly over the joint ranges (seed {SEED}); written by crates/locoman-sim/examples/self_collision_exclusions.rs, checked by crates/locoman-sim/tests/self_collision.rs\""
+    let mut text = format!(
+        "about = \"LocoMan body pairs that never penetrate in {SAMPLES} configurations sampled uniformly over the joint ranges (seed {SEED}); written by crates/locoman-sim/examples/self_collision_exclusions.rs, checked by crates/locoman-sim/tests/self_collision.rs\"\nexclude = [\n"
     );
-    println!("exclude = [");
     for (a, b) in &pairs {
-        println!("  [\"{a}\", \"{b}\"],");
+        text.push_str(&format!("  [\"{a}\", \"{b}\"],\n"));
     }
-    println!("]");
-    // The file parses as what the simulator reads.
-    let text = format!(
-        "about = \"\"\nexclude = [{}]",
-        pairs
-            .iter()
-            .map(|(a, b)| format!("[\"{a}\", \"{b}\"]"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    );
+    text.push_str("]\n");
+    // What is written parses as what the simulator reads.
     let _: ExclusionFile = toml::from_str(&text)?;
+    print!("{text}");
     Ok(())
 }
