@@ -55,7 +55,7 @@ fn an_estop_from_the_network_damps_the_robot_during_the_hold() {
     use std::net::UdpSocket;
     let port = 30000 + (std::process::id() % 20000) as u16;
     let addr = format!("127.0.0.1:{port}");
-    let child = Command::new(env!("CARGO_BIN_EXE_locoman"))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_locoman"))
         .args([
             "real",
             "--dry-run",
@@ -71,21 +71,50 @@ fn an_estop_from_the_network_damps_the_robot_during_the_hold() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    // Stand-up takes 3.5 s; the hold would last 20 s: stop it from the network at about 5 s.
-    std::thread::sleep(std::time::Duration::from_secs(5));
+    // The hold would last 20 s: stop it from the network once the stand-up is reported (read
+    // from the output, not timed: a loaded machine may take longer to get there).
+    use std::io::BufRead;
+    let stdout = child.stdout.take().unwrap();
+    let (lines_tx, lines_rx) = std::sync::mpsc::channel::<String>();
+    let reader = std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stdout)
+            .lines()
+            .map_while(Result::ok)
+        {
+            let _ = lines_tx.send(line);
+        }
+    });
+    let mut text = String::new();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while !text.contains("stood up in") {
+        let left = deadline.saturating_duration_since(std::time::Instant::now());
+        match lines_rx.recv_timeout(left) {
+            Ok(line) => {
+                text.push_str(&line);
+                text.push('\n');
+            }
+            Err(_) => panic!("the stand-up was never reported: {text}"),
+        }
+    }
     let client = UdpSocket::bind("127.0.0.1:0").unwrap();
     client
         .set_read_timeout(Some(std::time::Duration::from_secs(1)))
         .unwrap();
-    client
-        .send_to(br#"{"v":1,"seq":9,"cmd":{"type":"estop"}}"#, &addr)
-        .unwrap();
     let mut buf = [0u8; 512];
-    let n = client.recv(&mut buf).expect("a reply to the e-stop");
+    // The e-stop is idempotent: resent until it is answered.
+    let n = (0..10)
+        .find_map(|_| {
+            client
+                .send_to(br#"{"v":1,"seq":9,"cmd":{"type":"estop"}}"#, &addr)
+                .unwrap();
+            client.recv(&mut buf).ok()
+        })
+        .expect("a reply to the e-stop");
     assert!(String::from_utf8_lossy(&buf[..n]).contains(r#""ok":true"#));
-    let out = child.wait_with_output().unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{text}");
+    let status = child.wait().unwrap();
+    reader.join().unwrap();
+    text.extend(lines_rx.try_iter().map(|l| l + "\n"));
+    assert!(status.success(), "{text}");
     assert!(
         text.contains("tripped during the hold: e-stop (from an operator input)"),
         "{text}"

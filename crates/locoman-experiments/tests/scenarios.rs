@@ -14,7 +14,10 @@
 //! and the drawer opens with its handle 3 cm higher or lower (their scripts react to what they
 //! measure).
 
-use locoman_experiments::scenarios::{run_scenario, scenario, Scenario, ScenarioResult, SCENARIOS};
+use locoman_experiments::scenarios::{
+    run_scenario, run_scenario_with, scenario, Scenario, ScenarioResult, SCENARIOS,
+};
+use locoman_sim::ActuatorModel;
 
 fn check(name: &str, final_mode: &str) -> f64 {
     let s = scenario(name).unwrap();
@@ -123,11 +126,13 @@ fn seated_upright_both_grippers_pull_two_socks_off_their_pegs_about_1_m_up() {
     assert_eq!(held, 2.0);
 }
 
-/// Seated upright, the grippers hoist a basket hand over hand (Fig. 10a): each hauls the
-/// rope alone in turn, one always holding it, so that it never slips back by 2 cm; also a
-/// basket 20 % heavier. One heavier than the jaws' friction can hold (two fingers squeezing a
-/// 25 mm rope with 1.3 N each at μ = 1.5: 3.9 N, less the pulley's 0.2 N, for 4.4 N of
-/// weight) slips through them and the run fails.
+/// Seated upright on the real robot's actuators, the grippers hoist a basket hand over hand
+/// (Fig. 10a): each hauls the rope alone in turn, one always holding it, so that it never
+/// slips back by 2 cm; also a basket 20 % heavier. What cannot be hoisted fails the run: on the
+/// real actuators a 1.5 kg basket is beyond the arm servos (14.7 N of weight, where 1 N·m at
+/// joint 1 pulls a few newtons at the gripper); on the ideal ones, whose jaws squeeze with
+/// 1.3 N a finger, a 0.45 kg basket slips through them (3.9 N of friction at μ = 1.5 on the
+/// 25 mm rope, less the pulley's 0.2 N, for 4.4 N of weight).
 #[test]
 fn seated_upright_the_grippers_hoist_a_basket_hand_over_hand() {
     let up = check("hoisting", "bimanual");
@@ -135,13 +140,18 @@ fn seated_upright_the_grippers_hoist_a_basket_hand_over_hand() {
     let heavier = [("mass = 0.25 }", "mass = 0.3 }")];
     let up = passes_with("hoisting", &heavier).measure;
     assert!(up >= 0.10, "{up}");
-    let mut s = scenario("hoisting").unwrap();
-    s.scene = Box::leak(
-        s.scene
-            .replace("mass = 0.25 }", "mass = 0.45 }")
-            .into_boxed_str(),
-    );
-    let r = run_scenario(&s, &mut |_, _| {}).unwrap();
+    let with_basket = |kg: &str| {
+        let mut s = scenario("hoisting").unwrap();
+        s.scene = Box::leak(
+            s.scene
+                .replace("mass = 0.25 }", &format!("mass = {kg} }}"))
+                .into_boxed_str(),
+        );
+        s
+    };
+    let r = run_scenario(&with_basket("1.5"), &mut |_, _| {}).unwrap();
+    assert!(!r.passed && r.measure < 0.05, "{r:?}");
+    let r = run_scenario_with(&with_basket("0.45"), ActuatorModel::Ideal, &mut |_, _| {}).unwrap();
     assert!(!r.passed && r.measure < 0.05, "{r:?}");
 }
 

@@ -10,9 +10,18 @@
 //!   the hip and thigh and 6.33 × 1.5 at the knee, whose linkage adds 1.5 (Unitree's public
 //!   figures, as used by Isaac Lab's and mjlab's Go1 models): 4.48e-3 and 1.01e-2 kg·m².
 //!   Coulomb friction is 0.2 N·m per joint (MuJoCo Menagerie's Go1 `frictionloss`). The
-//!   torque–speed limit is a DC motor's line: with the joint turning at `ω`, the torque lies in
-//!   `τ_max · [−1 − ω/ω_max, 1 − ω/ω_max]`, clipped to `±τ_max`. That is Isaac Lab's DC-motor
-//!   model with the URDF's 23.7 / 23.7 / 35.55 N·m and 30.1 / 30.1 / 20.06 rad/s.
+//!   torque–speed limit has the form of Unitree's own motor model (`UnitreeActuator` in
+//!   Unitree's `unitree_rl_lab`, from their test bench): with the joint turning at `ω` and the
+//!   torque in the direction of motion, the full motoring torque `Y1` is available up to the
+//!   curve's knee `X1`, then falls linearly to nothing at the no-load speed `X2`; against the
+//!   motion (braking, and at rest) the peak is `Y2`. Unitree publishes the curve for the Go2's
+//!   motor, whose nameplate is the Go1's (23.7 N·m, 30.1 rad/s at the hip and thigh; the Go1
+//!   URDF's knee, 35.55 N·m and 20.06 rad/s, is the same motor through the 1.5 linkage):
+//!   `X1 = 13.5 rad/s, X2 = 30 rad/s, Y1 = 20.2 N·m, Y2 = 23.4 N·m`. We take it for the Go1's
+//!   hip and thigh with `X2` the URDF's 30.1 rad/s, and through the linkage for the knee
+//!   (torques × 1.5, speeds ÷ 1.5). Braking stays at `Y2` at any speed: the back-EMF then helps
+//!   the current rather than limiting it. Unitree's model also cuts braking above `X1`; that
+//!   side is rarely reached in our motions.
 //! * **XC330-T288-T servos** (arm joints 1–3). The real servo is position-controlled: it takes a
 //!   goal position, `q_des + τ_ff / K` (`locoman_robot::servo_goal`, as the real backend sends
 //!   it, `K` the servo's stiffness), and ignores the PD gains the controller sends. Its own loop,
@@ -88,18 +97,32 @@ pub struct Go1Motor {
     pub gear_ratio: [f64; 3],
     /// Coulomb friction at the joint, N·m.
     pub friction: f64,
-    /// Speed at which the torque available in the direction of motion reaches zero: hip,
-    /// thigh, knee, rad/s.
+    /// No-load speed (`X2`), where the torque available in the direction of motion reaches
+    /// zero: hip, thigh, knee, rad/s.
     pub max_speed: [f64; 3],
+    /// The torque–speed curve's knee (`X1`): the highest speed with the full motoring torque
+    /// still available, hip, thigh, knee, rad/s.
+    pub full_torque_speed: [f64; 3],
+    /// Peak torque in the direction of motion (`Y1`): hip, thigh, knee, N·m.
+    pub motoring_torque: [f64; 3],
+    /// Peak torque against the motion and at rest (`Y2`): hip, thigh, knee, N·m.
+    pub braking_torque: [f64; 3],
 }
+
+/// The knee's linkage ratio on top of the motor's gearbox (Go1).
+const KNEE_LINKAGE: f64 = 1.5;
 
 impl Default for Go1Motor {
     fn default() -> Self {
+        let l = KNEE_LINKAGE;
         Self {
             rotor_inertia: 1.11842e-4,
-            gear_ratio: [6.33, 6.33, 6.33 * 1.5],
+            gear_ratio: [6.33, 6.33, 6.33 * l],
             friction: 0.2,
             max_speed: [30.1, 30.1, 20.06],
+            full_torque_speed: [13.5, 13.5, 13.5 / l],
+            motoring_torque: [20.2, 20.2, 20.2 * l],
+            braking_torque: [23.4, 23.4, 23.4 * l],
         }
     }
 }
@@ -163,19 +186,30 @@ impl ActuatorConfig {
 }
 
 impl Go1Motor {
-    /// Checks the values: inertia, gear ratios and speeds > 0, friction ≥ 0.
+    /// Checks the values: inertia, gear ratios, speeds and torques > 0, friction ≥ 0, each
+    /// joint's knee below its no-load speed and its motoring torque at most its braking torque.
     pub fn validate(&self) -> Result<(), String> {
         let positive = |x: f64| x.is_finite() && x > 0.0;
+        let all = |v: &[f64; 3]| v.iter().all(|&x| positive(x));
+        let curve_ok = (0..3).all(|j| {
+            self.full_torque_speed[j] < self.max_speed[j]
+                && self.motoring_torque[j] <= self.braking_torque[j]
+        });
         if positive(self.rotor_inertia)
-            && self.gear_ratio.iter().all(|&x| positive(x))
-            && self.max_speed.iter().all(|&x| positive(x))
+            && all(&self.gear_ratio)
+            && all(&self.max_speed)
+            && all(&self.full_torque_speed)
+            && all(&self.motoring_torque)
+            && all(&self.braking_torque)
+            && curve_ok
             && self.friction.is_finite()
             && self.friction >= 0.0
         {
             Ok(())
         } else {
             Err(format!(
-                "sim.actuators.go1 = {self:?}: inertia, gear ratios and speeds must be > 0, friction ≥ 0"
+                "sim.actuators.go1 = {self:?}: inertia, gear ratios, speeds and torques must be > 0, friction ≥ 0, \
+                 full_torque_speed < max_speed and motoring_torque ≤ braking_torque"
             ))
         }
     }
@@ -186,14 +220,24 @@ impl Go1Motor {
         self.rotor_inertia * n * n
     }
 
-    /// The torque range (N·m) at `joint` turning at `speed` rad/s, for a motor whose peak is
-    /// `limit` N·m.
-    pub fn torque_range(&self, joint: LegJoint, limit: f64, speed: f64) -> (f64, f64) {
-        let w = speed / self.max_speed[joint.index()];
-        (
-            (limit * (-1.0 - w)).max(-limit),
-            (limit * (1.0 - w)).min(limit),
-        )
+    /// The torque range (N·m) at `joint` turning at `speed` rad/s, with the curve's torques
+    /// scaled by `scale` (1 for a healthy motor, below for a derated one).
+    pub fn torque_range(&self, joint: LegJoint, scale: f64, speed: f64) -> (f64, f64) {
+        let j = joint.index();
+        let braking = self.braking_torque[j] * scale;
+        let (knee, top) = (self.full_torque_speed[j], self.max_speed[j]);
+        let motoring = self.motoring_torque[j] * scale;
+        let w = speed.abs();
+        let available = if w <= knee {
+            motoring
+        } else {
+            (motoring * (top - w) / (top - knee)).max(0.0)
+        };
+        match speed.partial_cmp(&0.0) {
+            Some(std::cmp::Ordering::Greater) => (-braking, available),
+            Some(std::cmp::Ordering::Less) => (-available, braking),
+            _ => (-braking, braking),
+        }
     }
 }
 
@@ -324,17 +368,36 @@ mod tests {
     use locoman_robot::ARM_SERVO_GAINS;
 
     #[test]
-    fn go1_armature_and_torque_speed_line() {
+    fn go1_armature_and_torque_speed_curve() {
         let m = Go1Motor::default();
         assert!((m.armature(LegJoint::Thigh) - 4.4814e-3).abs() < 1e-6);
         assert!((m.armature(LegJoint::Calf) - 1.0083e-2).abs() < 1e-6);
-        // At rest: the full range; at the top speed nothing more in the direction of motion;
-        // braking against the motion is limited to the peak.
-        assert_eq!(m.torque_range(LegJoint::Hip, 23.7, 0.0), (-23.7, 23.7));
-        let (lo, hi) = m.torque_range(LegJoint::Hip, 23.7, 30.1);
-        assert!(hi.abs() < 1e-12 && lo == -23.7);
-        let (lo, hi) = m.torque_range(LegJoint::Calf, 35.55, -10.03);
-        assert!((lo + 35.55 * 0.5).abs() < 1e-9 && hi == 35.55, "{lo} {hi}");
+        // At rest: the braking peak both ways; moving, the motoring peak up to the knee, then
+        // a line to nothing at the no-load speed; against the motion always the braking peak.
+        assert_eq!(m.torque_range(LegJoint::Hip, 1.0, 0.0), (-23.4, 23.4));
+        assert_eq!(m.torque_range(LegJoint::Hip, 1.0, 13.5), (-23.4, 20.2));
+        let (lo, hi) = m.torque_range(LegJoint::Hip, 1.0, 30.1);
+        assert!(hi.abs() < 1e-12 && lo == -23.4);
+        let (lo, hi) = m.torque_range(LegJoint::Hip, 1.0, 0.5 * (13.5 + 30.1));
+        assert!((hi - 10.1).abs() < 1e-9 && lo == -23.4, "{lo} {hi}");
+        // The knee: the same motor through the 1.5 linkage, and a derated motor scaled.
+        let (lo, hi) = m.torque_range(LegJoint::Calf, 1.0, -20.0);
+        let expected = 30.3 * (20.06 - 20.0) / (20.06 - 9.0);
+        assert!(
+            (lo + expected).abs() < 1e-9 && (hi - 35.1).abs() < 1e-9,
+            "{lo} {hi}"
+        );
+        let (lo, hi) = m.torque_range(LegJoint::Calf, 0.5, -5.0);
+        assert!(
+            (lo + 15.15).abs() < 1e-9 && (hi - 17.55).abs() < 1e-9,
+            "{lo} {hi}"
+        );
+        assert!(m.validate().is_ok());
+        let bad = Go1Motor {
+            full_torque_speed: [31.0, 13.5, 9.0],
+            ..Go1Motor::default()
+        };
+        assert!(bad.validate().is_err());
     }
 
     /// Held still against its goal, the servo is a spring of KPP pulses → mA → N·m: 5.9 N·m/rad

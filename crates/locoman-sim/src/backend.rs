@@ -577,6 +577,11 @@ impl SimRobot {
         Some(data.o_m_i[fr.parent_joint] * fr.placement)
     }
 
+    /// The settings this robot was built with.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
     /// Physics steps per control step.
     pub fn substeps(&self) -> usize {
         self.substeps
@@ -607,7 +612,7 @@ impl SimRobot {
                 tau[k] = match self.drives[k] {
                     Drive::Ideal => pd().clamp(-limit, limit),
                     Drive::Go1(joint) => {
-                        let (lo, hi) = self.config.actuators.go1.torque_range(joint, limit, dq);
+                        let (lo, hi) = self.config.actuators.go1.torque_range(joint, derate, dq);
                         pd().clamp(lo, hi)
                     }
                     Drive::Servo(gains) => self.config.actuators.servo.torque(

@@ -21,7 +21,7 @@
 //! resting on the floor may touch anything ([`locoman_robot::GroundTruth::collision`]) and the tilt stays below
 //! 2 rad.
 
-use locoman_commander::{Mission, MissionError};
+use locoman_commander::{FsmState, Mission, MissionError, Mode};
 use locoman_model::spatial::{quat_xyzw_to_matrix, tilt, Vec3};
 use locoman_model::{assets, Side};
 use locoman_robot::{GroundTruth, GroundTruthSource, Robot};
@@ -39,7 +39,8 @@ mod scripts;
 pub use handover::Handover;
 use measure::Tracked;
 pub use react::{
-    align_update, underside, Align, AlignPoint, Crouch, ALIGN_GAIN, ALIGN_MAX_STEP, ALIGN_PERIOD_S,
+    align_update, gripper_pitch, underside, Align, AlignPoint, Crouch, SeatAnchor, SeatAnchorState,
+    ALIGN_GAIN, ALIGN_MAX_STEP, ALIGN_PERIOD_S,
 };
 use scripts::{
     CABINET_GRASP_SCRIPT, CHARGER_GRIP_OFFSET, CHARGER_SCRIPT, CRAWL_GRASP_SCRIPT, DRAWER_SCRIPT,
@@ -153,11 +154,14 @@ pub struct Scenario {
     pub react: &'static [Align],
     /// A reactive crouch: the locomotion height set from the measured clearance ([`Crouch`]).
     pub crouch: Option<Crouch>,
+    /// Seated: the bimanual offsets shifted by where the grippers arrive against a scene
+    /// body ([`SeatAnchor`]).
+    pub seat_anchor: Option<SeatAnchor>,
     /// The robot sits on its rear legs for the task (bimanual): the rear thighs touch the
     /// ground by design, so only trunk contacts count and the tilt may reach 2 rad.
     pub seated: bool,
     /// The actuators [`run_scenario`] runs it on: the real robot's, except where the scripted
-    /// motion does not yet work on them (the bimanual stand-up, docs/experiments.md).
+    /// motion does not yet work on them (the socks: the realistic jaws do not hold the cloth, docs/experiments.md).
     pub actuators: ActuatorModel,
 }
 
@@ -173,6 +177,7 @@ const PLAIN: Scenario = Scenario {
     handover: None,
     react: &[],
     crouch: None,
+    seat_anchor: None,
     seated: false,
     actuators: ActuatorModel::Realistic,
 };
@@ -245,8 +250,13 @@ pub const SCENARIOS: [Scenario; 10] = [
         mission: include_str!("../../../../assets/scenarios/bimanual_grasp.mission.toml"),
         duration_s: 19.0,
         criterion: "bar (resting 0.935 m up) lifted ≥ 3 cm off its hooks, both jaw centres within 2.5 cm of its axis",
+        // Where the grippers arrived against the bar in the run the mission was written for.
+        seat_anchor: Some(SeatAnchor {
+            body: "bar",
+            design: [[0.0168, 0.1650, 0.3348], [0.0198, -0.1634, 0.3348]],
+            design_pitch: [2.4292, 2.4292],
+        }),
         seated: true,
-        actuators: ActuatorModel::Ideal,
         ..PLAIN
     },
     Scenario {
@@ -294,8 +304,13 @@ pub const SCENARIOS: [Scenario; 10] = [
         mission: include_str!("../../../../assets/scenarios/hoisting.mission.toml"),
         duration_s: 36.0,
         criterion: "basket hoisted ≥ 10 cm off the floor by a rope over a pulley, hand over hand: each gripper alone hauled ≥ 5 cm, the rope never slipped back more than 2 cm",
+        // Where the grippers arrived against the rope in the run the mission was written for.
+        seat_anchor: Some(SeatAnchor {
+            body: "rope",
+            design: [[0.0168, 0.1620, 0.3348], [0.0198, -0.1664, 0.3348]],
+            design_pitch: [2.4292, 2.4292],
+        }),
         seated: true,
-        actuators: ActuatorModel::Ideal,
         ..PLAIN
     },
     Scenario {
@@ -307,7 +322,14 @@ pub const SCENARIOS: [Scenario; 10] = [
         mission: include_str!("../../../../assets/scenarios/socks.mission.toml"),
         duration_s: 19.0,
         criterion: "both socks (cloth) in the jaws, pulled off their pegs 0.95 m up, none lower than 0.5 m",
+        // Where the grippers arrived against the hanger in the run the mission was written for.
+        seat_anchor: Some(SeatAnchor {
+            body: "hanger",
+            design: [[0.0178, 0.1620, 0.3498], [0.0208, -0.1664, 0.3498]],
+            design_pitch: [2.4292, 2.4292],
+        }),
         seated: true,
+        // The realistic jaws (the XC330's 23 N) do not hold MuJoCo's cloth (docs/experiments.md).
         actuators: ActuatorModel::Ideal,
         ..PLAIN
     },
@@ -448,6 +470,7 @@ pub fn run_scenario_with(
     };
     let mut next_align = 0.0;
     let mut crouched = false;
+    let mut anchored = SeatAnchorState::default();
     // The poured cup's balls' name prefix (`Cup::ball_name`), made once rather than per tick.
     let poured_ball = match s.measure {
         Measure::Poured { from, .. } => Some(format!("{from}_ball_")),
@@ -508,6 +531,29 @@ pub fn run_scenario_with(
                         .iter()
                         .any(|n| n.contains("_collision_") || n.ends_with("_pad"))
             });
+        }
+        if let Some(anchor) = &s.seat_anchor {
+            if runtime.commander().state() == FsmState::In(Mode::Bimanual) {
+                let current = runtime.commander().bimanual_offsets();
+                let first = anchored.correction.is_none();
+                let shifted = anchored.update(anchor, &robot, current).ok_or_else(|| {
+                    ScenarioError::Measure(format!(
+                        "no {} or gripper to anchor the seat on",
+                        anchor.body
+                    ))
+                })?;
+                if first {
+                    tracing::info!(
+                        "t = {mission_time:.2} s: seated; the offsets shift by {:?} m to the {}",
+                        anchored.correction,
+                        anchor.body
+                    );
+                }
+                if let Some(o) = shifted {
+                    runtime.commander_mut().set_bimanual_offsets(o)?;
+                    anchored.set(runtime.commander().bimanual_offsets());
+                }
+            }
         }
         if mission_time >= next_align {
             next_align += ALIGN_PERIOD_S;

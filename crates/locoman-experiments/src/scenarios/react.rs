@@ -3,7 +3,8 @@
 //! read off MuJoCo; on the robot they are what a camera (the vision platform) would measure.
 
 use locoman_commander::TorsoOffset;
-use locoman_model::spatial::{Mat3, Vec3};
+use locoman_model::layout::Side;
+use locoman_model::spatial::{wrap_angle, Mat3, Vec3};
 use locoman_sim::mujoco::MjtObj;
 use locoman_sim::SimRobot;
 
@@ -75,6 +76,88 @@ pub fn underside(robot: &SimRobot, name: &str) -> Option<f64> {
     let (p, r) = sim.geom_pose(id);
     let half = sim.mj.geom_size()[id];
     Some(p.z - (0..3).map(|i| r[(2, i)].abs() * half[i]).sum::<f64>())
+}
+
+/// A seated script's anchor (the bimanual scenarios): the mission's gripper offsets are
+/// written for grippers that arrive in the seat at `design` from the scene body `body`. On the
+/// first tick seated, the script measures where both grippers really are against the body,
+/// and from then on shifts every bimanual offset the mission sets by the difference
+/// ([`SeatAnchorState`]): the task stays where the body is, wherever the stand-up put the seat.
+/// In simulation the poses are read off MuJoCo; on the robot, a camera would measure the body
+/// against the grippers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeatAnchor {
+    /// The scene body (or obstacle geom) the task is done on.
+    pub body: &'static str,
+    /// The body's position minus each gripper's (right, left) on arrival in the seat, in the
+    /// run the mission was written for, world frame, m.
+    pub design: [[f64; 3]; 2],
+    /// Each gripper's pitch on arrival in that run ([`gripper_pitch`]), rad: the seat's tilt
+    /// varies with the landing, and the grippers' turns are made from their arrival poses.
+    pub design_pitch: [f64; 2],
+}
+
+/// The turn of a gripper's x axis about the world y axis (from world x towards −z), rad: how
+/// far it is pitched, whatever the seat's tilt.
+pub fn gripper_pitch(r: &Mat3) -> f64 {
+    (-r[(2, 0)]).atan2(r[(0, 0)])
+}
+
+/// What a [`SeatAnchor`] measured and last set.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SeatAnchorState {
+    /// Added to each gripper's offset (right, left): translation (world, m) and pitch (rad);
+    /// `None` until seated.
+    pub correction: Option<[(Vec3, f64); 2]>,
+    /// The offsets as last set (shifted), to tell a new mission step from them.
+    last_set: [TorsoOffset; 2],
+}
+
+impl SeatAnchorState {
+    /// One tick while seated: measures on the first, then shifts any offsets the mission has
+    /// set since the last call. `None` when the body or a gripper is missing.
+    pub fn update(
+        &mut self,
+        anchor: &SeatAnchor,
+        robot: &SimRobot,
+        current: [TorsoOffset; 2],
+    ) -> Option<Option<[TorsoOffset; 2]>> {
+        let correction = match self.correction {
+            Some(c) => c,
+            None => {
+                let (body, _) = frame_pose(robot, anchor.body)?;
+                let mut c = [(Vec3::zeros(), 0.0); 2];
+                for (k, side) in [Side::Right, Side::Left].into_iter().enumerate() {
+                    let g = robot.gripper_pose(side)?;
+                    c[k] = (
+                        (body - g.translation) - Vec3::from(anchor.design[k]),
+                        wrap_angle(anchor.design_pitch[k] - gripper_pitch(&g.rotation)),
+                    );
+                }
+                self.correction = Some(c);
+                c
+            }
+        };
+        if current == self.last_set {
+            return Some(None);
+        }
+        let shifted: [TorsoOffset; 2] = std::array::from_fn(|k| {
+            let (d, pitch) = correction[k];
+            TorsoOffset {
+                x: current[k].x + d.x,
+                y: current[k].y + d.y,
+                z: current[k].z + d.z,
+                pitch: current[k].pitch + pitch,
+                ..current[k]
+            }
+        });
+        Some(Some(shifted))
+    }
+
+    /// Records the offsets the commander holds after the shifted ones were set.
+    pub fn set(&mut self, held: [TorsoOffset; 2]) {
+        self.last_set = held;
+    }
 }
 
 /// Update period of [`Align`] steps, s.

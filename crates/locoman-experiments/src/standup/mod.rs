@@ -32,12 +32,13 @@ use locoman_commander::bimanual::STANDING_LEG;
 use locoman_commander::planners::{LegKeyframe, LegKeyframes};
 use locoman_commander::{BimanualCommander, BimanualTransitions, Directive, Progress};
 
+use locoman_control::joint_pd::FrictionCompensation;
 use locoman_model::assets;
 use locoman_model::spatial::quat_xyzw_to_matrix;
 use locoman_model::Model;
 use locoman_robot::{GroundTruthSource, Robot, RobotError};
 use locoman_runtime::{GroundTruthState, Runtime, RuntimeConfig, RuntimeError, Scripted};
-use locoman_sim::{Scene, SimConfig, SimError, SimRobot};
+use locoman_sim::{ActuatorModel, Scene, SimConfig, SimError, SimRobot};
 
 /// The searched parameters: name and range. Angles in rad, durations in s, `kp` in N·m/rad.
 pub const PARAMETERS: [(&str, f64, f64); 14] = [
@@ -151,18 +152,15 @@ pub struct RolloutOutcome {
 }
 
 /// The simulator settings each candidate is scored on: `base`, one control tick of actuation
-/// delay, and motor armature 0.01 kg·m². (Not yet the real robot's actuators,
-/// [`SimConfig::realistic`]: no throw of this form was found that lands the seat with the Go1
-/// motors' friction and rotor inertia together, see docs/commander.md.)
+/// delay, and the real robot's actuators and latencies ([`SimConfig::realistic`]: the Go1
+/// motors' torque–speed curve, friction and rotor inertia).
 pub fn robustness_cases(base: &SimConfig) -> Vec<(&'static str, SimConfig)> {
     let mut delayed = base.clone();
     delayed.actuation_delay = base.control_dt;
-    let mut armature = base.clone();
-    armature.armature = 0.01;
     vec![
         ("nominal", base.clone()),
         ("one-tick delay", delayed),
-        ("armature 0.01", armature),
+        ("realistic", base.clone().realistic()),
     ]
 }
 
@@ -184,6 +182,11 @@ pub fn rollout(
         model,
         RuntimeConfig {
             settle_s: STAND_S,
+            // As on the robot: the leg motors' friction fed forward on real actuators.
+            friction_compensation: match robot.config().actuators.model {
+                ActuatorModel::Realistic => FrictionCompensation::GO1,
+                ActuatorModel::Ideal => FrictionCompensation::OFF,
+            },
             ..RuntimeConfig::standing_at(initial_height)
         },
         Box::new(GroundTruthState::new(model)),
