@@ -1,7 +1,7 @@
 //! Closed loop in MuJoCo (ground-truth state): the WBIC holds four-foot stance while the torso
 //! tracks a 6D trajectory, and refuses bad commands while the robot keeps standing.
 
-mod common;
+use crate::common;
 
 use common::Rig;
 use locoman_control::wbic::{OrientationTarget, PointTarget, WbcError};

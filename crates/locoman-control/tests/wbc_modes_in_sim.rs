@@ -1,7 +1,7 @@
 //! Closed loop in MuJoCo (ground-truth state): three-foot stance with the lifted front foot
 //! tracking a 3D path, and a 50 N lateral push in four-foot stance.
 
-mod common;
+use crate::common;
 
 use common::{blend, Rig};
 use locoman_model::spatial::{log_so3, Vec3};
