@@ -23,4 +23,4 @@ pub mod standup;
 pub mod tracking;
 pub mod workspace;
 
-pub use runtime_config::runtime_config;
+pub use runtime_config::{friction_compensation, runtime_config};

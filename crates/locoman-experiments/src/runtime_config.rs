@@ -12,19 +12,25 @@ use locoman_sim::{ActuatorModel, Scene};
 /// controller's mass matrix.
 pub fn runtime_config(model: &Model, scene: &Scene) -> RuntimeConfig {
     let defaults = RuntimeConfig::standing_at(scene.sim.initial_height);
-    let (joint_armature, friction_compensation) = match scene.sim.actuators.model {
-        ActuatorModel::Realistic => (
-            scene.sim.actuators.armature(model),
-            FrictionCompensation::GO1,
-        ),
-        ActuatorModel::Ideal => (Vec::new(), FrictionCompensation::OFF),
+    let joint_armature = match scene.sim.actuators.model {
+        ActuatorModel::Realistic => scene.sim.actuators.armature(model),
+        ActuatorModel::Ideal => Vec::new(),
     };
     RuntimeConfig {
         wbc: WbcConfig {
             joint_armature,
             ..defaults.wbc.clone()
         },
-        friction_compensation,
+        friction_compensation: friction_compensation(scene.sim.actuators.model),
         ..defaults
+    }
+}
+
+/// The friction fed forward on the leg motors for `actuators`, as on the robot:
+/// [`FrictionCompensation::GO1`] on the real robot's, none on ideal ones.
+pub fn friction_compensation(actuators: ActuatorModel) -> FrictionCompensation {
+    match actuators {
+        ActuatorModel::Realistic => FrictionCompensation::GO1,
+        ActuatorModel::Ideal => FrictionCompensation::OFF,
     }
 }

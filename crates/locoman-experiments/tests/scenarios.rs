@@ -31,9 +31,8 @@ fn check(name: &str, final_mode: &str) -> f64 {
     r.measure
 }
 
-/// Runs scenario `name` with its scene text edited (each `(from, to)` replaced, `from` present),
-/// and checks that it passed without a refused tick.
-fn passes_with(name: &str, edits: &[(&str, &str)]) -> ScenarioResult {
+/// Scenario `name` with its scene text edited (each `(from, to)` replaced, `from` present).
+fn edited(name: &str, edits: &[(&str, &str)]) -> Scenario {
     let mut s = scenario(name).unwrap();
     let mut scene = s.scene.to_string();
     for (from, to) in edits {
@@ -41,7 +40,13 @@ fn passes_with(name: &str, edits: &[(&str, &str)]) -> ScenarioResult {
         scene = scene.replace(from, to);
     }
     s.scene = Box::leak(scene.into_boxed_str());
-    let r = run_scenario(&s, &mut |_, _| {}).unwrap();
+    s
+}
+
+/// Runs scenario `name` with its scene text edited ([`edited`]), and checks that it passed
+/// without a refused tick.
+fn passes_with(name: &str, edits: &[(&str, &str)]) -> ScenarioResult {
+    let r = run_scenario(&edited(name, edits), &mut |_, _| {}).unwrap();
     println!("{edits:?}: {r:?}");
     assert!(r.passed, "{name} with {edits:?}: {r:?}");
     assert_eq!(r.refused_ticks, 0, "{r:?}");
@@ -140,15 +145,8 @@ fn seated_upright_the_grippers_hoist_a_basket_hand_over_hand() {
     let heavier = [("mass = 0.25 }", "mass = 0.3 }")];
     let up = passes_with("hoisting", &heavier).measure;
     assert!(up >= 0.10, "{up}");
-    let with_basket = |kg: &str| {
-        let mut s = scenario("hoisting").unwrap();
-        s.scene = Box::leak(
-            s.scene
-                .replace("mass = 0.25 }", &format!("mass = {kg} }}"))
-                .into_boxed_str(),
-        );
-        s
-    };
+    let with_basket =
+        |kg: &str| edited("hoisting", &[("mass = 0.25 }", &format!("mass = {kg} }}"))]);
     let r = run_scenario(&with_basket("1.5"), &mut |_, _| {}).unwrap();
     assert!(!r.passed && r.measure < 0.05, "{r:?}");
     let r = run_scenario_with(&with_basket("0.45"), ActuatorModel::Ideal, &mut |_, _| {}).unwrap();

@@ -534,25 +534,7 @@ pub fn run_scenario_with(
         }
         if let Some(anchor) = &s.seat_anchor {
             if runtime.commander().state() == FsmState::In(Mode::Bimanual) {
-                let current = runtime.commander().bimanual_offsets();
-                let first = anchored.correction.is_none();
-                let shifted = anchored.update(anchor, &robot, current).ok_or_else(|| {
-                    ScenarioError::Measure(format!(
-                        "no {} or gripper to anchor the seat on",
-                        anchor.body
-                    ))
-                })?;
-                if first {
-                    tracing::info!(
-                        "t = {mission_time:.2} s: seated; the offsets shift by {:?} m to the {}",
-                        anchored.correction,
-                        anchor.body
-                    );
-                }
-                if let Some(o) = shifted {
-                    runtime.commander_mut().set_bimanual_offsets(o)?;
-                    anchored.set(runtime.commander().bimanual_offsets());
-                }
+                anchored.apply(anchor, &robot, runtime.commander_mut())?;
             }
         }
         if mission_time >= next_align {

@@ -2,13 +2,13 @@
 //! locomotion height set from a measured clearance ([`Crouch`]). In simulation the poses are
 //! read off MuJoCo; on the robot they are what a camera (the vision platform) would measure.
 
-use locoman_commander::TorsoOffset;
+use locoman_commander::{Commander, TorsoOffset};
 use locoman_model::layout::Side;
 use locoman_model::spatial::{wrap_angle, Mat3, Vec3};
 use locoman_sim::mujoco::MjtObj;
 use locoman_sim::SimRobot;
 
-use super::jaw_centre;
+use super::{jaw_centre, ScenarioError};
 
 /// What an [`Align`] step brings to its target.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -108,38 +108,40 @@ pub fn gripper_pitch(r: &Mat3) -> f64 {
 pub struct SeatAnchorState {
     /// Added to each gripper's offset (right, left): translation (world, m) and pitch (rad);
     /// `None` until seated.
-    pub correction: Option<[(Vec3, f64); 2]>,
+    correction: Option<[(Vec3, f64); 2]>,
     /// The offsets as last set (shifted), to tell a new mission step from them.
     last_set: [TorsoOffset; 2],
 }
 
 impl SeatAnchorState {
-    /// One tick while seated: measures on the first, then shifts any offsets the mission has
-    /// set since the last call. `None` when the body or a gripper is missing.
-    pub fn update(
+    /// One tick seated: on the first it measures the grippers against the anchor's body; on
+    /// every tick it shifts any offsets the mission has set on `commander` since the last one.
+    pub fn apply(
         &mut self,
         anchor: &SeatAnchor,
         robot: &SimRobot,
-        current: [TorsoOffset; 2],
-    ) -> Option<Option<[TorsoOffset; 2]>> {
+        commander: &mut Commander,
+    ) -> Result<(), ScenarioError> {
         let correction = match self.correction {
             Some(c) => c,
             None => {
-                let (body, _) = frame_pose(robot, anchor.body)?;
-                let mut c = [(Vec3::zeros(), 0.0); 2];
-                for (k, side) in [Side::Right, Side::Left].into_iter().enumerate() {
-                    let g = robot.gripper_pose(side)?;
-                    c[k] = (
-                        (body - g.translation) - Vec3::from(anchor.design[k]),
-                        wrap_angle(anchor.design_pitch[k] - gripper_pitch(&g.rotation)),
-                    );
-                }
+                let c = measure_seat(anchor, robot).ok_or_else(|| {
+                    ScenarioError::Measure(format!(
+                        "no {} or gripper to anchor the seat on",
+                        anchor.body
+                    ))
+                })?;
+                tracing::info!(
+                    "seated: the bimanual offsets shift by {c:?} (m, rad) to the {}",
+                    anchor.body
+                );
                 self.correction = Some(c);
                 c
             }
         };
+        let current = commander.bimanual_offsets();
         if current == self.last_set {
-            return Some(None);
+            return Ok(());
         }
         let shifted: [TorsoOffset; 2] = std::array::from_fn(|k| {
             let (d, pitch) = correction[k];
@@ -151,13 +153,26 @@ impl SeatAnchorState {
                 ..current[k]
             }
         });
-        Some(Some(shifted))
+        commander.set_bimanual_offsets(shifted)?;
+        self.last_set = commander.bimanual_offsets();
+        Ok(())
     }
+}
 
-    /// Records the offsets the commander holds after the shifted ones were set.
-    pub fn set(&mut self, held: [TorsoOffset; 2]) {
-        self.last_set = held;
+/// Each gripper's (right, left) correction for `anchor`: translation and pitch from where it
+/// is against the body to where it was in the designed run. `None` when the body or a
+/// gripper is missing.
+fn measure_seat(anchor: &SeatAnchor, robot: &SimRobot) -> Option<[(Vec3, f64); 2]> {
+    let (body, _) = frame_pose(robot, anchor.body)?;
+    let mut c = [(Vec3::zeros(), 0.0); 2];
+    for (k, side) in [Side::Right, Side::Left].into_iter().enumerate() {
+        let g = robot.gripper_pose(side)?;
+        c[k] = (
+            (body - g.translation) - Vec3::from(anchor.design[k]),
+            wrap_angle(anchor.design_pitch[k] - gripper_pitch(&g.rotation)),
+        );
     }
+    Some(c)
 }
 
 /// Update period of [`Align`] steps, s.

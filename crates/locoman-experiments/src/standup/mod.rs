@@ -32,13 +32,12 @@ use locoman_commander::bimanual::STANDING_LEG;
 use locoman_commander::planners::{LegKeyframe, LegKeyframes};
 use locoman_commander::{BimanualCommander, BimanualTransitions, Directive, Progress};
 
-use locoman_control::joint_pd::FrictionCompensation;
 use locoman_model::assets;
 use locoman_model::spatial::quat_xyzw_to_matrix;
 use locoman_model::Model;
 use locoman_robot::{GroundTruthSource, Robot, RobotError};
 use locoman_runtime::{GroundTruthState, Runtime, RuntimeConfig, RuntimeError, Scripted};
-use locoman_sim::{ActuatorModel, Scene, SimConfig, SimError, SimRobot};
+use locoman_sim::{Scene, SimConfig, SimError, SimRobot};
 
 /// The searched parameters: name and range. Angles in rad, durations in s, `kp` in N·m/rad.
 pub const PARAMETERS: [(&str, f64, f64); 14] = [
@@ -182,11 +181,7 @@ pub fn rollout(
         model,
         RuntimeConfig {
             settle_s: STAND_S,
-            // As on the robot: the leg motors' friction fed forward on real actuators.
-            friction_compensation: match robot.config().actuators.model {
-                ActuatorModel::Realistic => FrictionCompensation::GO1,
-                ActuatorModel::Ideal => FrictionCompensation::OFF,
-            },
+            friction_compensation: crate::friction_compensation(robot.config().actuators.model),
             ..RuntimeConfig::standing_at(initial_height)
         },
         Box::new(GroundTruthState::new(model)),
