@@ -589,7 +589,7 @@ impl SimRobot {
 
     /// One physics step with the joint PD and the faults acting now; returns the applied
     /// torques.
-    fn physics_step(&mut self, cmd: &RobotCommand, tau: &mut [f64]) {
+    fn physics_step(&mut self, cmd: &RobotCommand, tau: &mut [f64], with_sensors: bool) {
         let time = self.steps as f64 * self.config.physics_dt;
         let mut derate = 1.0;
         for f in self.faults.iter().filter(|f| f.active(time)) {
@@ -662,7 +662,11 @@ impl SimRobot {
                 ctrl[*act] = *now;
             }
         }
-        self.sim.data.step();
+        if with_sensors {
+            self.sim.data.step();
+        } else {
+            self.sim.step_without_sensors();
+        }
     }
 
     /// With a sensor delay, queues the fresh readings and delivers those of
@@ -890,7 +894,7 @@ impl Robot for SimRobot {
         // put back: no allocation per step.
         let mut tau = std::mem::take(&mut self.applied);
         tau.resize(self.actuated.len(), 0.0);
-        for _ in 0..self.substeps {
+        for substep in 0..self.substeps {
             while self
                 .pending
                 .front()
@@ -902,7 +906,8 @@ impl Robot for SimRobot {
                 }
             }
             let cmd = std::mem::replace(&mut self.command, RobotCommand::EMPTY);
-            self.physics_step(&cmd, &mut tau);
+            // Only the last physics step's sensors are read (by `refresh`, below).
+            self.physics_step(&cmd, &mut tau, substep + 1 == self.substeps);
             self.command = cmd;
             self.steps += 1;
         }

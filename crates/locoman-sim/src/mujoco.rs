@@ -15,9 +15,11 @@
 use crate::mjcf::{model_to_mjcf, MjcfOptions};
 use locoman_model::spatial::{quat_xyzw_to_matrix, Mat3, Vec3};
 use locoman_model::{JointKind, Model};
-use mujoco_rs::wrappers::mj_model::MjtObjBase;
 /// MuJoCo object kinds (for `name_to_id` on the compiled model).
 pub use mujoco_rs::wrappers::mj_model::MjtObjBase as MjtObj;
+use mujoco_rs::wrappers::mj_model::{
+    MjtDisableBit, MjtEnableBit, MjtIntegrator, MjtObjBase, MjtStage,
+};
 use mujoco_rs::wrappers::{MjData, MjModel};
 use std::sync::Arc;
 
@@ -102,11 +104,17 @@ impl MujocoModel {
 
     /// Compiles given MJCF text that contains `model`'s bodies and joints by name.
     pub fn from_mjcf(model: &Model, mjcf: String) -> Result<Self, SimError> {
-        let mj = Arc::new(
-            MjModel::from_xml_string(&mjcf).map_err(|e| SimError::Compile {
-                message: e.to_string(),
-            })?,
-        );
+        let mut mj = MjModel::from_xml_string(&mjcf).map_err(|e| SimError::Compile {
+            message: e.to_string(),
+        })?;
+        // MuJoCo's constraint islands split the solve per kinematic tree that constraints
+        // couple. With one tree under the world (the robot alone, in a scene of static geoms)
+        // there is at most one island, so discovering it each step is pure cost (about 6 % of
+        // a step here) and the solve is the same, bit for bit (`tests/physics_shortcuts.rs`).
+        if mj.ntree() <= 1 {
+            mj.opt_mut().disableflags |= MjtDisableBit::mjDSBL_ISLAND as i32;
+        }
+        let mj = Arc::new(mj);
         let mut addresses = Vec::with_capacity(model.joints.len());
         for j in &model.joints {
             let id = mj
@@ -132,6 +140,34 @@ impl MujocoModel {
     /// The locoman model it was built from.
     pub fn model(&self) -> &Model {
         &self.model
+    }
+
+    /// One `mj_step` that leaves `sensordata` as it was: the same checks, forward dynamics and
+    /// integrator as `mj_step`, with the sensor stages skipped (for the accelerometer and touch
+    /// sensors that is a second pass of the recursive Newton–Euler and a walk over the
+    /// contacts, about 8 % of a step). Sensors feed nothing back into the physics, so the
+    /// state is the same, bit for bit, as after `mj_step`; use it for the physics steps whose
+    /// readings nobody reads. RK4 and the other integrators take a plain `mj_step`.
+    pub fn step_without_sensors(&mut self) {
+        let opt = self.mj.opt();
+        let fwdinv = opt.enableflags & MjtEnableBit::mjENBL_FWDINV as i32 != 0;
+        let integrator = opt.integrator;
+        let euler = integrator == MjtIntegrator::mjINT_EULER as i32;
+        let implicit = integrator == MjtIntegrator::mjINT_IMPLICIT as i32
+            || integrator == MjtIntegrator::mjINT_IMPLICITFAST as i32;
+        if fwdinv || !(euler || implicit) {
+            self.data.step();
+            return;
+        }
+        self.data.check_pos();
+        self.data.check_vel();
+        self.data.forward_skip(MjtStage::mjSTAGE_NONE, true);
+        self.data.check_acc();
+        if euler {
+            self.data.euler();
+        } else {
+            self.data.implicit();
+        }
     }
 
     /// Where each model joint (in model order) lives in MuJoCo's vectors.

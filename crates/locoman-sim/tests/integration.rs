@@ -9,6 +9,8 @@ mod dynamics_vs_mujoco;
 mod faults;
 #[path = "physics.rs"]
 mod physics;
+#[path = "physics_shortcuts.rs"]
+mod physics_shortcuts;
 #[path = "scenes.rs"]
 mod scenes;
 #[path = "self_collision.rs"]
