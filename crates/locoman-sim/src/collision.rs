@@ -69,6 +69,23 @@ impl CollisionQuery {
         Ok(())
     }
 
+    /// As [`Self::set_configuration`], and sets MuJoCo's own joints that the model does not
+    /// have (the jaw fingers' slides): `(qpos address, value)` pairs.
+    pub fn set_configuration_with(
+        &mut self,
+        q: &[f64],
+        sim_only: &[(usize, f64)],
+    ) -> Result<(), SimError> {
+        self.sim.write_state(q, &self.zero_v)?;
+        let qpos = self.sim.data.qpos_mut();
+        for &(adr, value) in sim_only {
+            qpos[adr] = value;
+        }
+        self.sim.data.kinematics();
+        self.sim.data.collision();
+        Ok(())
+    }
+
     /// True when any contact found by the last [`Self::set_configuration`] involves a geom of a
     /// body in `mask`: against another body of the robot, the floor, or another body in `mask`.
     pub fn touches(&self, mask: &[bool]) -> bool {

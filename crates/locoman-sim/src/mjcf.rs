@@ -133,9 +133,16 @@ pub const JAW_MAX_ANGLE: f64 = 0.7;
 /// point, away from the arm (the gripper housing occupies `z ∈ [0, 0.045]`).
 pub const JAW_CENTRE_Z: f64 = -0.016;
 
-/// Names of the jaw joints of a gripper body (`<eef>_jaw_a`, `<eef>_jaw_b`).
+/// Names of the jaw joints of a gripper body (`<eef>_jaw_a`, `<eef>_jaw_b`); each finger's
+/// body has its joint's name.
 pub fn jaw_joint_names(eef: &str) -> [String; 2] {
     [format!("{eef}_jaw_a"), format!("{eef}_jaw_b")]
+}
+
+/// The gripper body whose jaw finger `name` is (see [`jaw_joint_names`]), if it is one.
+pub fn jaw_finger_gripper(name: &str) -> Option<&str> {
+    name.strip_suffix("_jaw_a")
+        .or_else(|| name.strip_suffix("_jaw_b"))
 }
 
 /// Name of the touch sensor of a foot.
@@ -427,8 +434,11 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
     out.push_str(&options.sections_extra);
     if !options.excluded_body_pairs.is_empty() {
         let _ = writeln!(out, "  <contact>");
+        let emitted = |name: &str| options.gripper_jaws || jaw_finger_gripper(name).is_none();
         for (a, b) in &options.excluded_body_pairs {
-            let _ = writeln!(out, r#"    <exclude body1="{a}" body2="{b}"/>"#);
+            if emitted(a) && emitted(b) {
+                let _ = writeln!(out, r#"    <exclude body1="{a}" body2="{b}"/>"#);
+            }
         }
         let _ = writeln!(out, "  </contact>");
     }

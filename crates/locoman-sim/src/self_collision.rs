@@ -7,8 +7,9 @@
 //! hips. Which ones is a property of the geometry and the joint ranges, found here by sampling
 //! every joint uniformly over its range (the base in the air, no floor) and keeping the body
 //! pairs that penetrate in some sample: a superset of what any motion within the limits does.
-//! Pairs with a jaw finger are always kept (the fingers' slide joints are the simulator's own and
-//! are not sampled). The list for the built-in LocoMan is stored in
+//! The jaw fingers' slide joints, which are the simulator's own, are sampled over their ranges
+//! too, so a finger pair is excluded only when no opening makes it touch either. The list for
+//! the built-in LocoMan is stored in
 //! `assets/locoman/self_collision_exclusions.toml` (written by `cargo run --release -p
 //! locoman-sim --example self_collision_exclusions`); `tests/self_collision.rs` samples again
 //! with another seed and checks that no excluded pair touches.
@@ -22,13 +23,9 @@ use std::collections::BTreeSet;
 /// A pair of MuJoCo body names, in MuJoCo's body order.
 pub type BodyPair = (String, String);
 
-fn is_jaw(name: &str) -> bool {
-    name.contains("_jaw")
-}
-
-/// Samples `samples` configurations (seeded), every actuated joint uniform in its range, and
-/// returns the robot's body pairs that can be tested by MuJoCo (both carry geoms, neither is
-/// the other's parent, no jaw finger) and never penetrated.
+/// Samples `samples` configurations (seeded), every actuated joint and jaw finger uniform in
+/// its range, and returns the robot's body pairs that MuJoCo tests (both carry geoms, neither
+/// is welded to the other's parent) and that never penetrated.
 pub fn never_touching_pairs(
     model: &Model,
     samples: usize,
@@ -37,7 +34,9 @@ pub fn never_touching_pairs(
     let mut query = CollisionQuery::new(model, false)?;
     let touched = touching_pairs(&mut query, model, samples, seed)?;
     let mj = query.mujoco();
-    let parents = mj.mj.body_parentid();
+    let (parents, weld) = (mj.mj.body_parentid(), mj.mj.body_weldid());
+    // MuJoCo's own filter: bodies welded together, or welded to each other's parent.
+    let welded_parent = |a: usize| weld[parents[weld[a] as usize] as usize];
     let geom_body = mj.mj.geom_bodyid();
     let with_geoms: BTreeSet<usize> = geom_body
         .iter()
@@ -53,19 +52,20 @@ pub fn never_touching_pairs(
     let mut never = Vec::new();
     for &a in &with_geoms {
         for &b in with_geoms.range(a + 1..) {
-            let related = parents[a] as usize == b || parents[b] as usize == a;
-            let (na, nb) = (name(a), name(b));
-            if related || is_jaw(&na) || is_jaw(&nb) || touched.contains(&(a, b)) {
+            let related =
+                weld[a] == weld[b] || welded_parent(a) == weld[b] || welded_parent(b) == weld[a];
+            if related || touched.contains(&(a, b)) {
                 continue;
             }
-            never.push((na, nb));
+            never.push((name(a), name(b)));
         }
     }
     Ok(never)
 }
 
 /// The body pairs (MuJoCo ids, smaller first) that penetrate in some of `samples` seeded
-/// configurations.
+/// configurations (the model's actuated joints and the simulator's jaw fingers, each uniform
+/// over its range).
 pub fn touching_pairs(
     query: &mut CollisionQuery,
     model: &Model,
@@ -81,6 +81,19 @@ pub fn touching_pairs(
     {
         q[2] = 2.0;
     }
+    // The jaw fingers: MuJoCo's slide joints that the model does not have.
+    let mj = &query.mujoco().mj;
+    let fingers: Vec<(usize, f64, f64)> = (0..mj.njnt() as usize)
+        .filter(|&j| {
+            mj.id_to_name(MjtObj::mjOBJ_JOINT, j)
+                .is_some_and(|n| n.contains("_jaw"))
+        })
+        .map(|j| {
+            let [lo, hi] = mj.jnt_range()[j];
+            (mj.jnt_qposadr()[j] as usize, lo, hi)
+        })
+        .collect();
+    let mut openings: Vec<(usize, f64)> = fingers.iter().map(|f| (f.0, f.1)).collect();
     let mut touched = BTreeSet::new();
     for _ in 0..samples {
         for j in model.actuated_joints() {
@@ -89,7 +102,10 @@ pub fn touching_pairs(
                 q[j.idx_q] = rng.random_range(lo..hi);
             }
         }
-        query.set_configuration(&q)?;
+        for (o, &(_, lo, hi)) in openings.iter_mut().zip(&fingers) {
+            o.1 = rng.random_range(lo..=hi);
+        }
+        query.set_configuration_with(&q, &openings)?;
         touched.extend(query.penetrating_body_pairs());
     }
     Ok(touched)
@@ -106,7 +122,9 @@ pub fn builtin_exclusions(model: &Model) -> Vec<BodyPair> {
     let Ok(file) = toml::from_str::<ExclusionFile>(text) else {
         return Vec::new();
     };
-    let has = |name: &str| model.frames.iter().any(|f| f.name == name);
+    // A jaw finger's body is the simulator's own, below its gripper's frame.
+    let frame = |name: &str| model.frames.iter().any(|f| f.name == name);
+    let has = |name: &str| frame(name) || crate::mjcf::jaw_finger_gripper(name).is_some_and(frame);
     if file.exclude.iter().all(|[a, b]| has(a) && has(b)) {
         file.exclude.into_iter().map(|[a, b]| (a, b)).collect()
     } else {

@@ -1,6 +1,6 @@
 //! The stored self-collision exclusions of the built-in LocoMan hold: 100 000 fresh
 //! configurations over the joint ranges (another seed than the list's) never make an excluded
-//! pair penetrate, the pairs that do touch (an arm on its own thigh, the two grippers) stay
+//! pair penetrate, the pairs that do touch (an arm or a finger on its own thigh, the two grippers) stay
 //! tested, and the simulator's model carries the list.
 
 use locoman_sim::mujoco::MjtObj;
@@ -21,7 +21,11 @@ fn no_excluded_pair_touches_within_the_joint_ranges() {
         assert!(!touched.contains(pair), "excluded pair {pair:?} touched");
     }
     // What can touch is still tested.
-    for pair in [("1_FR_thigh", "1_FR_eef"), ("1_FR_eef", "2_FL_eef")] {
+    for pair in [
+        ("1_FR_thigh", "1_FR_eef"),
+        ("1_FR_eef", "2_FL_eef"),
+        ("1_FR_thigh", "1_FR_eef_jaw_a"),
+    ] {
         let pair = (pair.0.to_string(), pair.1.to_string());
         assert!(
             touched.contains(&pair),
@@ -29,6 +33,10 @@ fn no_excluded_pair_touches_within_the_joint_ranges() {
         );
         assert!(!excluded.contains(&pair));
     }
+    // A gripper's two fingers never meet (their slides only open the gap), so they are not
+    // tested against each other.
+    let fingers = ("1_FR_eef_jaw_a".to_string(), "1_FR_eef_jaw_b".to_string());
+    assert!(excluded.contains(&fingers));
 }
 
 #[test]
