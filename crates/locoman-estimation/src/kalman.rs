@@ -31,7 +31,9 @@ use crate::legs::Legs;
 use crate::EstimatorError;
 
 const NX: usize = 18;
-const NZ: usize = 28;
+/// Measurement rows: 12 relative foot positions, 3 base velocities (the four feet's velocity
+/// measurements fused into one, see [`KalmanEstimator::update`]), 4 foot heights.
+const NZ: usize = 19;
 
 /// Noise parameters (standard deviations) of the filter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -246,74 +248,38 @@ impl KalmanEstimator {
             }
         }
         self.p += q;
-        // Correct. H is a selector (each row: one or two ±1 entries), so H P and H P Hᵀ are
-        // sums of rows and columns of P; with S = H P Hᵀ + R = L Lᵀ and V = L⁻¹ H P,
-        // K S Kᵀ = Vᵀ V and K (z − H x) = Vᵀ L⁻¹ (z − H x): one triangular solve, no gain
-        // matrix, and P stays exactly symmetric.
-        // Rows 0..12: relative positions; 12..24: velocities; 24..28: heights.
+        // Correct (see `correct`). Rows 0..12: relative positions; 12..15: the base velocity
+        // (the feet's four measurements fused, see `fused_velocity`); 15..19: heights.
         let mut z = SVector::<f64, NZ>::zeros();
         let mut rn = [0.0; NZ];
-        let mut rows = [[(0usize, 0.0f64); 2]; NZ];
+        let mut rows: [SelectorRow; NZ] = [[(0, 0.0); 2]; NZ];
+        let mut v_feet = [Vec3::zeros(); 4];
+        let mut w_feet = [0.0; 4];
         for k in 0..4 {
             let w = weights[k].max(1e-3);
             let rel = rot * b[k];
-            let v_meas = -(rot * (omega_b.cross(&b[k]) + bdot[k]))
+            v_feet[k] = -(rot * (omega_b.cross(&b[k]) + bdot[k]))
                 + (rot * (omega_b + omega_f[k])).cross(&Vec3::z()) * self.legs.radius;
+            w_feet[k] = w;
             for i in 0..3 {
                 let row = 3 * k + i;
                 rows[row] = [(i, -1.0), (6 + 3 * k + i, 1.0)];
                 z[row] = rel[i];
                 rn[row] = c.foot_position_measurement.powi(2);
-                let row = 12 + 3 * k + i;
-                rows[row] = [(3 + i, 1.0), (0, 0.0)];
-                z[row] = v_meas[i];
-                rn[row] = c.foot_velocity_measurement.powi(2) / w;
             }
-            let row = 24 + k;
+            let row = 15 + k;
             rows[row] = [(6 + 3 * k + 2, 1.0), (0, 0.0)];
             z[row] = self.legs.radius;
             rn[row] = c.foot_height_measurement.powi(2) / w;
         }
-        let mut hp = SMatrix::<f64, NZ, NX>::zeros();
-        let mut innovation = z;
-        for (m, terms) in rows.iter().enumerate() {
-            for &(j, coef) in terms.iter().filter(|t| t.1 != 0.0) {
-                for col in 0..NX {
-                    hp[(m, col)] += coef * self.p[(j, col)];
-                }
-                innovation[m] -= coef * self.x[j];
-            }
+        let (v_mean, w_sum) = fused_velocity(&v_feet, &w_feet);
+        for i in 0..3 {
+            let row = 12 + i;
+            rows[row] = [(3 + i, 1.0), (0, 0.0)];
+            z[row] = v_mean[i];
+            rn[row] = c.foot_velocity_measurement.powi(2) / w_sum;
         }
-        let mut s = SMatrix::<f64, NZ, NZ>::zeros();
-        for (m2, terms) in rows.iter().enumerate() {
-            for &(j, coef) in terms.iter().filter(|t| t.1 != 0.0) {
-                for m1 in 0..NZ {
-                    s[(m1, m2)] += coef * hp[(m1, j)];
-                }
-            }
-            s[(m2, m2)] += rn[m2];
-        }
-        let not_pd = || EstimatorError::BadMeasurement {
-            reason: "innovation covariance not positive definite".into(),
-        };
-        let chol = s.cholesky().ok_or_else(not_pd)?;
-        let l = chol.l_dirty();
-        if !(l.solve_lower_triangular_mut(&mut hp) && l.solve_lower_triangular_mut(&mut innovation))
-        {
-            return Err(not_pd());
-        }
-        // x += K (z − H x) = Vᵀ L⁻¹ (z − H x); P −= K S Kᵀ = Vᵀ V.
-        self.x += hp.tr_mul(&innovation);
-        // Vᵀ V, symmetric: the lower triangle, mirrored.
-        for i in 0..NX {
-            for j in 0..=i {
-                let d = hp.column(i).dot(&hp.column(j));
-                self.p[(i, j)] -= d;
-                if i != j {
-                    self.p[(j, i)] -= d;
-                }
-            }
-        }
+        correct(&mut self.x, &mut self.p, &rows, z, &rn)?;
         self.write_state(r, &rot);
         Ok(())
     }
@@ -331,5 +297,153 @@ impl KalmanEstimator {
     /// Estimated foot-sphere centres, world frame.
     pub fn feet(&self) -> [Vec3; 4] {
         [0, 1, 2, 3].map(|k| Vec3::new(self.x[6 + 3 * k], self.x[7 + 3 * k], self.x[8 + 3 * k]))
+    }
+}
+
+/// The feet's base-velocity measurements fused into one: foot `k` measures the base velocity
+/// `v_k` with variance `σ² / w_k`, independently of the others, so the four carry exactly the
+/// information of their weighted mean `Σ w_k v_k / Σ w_k` with variance `σ² / Σ w_k` (the
+/// posterior is the same; the correction has 19 rows instead of 28). Returns the mean and
+/// `Σ w_k`.
+fn fused_velocity(v: &[Vec3; 4], w: &[f64; 4]) -> (Vec3, f64) {
+    let sum: f64 = w.iter().sum();
+    let mean = v
+        .iter()
+        .zip(w)
+        .fold(Vec3::zeros(), |acc, (v, w)| acc + v * *w)
+        / sum;
+    (mean, sum)
+}
+
+/// One measurement row of the correction: up to two `(state index, coefficient)` terms (a
+/// coefficient of 0 marks an unused term).
+type SelectorRow = [(usize, f64); 2];
+
+/// The Kalman correction for `M` measurements `z` of selector rows `rows` with independent
+/// noise variances `rn`. H is a selector (each row: one or two ±1 entries), so H P and H P Hᵀ
+/// are sums of rows and columns of P; with S = H P Hᵀ + R = L Lᵀ and V = L⁻¹ H P,
+/// K S Kᵀ = Vᵀ V and K (z − H x) = Vᵀ L⁻¹ (z − H x): one triangular solve, no gain matrix, and
+/// P stays exactly symmetric.
+fn correct<const M: usize>(
+    x: &mut SVector<f64, NX>,
+    p: &mut SMatrix<f64, NX, NX>,
+    rows: &[SelectorRow; M],
+    z: SVector<f64, M>,
+    rn: &[f64; M],
+) -> Result<(), EstimatorError> {
+    let mut hp = SMatrix::<f64, M, NX>::zeros();
+    let mut innovation = z;
+    for (m, terms) in rows.iter().enumerate() {
+        for &(j, coef) in terms.iter().filter(|t| t.1 != 0.0) {
+            for col in 0..NX {
+                hp[(m, col)] += coef * p[(j, col)];
+            }
+            innovation[m] -= coef * x[j];
+        }
+    }
+    let mut s = SMatrix::<f64, M, M>::zeros();
+    for (m2, terms) in rows.iter().enumerate() {
+        for &(j, coef) in terms.iter().filter(|t| t.1 != 0.0) {
+            for m1 in 0..M {
+                s[(m1, m2)] += coef * hp[(m1, j)];
+            }
+        }
+        s[(m2, m2)] += rn[m2];
+    }
+    let not_pd = || EstimatorError::BadMeasurement {
+        reason: "innovation covariance not positive definite".into(),
+    };
+    let chol = s.cholesky().ok_or_else(not_pd)?;
+    let l = chol.l_dirty();
+    if !(l.solve_lower_triangular_mut(&mut hp) && l.solve_lower_triangular_mut(&mut innovation)) {
+        return Err(not_pd());
+    }
+    // x += K (z − H x) = Vᵀ L⁻¹ (z − H x); P −= K S Kᵀ = Vᵀ V.
+    *x += hp.tr_mul(&innovation);
+    // Vᵀ V, symmetric: the lower triangle, mirrored.
+    for i in 0..NX {
+        for j in 0..=i {
+            let d = hp.column(i).dot(&hp.column(j));
+            p[(i, j)] -= d;
+            if i != j {
+                p[(j, i)] -= d;
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+    use rand::{RngExt, SeedableRng};
+
+    /// The 19-row correction, with the feet's velocities fused, gives the posterior of the
+    /// textbook 28-row update (K = P Hᵀ S⁻¹ on the dense H, one velocity row per foot and
+    /// axis), for random covariances, states, measurements and contact weights.
+    #[test]
+    fn fused_velocity_rows_give_the_unfused_posterior() {
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(7);
+        for _ in 0..50 {
+            let a = SMatrix::<f64, NX, NX>::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let p0 = a * a.transpose() * 0.01 + SMatrix::<f64, NX, NX>::identity() * 1e-4;
+            let x0 = SVector::<f64, NX>::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let rel: [Vec3; 4] = std::array::from_fn(|_| Vec3::from_fn(|_, _| rng.random()));
+            let vel: [Vec3; 4] = std::array::from_fn(|_| Vec3::from_fn(|_, _| rng.random()));
+            // Weights from a lifted foot (1e-3) to full contact.
+            let w: [f64; 4] = std::array::from_fn(|_| rng.random_range(1e-3..1.0));
+            let (sp, sv, sh) = (1e-4, 4e-3, 1e-4);
+            // Textbook: 12 position rows, 12 velocity rows, 4 height rows.
+            let mut h = DMatrix::<f64>::zeros(28, NX);
+            let mut z = DVector::<f64>::zeros(28);
+            let mut r = DVector::<f64>::zeros(28);
+            for k in 0..4 {
+                for i in 0..3 {
+                    h[(3 * k + i, i)] = -1.0;
+                    h[(3 * k + i, 6 + 3 * k + i)] = 1.0;
+                    z[3 * k + i] = rel[k][i];
+                    r[3 * k + i] = sp;
+                    h[(12 + 3 * k + i, 3 + i)] = 1.0;
+                    z[12 + 3 * k + i] = vel[k][i];
+                    r[12 + 3 * k + i] = sv / w[k];
+                }
+                h[(24 + k, 6 + 3 * k + 2)] = 1.0;
+                z[24 + k] = 0.02;
+                r[24 + k] = sh / w[k];
+            }
+            let pd = DMatrix::from_column_slice(NX, NX, p0.as_slice());
+            let s = &h * &pd * h.transpose() + DMatrix::from_diagonal(&r);
+            let k_gain = &pd * h.transpose() * s.clone().try_inverse().unwrap();
+            let xd = DVector::from_column_slice(x0.as_slice());
+            let x_ref = &xd + &k_gain * (&z - &h * &xd);
+            let p_ref = &pd - &k_gain * &s * k_gain.transpose();
+            // Ours: 19 rows.
+            let mut rows: [SelectorRow; NZ] = [[(0, 0.0); 2]; NZ];
+            let mut zf = SVector::<f64, NZ>::zeros();
+            let mut rf = [0.0; NZ];
+            for k in 0..4 {
+                for i in 0..3 {
+                    rows[3 * k + i] = [(i, -1.0), (6 + 3 * k + i, 1.0)];
+                    zf[3 * k + i] = rel[k][i];
+                    rf[3 * k + i] = sp;
+                }
+                rows[15 + k] = [(6 + 3 * k + 2, 1.0), (0, 0.0)];
+                zf[15 + k] = 0.02;
+                rf[15 + k] = sh / w[k];
+            }
+            let (mean, w_sum) = fused_velocity(&vel, &w);
+            for i in 0..3 {
+                rows[12 + i] = [(3 + i, 1.0), (0, 0.0)];
+                zf[12 + i] = mean[i];
+                rf[12 + i] = sv / w_sum;
+            }
+            let (mut x, mut p) = (x0, p0);
+            correct(&mut x, &mut p, &rows, zf, &rf).unwrap();
+            let dx = (DVector::from_column_slice(x.as_slice()) - &x_ref).amax();
+            let dp = (DMatrix::from_column_slice(NX, NX, p.as_slice()) - &p_ref).amax();
+            assert!(dx < 1e-10 * x_ref.amax().max(1.0), "state differs by {dx}");
+            assert!(dp < 1e-10 * p_ref.amax(), "covariance differs by {dp}");
+        }
     }
 }
