@@ -83,6 +83,9 @@ pub struct JointAddress {
     pub dof: usize,
 }
 
+/// Bodies with at least this many geoms keep MuJoCo's midphase (see [`MujocoModel::from_mjcf`]).
+const MIDPHASE_FROM_GEOMS: i32 = 4;
+
 /// A locoman model compiled into MuJoCo, with one `MjData`.
 pub struct MujocoModel {
     model: Model,
@@ -102,7 +105,10 @@ impl MujocoModel {
         Self::from_mjcf(model, mjcf)
     }
 
-    /// Compiles given MJCF text that contains `model`'s bodies and joints by name.
+    /// Compiles given MJCF text that contains `model`'s bodies and joints by name. Where they
+    /// cannot change the result, MuJoCo's constraint islands (one kinematic tree) and midphase
+    /// (no body with many geoms, no flex) are switched off; `tests/physics_shortcuts.rs` checks
+    /// that runs stay the same, bit for bit.
     pub fn from_mjcf(model: &Model, mjcf: String) -> Result<Self, SimError> {
         let mut mj = MjModel::from_xml_string(&mjcf).map_err(|e| SimError::Compile {
             message: e.to_string(),
@@ -113,6 +119,15 @@ impl MujocoModel {
         // a step here) and the solve is the same, bit for bit (`tests/physics_shortcuts.rs`).
         if mj.ntree() <= 1 {
             mj.opt_mut().disableflags |= MjtDisableBit::mjDSBL_ISLAND as i32;
+        }
+        // MuJoCo's midphase tests a pair of bodies through bounding-volume trees of their
+        // geoms. The robot's bodies carry one to three geoms (a calf: its box, the foot, the arm
+        // mount), where testing every geom pair through bounding spheres is cheaper (12 % of a
+        // step here) and finds the same contacts in the same order. Kept where a body holds
+        // more geoms (a scene's furniture) or a flex (cloth) is simulated.
+        let few_geoms = mj.body_geomnum().iter().all(|&n| n < MIDPHASE_FROM_GEOMS);
+        if few_geoms && mj.nflex() == 0 {
+            mj.opt_mut().disableflags |= MjtDisableBit::mjDSBL_MIDPHASE as i32;
         }
         let mj = Arc::new(mj);
         let mut addresses = Vec::with_capacity(model.joints.len());

@@ -1,8 +1,9 @@
-//! The two shortcuts the simulator takes on MuJoCo's step change nothing, bit for bit:
-//! skipping the sensor stages on physics steps whose readings nobody reads, and skipping
-//! constraint-island discovery when the scene holds one kinematic tree. Checked against plain
-//! `mj_step` on a model compiled with islands on, over a run that falls, rolls and closes its
-//! jaws (floor contacts, self-contacts, joint limits).
+//! The shortcuts the simulator takes on MuJoCo's step change nothing, bit for bit: skipping
+//! the sensor stages on physics steps whose readings nobody reads, skipping constraint-island
+//! discovery when the scene holds one kinematic tree, and testing geom pairs without the
+//! midphase when every body has few geoms. Checked against plain `mj_step` on the same MJCF
+//! compiled as it is (islands and midphase on), over runs that fall, roll and close the jaws
+//! (floor contacts, self-contacts, joint limits), in the flat scene and among free objects.
 
 use locoman_sim::mujoco::MujocoModel;
 use locoman_sim::MjcfOptions;
@@ -10,19 +11,17 @@ use mujoco_rs::wrappers::mj_model::{MjtBias, MjtDisableBit};
 use mujoco_rs::wrappers::{MjData, MjModel};
 use std::sync::Arc;
 
-#[test]
-fn skipped_sensor_stages_and_islands_change_no_state() {
-    let model = locoman_model::assets::locoman();
-    let mut ours = MujocoModel::new(&model, &MjcfOptions::default()).unwrap();
-    let island = MjtDisableBit::mjDSBL_ISLAND as i32;
-    assert_ne!(
-        ours.mj.opt().disableflags & island,
-        0,
-        "one tree: no islands"
-    );
-    // The reference: the same MJCF, compiled as it is (islands on), stepped by mj_step.
+const ISLAND: i32 = MjtDisableBit::mjDSBL_ISLAND as i32;
+const MIDPHASE: i32 = MjtDisableBit::mjDSBL_MIDPHASE as i32;
+
+/// Steps `ours` (sensors only on every fifth step) and a fresh compile of its MJCF (plain
+/// `mj_step`) side by side from the robot standing at 0.3 m, under a joint PD about a stand
+/// that sways far enough to fall, jaws opening and closing; asserts every state and every
+/// reading equal. Returns the most contacts seen and the final base height.
+fn same_run_as_mj_step(ours: &mut MujocoModel, steps: usize) -> (i32, f64) {
+    let model = ours.model().clone();
     let reference_model = Arc::new(MjModel::from_xml_string(&ours.mjcf).unwrap());
-    assert_eq!(reference_model.opt().disableflags & island, 0);
+    assert_eq!(reference_model.opt().disableflags & (ISLAND | MIDPHASE), 0);
     let mut reference = MjData::new(reference_model.clone());
     let stand = locoman_model::assets::standing_configuration(&model, 0.3);
     ours.set_state(&stand, &vec![0.0; model.nv]).unwrap();
@@ -33,9 +32,8 @@ fn skipped_sensor_stages_and_islands_change_no_state() {
     let q0 = ours.data.qpos().to_vec();
     let substeps = 5;
     let (mut max_contacts, mut compared) = (0, 0);
-    for k in 0..6000 {
+    for k in 0..steps {
         if k % substeps == 0 {
-            // Joint PD about a stand that sways far enough to fall; jaws open and close.
             let (qpos, qvel) = (reference.qpos().to_vec(), reference.qvel().to_vec());
             let t = k as f64 * 5e-4;
             for i in 0..mj.nu() as usize {
@@ -69,26 +67,52 @@ fn skipped_sensor_stages_and_islands_change_no_state() {
         }
         max_contacts = max_contacts.max(reference.ncon());
     }
-    assert_eq!(compared, 1200);
-    // The run touched: the feet, then the trunk and the legs on the floor.
-    assert!(max_contacts >= 6, "at most {max_contacts} contacts");
-    assert!(
-        reference.qpos()[2] < 0.2,
-        "it fell: base at {}",
-        reference.qpos()[2]
-    );
+    assert_eq!(compared, steps / substeps);
+    (max_contacts, reference.qpos()[2])
 }
 
-/// A scene with a second tree (a free object) keeps MuJoCo's islands.
 #[test]
-fn a_scene_with_objects_keeps_islands() {
+fn the_flat_scene_runs_the_same_without_sensor_stages_islands_or_midphase() {
+    let model = locoman_model::assets::locoman();
+    let mut ours = MujocoModel::new(&model, &MjcfOptions::default()).unwrap();
+    let flags = ours.mj.opt().disableflags;
+    assert_ne!(flags & ISLAND, 0, "one tree: no islands");
+    assert_ne!(
+        flags & MIDPHASE,
+        0,
+        "at most three geoms a body: no midphase"
+    );
+    let (contacts, height) = same_run_as_mj_step(&mut ours, 6000);
+    // The run touched: the feet, then the trunk and the legs on the floor.
+    assert!(contacts >= 6, "at most {contacts} contacts");
+    assert!(height < 0.2, "it fell: base at {height}");
+}
+
+/// Among free objects MuJoCo keeps its islands; where a body holds many geoms (the cups'
+/// walls) it keeps the midphase too.
+#[test]
+fn a_scene_with_objects_keeps_islands_and_runs_the_same() {
     let model = locoman_model::assets::locoman();
     let scene = locoman_sim::Scene::builtin("objects").unwrap();
-    let robot = locoman_sim::SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
-    let mj = &robot.mujoco().mj;
-    assert!(mj.ntree() > 1, "{} trees", mj.ntree());
-    assert_eq!(
-        mj.opt().disableflags & MjtDisableBit::mjDSBL_ISLAND as i32,
-        0
-    );
+    let mut robot = locoman_sim::SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
+    let ours = robot.mujoco_mut();
+    assert!(ours.mj.ntree() > 1, "{} trees", ours.mj.ntree());
+    assert!(ours.mj.body_geomnum().iter().any(|&n| n >= 4));
+    assert_eq!(ours.mj.opt().disableflags & (ISLAND | MIDPHASE), 0);
+    let (contacts, _) = same_run_as_mj_step(ours, 4000);
+    assert!(contacts >= 6, "at most {contacts} contacts");
+}
+
+/// The cabinet's bodies (its frame, door and drawer) hold few geoms each: no midphase, and
+/// the run is the same.
+#[test]
+fn the_cabinet_runs_the_same_without_midphase() {
+    let model = locoman_model::assets::locoman();
+    let scene = locoman_sim::Scene::builtin("cabinet").unwrap();
+    let mut robot = locoman_sim::SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
+    let ours = robot.mujoco_mut();
+    assert!(ours.mj.ntree() > 1, "{} trees", ours.mj.ntree());
+    assert_eq!(ours.mj.opt().disableflags & (ISLAND | MIDPHASE), MIDPHASE);
+    let (contacts, _) = same_run_as_mj_step(ours, 4000);
+    assert!(contacts >= 6, "at most {contacts} contacts");
 }
