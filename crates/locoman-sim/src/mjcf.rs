@@ -4,6 +4,7 @@
 
 use locoman_model::spatial::{matrix_to_quat_xyzw, Se3};
 use locoman_model::{FrameIndex, FrameKind, JointIndex, JointKind, Model, RobotLayout, Shape};
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt::Write;
 
 /// MuJoCo's integrator.
@@ -162,11 +163,85 @@ fn pose_attrs(p: &Se3) -> String {
     )
 }
 
-/// What the MJCF writer's recursion reads: the model, its limb frames, the options.
+/// What the MJCF writer's recursion reads: the model, its limb frames, the options, and the
+/// robot bodies' contact classes when the excluded pairs are written as bitmasks.
 struct Writer<'a> {
     model: &'a Model,
     limbs: LimbFrames,
     options: &'a MjcfOptions,
+    classes: Option<BTreeMap<String, u32>>,
+}
+
+impl Writer<'_> {
+    /// ` contype=".." conaffinity=".."` for a geom of robot body `body`, or nothing. Class bits
+    /// `S` as contype `S | 1` and conaffinity `S`: two robot geoms collide when their classes
+    /// meet; against the floor and scene (contype 1, conaffinity 1 or their own bits) as before.
+    fn contact_attrs(&self, body: &str) -> String {
+        match self.classes.as_ref().and_then(|c| c.get(body)) {
+            Some(s) => format!(r#" contype="{}" conaffinity="{s}""#, s | 1),
+            None => String::new(),
+        }
+    }
+}
+
+/// The robot bodies that carry geoms (in MJCF order), each with the body MuJoCo takes as its
+/// parent for its parent–child filter (the jaw fingers': their gripper's body).
+fn geom_bodies(
+    model: &Model,
+    limbs: &LimbFrames,
+    options: &MjcfOptions,
+) -> Vec<(String, Option<String>)> {
+    let mut out = Vec::new();
+    for (k, j) in model.joints.iter().enumerate() {
+        let joint = k + 1;
+        let has_geoms = options.collision_geoms
+            && model
+                .collisions
+                .iter()
+                .any(|c| c.parent_joint == joint && !matches!(c.shape, Shape::Mesh { .. }));
+        if has_geoms {
+            let parent = (j.parent != 0).then(|| body_name(model, j.parent));
+            out.push((body_name(model, joint), parent));
+        }
+    }
+    if options.gripper_jaws {
+        for &g in &limbs.grippers {
+            let f = &model.frames[g];
+            for finger in jaw_joint_names(&f.name) {
+                out.push((finger, Some(body_name(model, f.parent_joint))));
+            }
+        }
+    }
+    out
+}
+
+/// The contact classes of the robot's bodies that exclude `options.excluded_body_pairs`
+/// ([`crate::self_collision::contact_classes`]); `None` when nothing is excluded or the pairs
+/// need more class bits than there are (then `<exclude>` entries are written).
+fn contact_classes(
+    model: &Model,
+    limbs: &LimbFrames,
+    options: &MjcfOptions,
+) -> Option<BTreeMap<String, u32>> {
+    if options.excluded_body_pairs.is_empty() || !options.collision_geoms {
+        return None;
+    }
+    let bodies = geom_bodies(model, limbs, options);
+    let index = |name: &str| bodies.iter().position(|(b, _)| b == name);
+    let related = |a: usize, b: usize| {
+        let child_of = |c: usize, p: usize| bodies[c].1.as_deref() == Some(bodies[p].0.as_str());
+        child_of(a, b) || child_of(b, a)
+    };
+    let mut excluded = BTreeSet::new();
+    for (a, b) in &options.excluded_body_pairs {
+        if let (Some(a), Some(b)) = (index(a), index(b)) {
+            excluded.insert((a.min(b), a.max(b)));
+        }
+    }
+    let classes = crate::self_collision::contact_classes(bodies.len(), related, |a, b| {
+        excluded.contains(&(a.min(b), a.max(b)))
+    })?;
+    Some(bodies.into_iter().map(|(b, _)| b).zip(classes).collect())
 }
 
 /// The model's foot and gripper frames (from its layout; none for a model without one).
@@ -250,8 +325,9 @@ fn extras(w: &Writer<'_>, joint: JointIndex, out: &mut String, indent: usize) {
                 );
                 let _ = writeln!(
                     out,
-                    r#"{pad}    <geom name="{name}_pad" type="box" size="0.004 0.012 0.015" pos="{} 0 0" friction="1.5 0.02 0.001" condim="4"/>"#,
-                    sign * 0.004
+                    r#"{pad}    <geom name="{name}_pad" type="box" size="0.004 0.012 0.015" pos="{} 0 0" friction="1.5 0.02 0.001" condim="4"{}/>"#,
+                    sign * 0.004,
+                    w.contact_attrs(&name)
                 );
                 let _ = writeln!(out, "{pad}  </body>");
             }
@@ -271,8 +347,15 @@ pub(crate) fn body_name(model: &Model, joint: JointIndex) -> String {
         .unwrap_or_else(|| format!("body_{joint}"))
 }
 
-fn geoms(model: &Model, joint: JointIndex, options: &MjcfOptions, out: &mut String, indent: usize) {
+fn geoms(w: &Writer<'_>, joint: JointIndex, out: &mut String, indent: usize) {
+    let (model, options) = (w.model, w.options);
     let pad = " ".repeat(indent);
+    // The universe's geoms are the world's (a welded base), not a robot body's.
+    let contact = if joint == 0 {
+        String::new()
+    } else {
+        w.contact_attrs(&body_name(model, joint))
+    };
     for (k, c) in model
         .collisions
         .iter()
@@ -300,7 +383,7 @@ fn geoms(model: &Model, joint: JointIndex, options: &MjcfOptions, out: &mut Stri
             .unwrap_or_default();
         let _ = writeln!(
             out,
-            r#"{pad}<geom name="{}_collision_{k}" type="{kind}" size="{size}"{friction} {}/>"#,
+            r#"{pad}<geom name="{}_collision_{k}" type="{kind}" size="{size}"{friction}{contact} {}/>"#,
             c.link,
             pose_attrs(&c.placement)
         );
@@ -371,7 +454,7 @@ fn body(w: &Writer<'_>, joint: JointIndex, out: &mut String, indent: usize) {
         m[(1, 2)]
     );
     if options.collision_geoms {
-        geoms(model, joint, options, out, indent + 2);
+        geoms(w, joint, out, indent + 2);
     }
     extras(w, joint, out, indent + 2);
     for (k, child) in model.joints.iter().enumerate() {
@@ -386,10 +469,13 @@ fn body(w: &Writer<'_>, joint: JointIndex, out: &mut String, indent: usize) {
 /// order as ours), exact inertias (`inertiafromgeom="false"`), radians.
 pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
     let mut out = String::new();
+    let limbs = LimbFrames::of(model);
+    let classes = contact_classes(model, &limbs, options);
     let writer = Writer {
         model,
-        limbs: LimbFrames::of(model),
+        limbs,
         options,
+        classes,
     };
     let limbs = &writer.limbs;
     let _ = writeln!(out, r#"<mujoco model="{}">"#, model.name);
@@ -422,7 +508,7 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
         );
     }
     if options.collision_geoms {
-        geoms(model, 0, options, &mut out, 4);
+        geoms(&writer, 0, &mut out, 4);
     }
     for (k, j) in model.joints.iter().enumerate() {
         if j.parent == 0 {
@@ -432,7 +518,7 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
     out.push_str(&options.world_extra);
     let _ = writeln!(out, "  </worldbody>");
     out.push_str(&options.sections_extra);
-    if !options.excluded_body_pairs.is_empty() {
+    if !options.excluded_body_pairs.is_empty() && writer.classes.is_none() {
         let _ = writeln!(out, "  <contact>");
         let emitted = |name: &str| options.gripper_jaws || jaw_finger_gripper(name).is_none();
         for (a, b) in &options.excluded_body_pairs {
@@ -442,8 +528,6 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
         }
         let _ = writeln!(out, "  </contact>");
     }
-    // Self-collisions between a body and its parent are off in MuJoCo already; the merged
-    // rotor and thigh boxes of neighbouring leg links touch at rest, so exclude hip–thigh too.
     if options.actuators || options.gripper_jaws {
         let _ = writeln!(out, "  <actuator>");
         if options.actuators {

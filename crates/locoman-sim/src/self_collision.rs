@@ -140,3 +140,136 @@ pub struct ExclusionFile {
     /// Body pairs that never touch.
     pub exclude: Vec<[String; 2]>,
 }
+
+/// The lowest collision bit given to the robot's classes: bits below it stay the scene's
+/// (the floor and objects use bit 0, the cabinet's parts bits 1 and 2).
+pub const FIRST_CLASS_BIT: u32 = 8;
+
+/// Contact classes that tell MuJoCo which of the robot's body pairs to test, as bitmasks
+/// instead of `<exclude>` entries.
+///
+/// Why: MuJoCo 3.17 checks every candidate body pair of its broadphase against the exclusion
+/// list by a linear scan from the start, so 86 exclusions cost more than the contact tests
+/// they save (a step was 5 % faster with none at all), while a bitmask is one `and` per pair.
+///
+/// `n` bodies; `related(a, b)`: pairs MuJoCo never tests anyway (a body and its parent);
+/// `excluded(a, b)`: pairs that must not be tested. Returns each body's class bits `S_a`
+/// (bits from [`FIRST_CLASS_BIT`] up) such that `S_a & S_b ≠ 0` exactly for the pairs that are
+/// neither excluded nor related (those may go either way): an edge clique cover of the allowed
+/// pairs, grown greedily from seeded random orders, the smallest of 64 tries kept. `None` when
+/// it needs more bits than there are (the caller then writes `<exclude>` entries).
+pub fn contact_classes(
+    n: usize,
+    related: impl Fn(usize, usize) -> bool,
+    excluded: impl Fn(usize, usize) -> bool,
+) -> Option<Vec<u32>> {
+    // Bits FIRST_CLASS_BIT..=30: MuJoCo reads contype and conaffinity as signed ints.
+    let bits = (31 - FIRST_CLASS_BIT) as usize;
+    let allowed = |a: usize, b: usize| !related(a, b) && !excluded(a, b);
+    let compatible = |a: usize, b: usize| a == b || !excluded(a, b);
+    let edges: Vec<(usize, usize)> = (0..n)
+        .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
+        .filter(|&(a, b)| allowed(a, b))
+        .collect();
+    let mut best: Option<Vec<Vec<usize>>> = None;
+    for seed in 0..64u64 {
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(seed);
+        let mut uncovered: BTreeSet<(usize, usize)> = edges.iter().copied().collect();
+        let mut cliques: Vec<Vec<usize>> = Vec::new();
+        while let Some(&first) = uncovered
+            .iter()
+            .nth(rng.random_range(0..uncovered.len().max(1)))
+        {
+            let mut clique = vec![first.0, first.1];
+            let mut order: Vec<usize> = (0..n).collect();
+            for i in (1..n).rev() {
+                order.swap(i, rng.random_range(0..=i));
+            }
+            // Grow by the body that covers most uncovered pairs and clashes with none.
+            loop {
+                let gain = |v: usize| {
+                    clique
+                        .iter()
+                        .filter(|&&u| uncovered.contains(&(u.min(v), u.max(v))))
+                        .count()
+                };
+                let next = order
+                    .iter()
+                    .copied()
+                    .filter(|v| !clique.contains(v))
+                    .filter(|&v| clique.iter().all(|&u| compatible(u, v)))
+                    .map(|v| (gain(v), v))
+                    .filter(|&(g, _)| g > 0)
+                    .max_by_key(|&(g, _)| g);
+                match next {
+                    Some((_, v)) => clique.push(v),
+                    None => break,
+                }
+            }
+            for (i, &a) in clique.iter().enumerate() {
+                for &b in &clique[i + 1..] {
+                    uncovered.remove(&(a.min(b), a.max(b)));
+                }
+            }
+            cliques.push(clique);
+            if best.as_ref().is_some_and(|b| cliques.len() >= b.len()) {
+                break;
+            }
+        }
+        if uncovered.is_empty() && best.as_ref().is_none_or(|b| cliques.len() < b.len()) {
+            best = Some(cliques);
+        }
+    }
+    let cliques = best?;
+    if cliques.len() > bits {
+        return None;
+    }
+    let mut classes = vec![0u32; n];
+    for (k, clique) in cliques.iter().enumerate() {
+        for &b in clique {
+            classes[b] |= 1 << (FIRST_CLASS_BIT as usize + k);
+        }
+    }
+    Some(classes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// On random graphs (a random tree of parent–child pairs, a random third of the other pairs
+    /// excluded) the classes meet exactly for the allowed pairs.
+    #[test]
+    fn contact_classes_meet_exactly_on_the_allowed_pairs() {
+        let mut rng = rand::rngs::Xoshiro256PlusPlus::seed_from_u64(3);
+        for _ in 0..40 {
+            let n = rng.random_range(2..16);
+            let parent: Vec<usize> = (0..n).map(|b| rng.random_range(0..b.max(1))).collect();
+            let related =
+                |a: usize, b: usize| (a > 0 && parent[a] == b) || (b > 0 && parent[b] == a);
+            let excluded: BTreeSet<(usize, usize)> = (0..n)
+                .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
+                .filter(|&(a, b)| !related(a, b) && rng.random_bool(0.3))
+                .collect();
+            let is_excluded = |a: usize, b: usize| excluded.contains(&(a.min(b), a.max(b)));
+            let classes = contact_classes(n, related, is_excluded).unwrap();
+            for a in 0..n {
+                assert_eq!(classes[a] & ((1 << FIRST_CLASS_BIT) - 1), 0);
+                for b in a + 1..n {
+                    if !related(a, b) {
+                        assert_eq!(classes[a] & classes[b] != 0, !is_excluded(a, b), "{a}–{b}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// 24 pairs that meet only within themselves need 24 classes: more bits than there are.
+    #[test]
+    fn too_many_classes_is_none() {
+        let n = 48;
+        let excluded = |a: usize, b: usize| a / 2 != b / 2;
+        assert!(contact_classes(n, |_, _| false, excluded).is_none());
+        assert!(contact_classes(46, |_, _| false, excluded).is_some());
+    }
+}

@@ -39,17 +39,58 @@ fn no_excluded_pair_touches_within_the_joint_ranges() {
     assert!(excluded.contains(&fingers));
 }
 
+/// The simulator's model leaves exactly the stored pairs untested, through contact bitmasks
+/// (no `<exclude>` entries, which MuJoCo scans linearly for every candidate pair): for every
+/// two robot bodies with geoms that are not parent and child, MuJoCo's bitmask filter
+/// (`contype₁ & conaffinity₂ || contype₂ & conaffinity₁`) passes every geom pair of a kept
+/// pair and none of an excluded one, and the floor still meets every robot geom.
 #[test]
 fn the_simulated_robot_excludes_the_stored_pairs() {
     let model = locoman_model::assets::locoman();
+    let excluded = builtin_exclusions(&model);
     let scene = locoman_sim::Scene::builtin("flat").unwrap();
     let robot = locoman_sim::SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
-    let mjcf = &robot.mujoco().mjcf;
-    assert_eq!(
-        mjcf.matches("<exclude ").count(),
-        builtin_exclusions(&model).len()
+    let mj = &robot.mujoco().mj;
+    assert!(!robot.mujoco().mjcf.contains("<exclude "));
+    assert_eq!(mj.nexclude(), 0);
+    let (body, ct, ca) = (mj.geom_bodyid(), mj.geom_contype(), mj.geom_conaffinity());
+    let (parent, weld) = (mj.body_parentid(), mj.body_weldid());
+    let name = |b: i32| {
+        mj.id_to_name(MjtObj::mjOBJ_BODY, b as usize)
+            .unwrap()
+            .to_string()
+    };
+    let floor = mj.name_to_id(MjtObj::mjOBJ_GEOM, "floor").unwrap();
+    let meets = |g1: usize, g2: usize| ct[g1] & ca[g2] != 0 || ct[g2] & ca[g1] != 0;
+    let (mut kept, mut dropped) = (0, 0);
+    for g1 in 0..mj.ngeom() as usize {
+        if g1 != floor {
+            assert!(meets(g1, floor), "{} misses the floor", name(body[g1]));
+        }
+        for g2 in g1 + 1..mj.ngeom() as usize {
+            let (b1, b2) = (body[g1], body[g2]);
+            let welded_parent = |b: i32| weld[parent[weld[b as usize] as usize] as usize];
+            let related = weld[b1 as usize] == weld[b2 as usize]
+                || welded_parent(b1) == weld[b2 as usize]
+                || welded_parent(b2) == weld[b1 as usize];
+            if b1 == 0 || b2 == 0 || related {
+                continue;
+            }
+            let (n1, n2) = (name(b1), name(b2));
+            let is_excluded = excluded.contains(&(n1.clone(), n2.clone()))
+                || excluded.contains(&(n2.clone(), n1.clone()));
+            assert_eq!(meets(g1, g2), !is_excluded, "{n1} – {n2}");
+            if is_excluded {
+                dropped += 1
+            } else {
+                kept += 1
+            }
+        }
+    }
+    assert!(
+        dropped >= excluded.len() && kept > 100,
+        "{kept} kept, {dropped} dropped"
     );
-    assert!(mjcf.contains(r#"<exclude body1="base" body2="1_FR_thigh"/>"#));
     // A plain Go1 has no stored list.
     assert!(builtin_exclusions(&locoman_model::assets::go1()).is_empty());
 }
