@@ -25,8 +25,7 @@ pub struct Args {
     #[arg(long)]
     json: bool,
     /// Ideal actuators (exact PD torques, no latency) instead of the real robot's Go1 motors,
-    /// XC330 servos and latencies (the default of every scenario but socks, whose cloth the
-    /// realistic jaws do not hold).
+    /// XC330 servos and latencies (the default of every scenario).
     #[arg(long)]
     ideal_actuators: bool,
     /// Scenarios run at once, one a thread (0: one per core); the results do not depend on it.

@@ -75,6 +75,17 @@ pub enum ActuatorModel {
     Realistic,
 }
 
+/// How far past the fingers' stop the realistic jaw servo's goal lies when the jaws are
+/// commanded closed, m a finger ([`JawActuator::closing_overdrive`]): a servo gripper is
+/// closed onto a goal beyond what it holds, so that its position loop squeezes (here 7 N a
+/// finger at the servo's stiffness, a third of its stall force). With the goal at the stop the
+/// socks' cloth, which stops the fingers 0.4 mm short of it, was squeezed with 1.2 N and slid
+/// out; measured on the scenarios: 2 mm still lets the socks go, 4 mm and more jolt the arm
+/// when a rigid handle is let go (the drawer opened 11 instead of 12.5 cm), and at 6 mm, where
+/// the fingers would meet ([`crate::mjcf::JAW_STOP_GAP`]), one tick each of the drawer and the
+/// door was refused for a 61 rad/s² arm acceleration.
+pub const JAW_CLOSING_OVERDRIVE: f64 = 0.003;
+
 /// The actuator settings (TOML `[sim.actuators]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -133,7 +144,8 @@ impl ActuatorConfig {
     /// Ideal: [`IDEAL_JAW_ACTUATOR`]. Realistic: the jaw servo's (an XC330 at the jaw gains of
     /// [`locoman_robot::ARM_SERVO_GAINS`]) angular stiffness, the damping of its derivative term
     /// (`KPD` mA per pulse of change per loop period) and its stall torque, mapped onto the
-    /// finger's travel ([`FINGER_PER_JAW_RAD`]).
+    /// finger's travel ([`FINGER_PER_JAW_RAD`]); closed, its goal lies
+    /// [`JAW_CLOSING_OVERDRIVE`] past the fingers' stop.
     pub fn jaw_actuator(&self) -> JawActuator {
         match self.model {
             ActuatorModel::Ideal => IDEAL_JAW_ACTUATOR,
@@ -147,6 +159,7 @@ impl ActuatorConfig {
                     stiffness: k / (r * r),
                     damping: d / (r * r),
                     force: self.servo.stall_torque / r,
+                    closing_overdrive: JAW_CLOSING_OVERDRIVE,
                 }
             }
         }
@@ -441,6 +454,30 @@ mod tests {
 
     /// With backlash the first loop updates after a reversal move the motor across the gap and
     /// transmit nothing; then the torque is transmitted.
+    /// Closed, the realistic jaw servo's goal lies past the fingers' stop; open, both models
+    /// ask for the full travel, and the ideal jaws close onto their stop.
+    #[test]
+    fn the_realistic_jaws_close_onto_a_goal_past_the_stop() {
+        use crate::mjcf::{JAW_MAX_ANGLE, JAW_TRAVEL};
+        let realistic = ActuatorConfig {
+            model: ActuatorModel::Realistic,
+            ..ActuatorConfig::default()
+        }
+        .jaw_actuator();
+        let ideal = ActuatorConfig::default().jaw_actuator();
+        assert_eq!(realistic.target_opening(0.0), -JAW_CLOSING_OVERDRIVE);
+        assert_eq!(realistic.target_opening(-1.0), -JAW_CLOSING_OVERDRIVE);
+        assert!((realistic.target_opening(JAW_MAX_ANGLE) - JAW_TRAVEL).abs() < 1e-15);
+        assert_eq!(ideal.target_opening(0.0), 0.0);
+        assert!((ideal.target_opening(JAW_MAX_ANGLE / 2.0) - JAW_TRAVEL / 2.0).abs() < 1e-15);
+        // The goal past the stop squeezes with a third of the stall force.
+        let squeeze = realistic.stiffness * JAW_CLOSING_OVERDRIVE;
+        assert!(
+            squeeze > 0.25 * realistic.force && squeeze < 0.4 * realistic.force,
+            "{squeeze}"
+        );
+    }
+
     #[test]
     fn backlash_delays_a_reversal() {
         let servo = Xc330::default();

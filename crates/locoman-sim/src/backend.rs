@@ -247,6 +247,8 @@ pub struct SimRobot {
     jaw_openings: [f64; 2],
     /// How fast a finger target may move, m/s ([`ActuatorConfig::jaw_finger_speed`]).
     jaw_finger_speed: f64,
+    /// The jaw fingers' actuator (its command-to-opening map).
+    jaw_actuator: crate::mjcf::JawActuator,
     command: RobotCommand,
     /// Written commands with the physics step from which each acts.
     pending: VecDeque<(u64, RobotCommand)>,
@@ -445,6 +447,7 @@ impl SimRobot {
         let delay_steps = (config.actuation_delay / config.physics_dt).round() as usize;
         let sensor_delay_ticks = (config.sensor_delay / config.control_dt).round() as usize;
         let jaw_finger_speed = config.actuators.jaw_finger_speed();
+        let jaw_actuator = config.actuators.jaw_actuator();
         let command = RobotCommand {
             joints,
             gripper_jaws: [0.02, 0.02],
@@ -477,6 +480,7 @@ impl SimRobot {
             jaws,
             jaw_openings: [0.02 * FINGER_PER_JAW_RAD; 2],
             jaw_finger_speed,
+            jaw_actuator,
             command: command.clone(),
             pending: VecDeque::new(),
             delay_steps,
@@ -656,7 +660,7 @@ impl SimRobot {
             .zip(cmd.gripper_jaws)
             .zip(self.jaw_openings.iter_mut())
         {
-            let opening = (target / JAW_MAX_ANGLE).clamp(0.0, 1.0) * JAW_TRAVEL;
+            let opening = self.jaw_actuator.target_opening(target);
             *now += (opening - *now).clamp(-step, step);
             for (act, _) in pair {
                 ctrl[*act] = *now;

@@ -67,14 +67,32 @@ pub struct JawActuator {
     pub damping: f64,
     /// Force limit, N.
     pub force: f64,
+    /// How far beyond the end of its travel a finger's target goes when the jaws are commanded
+    /// closed (0 rad), m: 0 for a gripper whose closed command is its end stop; a servo gripper's
+    /// closed goal is where its fingers meet, [`JAW_STOP_GAP`]` / 2` past the simulated stop, so
+    /// that what they hold is squeezed by the servo's position loop (up to `force`) instead of
+    /// by a finger that barely reaches its target. The commanded opening runs linearly from
+    /// `−closing_overdrive` at 0 rad to [`JAW_TRAVEL`] at [`JAW_MAX_ANGLE`].
+    pub closing_overdrive: f64,
 }
 
-/// The jaw fingers' actuator of the ideal model: 200 N/m, no damping of its own, at most 8 N.
+/// The jaw fingers' actuator of the ideal model: 200 N/m, no damping of its own, at most 8 N,
+/// closed at the end stop.
 pub const IDEAL_JAW_ACTUATOR: JawActuator = JawActuator {
     stiffness: 200.0,
     damping: 0.0,
     force: 8.0,
+    closing_overdrive: 0.0,
 };
+
+impl JawActuator {
+    /// The finger opening, m, that a jaw command of `angle` rad asks for (see
+    /// [`Self::closing_overdrive`]); `angle` clamped to `[0, JAW_MAX_ANGLE]`.
+    pub fn target_opening(&self, angle: f64) -> f64 {
+        let fraction = (angle / JAW_MAX_ANGLE).clamp(0.0, 1.0);
+        fraction * (JAW_TRAVEL + self.closing_overdrive) - self.closing_overdrive
+    }
+}
 
 /// Finger travel per radian of the jaw servo, m/rad: [`JAW_TRAVEL`] over [`JAW_MAX_ANGLE`].
 pub const FINGER_PER_JAW_RAD: f64 = JAW_TRAVEL / JAW_MAX_ANGLE;
@@ -133,6 +151,10 @@ pub const JAW_MAX_ANGLE: f64 = 0.7;
 /// Where the simulated jaws close, along the gripper frame's z axis, m: just beyond the gripper
 /// point, away from the arm (the gripper housing occupies `z ∈ [0, 0.045]`).
 pub const JAW_CENTRE_Z: f64 = -0.016;
+/// The gap between the two fingers' pads at the end of their travel (jaws closed), m: they stop
+/// short of meeting, which keeps MuJoCo's flex cloth from being squeezed through the pads
+/// (docs/experiments.md, `socks`).
+pub const JAW_STOP_GAP: f64 = 0.012;
 
 /// Names of the jaw joints of a gripper body (`<eef>_jaw_a`, `<eef>_jaw_b`); each finger's
 /// body has its joint's name.
@@ -312,7 +334,7 @@ fn extras(w: &Writer<'_>, joint: JointIndex, out: &mut String, indent: usize) {
                 let _ = writeln!(
                     out,
                     r#"{pad}  <body name="{name}" pos="{} 0 {JAW_CENTRE_Z}">"#,
-                    sign * 0.006
+                    sign * JAW_STOP_GAP / 2.0
                 );
                 let _ = writeln!(
                     out,
@@ -549,7 +571,8 @@ pub fn model_to_mjcf(model: &Model, options: &MjcfOptions) -> String {
                 for name in jaw_joint_names(&model.frames[g].name) {
                     let _ = writeln!(
                         out,
-                        r#"    <position name="{name}" joint="{name}" kp="{kp}" kv="{kv}" ctrlrange="0 {JAW_TRAVEL}" forcerange="-{force} {force}"/>"#,
+                        r#"    <position name="{name}" joint="{name}" kp="{kp}" kv="{kv}" ctrlrange="{lo} {JAW_TRAVEL}" forcerange="-{force} {force}"/>"#,
+                        lo = -options.jaw_actuator.closing_overdrive,
                         kp = options.jaw_actuator.stiffness,
                         kv = options.jaw_actuator.damping,
                         force = options.jaw_actuator.force

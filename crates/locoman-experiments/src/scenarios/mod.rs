@@ -160,8 +160,8 @@ pub struct Scenario {
     /// The robot sits on its rear legs for the task (bimanual): the rear thighs touch the
     /// ground by design, so only trunk contacts count and the tilt may reach 2 rad.
     pub seated: bool,
-    /// The actuators [`run_scenario`] runs it on: the real robot's, except where the scripted
-    /// motion does not yet work on them (the socks: the realistic jaws do not hold the cloth, docs/experiments.md).
+    /// The actuators [`run_scenario`] runs it on: the real robot's for every built-in
+    /// scenario (a scenario whose scripted motion works only on ideal actuators says so here).
     pub actuators: ActuatorModel,
 }
 
@@ -329,8 +329,6 @@ pub const SCENARIOS: [Scenario; 10] = [
             design_pitch: [2.4292, 2.4292],
         }),
         seated: true,
-        // The realistic jaws (the XC330's 23 N) do not hold MuJoCo's cloth (docs/experiments.md).
-        actuators: ActuatorModel::Ideal,
         ..PLAIN
     },
 ];
