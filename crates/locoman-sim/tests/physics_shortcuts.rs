@@ -88,31 +88,31 @@ fn the_flat_scene_runs_the_same_without_sensor_stages_islands_or_midphase() {
     assert!(height < 0.2, "it fell: base at {height}");
 }
 
+/// The simulated robot in built-in scene `name` (more than one kinematic tree, islands kept)
+/// runs the same as plain `mj_step`, with MuJoCo's midphase off exactly when `no_midphase`.
+fn scene_runs_the_same(name: &str, no_midphase: bool) {
+    let model = locoman_model::assets::locoman();
+    let scene = locoman_sim::Scene::builtin(name).unwrap();
+    let mut robot = locoman_sim::SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
+    let ours = robot.mujoco_mut();
+    assert!(ours.mj.ntree() > 1, "{} trees", ours.mj.ntree());
+    let expected = if no_midphase { MIDPHASE } else { 0 };
+    assert_eq!(ours.mj.opt().disableflags & (ISLAND | MIDPHASE), expected);
+    assert_eq!(ours.mj.body_geomnum().iter().any(|&n| n >= 4), !no_midphase);
+    let (contacts, _) = same_run_as_mj_step(ours, 4000);
+    assert!(contacts >= 6, "at most {contacts} contacts");
+}
+
 /// Among free objects MuJoCo keeps its islands; where a body holds many geoms (the cups'
 /// walls) it keeps the midphase too.
 #[test]
 fn a_scene_with_objects_keeps_islands_and_runs_the_same() {
-    let model = locoman_model::assets::locoman();
-    let scene = locoman_sim::Scene::builtin("objects").unwrap();
-    let mut robot = locoman_sim::SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
-    let ours = robot.mujoco_mut();
-    assert!(ours.mj.ntree() > 1, "{} trees", ours.mj.ntree());
-    assert!(ours.mj.body_geomnum().iter().any(|&n| n >= 4));
-    assert_eq!(ours.mj.opt().disableflags & (ISLAND | MIDPHASE), 0);
-    let (contacts, _) = same_run_as_mj_step(ours, 4000);
-    assert!(contacts >= 6, "at most {contacts} contacts");
+    scene_runs_the_same("objects", false);
 }
 
 /// The cabinet's bodies (its frame, door and drawer) hold few geoms each: no midphase, and
 /// the run is the same.
 #[test]
 fn the_cabinet_runs_the_same_without_midphase() {
-    let model = locoman_model::assets::locoman();
-    let scene = locoman_sim::Scene::builtin("cabinet").unwrap();
-    let mut robot = locoman_sim::SimRobot::new(&model, scene.sim.clone(), &scene).unwrap();
-    let ours = robot.mujoco_mut();
-    assert!(ours.mj.ntree() > 1, "{} trees", ours.mj.ntree());
-    assert_eq!(ours.mj.opt().disableflags & (ISLAND | MIDPHASE), MIDPHASE);
-    let (contacts, _) = same_run_as_mj_step(ours, 4000);
-    assert!(contacts >= 6, "at most {contacts} contacts");
+    scene_runs_the_same("cabinet", true);
 }
