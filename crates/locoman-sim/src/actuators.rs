@@ -469,6 +469,14 @@ mod tests {
         assert_eq!(realistic.target_opening(-1.0), -JAW_CLOSING_OVERDRIVE);
         assert!((realistic.target_opening(JAW_MAX_ANGLE) - JAW_TRAVEL).abs() < 1e-15);
         assert_eq!(ideal.target_opening(0.0), 0.0);
+        // Free fingers read what they were commanded; the ideal jaws read their opening.
+        for angle in [0.0, 0.3, JAW_MAX_ANGLE] {
+            let back = realistic.angle_of_opening(realistic.target_opening(angle));
+            assert!((back - angle).abs() < 1e-12, "{angle} reads {back}");
+        }
+        assert_eq!(ideal.angle_of_opening(JAW_TRAVEL), JAW_MAX_ANGLE);
+        // Closed on nothing, the realistic fingers rest on their stop, 3 mm short of the goal.
+        assert!(realistic.angle_of_opening(0.0) > 0.05);
         assert!((ideal.target_opening(JAW_MAX_ANGLE / 2.0) - JAW_TRAVEL / 2.0).abs() < 1e-15);
         // The goal past the stop squeezes with a third of the stall force.
         let squeeze = realistic.stiffness * JAW_CLOSING_OVERDRIVE;

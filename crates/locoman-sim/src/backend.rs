@@ -6,7 +6,7 @@ use crate::actuators::{ActuatorConfig, ActuatorModel, ServoState};
 use crate::faults::Fault;
 use crate::mjcf::{
     foot_sensor_name, jaw_joint_names, Integrator, JointDynamics, MjcfOptions, FINGER_PER_JAW_RAD,
-    JAW_MAX_ANGLE, JAW_TRAVEL,
+    JAW_MAX_ANGLE,
 };
 use crate::mujoco::{JointAddress, MujocoModel, SimError};
 use crate::scene::Scene;
@@ -801,7 +801,7 @@ impl SimRobot {
         let qpos = self.sim.data.qpos();
         for (k, pair) in self.jaws.iter().enumerate() {
             let opening = 0.5 * (qpos[pair[0].1] + qpos[pair[1].1]);
-            r.gripper_jaws[k] = opening / JAW_TRAVEL * JAW_MAX_ANGLE;
+            r.gripper_jaws[k] = self.jaw_actuator.angle_of_opening(opening);
         }
         let class = |g: i32| {
             usize::try_from(g)

@@ -92,6 +92,14 @@ impl JawActuator {
         let fraction = (angle / JAW_MAX_ANGLE).clamp(0.0, 1.0);
         fraction * (JAW_TRAVEL + self.closing_overdrive) - self.closing_overdrive
     }
+
+    /// The jaw angle, rad, that a finger opening of `opening` m reads as: the inverse of
+    /// [`Self::target_opening`], so that free fingers read what they were commanded, and
+    /// fingers stopped short of their goal (on what they hold, or on their stop: with a
+    /// closing overdrive, closed empty jaws read slightly open) read where they are.
+    pub fn angle_of_opening(&self, opening: f64) -> f64 {
+        (opening + self.closing_overdrive) / (JAW_TRAVEL + self.closing_overdrive) * JAW_MAX_ANGLE
+    }
 }
 
 /// Finger travel per radian of the jaw servo, m/rad: [`JAW_TRAVEL`] over [`JAW_MAX_ANGLE`].
