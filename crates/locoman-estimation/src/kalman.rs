@@ -248,37 +248,17 @@ impl KalmanEstimator {
             }
         }
         self.p += q;
-        // Correct (see `correct`). Rows 0..12: relative positions; 12..15: the base velocity
-        // (the feet's four measurements fused, see `fused_velocity`); 15..19: heights.
-        let mut z = SVector::<f64, NZ>::zeros();
-        let mut rn = [0.0; NZ];
-        let mut rows: [SelectorRow; NZ] = [[(0, 0.0); 2]; NZ];
-        let mut v_feet = [Vec3::zeros(); 4];
-        let mut w_feet = [0.0; 4];
+        // Correct (see `correct`), on the rows of `measurements`.
+        let mut rel = [Vec3::zeros(); 4];
+        let mut vel = [Vec3::zeros(); 4];
+        let mut w = [0.0; 4];
         for k in 0..4 {
-            let w = weights[k].max(1e-3);
-            let rel = rot * b[k];
-            v_feet[k] = -(rot * (omega_b.cross(&b[k]) + bdot[k]))
+            rel[k] = rot * b[k];
+            vel[k] = -(rot * (omega_b.cross(&b[k]) + bdot[k]))
                 + (rot * (omega_b + omega_f[k])).cross(&Vec3::z()) * self.legs.radius;
-            w_feet[k] = w;
-            for i in 0..3 {
-                let row = 3 * k + i;
-                rows[row] = [(i, -1.0), (6 + 3 * k + i, 1.0)];
-                z[row] = rel[i];
-                rn[row] = c.foot_position_measurement.powi(2);
-            }
-            let row = 15 + k;
-            rows[row] = [(6 + 3 * k + 2, 1.0), (0, 0.0)];
-            z[row] = self.legs.radius;
-            rn[row] = c.foot_height_measurement.powi(2) / w;
+            w[k] = weights[k].max(1e-3);
         }
-        let (v_mean, w_sum) = fused_velocity(&v_feet, &w_feet);
-        for i in 0..3 {
-            let row = 12 + i;
-            rows[row] = [(3 + i, 1.0), (0, 0.0)];
-            z[row] = v_mean[i];
-            rn[row] = c.foot_velocity_measurement.powi(2) / w_sum;
-        }
+        let (rows, z, rn) = measurements(&rel, &vel, &w, self.legs.radius, &c);
         correct(&mut self.x, &mut self.p, &rows, z, &rn)?;
         self.write_state(r, &rot);
         Ok(())
@@ -313,6 +293,44 @@ fn fused_velocity(v: &[Vec3; 4], w: &[f64; 4]) -> (Vec3, f64) {
         .fold(Vec3::zeros(), |acc, (v, w)| acc + v * *w)
         / sum;
     (mean, sum)
+}
+
+/// The correction's measurement rows, targets and noise variances from each foot's position
+/// relative to the base `rel` (world frame, m), the base velocity it implies `vel` (m/s), its
+/// contact weight `w` (at least 1e-3) and the foot radius `radius` (its centre's height, m).
+/// Rows 0..12: relative positions; 12..15: the base velocity, the feet's four measurements
+/// fused ([`fused_velocity`]); 15..19: heights. Noise of velocity and height scales with
+/// `1 / w`.
+fn measurements(
+    rel: &[Vec3; 4],
+    vel: &[Vec3; 4],
+    w: &[f64; 4],
+    radius: f64,
+    c: &KalmanConfig,
+) -> ([SelectorRow; NZ], SVector<f64, NZ>, [f64; NZ]) {
+    let mut z = SVector::<f64, NZ>::zeros();
+    let mut rn = [0.0; NZ];
+    let mut rows: [SelectorRow; NZ] = [[(0, 0.0); 2]; NZ];
+    for (k, rel) in rel.iter().enumerate() {
+        for (i, &r) in rel.iter().enumerate() {
+            let row = 3 * k + i;
+            rows[row] = [(i, -1.0), (6 + 3 * k + i, 1.0)];
+            z[row] = r;
+            rn[row] = c.foot_position_measurement.powi(2);
+        }
+        let row = 15 + k;
+        rows[row] = [(6 + 3 * k + 2, 1.0), (0, 0.0)];
+        z[row] = radius;
+        rn[row] = c.foot_height_measurement.powi(2) / w[k];
+    }
+    let (v_mean, w_sum) = fused_velocity(vel, w);
+    for i in 0..3 {
+        let row = 12 + i;
+        rows[row] = [(3 + i, 1.0), (0, 0.0)];
+        z[row] = v_mean[i];
+        rn[row] = c.foot_velocity_measurement.powi(2) / w_sum;
+    }
+    (rows, z, rn)
 }
 
 /// One measurement row of the correction: up to two `(state index, coefficient)` terms (a
@@ -393,7 +411,18 @@ mod tests {
             let vel: [Vec3; 4] = std::array::from_fn(|_| Vec3::from_fn(|_, _| rng.random()));
             // Weights from a lifted foot (1e-3) to full contact.
             let w: [f64; 4] = std::array::from_fn(|_| rng.random_range(1e-3..1.0));
-            let (sp, sv, sh) = (1e-4, 4e-3, 1e-4);
+            let c = KalmanConfig {
+                foot_position_measurement: 0.01,
+                foot_velocity_measurement: 0.06,
+                foot_height_measurement: 0.01,
+                ..KalmanConfig::default()
+            };
+            let (sp, sv, sh) = (
+                c.foot_position_measurement.powi(2),
+                c.foot_velocity_measurement.powi(2),
+                c.foot_height_measurement.powi(2),
+            );
+            let radius = 0.02;
             // Textbook: 12 position rows, 12 velocity rows, 4 height rows.
             let mut h = DMatrix::<f64>::zeros(28, NX);
             let mut z = DVector::<f64>::zeros(28);
@@ -409,7 +438,7 @@ mod tests {
                     r[12 + 3 * k + i] = sv / w[k];
                 }
                 h[(24 + k, 6 + 3 * k + 2)] = 1.0;
-                z[24 + k] = 0.02;
+                z[24 + k] = radius;
                 r[24 + k] = sh / w[k];
             }
             let pd = DMatrix::from_column_slice(NX, NX, p0.as_slice());
@@ -419,25 +448,7 @@ mod tests {
             let x_ref = &xd + &k_gain * (&z - &h * &xd);
             let p_ref = &pd - &k_gain * &s * k_gain.transpose();
             // Ours: 19 rows.
-            let mut rows: [SelectorRow; NZ] = [[(0, 0.0); 2]; NZ];
-            let mut zf = SVector::<f64, NZ>::zeros();
-            let mut rf = [0.0; NZ];
-            for k in 0..4 {
-                for i in 0..3 {
-                    rows[3 * k + i] = [(i, -1.0), (6 + 3 * k + i, 1.0)];
-                    zf[3 * k + i] = rel[k][i];
-                    rf[3 * k + i] = sp;
-                }
-                rows[15 + k] = [(6 + 3 * k + 2, 1.0), (0, 0.0)];
-                zf[15 + k] = 0.02;
-                rf[15 + k] = sh / w[k];
-            }
-            let (mean, w_sum) = fused_velocity(&vel, &w);
-            for i in 0..3 {
-                rows[12 + i] = [(3 + i, 1.0), (0, 0.0)];
-                zf[12 + i] = mean[i];
-                rf[12 + i] = sv / w_sum;
-            }
+            let (rows, zf, rf) = measurements(&rel, &vel, &w, radius, &c);
             let (mut x, mut p) = (x0, p0);
             correct(&mut x, &mut p, &rows, zf, &rf).unwrap();
             let dx = (DVector::from_column_slice(x.as_slice()) - &x_ref).amax();

@@ -4,9 +4,10 @@
 //! while trotting ≥ 0.5 m, seated upright both grippers lift
 //! a bar off its hooks about 1 m up. No torso contact, no refused controller tick, upright
 //! throughout (seated: on the rear legs, the trunk clear). All on the real robot's actuators
-//! (the cloth socks too, since the jaw servo closes onto a goal past its stop). The crawl crouches to the bed it measures, so a bed 1.5 cm lower
-//! passes; with the old fixed crouch the robot gets stuck and the run stops with the reason; a
-//! bed too low to pass stops it at once. The door script opens a door five times heavier.
+//! (the cloth socks too, since the jaw servo closes onto a goal past its stop). The crawl
+//! crouches to the bed it measures, so a bed 1.5 cm lower passes; with the old fixed crouch
+//! the robot gets stuck and the run stops with the reason; a bed too low to pass stops it at
+//! once. The door script opens a door five times heavier.
 //! Seated, both grippers pull two cloth socks off their pegs and hoist a basket with a rope,
 //! hand over hand (also a heavier one); a cup of balls is poured into a
 //! glass, also when the glass has moved. The

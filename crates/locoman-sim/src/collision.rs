@@ -63,10 +63,7 @@ impl CollisionQuery {
     /// Poses the robot at `q` (our convention, see [`MujocoModel::write_state`]) and runs
     /// kinematics and collision detection, nothing else.
     pub fn set_configuration(&mut self, q: &[f64]) -> Result<(), SimError> {
-        self.sim.write_state(q, &self.zero_v)?;
-        self.sim.data.kinematics();
-        self.sim.data.collision();
-        Ok(())
+        self.set_configuration_with(q, &[])
     }
 
     /// As [`Self::set_configuration`], and sets MuJoCo's own joints that the model does not

@@ -86,7 +86,8 @@ pub fn touching_pairs(
     let fingers: Vec<(usize, f64, f64)> = (0..mj.njnt() as usize)
         .filter(|&j| {
             mj.id_to_name(MjtObj::mjOBJ_JOINT, j)
-                .is_some_and(|n| n.contains("_jaw"))
+                .and_then(crate::mjcf::jaw_finger_gripper)
+                .is_some()
         })
         .map(|j| {
             let [lo, hi] = mj.jnt_range()[j];
