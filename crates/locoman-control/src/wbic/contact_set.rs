@@ -17,6 +17,8 @@ pub(super) struct ContactSet {
     pub drift: DVector<f64>,
     /// How many feet are in contact.
     pub count: usize,
+    /// The leg (FR, FL, RR, RL as 0..4) of each stance foot, `count` of them.
+    pub legs: [usize; 4],
     /// A frame's 6 × nv Jacobian, scratch.
     jac: DMatrix<f64>,
 }
@@ -28,6 +30,7 @@ impl ContactSet {
             jc: DMatrix::zeros(12, nv),
             drift: DVector::zeros(12),
             count: 0,
+            legs: [0; 4],
             jac: DMatrix::zeros(6, nv),
         }
     }
@@ -50,6 +53,7 @@ impl ContactSet {
             for a in 0..3 {
                 self.drift[3 * nc + a] = terms.drift[a];
             }
+            self.legs[nc] = leg;
             nc += 1;
         }
         self.count = nc;

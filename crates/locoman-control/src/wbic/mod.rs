@@ -53,6 +53,8 @@ mod contact_set;
 mod error;
 mod hierarchy;
 mod joint_limits;
+mod levels;
+mod null_space;
 mod pinv;
 mod rigid_body;
 mod safety;
@@ -203,7 +205,7 @@ impl WholeBodyController {
             contacts: ContactSet::new(n),
             stack: TaskStack::new(n),
             limits: JointLimitTask::new(n),
-            hierarchy: Hierarchy::new(n),
+            hierarchy: Hierarchy::new(model, &layout.feet()),
             qp,
             tau: DVector::zeros(n),
             forces: DVector::zeros(12),
@@ -297,7 +299,7 @@ impl WholeBodyController {
         // hierarchy is solved again (at most MAX_LIMIT_PASSES times, each adding joints).
         let h = &mut self.hierarchy;
         h.solve_contacts(model, data, &self.contacts);
-        h.solve(model, data, &self.stack, 0);
+        h.solve(&self.stack, 0);
         let mut limited = 0;
         for _ in 0..MAX_LIMIT_PASSES {
             let added =
@@ -307,7 +309,7 @@ impl WholeBodyController {
                 break;
             }
             limited = added;
-            h.solve(model, data, &self.stack, limited);
+            h.solve(&self.stack, limited);
         }
         self.clock.lap(WbcStage::Hierarchy);
 
