@@ -92,8 +92,8 @@ impl Hierarchy {
         let ns = &self.null_space;
         let (zk, zd) = (&ns.kinematic, &ns.dynamic);
         let (mk, md) = (zk.m, zd.m);
-        self.kinematic.reset(mk);
-        self.dynamic.reset(md);
+        self.kinematic.reset(mk, zk.block);
+        self.dynamic.reset(md, zd.block);
         self.x_delta_q[..mk].fill(0.0);
         self.x_qdot[..mk].fill(0.0);
         self.y[..md].fill(0.0);

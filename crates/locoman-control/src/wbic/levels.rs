@@ -5,10 +5,14 @@
 //! applied through the small Gram matrix `J_pre J_preᵀ` ([`super::pinv::Whitener`]), each
 //! solution moves by `J_pre⁺ (t − J x)`, and the level's row space `W` (`W Wᵀ = J_pre⁺ J_pre`)
 //! joins the basis. The dimension is set per use ([`Levels::reset`]): the task levels run in
-//! the coordinates of the contact null space (`null_space.rs`), the contact level of the
+//! the coordinates of the contact null space (`null_space/`), the contact level of the
 //! general path in the full velocity space.
-
-use locoman_dynamics::algorithm::cholesky::dot4 as dot;
+//!
+//! Sparsity is kept, not rediscovered: every row and basis column carries the set of
+//! coordinates where it may be nonzero (a bit mask), products run over the range that holds
+//! the overlap of two sets, and `J − (J B) Bᵀ` only grows a row's set by the columns it meets. A frame's row
+//! is the base and one limb, so after the torso's levels have spanned the base's coordinates
+//! (which then drop out, see [`Levels::reset`]) the limbs' levels barely touch each other.
 
 use super::pinv::Whitener;
 
@@ -20,21 +24,65 @@ fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
-/// `a · b` over the overlap of their runs of nonzeros (each list sorted, `[start, end)`).
-fn sparse_dot(a: &[f64], runs_a: &[(usize, usize)], b: &[f64], runs_b: &[(usize, usize)]) -> f64 {
-    let (mut i, mut j, mut sum) = (0, 0, 0.0);
-    while i < runs_a.len() && j < runs_b.len() {
-        let (start, end) = (runs_a[i].0.max(runs_b[j].0), runs_a[i].1.min(runs_b[j].1));
-        if start < end {
-            sum += dot(&a[start..end], &b[start..end]);
-        }
-        if runs_a[i].1 < runs_b[j].1 {
-            i += 1;
-        } else {
-            j += 1;
-        }
+/// `a · b`.
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// A set of coordinates: bit `i` for coordinate `i`. Past 64 coordinates every set is
+/// "all" ([`ALL`]) and the products are dense.
+type Support = u64;
+const ALL: Support = u64::MAX;
+
+/// The smallest range `[start, end)` that holds a support, clipped to `n` coordinates (a
+/// frame's row after the base's coordinates have dropped out is one limb: one stretch; the
+/// few zeros a range may hold cost less than walking the stretches).
+#[inline]
+fn span(support: Support, n: usize) -> (usize, usize) {
+    if support == 0 {
+        (0, 0)
+    } else if support == ALL || n > 64 {
+        (0, n)
+    } else {
+        let start = support.trailing_zeros() as usize;
+        let end = 64 - support.leading_zeros() as usize;
+        (start.min(n), end.min(n))
     }
-    sum
+}
+
+/// `a · b` over `support`.
+#[inline]
+fn dot_on(a: &[f64], b: &[f64], support: Support, n: usize) -> f64 {
+    let (s, e) = span(support, n);
+    dot(&a[s..e], &b[s..e])
+}
+
+/// `y += alpha x` over `support`.
+#[inline]
+fn axpy_on(alpha: f64, x: &[f64], y: &mut [f64], support: Support, n: usize) {
+    let (s, e) = span(support, n);
+    axpy(alpha, &x[s..e], &mut y[s..e]);
+}
+
+/// The support of `x`'s nonzeros.
+fn support_of(x: &[f64]) -> Support {
+    if x.len() > 64 {
+        return if x.iter().any(|v| *v != 0.0) { ALL } else { 0 };
+    }
+    x.iter()
+        .enumerate()
+        .filter(|(_, v)| **v != 0.0)
+        .fold(0, |m, (i, _)| m | (1 << i))
+}
+
+/// Coordinates `0..s`.
+fn below(s: usize) -> Support {
+    if s >= 64 {
+        ALL
+    } else {
+        (1 << s) - 1
+    }
 }
 
 /// One Euclidean hierarchy: the orthonormal basis of the rows solved so far, and a level's
@@ -47,16 +95,20 @@ pub(super) struct Levels {
     /// Columns of room in the basis: `n_max + k_max` (at most `n` are independent; the rest
     /// keeps a level past round-off inside the buffer).
     cap: usize,
-    /// `B`: columns `0..rank` orthonormal.
+    /// `B`: columns `0..rank` orthonormal, and where each may be nonzero.
     basis: Vec<f64>,
+    basis_support: Vec<Support>,
     /// How many columns of `basis` are set.
     pub rank: usize,
-    /// The level's rows, transposed (`n × k`), then `J_preᵀ`.
+    /// The leading coordinates to watch (see [`Levels::reset`]), and how many of them the
+    /// basis has consumed: `start` is 0 or `lead`, and then basis columns `0..start_col`
+    /// span coordinates `0..start` exactly.
+    lead: usize,
+    start: usize,
+    start_col: usize,
+    /// The level's rows, transposed (`n × k`), then `J_preᵀ`, and where each may be nonzero.
     rows_t: Vec<f64>,
-    /// The runs of nonzero entries of each row, `[start, end)`, up to `n / 2 + 1` per row
-    /// (a frame's row is the base and one limb: two or three runs).
-    runs: Vec<(usize, usize)>,
-    run_count: Vec<usize>,
+    row_support: Vec<Support>,
     /// `J B`, `k × rank` (row `a` at `a * cap`).
     jb: Vec<f64>,
     /// Each solution's residual `b − J x`, `k` per solution.
@@ -78,10 +130,13 @@ impl Levels {
             n_max,
             cap,
             basis: vec![0.0; n * cap],
+            basis_support: vec![0; cap],
             rank: 0,
+            lead: 0,
+            start: 0,
+            start_col: 0,
             rows_t: vec![0.0; n * k_max],
-            runs: vec![(0, 0); (n / 2 + 1) * k_max],
-            run_count: vec![0; k_max],
+            row_support: vec![0; k_max],
             jb: vec![0.0; k_max * cap],
             residual: vec![0.0; 2 * k_max],
             whitened: vec![0.0; k_max],
@@ -90,11 +145,18 @@ impl Levels {
         }
     }
 
-    /// Starts an empty hierarchy in dimension `n` (no basis).
-    pub fn reset(&mut self, n: usize) {
+    /// Starts an empty hierarchy in dimension `n` (no basis). Once levels whose rows lie in
+    /// the first `lead` coordinates have spanned them all (the torso tasks on the base's six
+    /// coordinates), later levels work on the other coordinates alone: the projector of a
+    /// basis that spans a block of coordinates zeroes them, and every later basis column is
+    /// zero there. `lead` 0: no such block.
+    pub fn reset(&mut self, n: usize, lead: usize) {
         assert!(n <= self.n_max, "dimension {n} over {}", self.n_max);
         self.n = n;
         self.rank = 0;
+        self.lead = lead.min(n);
+        self.start = 0;
+        self.start_col = 0;
     }
 
     /// Column `c` of the basis (`n` entries).
@@ -122,68 +184,59 @@ impl Levels {
         targets: [&[f64]; R],
         solutions: [&mut [f64]; R],
     ) {
-        let (n, cap) = (self.n, self.cap);
-        let max_runs = self.n_max / 2 + 1;
-        // Runs of nonzeros and residuals on the original rows.
+        let (n, cap, s) = (self.n, self.cap, self.start);
+        // Supports and residuals on the original rows; then the rows lose the consumed
+        // coordinates (the projector of a basis that spans them zeroes them).
         for a in 0..k {
-            let row = &self.rows_t[a * n..(a + 1) * n];
-            let runs = &mut self.runs[a * max_runs..(a + 1) * max_runs];
-            let mut count = 0;
-            let mut i = 0;
-            while i < n {
-                if row[i] == 0.0 {
-                    i += 1;
-                    continue;
-                }
-                let start = i;
-                while i < n && row[i] != 0.0 {
-                    i += 1;
-                }
-                runs[count] = (start, i);
-                count += 1;
+            let row = &mut self.rows_t[a * n..(a + 1) * n];
+            let mut support = support_of(row);
+            for (t, (target, x)) in targets.iter().zip(&solutions).enumerate() {
+                self.residual[t * k + a] = target[a] - dot_on(row, x, support, n);
             }
-            self.run_count[a] = count;
-            let runs = &self.runs[a * max_runs..a * max_runs + count];
-            for (s, (target, x)) in targets.iter().zip(&solutions).enumerate() {
-                let jx: f64 = runs.iter().map(|&(b, e)| dot(&row[b..e], &x[b..e])).sum();
-                self.residual[s * k + a] = target[a] - jx;
+            if s > 0 {
+                row[..s].fill(0.0);
+                support &= !below(s);
+            }
+            self.row_support[a] = support;
+        }
+        // J_pre = J − (J B) Bᵀ over the basis columns outside the consumed block, each only
+        // where it meets the row.
+        let c0 = self.start_col;
+        for a in 0..k {
+            let (row, support) = (&self.rows_t[a * n..(a + 1) * n], self.row_support[a]);
+            for c in c0..self.rank {
+                let overlap = support & self.basis_support[c];
+                self.jb[a * cap + c] = if overlap == 0 {
+                    0.0
+                } else {
+                    dot_on(row, &self.basis[c * n..(c + 1) * n], overlap, n)
+                };
             }
         }
-        // J_pre = J − (J B) Bᵀ.
-        if self.rank > 0 {
-            for a in 0..k {
-                let runs = &self.runs[a * max_runs..a * max_runs + self.run_count[a]];
-                let row = &self.rows_t[a * n..(a + 1) * n];
-                for c in 0..self.rank {
-                    let col = &self.basis[c * n..(c + 1) * n];
-                    self.jb[a * cap + c] =
-                        runs.iter().map(|&(b, e)| dot(&row[b..e], &col[b..e])).sum();
-                }
-            }
-            for a in 0..k {
-                let (row, basis) = (&mut self.rows_t[a * n..(a + 1) * n], &self.basis);
-                for c in 0..self.rank {
-                    axpy(-self.jb[a * cap + c], &basis[c * n..(c + 1) * n], row);
+        for a in 0..k {
+            let row = &mut self.rows_t[a * n..(a + 1) * n];
+            for c in c0..self.rank {
+                let jb = self.jb[a * cap + c];
+                if jb != 0.0 {
+                    let col_support = self.basis_support[c];
+                    axpy_on(-jb, &self.basis[c * n..(c + 1) * n], row, col_support, n);
+                    self.row_support[a] |= col_support;
                 }
             }
         }
-        // The Gram matrix of J_pre, and T with Tᵀ T = G⁺. On a first level (nothing above)
-        // J_pre = J keeps its runs: two feet share only the base columns.
-        let sparse = self.rank == 0;
+        // The Gram matrix of J_pre, and T with Tᵀ T = G⁺.
         for a in 0..k {
             for b in a..k {
-                let (row_a, row_b) = (
-                    &self.rows_t[a * n..(a + 1) * n],
-                    &self.rows_t[b * n..(b + 1) * n],
-                );
-                let g = if sparse {
-                    let (ra, rb) = (
-                        &self.runs[a * max_runs..a * max_runs + self.run_count[a]],
-                        &self.runs[b * max_runs..b * max_runs + self.run_count[b]],
-                    );
-                    sparse_dot(row_a, ra, row_b, rb)
+                let overlap = self.row_support[a] & self.row_support[b];
+                let g = if overlap == 0 {
+                    0.0
                 } else {
-                    dot(row_a, row_b)
+                    dot_on(
+                        &self.rows_t[a * n..(a + 1) * n],
+                        &self.rows_t[b * n..(b + 1) * n],
+                        overlap,
+                        n,
+                    )
                 };
                 self.whitener.gram[(a, b)] = g;
                 self.whitener.gram[(b, a)] = g;
@@ -198,31 +251,52 @@ impl Levels {
         for c in 0..r {
             let col = &mut self.basis[(self.rank + c) * n..(self.rank + c + 1) * n];
             col.fill(0.0);
+            let mut col_support = 0;
             for a in 0..k {
                 let tca = t[(c, a)];
                 if tca == 0.0 {
                     continue;
                 }
-                let row = &self.rows_t[a * n..(a + 1) * n];
-                if sparse {
-                    for &(b, e) in &self.runs[a * max_runs..a * max_runs + self.run_count[a]] {
-                        axpy(tca, &row[b..e], &mut col[b..e]);
-                    }
-                } else {
-                    axpy(tca, row, col);
-                }
+                let support = self.row_support[a];
+                axpy_on(tca, &self.rows_t[a * n..(a + 1) * n], col, support, n);
+                col_support |= support;
             }
+            self.basis_support[self.rank + c] = col_support;
         }
         // x += W (T residual).
-        for (s, x) in solutions.into_iter().enumerate() {
+        for (i, x) in solutions.into_iter().enumerate() {
             for c in 0..r {
-                self.whitened[c] = (0..k).map(|a| t[(c, a)] * self.residual[s * k + a]).sum();
+                self.whitened[c] = (0..k).map(|a| t[(c, a)] * self.residual[i * k + a]).sum();
             }
             for c in 0..r {
-                let col = &self.basis[(self.rank + c) * n..(self.rank + c + 1) * n];
-                axpy(self.whitened[c], col, x);
+                let col = self.rank + c;
+                let column = &self.basis[col * n..(col + 1) * n];
+                axpy_on(self.whitened[c], column, x, self.basis_support[col], n);
             }
         }
         self.rank += r;
+        // The leading block consumed: a basis of `lead` columns, all inside it.
+        if s == 0 && self.lead > 0 && self.rank == self.lead && n <= 64 {
+            let outside = !below(self.lead);
+            if (0..self.rank).all(|c| self.basis_support[c] & outside == 0) {
+                self.start = self.lead;
+                self.start_col = self.rank;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_span_holds_its_support() {
+        assert_eq!(span(0b1110_0110, 64), (1, 8));
+        assert_eq!(span(1 << 63, 24), (24, 24));
+        assert_eq!(span(ALL, 24), (0, 24));
+        assert_eq!(span(0, 24), (0, 0));
+        assert_eq!(support_of(&[0.0, 2.0, 0.0, -1.0]), 0b1010);
+        assert_eq!(below(3), 0b111);
     }
 }

@@ -11,7 +11,12 @@
 //! the threshold to the eigenvalues of `J M⁻¹ Jᵀ` themselves, so rank-deficient tasks do not
 //! blow up.
 
-use locoman_dynamics::algorithm::cholesky::dot4;
+/// `a · b` in one accumulator: the Gram matrices here are at most a few dozen wide, where
+/// the blocked dot product's set-up costs more than it saves.
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
 use nalgebra::{DMatrix, DVector};
 
 /// Singular-value threshold of the pseudo-inverses (see the module doc).
@@ -202,7 +207,7 @@ impl Whitener {
         for i in 0..k {
             for j in 0..=i {
                 // l[i * km + t]: row i of L.
-                let s = a[j * km + i] - dot4(&l[i * km..i * km + j], &l[j * km..j * km + j]);
+                let s = a[j * km + i] - dot(&l[i * km..i * km + j], &l[j * km..j * km + j]);
                 if i == j {
                     if s.is_nan() || s <= 0.0 {
                         return false;
@@ -222,7 +227,7 @@ impl Whitener {
             col[..c].fill(0.0);
             col[c] = inv[c];
             for i in c + 1..k {
-                col[i] = -dot4(&l[i * km + c..i * km + i], &col[c..i]) * inv[i];
+                col[i] = -dot(&l[i * km + c..i * km + i], &col[c..i]) * inv[i];
             }
         }
         true

@@ -52,7 +52,7 @@ impl ContactNullSpace {
         let (n, k) = (self.n, 3 * contacts.count);
         let buffers = &mut self.general;
         // The contact rows' orthonormal basis B.
-        kinematic.reset(n);
+        kinematic.reset(n, 0);
         for a in 0..k {
             kinematic.set_row(a, contacts.jc.row(a).iter());
         }
@@ -146,7 +146,7 @@ impl ContactNullSpace {
         for (s, d) in buffers.inv_sqrt_d.iter_mut().zip(data.chol_d.iter()) {
             *s = 1.0 / d.sqrt();
         }
-        dynamic.reset(n);
+        dynamic.reset(n, 0);
         for a in 0..k {
             let row = dynamic.row_mut(a);
             for (x, v) in row.iter_mut().zip(contacts.jc.row(a).iter()) {

@@ -55,6 +55,9 @@ pub(super) struct RowSupport {
 pub(super) struct Basis {
     /// Columns.
     pub m: usize,
+    /// The first `block` columns are the base's coordinates: the rows of the base's own DoFs
+    /// are zero past them (0: no such block).
+    pub block: usize,
     pub values: Vec<f64>,
     pub support: Vec<RowSupport>,
 }
@@ -63,6 +66,7 @@ impl Basis {
     fn new(n: usize) -> Self {
         Self {
             m: 0,
+            block: 0,
             values: vec![0.0; n * n],
             support: vec![RowSupport::default(); n],
         }
@@ -96,6 +100,7 @@ impl Basis {
     /// Every entry may be nonzero.
     fn dense(&mut self, n: usize, m: usize) {
         self.m = m;
+        self.block = 0;
         self.support[..n].fill(RowSupport {
             lead: m,
             span: (0, 0),

@@ -289,6 +289,7 @@ impl ContactNullSpace {
         let s = &mut self.structured;
         let zd = &mut self.dynamic;
         zd.m = m;
+        zd.block = 6;
         zd.values[..n * m].fill(0.0);
         let u = &s.upper;
         for r in 0..n {
@@ -397,6 +398,7 @@ impl ContactNullSpace {
         let t = &self.whitener.t;
         let zk = &mut self.kinematic;
         zk.m = m;
+        zk.block = 6;
         zk.values[..n * m].fill(0.0);
         for r in 0..n {
             let row = &mut zk.values[r * m..(r + 1) * m];
