@@ -94,6 +94,8 @@ pub struct GoldfarbIdnani {
     x: DVector<f64>,
     multipliers: DVector<f64>,
     chol: Vec<f64>,
+    /// The inequalities' slacks `A x − b`.
+    slack: Vec<f64>,
     /// Iterations of the last solve.
     pub iterations: usize,
     /// Objective value of the last solution.
@@ -123,6 +125,7 @@ impl GoldfarbIdnani {
             x: DVector::zeros(n_max),
             multipliers: DVector::zeros(m_max),
             chol: vec![0.0; n_max * n_max],
+            slack: vec![0.0; m_max],
             iterations: 0,
             objective: 0.0,
         }
@@ -153,15 +156,16 @@ impl GoldfarbIdnani {
         let mi = p.ineq_matrix.nrows();
         let m = meq + mi;
         check_dims(p, n, meq, mi, self.n_max, self.m_max)?;
-        for (what, ok) in [
-            ("hessian", p.hessian.iter().all(|v| v.is_finite())),
-            ("gradient", p.gradient.iter().all(|v| v.is_finite())),
-            ("eq_matrix", p.eq_matrix.iter().all(|v| v.is_finite())),
-            ("eq_rhs", p.eq_rhs.iter().all(|v| v.is_finite())),
-            ("ineq_matrix", p.ineq_matrix.iter().all(|v| v.is_finite())),
-            ("ineq_rhs", p.ineq_rhs.iter().all(|v| v.is_finite())),
+        for (what, values) in [
+            ("hessian", p.hessian.as_slice()),
+            ("gradient", p.gradient.as_slice()),
+            ("eq_matrix", p.eq_matrix.as_slice()),
+            ("eq_rhs", p.eq_rhs.as_slice()),
+            ("ineq_matrix", p.ineq_matrix.as_slice()),
+            ("ineq_rhs", p.ineq_rhs.as_slice()),
         ] {
-            if !ok {
+            // A sum is finite only if every entry is (an infinity or a NaN stays so).
+            if !values.iter().map(|v| v * 0.0).sum::<f64>().is_finite() {
                 return Err(QpError::NotFinite { what });
             }
         }
@@ -246,18 +250,23 @@ impl GoldfarbIdnani {
                 }
             }
             if chosen.is_none() {
+                // Every inequality's slack A x − b at once, column by column (A is
+                // column-major).
+                let slack = &mut self.slack[..mi];
+                slack.copy_from_slice(p.ineq_rhs.as_slice());
+                slack.iter_mut().for_each(|v| *v = -*v);
+                for (k, col) in p.ineq_matrix.as_slice().chunks_exact(mi.max(1)).enumerate() {
+                    let xk = self.x[k];
+                    for (v, a) in slack.iter_mut().zip(col) {
+                        *v += a * xk;
+                    }
+                }
                 let mut worst = 0.0;
                 for c in meq..m {
                     if self.is_active[c] {
                         continue;
                     }
-                    let (a, b) = (p.ineq_matrix.row(c - meq), p.ineq_rhs[c - meq]);
-                    let s = a
-                        .iter()
-                        .zip(self.x.iter())
-                        .map(|(ai, xi)| ai * xi)
-                        .sum::<f64>()
-                        - b;
+                    let (s, b) = (self.slack[c - meq], p.ineq_rhs[c - meq]);
                     let tol = 1e-10 * (1.0 + b.abs());
                     if s < -tol && s < worst {
                         worst = s;

@@ -200,6 +200,16 @@ impl Whitener {
     /// positive. `L` is kept row by row and `T` column by column, so both inner loops are dot
     /// products over contiguous slices.
     fn cholesky_inverse(&mut self, k: usize) -> bool {
+        // The hierarchy's levels are mostly 3 or 6 rows: fixed sizes unroll.
+        match k {
+            1 => return self.cholesky_inverse_fixed::<1>(),
+            2 => return self.cholesky_inverse_fixed::<2>(),
+            3 => return self.cholesky_inverse_fixed::<3>(),
+            4 => return self.cholesky_inverse_fixed::<4>(),
+            5 => return self.cholesky_inverse_fixed::<5>(),
+            6 => return self.cholesky_inverse_fixed::<6>(),
+            _ => {}
+        }
         let km = self.gram.nrows();
         let (a, l) = (self.gram.as_slice(), self.l.as_mut_slice());
         // 1 / L[i, i]: a multiplication in the inner loops instead of a division.
@@ -228,6 +238,39 @@ impl Whitener {
             col[c] = inv[c];
             for i in c + 1..k {
                 col[i] = -dot(&l[i * km + c..i * km + i], &col[c..i]) * inv[i];
+            }
+        }
+        true
+    }
+
+    /// [`Self::cholesky_inverse`] for `K × K`, on arrays (the same operations in the same
+    /// order).
+    fn cholesky_inverse_fixed<const K: usize>(&mut self) -> bool {
+        let mut l = [[0.0f64; K]; K];
+        let mut inv = [0.0f64; K];
+        for i in 0..K {
+            for j in 0..=i {
+                let s = self.gram[(i, j)] - dot(&l[i][..j], &l[j][..j]);
+                if i == j {
+                    if s.is_nan() || s <= 0.0 {
+                        return false;
+                    }
+                    let d = s.sqrt();
+                    l[i][i] = d;
+                    inv[i] = 1.0 / d;
+                } else {
+                    l[i][j] = s * inv[j];
+                }
+            }
+        }
+        for c in 0..K {
+            let mut col = [0.0f64; K];
+            col[c] = inv[c];
+            for i in c + 1..K {
+                col[i] = -dot(&l[i][c..i], &col[c..i]) * inv[i];
+            }
+            for (i, v) in col.iter().enumerate() {
+                self.t[(i, c)] = *v;
             }
         }
         true

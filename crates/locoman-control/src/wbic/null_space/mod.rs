@@ -50,7 +50,7 @@ pub(super) struct RowSupport {
 }
 
 /// A basis of the contact null space, row-major `n × m` (row `r` at `r * m`), with the
-/// support of each row.
+/// support of each row: entries outside it are zero and may hold anything in `values`.
 #[derive(Debug, Clone)]
 pub(super) struct Basis {
     /// Columns.
@@ -95,6 +95,20 @@ impl Basis {
             };
             *o = part(0, lead) + part(span.0, span.1);
         }
+    }
+
+    /// The dense `n × m` matrix (zeros outside the supports).
+    #[cfg(test)]
+    pub fn to_matrix(&self, n: usize) -> nalgebra::DMatrix<f64> {
+        let m = self.m;
+        nalgebra::DMatrix::from_fn(n, m, |r, c| {
+            let RowSupport { lead, span } = self.support[r];
+            if c < lead || (span.0..span.1).contains(&c) {
+                self.values[r * m + c]
+            } else {
+                0.0
+            }
+        })
     }
 
     /// Every entry may be nonzero.

@@ -283,14 +283,14 @@ impl ContactNullSpace {
         true
     }
 
-    /// `Z_d = N U⁻ᵀ D^{-1/2}`, row by row: `U w = N_rᵀ` from the row's last nonzero up.
+    /// `Z_d = N U⁻ᵀ D^{-1/2}`, row by row: `U w = N_rᵀ` from the row's last nonzero up (only
+    /// each row's support is written).
     fn structured_dynamic_basis(&mut self, model: &Model, m: usize) {
         let (n, b) = (self.n, self.base);
         let s = &mut self.structured;
         let zd = &mut self.dynamic;
         zd.m = m;
         zd.block = 6;
-        zd.values[..n * m].fill(0.0);
         let u = &s.upper;
         for r in 0..n {
             let row = &mut zd.values[r * m..(r + 1) * m];
@@ -311,16 +311,23 @@ impl ContactNullSpace {
                 };
                 continue;
             }
-            // A free DoF: w on its free ancestors (nearest first) and the base coordinates.
+            // A free DoF: w on its free ancestors (nearest first) and the base coordinates,
+            // zero elsewhere (entries past the row's support are never read).
+            let lo = model.dof_ancestors[r]
+                .iter()
+                .map(|&a| s.coord[a])
+                .take_while(|&ca| ca != NONE)
+                .last()
+                .unwrap_or(c);
+            row[..6].fill(0.0);
+            row[lo..c].fill(0.0);
             row[c] = 1.0;
-            let mut lo = c;
             for &a in &model.dof_ancestors[r] {
                 let ca = s.coord[a];
                 if ca == NONE {
                     break;
                 }
                 row[ca] = -dot(&u[ca * m + ca + 1..ca * m + c + 1], &row[ca + 1..c + 1]);
-                lo = ca;
             }
             for i in (0..6).rev() {
                 row[i] = -dot(&u[i * m + i + 1..i * m + c + 1], &row[i + 1..c + 1]);
@@ -399,7 +406,6 @@ impl ContactNullSpace {
         let zk = &mut self.kinematic;
         zk.m = m;
         zk.block = 6;
-        zk.values[..n * m].fill(0.0);
         for r in 0..n {
             let row = &mut zk.values[r * m..(r + 1) * m];
             let c = s.coord[r];

@@ -30,10 +30,6 @@ fn setup(noise: &[f64], contacts: [bool; 4]) -> (Model, Data, ContactSet, FrameI
     (model, data, set, feet)
 }
 
-fn matrix(z: &[f64], n: usize, m: usize) -> DMatrix<f64> {
-    DMatrix::from_row_slice(n, m, &z[..n * m])
-}
-
 proptest! {
     /// Both paths give bases of `null(J_c)`, orthonormal in their metric, and the
     /// least-`M`-norm `q̈_c` that keeps the feet still; they span the same spaces.
@@ -61,8 +57,8 @@ proptest! {
             }
             prop_assert_eq!(ns.kinematic.m, n - k);
             prop_assert_eq!(ns.dynamic.m, n - k);
-            let zk = matrix(&ns.kinematic.values, n, ns.kinematic.m);
-            let zd = matrix(&ns.dynamic.values, n, ns.dynamic.m);
+            let zk = ns.kinematic.to_matrix(n);
+            let zd = ns.dynamic.to_matrix(n);
             let eye = DMatrix::<f64>::identity(n - k, n - k);
             prop_assert!((zk.transpose() * &zk - &eye).amax() < 1e-10);
             prop_assert!((zd.transpose() * mass * &zd - &eye).amax() < 1e-10);
