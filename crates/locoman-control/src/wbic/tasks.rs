@@ -7,7 +7,7 @@
 use locoman_dynamics::algorithm::frames;
 use locoman_dynamics::{Data, ReferenceFrame};
 use locoman_model::layout::Leg;
-use locoman_model::spatial::{log_so3, Mat3, Vec3};
+use locoman_model::spatial::{log_so3, Mat3, Motion, Vec3};
 use locoman_model::{FrameIndex, Model};
 use nalgebra::{DMatrix, DVector};
 
@@ -99,8 +99,23 @@ pub(super) struct TaskStack {
     pub rows: [(usize, usize); MAX_TASKS],
     /// How many regular tasks `rows` holds.
     pub count: usize,
-    /// A frame's 6 × nv Jacobian, scratch.
+    /// This tick's frame terms, each frame's computed once (the torso serves two tasks, a
+    /// manipulated gripper two): `cached` of them.
+    frames: Vec<CachedFrame>,
+    cached: usize,
+}
+
+/// Most distinct frames one stack reads: the torso, four feet and two grippers.
+const MAX_FRAMES: usize = 7;
+
+/// One frame's terms this tick: its 6 × nv LOCAL_WORLD_ALIGNED Jacobian, drift `J̇ q̇` and
+/// velocity.
+#[derive(Debug, Clone)]
+struct CachedFrame {
+    frame: FrameIndex,
     jac: DMatrix<f64>,
+    drift: Motion,
+    velocity: Motion,
 }
 
 impl TaskStack {
@@ -114,7 +129,15 @@ impl TaskStack {
             drift: DVector::zeros(LIMIT_ROW + nv),
             rows: [(0, 0); MAX_TASKS],
             count: 0,
-            jac: DMatrix::zeros(6, nv),
+            frames: (0..MAX_FRAMES)
+                .map(|_| CachedFrame {
+                    frame: 0,
+                    jac: DMatrix::zeros(6, nv),
+                    drift: Motion::default(),
+                    velocity: Motion::default(),
+                })
+                .collect(),
+            cached: 0,
         }
     }
 
@@ -126,12 +149,47 @@ impl TaskStack {
         part: FramePart,
         row: usize,
     ) -> Result<FrameTerms, WbcError> {
-        let terms = frame_terms(model, data, frame, part, &mut self.jac)?;
-        let first = match part {
-            FramePart::Linear => 0,
-            FramePart::Angular => 3,
+        let index = match self.frames[..self.cached]
+            .iter()
+            .position(|f| f.frame == frame)
+        {
+            Some(i) => i,
+            None => {
+                let lwa = ReferenceFrame::LocalWorldAligned;
+                let slot = self
+                    .frames
+                    .get_mut(self.cached)
+                    .ok_or_else(|| WbcError::BadInput {
+                        reason: format!("a task stack reads at most {MAX_FRAMES} frames"),
+                    })?;
+                frames::frame_jacobian(model, data, frame, lwa, &mut slot.jac)?;
+                slot.drift = frames::frame_classical_acceleration(model, data, frame, lwa)?;
+                slot.velocity = frames::frame_velocity(model, data, frame, lwa)?;
+                slot.frame = frame;
+                self.cached += 1;
+                self.cached - 1
+            }
         };
-        self.j.rows_mut(row, 3).copy_from(&self.jac.rows(first, 3));
+        let cached = &self.frames[index];
+        let (first, terms) = match part {
+            FramePart::Linear => (
+                0,
+                FrameTerms {
+                    drift: cached.drift.linear,
+                    velocity: cached.velocity.linear,
+                },
+            ),
+            FramePart::Angular => (
+                3,
+                FrameTerms {
+                    drift: cached.drift.angular,
+                    velocity: cached.velocity.angular,
+                },
+            ),
+        };
+        self.j
+            .rows_mut(row, 3)
+            .copy_from(&cached.jac.rows(first, 3));
         Ok(terms)
     }
 
@@ -190,6 +248,7 @@ impl TaskStack {
     ) -> Result<(), WbcError> {
         let mut row = 0;
         let mut count = 0;
+        self.cached = 0;
         if cmd.torso_tasks {
             let g = cmd.gains.torso_position;
             self.point_rows(model, data, frames.torso, &cmd.torso_position, g, row)?;
