@@ -51,7 +51,8 @@ pub struct Args {
     /// lowest median (shared machines are noisy; this is also what the Pinocchio harness does).
     #[arg(long, default_value_t = 5)]
     pub(crate) rounds: usize,
-    /// Only these algorithms (comma-separated names, as printed).
+    /// Only these algorithms (comma-separated names, as printed); with `bench wbc`, these
+    /// modes.
     #[arg(long, value_delimiter = ',')]
     pub(crate) only: Vec<String>,
     /// Print JSON instead of a table.

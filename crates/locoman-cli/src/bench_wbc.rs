@@ -164,7 +164,16 @@ pub(crate) fn run(args: &Args) -> Result<()> {
     let samples = args.samples.clamp(100, 5000);
     let overhead = timer_overhead();
     let mut wbc = WholeBodyController::new(&model, WbcConfig::default())?;
-    let cases = cases(&model, &mut wbc, &q)?;
+    let cases: Vec<Case> = cases(&model, &mut wbc, &q)?
+        .into_iter()
+        .filter(|c| args.only.is_empty() || args.only.iter().any(|o| o == c.name))
+        .collect();
+    if cases.is_empty() {
+        anyhow::bail!(
+            "--only {:?} names no mode (stance, trot, single_foot, single_gripper, bimanual)",
+            args.only
+        );
+    }
     let reference = args.reference.as_deref().map(reference).transpose()?;
 
     // The kernels, on the same state.
