@@ -7,15 +7,15 @@
 //! paper's appendix B, with the projector recursion of docs/controller.md).
 //!
 //! How, without forming a projector or `M⁻¹`:
-//! * The contact level, once per tick (`null_space.rs`), gives an orthonormal basis `Z_k` of
+//! * The contact level, once per tick (`null_space/`), gives an orthonormal basis `Z_k` of
 //!   the contacts' null space, an `M`-orthonormal one `Z_d` and the contact level's `q̈_c`.
 //!   The task levels then run in those coordinates: a task's rows are `J Z_k` and `J Z_d`
 //!   (a sparse row times `Z`), with `m = nv − 3 n_c` columns.
 //! * In those coordinates each hierarchy is Euclidean ([`Levels`]): every projector is
 //!   `I − B Bᵀ` over an orthonormal basis `B` of the rows above, grown by each level's row
-//!   space. With `Z_d Z_dᵀ = N_c M⁻¹ N_cᵀ`-consistent coordinates, `J Z_d (J Z_d)ᵀ` is the
-//!   dynamically consistent `J_pre M⁻¹ J_preᵀ`, so the dynamic levels are the kinematic
-//!   algorithm on `J Z_d`, with the thresholds of the dynamically consistent inverse.
+//!   space. As `Z_dᵀ M Z_d = I`, `(J Z_d)(J Z_d)ᵀ` below the contacts is the dynamically
+//!   consistent `J_pre M⁻¹ J_preᵀ`, so the dynamic levels are the kinematic algorithm on
+//!   `J Z_d`, with the thresholds of the dynamically consistent inverse.
 //! * At the end `Δq = Z_k x`, `q̇ = Z_k x'` and `q̈ = q̈_c + Z_d y`.
 //!
 //! Every pass of the joint-limit task starts from the same contact null space. Results equal
