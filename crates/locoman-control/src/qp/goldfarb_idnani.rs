@@ -190,6 +190,41 @@ impl GoldfarbIdnani {
                 }
             }
         }
+        // With no equality, the unconstrained minimum −G⁻¹ g (two triangular solves) may
+        // already satisfy every inequality: then it is the solution and the dual iterations
+        // (and J) are not needed. The same test as step 1 below, so the same answer.
+        if meq == 0 {
+            for i in 0..n {
+                let s = -p.gradient[i] - (0..i).map(|t| l[i * n + t] * self.d[t]).sum::<f64>();
+                self.d[i] = s / l[i * n + i];
+            }
+            for i in (0..n).rev() {
+                let s = self.d[i] - (i + 1..n).map(|t| l[t * n + i] * self.x[t]).sum::<f64>();
+                self.x[i] = s / l[i * n + i];
+            }
+            let slack = &mut self.slack[..mi];
+            slack.copy_from_slice(p.ineq_rhs.as_slice());
+            slack.iter_mut().for_each(|v| *v = -*v);
+            for (k, col) in p.ineq_matrix.as_slice().chunks_exact(mi.max(1)).enumerate() {
+                let xk = self.x[k];
+                for (v, a) in slack.iter_mut().zip(col) {
+                    *v += a * xk;
+                }
+            }
+            let feasible = slack
+                .iter()
+                .zip(p.ineq_rhs.iter())
+                .all(|(s, b)| *s >= -1e-10 * (1.0 + b.abs()));
+            if feasible {
+                self.objective = 0.5 * (0..n).map(|i| p.gradient[i] * self.x[i]).sum::<f64>();
+                self.active.clear();
+                self.active_sign.clear();
+                self.is_active[..m].fill(false);
+                self.multipliers.fill(0.0);
+                self.iterations = 0;
+                return Ok(&self.x.as_slice()[..n]);
+            }
+        }
         // J = L⁻ᵀ: solve Lᵀ J = I column by column (J upper triangular).
         let j = &mut self.j;
         j[..n * n].fill(0.0);
