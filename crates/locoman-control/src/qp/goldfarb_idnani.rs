@@ -104,6 +104,19 @@ pub struct GoldfarbIdnani {
 
 const EPS: f64 = 1e-14;
 
+/// Every inequality's slack `A x − b` into `slack`, column by column (`A` is column-major).
+fn inequality_slacks(p: &QpProblem<'_>, x: &[f64], slack: &mut [f64]) {
+    for (v, b) in slack.iter_mut().zip(p.ineq_rhs.iter()) {
+        *v = -b;
+    }
+    let rows = slack.len().max(1);
+    for (col, xk) in p.ineq_matrix.as_slice().chunks_exact(rows).zip(x) {
+        for (v, a) in slack.iter_mut().zip(col) {
+            *v += a * xk;
+        }
+    }
+}
+
 impl GoldfarbIdnani {
     /// A solver for up to `n_max` variables and `m_max` constraints in all.
     pub fn new(n_max: usize, m_max: usize) -> Self {
@@ -202,16 +215,8 @@ impl GoldfarbIdnani {
                 let s = self.d[i] - (i + 1..n).map(|t| l[t * n + i] * self.x[t]).sum::<f64>();
                 self.x[i] = s / l[i * n + i];
             }
-            let slack = &mut self.slack[..mi];
-            slack.copy_from_slice(p.ineq_rhs.as_slice());
-            slack.iter_mut().for_each(|v| *v = -*v);
-            for (k, col) in p.ineq_matrix.as_slice().chunks_exact(mi.max(1)).enumerate() {
-                let xk = self.x[k];
-                for (v, a) in slack.iter_mut().zip(col) {
-                    *v += a * xk;
-                }
-            }
-            let feasible = slack
+            inequality_slacks(p, &self.x.as_slice()[..n], &mut self.slack[..mi]);
+            let feasible = self.slack[..mi]
                 .iter()
                 .zip(p.ineq_rhs.iter())
                 .all(|(s, b)| *s >= -1e-10 * (1.0 + b.abs()));
@@ -285,17 +290,7 @@ impl GoldfarbIdnani {
                 }
             }
             if chosen.is_none() {
-                // Every inequality's slack A x − b at once, column by column (A is
-                // column-major).
-                let slack = &mut self.slack[..mi];
-                slack.copy_from_slice(p.ineq_rhs.as_slice());
-                slack.iter_mut().for_each(|v| *v = -*v);
-                for (k, col) in p.ineq_matrix.as_slice().chunks_exact(mi.max(1)).enumerate() {
-                    let xk = self.x[k];
-                    for (v, a) in slack.iter_mut().zip(col) {
-                        *v += a * xk;
-                    }
-                }
+                inequality_slacks(p, &self.x.as_slice()[..n], &mut self.slack[..mi]);
                 let mut worst = 0.0;
                 for c in meq..m {
                     if self.is_active[c] {
