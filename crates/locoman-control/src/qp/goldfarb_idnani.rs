@@ -104,6 +104,12 @@ pub struct GoldfarbIdnani {
 
 const EPS: f64 = 1e-14;
 
+/// How far below zero an inequality's slack may be before it counts as violated, for the
+/// right-hand side `b`.
+fn violation_tolerance(b: f64) -> f64 {
+    1e-10 * (1.0 + b.abs())
+}
+
 /// Every inequality's slack `A x − b` into `slack`, column by column (`A` is column-major).
 fn inequality_slacks(p: &QpProblem<'_>, x: &[f64], slack: &mut [f64]) {
     for (v, b) in slack.iter_mut().zip(p.ineq_rhs.iter()) {
@@ -203,30 +209,30 @@ impl GoldfarbIdnani {
                 }
             }
         }
-        // With no equality, the unconstrained minimum −G⁻¹ g (two triangular solves) may
-        // already satisfy every inequality: then it is the solution and the dual iterations
-        // (and J) are not needed. The same test as step 1 below, so the same answer.
+        // x = −G⁻¹ g, the unconstrained minimum, by two triangular solves.
+        for i in 0..n {
+            let s = -p.gradient[i] - (0..i).map(|t| l[i * n + t] * self.d[t]).sum::<f64>();
+            self.d[i] = s / l[i * n + i];
+        }
+        for i in (0..n).rev() {
+            let s = self.d[i] - (i + 1..n).map(|t| l[t * n + i] * self.x[t]).sum::<f64>();
+            self.x[i] = s / l[i * n + i];
+        }
+        self.objective = 0.5 * (0..n).map(|i| p.gradient[i] * self.x[i]).sum::<f64>();
+        self.active.clear();
+        self.active_sign.clear();
+        self.is_active[..m].fill(false);
+        self.multipliers.fill(0.0);
+        self.iterations = 0;
+        // With no equality it may already satisfy every inequality (step 1 below would add
+        // none): then it is the solution, and the dual iterations (and J) are not needed.
         if meq == 0 {
-            for i in 0..n {
-                let s = -p.gradient[i] - (0..i).map(|t| l[i * n + t] * self.d[t]).sum::<f64>();
-                self.d[i] = s / l[i * n + i];
-            }
-            for i in (0..n).rev() {
-                let s = self.d[i] - (i + 1..n).map(|t| l[t * n + i] * self.x[t]).sum::<f64>();
-                self.x[i] = s / l[i * n + i];
-            }
             inequality_slacks(p, &self.x.as_slice()[..n], &mut self.slack[..mi]);
-            let feasible = self.slack[..mi]
+            let violated = self.slack[..mi]
                 .iter()
                 .zip(p.ineq_rhs.iter())
-                .all(|(s, b)| *s >= -1e-10 * (1.0 + b.abs()));
-            if feasible {
-                self.objective = 0.5 * (0..n).map(|i| p.gradient[i] * self.x[i]).sum::<f64>();
-                self.active.clear();
-                self.active_sign.clear();
-                self.is_active[..m].fill(false);
-                self.multipliers.fill(0.0);
-                self.iterations = 0;
+                .any(|(s, b)| *s < -violation_tolerance(*b));
+            if !violated {
                 return Ok(&self.x.as_slice()[..n]);
             }
         }
@@ -242,29 +248,8 @@ impl GoldfarbIdnani {
                 j[i * n + c] = s / l[i * n + i];
             }
         }
-        // x = −G⁻¹ g = −J Jᵀ g.
-        for i in 0..n {
-            let mut s = 0.0;
-            for t in 0..n {
-                s += j[t * n + i] * p.gradient[t];
-            }
-            self.d[i] = s;
-        }
-        for i in 0..n {
-            let mut s = 0.0;
-            for t in 0..n {
-                s += j[i * n + t] * self.d[t];
-            }
-            self.x[i] = -s;
-        }
-        self.objective = 0.5 * (0..n).map(|i| p.gradient[i] * self.x[i]).sum::<f64>();
-        self.active.clear();
-        self.active_sign.clear();
-        self.is_active[..m].fill(false);
-        self.multipliers.fill(0.0);
         let mut iq = 0usize;
         let max_iter = 10 * (n + m) + 20;
-        self.iterations = 0;
 
         let row = |c: usize, out: &mut [f64]| {
             if c < meq {
@@ -297,8 +282,7 @@ impl GoldfarbIdnani {
                         continue;
                     }
                     let (s, b) = (self.slack[c - meq], p.ineq_rhs[c - meq]);
-                    let tol = 1e-10 * (1.0 + b.abs());
-                    if s < -tol && s < worst {
+                    if s < -violation_tolerance(b) && s < worst {
                         worst = s;
                         chosen = Some((c, s));
                     }
