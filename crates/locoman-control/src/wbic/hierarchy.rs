@@ -87,7 +87,9 @@ impl Hierarchy {
 
     /// `Δq`, `q̇_cmd` and `q̈_cmd` from the regular tasks of `stack`, inside the contact null
     /// space of [`Self::solve_contacts`], led by the joint-limit task's first `limited` rows
-    /// (at [`LIMIT_ROW`]) if any.
+    /// (at [`LIMIT_ROW`]) if any. The joint-limit task shapes `Δq` and `q̇_cmd` only, so a
+    /// pass with it keeps the `q̈_cmd` of the pass without it (the dynamic levels would come
+    /// out the same).
     pub fn solve(&mut self, stack: &TaskStack, limited: usize) {
         let ns = &self.null_space;
         let (zk, zd) = (&ns.kinematic, &ns.dynamic);
@@ -98,6 +100,10 @@ impl Hierarchy {
         self.x_qdot[..mk].fill(0.0);
         self.y[..md].fill(0.0);
         // The joint-limit task (rows from LIMIT_ROW) leads, when joints are held at limits.
+        // It shapes the joint targets only: q̈ and the torques stay those of the tasks (a held
+        // joint's PD does the holding), so a joint that touches its limit and leaves it again
+        // does not jolt the torques. The dynamic levels run in the pass without it.
+        let dynamic = limited == 0;
         let levels = stack.count + usize::from(limited > 0);
         for level in 0..levels {
             let (start, k) = match (limited > 0, level) {
@@ -105,7 +111,6 @@ impl Hierarchy {
                 (true, l) => stack.rows[l - 1],
                 (false, l) => stack.rows[l],
             };
-            let limit_level = limited > 0 && level == 0;
             for a in 0..k {
                 let r = start + a;
                 self.nonzeros.clear();
@@ -115,7 +120,7 @@ impl Hierarchy {
                     }
                 }
                 zk.row_times(&self.nonzeros, self.kinematic.row_mut(a));
-                if !limit_level {
+                if dynamic {
                     zd.row_times(&self.nonzeros, self.dynamic.row_mut(a));
                     let j_ddq_c: f64 = self.nonzeros.iter().map(|&(j, v)| v * ns.ddq_c[j]).sum();
                     self.acc_target[a] = stack.acc[r] - stack.drift[r] - j_ddq_c;
@@ -130,21 +135,19 @@ impl Hierarchy {
                 ],
                 [&mut self.x_delta_q[..mk], &mut self.x_qdot[..mk]],
             );
-            if limit_level {
-                // The joint-limit task shapes the joint targets only: q̈ and the torques
-                // stay those of the tasks (a held joint's PD does the holding), so a joint
-                // that touches its limit and leaves it again does not jolt the torques.
-                continue;
+            if dynamic {
+                // Dynamic level, in M-orthonormal coordinates.
+                self.dynamic
+                    .solve(k, [&self.acc_target[..k]], [&mut self.y[..md]]);
             }
-            // Dynamic level, in M-orthonormal coordinates.
-            self.dynamic
-                .solve(k, [&self.acc_target[..k]], [&mut self.y[..md]]);
         }
         zk.times(&self.x_delta_q, self.delta_q.as_mut_slice());
         zk.times(&self.x_qdot, self.qdot.as_mut_slice());
-        zd.times(&self.y, self.ddq.as_mut_slice());
-        for (a, c) in self.ddq.iter_mut().zip(&ns.ddq_c) {
-            *a += c;
+        if dynamic {
+            zd.times(&self.y, self.ddq.as_mut_slice());
+            for (a, c) in self.ddq.iter_mut().zip(&ns.ddq_c) {
+                *a += c;
+            }
         }
     }
 }
