@@ -15,20 +15,7 @@
 //! (which then drop out, see [`Levels::reset`]) the limbs' levels barely touch each other.
 
 use super::pinv::Whitener;
-
-/// `y += alpha x`.
-#[inline]
-fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += alpha * xi;
-    }
-}
-
-/// `a · b`.
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
+use super::short_vectors::{axpy, dot};
 
 /// A set of coordinates: bit `i` for coordinate `i`. Past 64 coordinates every set is
 /// "all" ([`ALL`]) and the products are dense.

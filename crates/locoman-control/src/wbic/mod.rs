@@ -59,6 +59,7 @@ mod null_space;
 mod pinv;
 mod rigid_body;
 mod safety;
+mod short_vectors;
 mod stages;
 mod tasks;
 mod torques;

@@ -11,12 +11,7 @@
 //! the threshold to the eigenvalues of `J M⁻¹ Jᵀ` themselves, so rank-deficient tasks do not
 //! blow up.
 
-/// `a · b` in one accumulator: the Gram matrices here are at most a few dozen wide, where
-/// the blocked dot product's set-up costs more than it saves.
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
+use super::short_vectors::dot;
 use nalgebra::{DMatrix, DVector};
 
 /// Singular-value threshold of the pseudo-inverses (see the module doc).

@@ -30,6 +30,24 @@ pub(super) enum FramePart {
     Angular,
 }
 
+impl FramePart {
+    /// The first of the part's three rows in a 6D Jacobian.
+    fn first_row(self) -> usize {
+        match self {
+            FramePart::Linear => 0,
+            FramePart::Angular => 3,
+        }
+    }
+
+    /// The part of a 6D motion.
+    fn of(self, m: &Motion) -> Vec3 {
+        match self {
+            FramePart::Linear => m.linear,
+            FramePart::Angular => m.angular,
+        }
+    }
+}
+
 /// A frame's terms in LOCAL_WORLD_ALIGNED, for one [`FramePart`].
 #[derive(Debug, Clone, Copy)]
 pub(super) struct FrameTerms {
@@ -39,8 +57,31 @@ pub(super) struct FrameTerms {
     pub velocity: Vec3,
 }
 
-/// The frame's full 6 × nv LWA Jacobian into `jac`, and its drift and velocity (the part
-/// asked for). The kinematics in `data` are those of `rigid_body.rs`.
+impl FrameTerms {
+    fn part(part: FramePart, drift: &Motion, velocity: &Motion) -> Self {
+        Self {
+            drift: part.of(drift),
+            velocity: part.of(velocity),
+        }
+    }
+}
+
+/// The frame's full 6 × nv LWA Jacobian into `jac`, and its 6D drift and velocity. The
+/// kinematics in `data` are those of `rigid_body.rs`.
+fn frame_motion(
+    model: &Model,
+    data: &Data,
+    frame: FrameIndex,
+    jac: &mut DMatrix<f64>,
+) -> Result<(Motion, Motion), WbcError> {
+    let lwa = ReferenceFrame::LocalWorldAligned;
+    frames::frame_jacobian(model, data, frame, lwa, jac)?;
+    let drift = frames::frame_classical_acceleration(model, data, frame, lwa)?;
+    let velocity = frames::frame_velocity(model, data, frame, lwa)?;
+    Ok((drift, velocity))
+}
+
+/// [`frame_motion`], with the drift and velocity of the part asked for.
 pub(super) fn frame_terms(
     model: &Model,
     data: &Data,
@@ -48,20 +89,8 @@ pub(super) fn frame_terms(
     part: FramePart,
     jac: &mut DMatrix<f64>,
 ) -> Result<FrameTerms, WbcError> {
-    let lwa = ReferenceFrame::LocalWorldAligned;
-    frames::frame_jacobian(model, data, frame, lwa, jac)?;
-    let drift = frames::frame_classical_acceleration(model, data, frame, lwa)?;
-    let vel = frames::frame_velocity(model, data, frame, lwa)?;
-    Ok(match part {
-        FramePart::Linear => FrameTerms {
-            drift: drift.linear,
-            velocity: vel.linear,
-        },
-        FramePart::Angular => FrameTerms {
-            drift: drift.angular,
-            velocity: vel.angular,
-        },
-    })
+    let (drift, velocity) = frame_motion(model, data, frame, jac)?;
+    Ok(FrameTerms::part(part, &drift, &velocity))
 }
 
 /// World position and rotation of a frame.
@@ -155,38 +184,21 @@ impl TaskStack {
         {
             Some(i) => i,
             None => {
-                let lwa = ReferenceFrame::LocalWorldAligned;
                 let slot = self
                     .frames
                     .get_mut(self.cached)
                     .ok_or_else(|| WbcError::BadInput {
                         reason: format!("a task stack reads at most {MAX_FRAMES} frames"),
                     })?;
-                frames::frame_jacobian(model, data, frame, lwa, &mut slot.jac)?;
-                slot.drift = frames::frame_classical_acceleration(model, data, frame, lwa)?;
-                slot.velocity = frames::frame_velocity(model, data, frame, lwa)?;
+                (slot.drift, slot.velocity) = frame_motion(model, data, frame, &mut slot.jac)?;
                 slot.frame = frame;
                 self.cached += 1;
                 self.cached - 1
             }
         };
         let cached = &self.frames[index];
-        let (first, terms) = match part {
-            FramePart::Linear => (
-                0,
-                FrameTerms {
-                    drift: cached.drift.linear,
-                    velocity: cached.velocity.linear,
-                },
-            ),
-            FramePart::Angular => (
-                3,
-                FrameTerms {
-                    drift: cached.drift.angular,
-                    velocity: cached.velocity.angular,
-                },
-            ),
-        };
+        let terms = FrameTerms::part(part, &cached.drift, &cached.velocity);
+        let first = part.first_row();
         self.j
             .rows_mut(row, 3)
             .copy_from(&cached.jac.rows(first, 3));

@@ -11,9 +11,10 @@ use locoman_dynamics::algorithm::cholesky::{self, dot4 as dot};
 use locoman_dynamics::Data;
 use locoman_model::Model;
 
-use super::{axpy, ContactNullSpace};
+use super::ContactNullSpace;
 use crate::wbic::contact_set::ContactSet;
 use crate::wbic::levels::Levels;
+use crate::wbic::short_vectors::axpy;
 
 /// The general path's buffers.
 #[derive(Debug, Clone)]

@@ -33,14 +33,7 @@ use locoman_model::{FrameIndex, Model};
 use super::contact_set::ContactSet;
 use super::levels::Levels;
 use super::pinv::Whitener;
-
-/// `y += alpha x`.
-#[inline]
-fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += alpha * xi;
-    }
-}
+use super::short_vectors::{axpy, dot};
 
 /// Where a row of `Z` may be nonzero: columns `0..lead` and `span.0..span.1`.
 #[derive(Debug, Clone, Copy, Default)]
@@ -90,10 +83,8 @@ impl Basis {
         for (r, o) in out.iter_mut().enumerate() {
             let row = &self.values[r * m..(r + 1) * m];
             let RowSupport { lead, span } = self.support[r];
-            let part = |lo: usize, hi: usize| -> f64 {
-                row[lo..hi].iter().zip(&x[lo..hi]).map(|(a, b)| a * b).sum()
-            };
-            *o = part(0, lead) + part(span.0, span.1);
+            let (lo, hi) = span;
+            *o = dot(&row[..lead], &x[..lead]) + dot(&row[lo..hi], &x[lo..hi]);
         }
     }
 
