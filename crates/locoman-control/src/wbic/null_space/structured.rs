@@ -312,15 +312,16 @@ impl ContactNullSpace {
                 continue;
             }
             // A free DoF: w on its free ancestors (nearest first) and the base coordinates,
-            // zero elsewhere (entries past the row's support are never read).
+            // zero elsewhere. Every entry before `c` is cleared: the base coordinates' dot
+            // products below read them all, and the row's storage may hold another layout's
+            // values from an earlier tick (another `m`, or the general path's dense rows).
             let lo = model.dof_ancestors[r]
                 .iter()
                 .map(|&a| s.coord[a])
                 .take_while(|&ca| ca != NONE)
                 .last()
                 .unwrap_or(c);
-            row[..6].fill(0.0);
-            row[lo..c].fill(0.0);
+            row[..c].fill(0.0);
             row[c] = 1.0;
             for &a in &model.dof_ancestors[r] {
                 let ca = s.coord[a];

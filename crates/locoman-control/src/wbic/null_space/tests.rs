@@ -77,3 +77,47 @@ proptest! {
         prop_assert!((&a.2 - &b.2).amax() < 1e-9 * a.2.amax().max(1.0));
     }
 }
+
+proptest! {
+    /// One null space reused tick after tick, through contact sets of every size and both
+    /// paths, gives the bases a fresh one gives: nothing of an earlier tick's layout (its `m`,
+    /// its path) leaks into a later one.
+    #[test]
+    fn a_reused_null_space_forgets_earlier_ticks(
+        noise in proptest::collection::vec(-1.0f64..1.0, 24),
+        sequence in proptest::collection::vec(
+            (proptest::array::uniform4(any::<bool>()), any::<bool>()),
+            2..6,
+        ),
+    ) {
+        let model = assets::locoman();
+        let n = model.nv;
+        let feet = RobotLayout::from_model(&model).unwrap().feet();
+        let mut reused = ContactNullSpace::new(&model, &feet);
+        let mut kin = Levels::new(n, 24, true);
+        let mut dynamic = Levels::new(n, 24, false);
+        for (contacts, structured) in sequence {
+            let (_, data, set, _) = setup(&noise, contacts);
+            let run = |ns: &mut ContactNullSpace, kin: &mut Levels, dynamic: &mut Levels| {
+                if !(structured && ns.structured_path(&model, &data, &set)) {
+                    ns.general_path(&model, &data, &set, kin, dynamic);
+                }
+            };
+            run(&mut reused, &mut kin, &mut dynamic);
+            let mut fresh = ContactNullSpace::new(&model, &feet);
+            run(&mut fresh, &mut kin, &mut dynamic);
+            for (a, b) in [
+                (reused.kinematic.to_matrix(n), fresh.kinematic.to_matrix(n)),
+                (reused.dynamic.to_matrix(n), fresh.dynamic.to_matrix(n)),
+            ] {
+                prop_assert!((&a - &b).amax() < 1e-12, "{}", (&a - &b).amax());
+            }
+            let gap = reused
+                .ddq_c
+                .iter()
+                .zip(&fresh.ddq_c)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            prop_assert!(gap < 1e-9, "{gap}");
+        }
+    }
+}
