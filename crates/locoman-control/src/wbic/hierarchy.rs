@@ -28,7 +28,8 @@ use nalgebra::DVector;
 use super::contact_set::ContactSet;
 use super::levels::Levels;
 use super::null_space::ContactNullSpace;
-use super::tasks::{TaskStack, LIMIT_ROW, MAX_TASK_ROWS};
+use super::stacked::Stacked;
+use super::tasks::{TaskStack, LIMIT_ROW, MAX_TASKS, MAX_TASK_ROWS};
 
 /// The hierarchy's buffers and its results.
 #[derive(Debug, Clone)]
@@ -38,11 +39,20 @@ pub(super) struct Hierarchy {
     null_space: ContactNullSpace,
     /// The nonzeros of one task row.
     nonzeros: Vec<(usize, f64)>,
+    /// The stack's rows in `Z_k`'s and in `Z_d`'s coordinates, solved at once where every
+    /// level keeps full rank.
+    stacked_kinematic: Stacked,
+    stacked_dynamic: Stacked,
+    /// `(first row, rows)` of each level of the current pass, in priority order.
+    levels: [(usize, usize); MAX_TASKS + 1],
     /// `Δq` and `q̇` in `Z_k`'s coordinates, `q̈ − q̈_c` in `Z_d`'s.
     x_delta_q: Vec<f64>,
     x_qdot: Vec<f64>,
     y: Vec<f64>,
-    /// The dynamic level's targets `ẍ − J̇q̇ − J q̈_c`.
+    /// The stack's targets, in priority order: position errors, velocities and the dynamic
+    /// targets `ẍ − J̇q̇ − J q̈_c`.
+    err_target: Vec<f64>,
+    vel_target: Vec<f64>,
     acc_target: Vec<f64>,
     /// The joint position step `Δq`, rad (velocity indexing).
     pub delta_q: DVector<f64>,
@@ -58,15 +68,22 @@ impl Hierarchy {
         let nv = model.nv;
         // The largest level: a task level, the contacts (12) or the joint-limit task (nv − 6).
         let k = MAX_TASK_ROWS.max(12).max(nv);
+        // The most rows of one pass: the joint-limit task's and the regular tasks'.
+        let rows = LIMIT_ROW + nv;
         Self {
             kinematic: Levels::new(nv, k, true),
             dynamic: Levels::new(nv, k, false),
             null_space: ContactNullSpace::new(model, feet),
             nonzeros: Vec::with_capacity(nv),
+            stacked_kinematic: Stacked::new(rows, nv),
+            stacked_dynamic: Stacked::new(rows, nv),
+            levels: [(0, 0); MAX_TASKS + 1],
             x_delta_q: vec![0.0; nv],
             x_qdot: vec![0.0; nv],
             y: vec![0.0; nv],
-            acc_target: vec![0.0; k],
+            err_target: vec![0.0; rows],
+            vel_target: vec![0.0; rows],
+            acc_target: vec![0.0; rows],
             delta_q: DVector::zeros(nv),
             qdot: DVector::zeros(nv),
             ddq: DVector::zeros(nv),
@@ -94,60 +111,112 @@ impl Hierarchy {
         let ns = &self.null_space;
         let (zk, zd) = (&ns.kinematic, &ns.dynamic);
         let (mk, md) = (zk.m, zd.m);
-        self.kinematic.reset(mk, zk.block);
-        self.dynamic.reset(md, zd.block);
-        self.x_delta_q[..mk].fill(0.0);
-        self.x_qdot[..mk].fill(0.0);
-        self.y[..md].fill(0.0);
         // The joint-limit task (rows from LIMIT_ROW) leads, when joints are held at limits.
         // It shapes the joint targets only: q̈ and the torques stay those of the tasks (a held
         // joint's PD does the holding), so a joint that touches its limit and leaves it again
         // does not jolt the torques. The dynamic levels run in the pass without it.
         let dynamic = limited == 0;
-        let levels = stack.count + usize::from(limited > 0);
-        for level in 0..levels {
-            let (start, k) = match (limited > 0, level) {
+        let count = stack.count + usize::from(limited > 0);
+        for (level, slot) in self.levels[..count].iter_mut().enumerate() {
+            *slot = match (limited > 0, level) {
                 (true, 0) => (LIMIT_ROW, limited),
                 (true, l) => stack.rows[l - 1],
                 (false, l) => stack.rows[l],
             };
-            for a in 0..k {
-                let r = start + a;
+        }
+        // Every level's rows in both bases, in priority order, and their targets.
+        self.stacked_kinematic.reset(mk);
+        self.stacked_dynamic.reset(md);
+        let mut p = 0;
+        for &(start, k) in &self.levels[..count] {
+            for r in start..start + k {
                 self.nonzeros.clear();
                 for (j, &v) in stack.j.row(r).iter().enumerate() {
                     if v != 0.0 {
                         self.nonzeros.push((j, v));
                     }
                 }
-                zk.row_times(&self.nonzeros, self.kinematic.row_mut(a));
+                let (row, support) = self.stacked_kinematic.row_mut(p);
+                *support = zk.row_times(&self.nonzeros, row);
+                self.err_target[p] = stack.err[r];
+                self.vel_target[p] = stack.vel[r];
                 if dynamic {
-                    zd.row_times(&self.nonzeros, self.dynamic.row_mut(a));
+                    let (row, support) = self.stacked_dynamic.row_mut(p);
+                    *support = zd.row_times(&self.nonzeros, row);
                     let j_ddq_c: f64 = self.nonzeros.iter().map(|&(j, v)| v * ns.ddq_c[j]).sum();
-                    self.acc_target[a] = stack.acc[r] - stack.drift[r] - j_ddq_c;
+                    self.acc_target[p] = stack.acc[r] - stack.drift[r] - j_ddq_c;
                 }
+                p += 1;
             }
-            // Kinematic level.
-            self.kinematic.solve(
-                k,
-                [
-                    &stack.err.as_slice()[start..start + k],
-                    &stack.vel.as_slice()[start..start + k],
-                ],
+        }
+        let levels = &self.levels[..count];
+        let sizes = || levels.iter().map(|&(_, k)| k);
+        // Kinematic levels: the whole stack at once where every level keeps its rank.
+        let targets = [&self.err_target[..p], &self.vel_target[..p]];
+        if self.stacked_kinematic.factor(sizes(), true, zk.block) {
+            let sk = &mut self.stacked_kinematic;
+            sk.solve(targets[0], &mut self.x_delta_q);
+            sk.solve(targets[1], &mut self.x_qdot);
+        } else {
+            by_levels(
+                &mut self.kinematic,
+                &self.stacked_kinematic,
+                (mk, zk.block),
+                sizes(),
+                targets,
                 [&mut self.x_delta_q[..mk], &mut self.x_qdot[..mk]],
             );
-            if dynamic {
-                // Dynamic level, in M-orthonormal coordinates.
-                self.dynamic
-                    .solve(k, [&self.acc_target[..k]], [&mut self.y[..md]]);
-            }
         }
         zk.times(&self.x_delta_q, self.delta_q.as_mut_slice());
         zk.times(&self.x_qdot, self.qdot.as_mut_slice());
         if dynamic {
+            // Dynamic levels, in M-orthonormal coordinates.
+            if self.stacked_dynamic.factor(sizes(), false, zd.block) {
+                self.stacked_dynamic
+                    .solve(&self.acc_target[..p], &mut self.y);
+            } else {
+                by_levels(
+                    &mut self.dynamic,
+                    &self.stacked_dynamic,
+                    (md, zd.block),
+                    sizes(),
+                    [&self.acc_target[..p]],
+                    [&mut self.y[..md]],
+                );
+            }
             zd.times(&self.y, self.ddq.as_mut_slice());
             for (a, c) in self.ddq.iter_mut().zip(&ns.ddq_c) {
                 *a += c;
             }
         }
+    }
+}
+
+/// The hierarchy level by level ([`Levels`]) on the rows of `stacked`, in dimension `m` with
+/// the leading block `block`, for levels of the sizes `sizes`: where some level loses rank
+/// (or the stack has more rows than coordinates).
+fn by_levels<const R: usize>(
+    levels: &mut Levels,
+    stacked: &Stacked,
+    (m, block): (usize, usize),
+    sizes: impl Iterator<Item = usize>,
+    targets: [&[f64]; R],
+    mut solutions: [&mut [f64]; R],
+) {
+    levels.reset(m, block);
+    for x in solutions.iter_mut() {
+        x.fill(0.0);
+    }
+    let mut p = 0;
+    for k in sizes {
+        for a in 0..k {
+            levels.row_mut(a).copy_from_slice(stacked.row(p + a));
+        }
+        levels.solve(
+            k,
+            targets.map(|t| &t[p..p + k]),
+            solutions.each_mut().map(|x| &mut **x),
+        );
+        p += k;
     }
 }

@@ -15,62 +15,7 @@
 //! (which then drop out, see [`Levels::reset`]) the limbs' levels barely touch each other.
 
 use super::pinv::Whitener;
-use super::short_vectors::{axpy, dot};
-
-/// A set of coordinates: bit `i` for coordinate `i`. Past 64 coordinates every set is
-/// "all" ([`ALL`]) and the products are dense.
-type Support = u64;
-const ALL: Support = u64::MAX;
-
-/// The smallest range `[start, end)` that holds a support, clipped to `n` coordinates (a
-/// frame's row after the base's coordinates have dropped out is one limb: one stretch; the
-/// few zeros a range may hold cost less than walking the stretches).
-#[inline]
-fn span(support: Support, n: usize) -> (usize, usize) {
-    if support == 0 {
-        (0, 0)
-    } else if support == ALL || n > 64 {
-        (0, n)
-    } else {
-        let start = support.trailing_zeros() as usize;
-        let end = 64 - support.leading_zeros() as usize;
-        (start.min(n), end.min(n))
-    }
-}
-
-/// `a · b` over `support`.
-#[inline]
-fn dot_on(a: &[f64], b: &[f64], support: Support, n: usize) -> f64 {
-    let (s, e) = span(support, n);
-    dot(&a[s..e], &b[s..e])
-}
-
-/// `y += alpha x` over `support`.
-#[inline]
-fn axpy_on(alpha: f64, x: &[f64], y: &mut [f64], support: Support, n: usize) {
-    let (s, e) = span(support, n);
-    axpy(alpha, &x[s..e], &mut y[s..e]);
-}
-
-/// The support of `x`'s nonzeros.
-fn support_of(x: &[f64]) -> Support {
-    if x.len() > 64 {
-        return if x.iter().any(|v| *v != 0.0) { ALL } else { 0 };
-    }
-    x.iter()
-        .enumerate()
-        .filter(|(_, v)| **v != 0.0)
-        .fold(0, |m, (i, _)| m | (1 << i))
-}
-
-/// Coordinates `0..s`.
-fn below(s: usize) -> Support {
-    if s >= 64 {
-        ALL
-    } else {
-        (1 << s) - 1
-    }
-}
+use super::short_vectors::{axpy_on, below, dot_on, support_of, Support};
 
 /// One Euclidean hierarchy: the orthonormal basis of the rows solved so far, and a level's
 /// buffers. The basis and the level's rows are stored as `n`-long columns.
@@ -270,20 +215,5 @@ impl Levels {
                 self.start_col = self.rank;
             }
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_span_holds_its_support() {
-        assert_eq!(span(0b1110_0110, 64), (1, 8));
-        assert_eq!(span(1 << 63, 24), (24, 24));
-        assert_eq!(span(ALL, 24), (0, 24));
-        assert_eq!(span(0, 24), (0, 0));
-        assert_eq!(support_of(&[0.0, 2.0, 0.0, -1.0]), 0b1010);
-        assert_eq!(below(3), 0b111);
     }
 }

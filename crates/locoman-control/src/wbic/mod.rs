@@ -60,6 +60,7 @@ mod pinv;
 mod rigid_body;
 mod safety;
 mod short_vectors;
+mod stacked;
 mod stages;
 mod tasks;
 mod torques;

@@ -107,6 +107,19 @@ pub fn pinv(a: &DMatrix<f64>) -> DMatrix<f64> {
     }
 }
 
+/// The eigenvalue of a Gram matrix at or under which [`Whitener::factor`] cuts, for a largest
+/// eigenvalue `lmax` (or a bound over it, such as the trace); `squared_singular`: the
+/// eigenvalues are squared singular values (the kinematic pseudo-inverse), else the threshold
+/// applies to them directly (the dynamically consistent one).
+pub(super) fn eigenvalue_cut(lmax: f64, squared_singular: bool) -> f64 {
+    if squared_singular {
+        let tol = PINV_TOLERANCE * lmax.max(0.0).sqrt().max(1.0);
+        tol * tol
+    } else {
+        PINV_TOLERANCE * lmax.max(1.0)
+    }
+}
+
 /// Scratch space and result of [`Whitener::factor`] for Gram matrices up to `k_max × k_max`.
 ///
 /// For a symmetric positive semi-definite `G` (a Gram matrix `J Jᵀ`) it finds `T` (`r × k`)
@@ -145,19 +158,7 @@ impl Whitener {
     /// Returns the rank kept.
     pub fn factor(&mut self, k: usize, squared_singular: bool) -> usize {
         let trace = (0..k).map(|i| self.gram[(i, i)]).sum::<f64>(); // ≥ λ_max
-        let cut = |lmax: f64| {
-            let smax = if squared_singular {
-                lmax.max(0.0).sqrt()
-            } else {
-                lmax
-            };
-            let tol = PINV_TOLERANCE * smax.max(1.0);
-            if squared_singular {
-                tol * tol
-            } else {
-                tol
-            }
-        };
+        let cut = |lmax: f64| eigenvalue_cut(lmax, squared_singular);
         if self.cholesky_inverse(k) {
             // ‖G⁻¹‖_F = ‖Tᵀ T‖_F ≤ ‖T‖_F², so 1 / ‖T‖_F² ≤ λ_min: when it clears the threshold,
             // no eigenvalue is cut (a bound within √k of the one from ‖G⁻¹‖_F itself).

@@ -33,7 +33,7 @@ use locoman_model::{FrameIndex, Model};
 use super::contact_set::ContactSet;
 use super::levels::Levels;
 use super::pinv::Whitener;
-use super::short_vectors::{axpy, dot};
+use super::short_vectors::{axpy, below, dot, Support, ALL};
 
 /// Where a row of `Z` may be nonzero: columns `0..lead` and `span.0..span.1`.
 #[derive(Debug, Clone, Copy, Default)]
@@ -65,15 +65,23 @@ impl Basis {
         }
     }
 
-    /// `out = Σ v Z[j, ..]` over the nonzeros `(j, v)` of a row (`m` entries).
-    pub fn row_times(&self, nonzeros: &[(usize, f64)], out: &mut [f64]) {
+    /// `out = Σ v Z[j, ..]` over the nonzeros `(j, v)` of a row (`m` entries); returns where
+    /// `out` may be nonzero.
+    pub fn row_times(&self, nonzeros: &[(usize, f64)], out: &mut [f64]) -> Support {
         let m = self.m;
         out[..m].fill(0.0);
+        let mut support = 0;
         for &(j, v) in nonzeros {
             let row = &self.values[j * m..(j + 1) * m];
             let RowSupport { lead, span } = self.support[j];
             axpy(v, &row[..lead], &mut out[..lead]);
             axpy(v, &row[span.0..span.1], &mut out[span.0..span.1]);
+            support |= below(lead) | (below(span.1) & !below(span.0));
+        }
+        if m > 64 {
+            ALL
+        } else {
+            support
         }
     }
 
