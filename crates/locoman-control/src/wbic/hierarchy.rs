@@ -154,9 +154,8 @@ impl Hierarchy {
         // Kinematic levels: the whole stack at once where every level keeps its rank.
         let targets = [&self.err_target[..p], &self.vel_target[..p]];
         if self.stacked_kinematic.factor(sizes(), true, zk.block) {
-            let sk = &mut self.stacked_kinematic;
-            sk.solve(targets[0], &mut self.x_delta_q);
-            sk.solve(targets[1], &mut self.x_qdot);
+            self.stacked_kinematic
+                .solve(targets, [&mut self.x_delta_q, &mut self.x_qdot]);
         } else {
             by_levels(
                 &mut self.kinematic,
@@ -167,13 +166,15 @@ impl Hierarchy {
                 [&mut self.x_delta_q[..mk], &mut self.x_qdot[..mk]],
             );
         }
-        zk.times(&self.x_delta_q, self.delta_q.as_mut_slice());
-        zk.times(&self.x_qdot, self.qdot.as_mut_slice());
+        zk.times(
+            [&self.x_delta_q, &self.x_qdot],
+            [self.delta_q.as_mut_slice(), self.qdot.as_mut_slice()],
+        );
         if dynamic {
             // Dynamic levels, in M-orthonormal coordinates.
             if self.stacked_dynamic.factor(sizes(), false, zd.block) {
                 self.stacked_dynamic
-                    .solve(&self.acc_target[..p], &mut self.y);
+                    .solve([&self.acc_target[..p]], [&mut self.y]);
             } else {
                 by_levels(
                     &mut self.dynamic,
@@ -184,7 +185,7 @@ impl Hierarchy {
                     [&mut self.y[..md]],
                 );
             }
-            zd.times(&self.y, self.ddq.as_mut_slice());
+            zd.times([&self.y], [self.ddq.as_mut_slice()]);
             for (a, c) in self.ddq.iter_mut().zip(&ns.ddq_c) {
                 *a += c;
             }

@@ -19,6 +19,8 @@ use super::short_vectors::{axpy_on, below, dot, dot_on, Support};
 
 /// Most levels of one stack (the joint-limit task and five regular tasks).
 const MAX_LEVELS: usize = 8;
+/// Most solutions of one [`Stacked::solve`] (the kinematic levels' `Δq` and `q̇`).
+pub(super) const MAX_SOLUTIONS: usize = 2;
 
 /// A stack of task rows in `m` coordinates, the Cholesky factor of their Gram matrix, and
 /// the solutions it gives.
@@ -61,8 +63,8 @@ pub(super) struct Stacked {
     /// Per level, `‖L_ii‖_F²` and `‖L_ii⁻¹‖_F²` summed over the groups.
     trace: [f64; MAX_LEVELS],
     inverse_norm2: [f64; MAX_LEVELS],
-    /// One column of a diagonal block's inverse; the targets in factor order, then
-    /// `(A Aᵀ)⁻¹ t`.
+    /// One column of a diagonal block's inverse; `(A Aᵀ)⁻¹ t` of each solution, in factor
+    /// order (`p_max` each).
     column: Vec<f64>,
     w: Vec<f64>,
 }
@@ -89,7 +91,7 @@ impl Stacked {
             trace: [0.0; MAX_LEVELS],
             inverse_norm2: [0.0; MAX_LEVELS],
             column: vec![0.0; p_max],
-            w: vec![0.0; p_max],
+            w: vec![0.0; MAX_SOLUTIONS * p_max],
         }
     }
 
@@ -292,35 +294,55 @@ impl Stacked {
         (trace, frob2)
     }
 
-    /// `x = Aᵀ (A Aᵀ)⁻¹ t` for the rows factored (`t`: one target per row; `x`: `m` entries).
-    pub fn solve(&mut self, t: &[f64], x: &mut [f64]) {
+    /// `x = Aᵀ (A Aᵀ)⁻¹ t` for the rows factored, for each of up to [`MAX_SOLUTIONS`] pairs
+    /// (`t`: one target per row; `x`: `m` entries).
+    pub fn solve<const R: usize>(&mut self, targets: [&[f64]; R], mut solutions: [&mut [f64]; R]) {
+        assert!(
+            R <= MAX_SOLUTIONS,
+            "{R} solutions at once, over {MAX_SOLUTIONS}"
+        );
         let (m, mm, pm) = (self.m, self.m_max, self.p_max);
-        x[..m].fill(0.0);
+        for x in solutions.iter_mut() {
+            x[..m].fill(0.0);
+        }
         for g in 0..self.groups {
             let (gs, ge) = (self.group_start[g], self.group_start[g + 1]);
-            let w = &mut self.w;
             // The targets, less what the leading block's solution does (zero in the first
             // group), then L z = t and Lᵀ w = z within the group.
             for q in gs..ge {
                 let r = self.order[q];
                 let row = &self.rows[r * mm..r * mm + m];
-                let done = if self.lead > 0 && g > 0 {
-                    dot_on(row, x, self.support[r] & !self.projected[r], m)
-                } else {
-                    0.0
-                };
-                let lz = dot(&self.factor[q * pm + gs..q * pm + q], &w[gs..q]);
-                w[q] = (t[r] - done - lz) * self.inv_diag[q];
-            }
-            for q in (gs..ge).rev() {
-                w[q] *= self.inv_diag[q];
-                let wq = w[q];
-                for (j, wj) in w[gs..q].iter_mut().enumerate() {
-                    *wj -= self.factor[q * pm + gs + j] * wq;
+                let lower = &self.factor[q * pm + gs..q * pm + q];
+                let fixed = self.support[r] & !self.projected[r];
+                for (i, (t, x)) in targets.iter().zip(&solutions).enumerate() {
+                    let w = &mut self.w[i * pm..(i + 1) * pm];
+                    let done = if self.lead > 0 && g > 0 {
+                        dot_on(row, x, fixed, m)
+                    } else {
+                        0.0
+                    };
+                    w[q] = (t[r] - done - dot(lower, &w[gs..q])) * self.inv_diag[q];
                 }
             }
-            for (&r, &wq) in self.order[gs..ge].iter().zip(&w[gs..ge]) {
-                axpy_on(wq, &self.rows[r * mm..r * mm + m], x, self.projected[r], m);
+            for i in 0..R {
+                let w = &mut self.w[i * pm..(i + 1) * pm];
+                for q in (gs..ge).rev() {
+                    w[q] *= self.inv_diag[q];
+                    let wq = w[q];
+                    for (wj, l) in w[gs..q]
+                        .iter_mut()
+                        .zip(&self.factor[q * pm + gs..q * pm + q])
+                    {
+                        *wj -= l * wq;
+                    }
+                }
+            }
+            for q in gs..ge {
+                let r = self.order[q];
+                let (row, support) = (&self.rows[r * mm..r * mm + m], self.projected[r]);
+                for (i, x) in solutions.iter_mut().enumerate() {
+                    axpy_on(self.w[i * pm + q], row, x, support, m);
+                }
             }
         }
     }
@@ -393,7 +415,7 @@ mod tests {
                 prop_assert!(!certified);
             } else if certified {
                 let mut x = vec![0.0; m];
-                stacked.solve(&targets[..p], &mut x);
+                stacked.solve([&targets[..p]], [&mut x[..]]);
                 let scale = expected.iter().fold(1.0f64, |s, v| s.max(v.abs()));
                 for (a, b) in x.iter().zip(&expected) {
                     prop_assert!((a - b).abs() < 1e-8 * scale, "{a} vs {b}");

@@ -85,14 +85,17 @@ impl Basis {
         }
     }
 
-    /// `out = Z x` (`n` entries).
-    pub fn times(&self, x: &[f64], out: &mut [f64]) {
+    /// `out = Z x` (`n` entries) for each pair, in one pass over `Z`.
+    pub fn times<const R: usize>(&self, xs: [&[f64]; R], mut outs: [&mut [f64]; R]) {
         let m = self.m;
-        for (r, o) in out.iter_mut().enumerate() {
+        let n = outs.iter().map(|o| o.len()).min().unwrap_or(0);
+        for r in 0..n {
             let row = &self.values[r * m..(r + 1) * m];
             let RowSupport { lead, span } = self.support[r];
             let (lo, hi) = span;
-            *o = dot(&row[..lead], &x[..lead]) + dot(&row[lo..hi], &x[lo..hi]);
+            for (x, out) in xs.iter().zip(outs.iter_mut()) {
+                out[r] = dot(&row[..lead], &x[..lead]) + dot(&row[lo..hi], &x[lo..hi]);
+            }
         }
     }
 

@@ -312,16 +312,17 @@ impl ContactNullSpace {
                 continue;
             }
             // A free DoF: w on its free ancestors (nearest first) and the base coordinates,
-            // zero elsewhere. Every entry before `c` is cleared: the base coordinates' dot
-            // products below read them all, and the row's storage may hold another layout's
-            // values from an earlier tick (another `m`, or the general path's dense rows).
+            // zero elsewhere. Only the row's support (`0..6`, `lo..=c`) is written and read:
+            // its storage may hold another layout's values from an earlier tick (another `m`,
+            // or the general path's dense rows).
             let lo = model.dof_ancestors[r]
                 .iter()
                 .map(|&a| s.coord[a])
                 .take_while(|&ca| ca != NONE)
                 .last()
                 .unwrap_or(c);
-            row[..c].fill(0.0);
+            row[..6].fill(0.0);
+            row[lo..c].fill(0.0);
             row[c] = 1.0;
             for &a in &model.dof_ancestors[r] {
                 let ca = s.coord[a];
@@ -331,7 +332,9 @@ impl ContactNullSpace {
                 row[ca] = -dot(&u[ca * m + ca + 1..ca * m + c + 1], &row[ca + 1..c + 1]);
             }
             for i in (0..6).rev() {
-                row[i] = -dot(&u[i * m + i + 1..i * m + c + 1], &row[i + 1..c + 1]);
+                let base = dot(&u[i * m + i + 1..i * m + 6], &row[i + 1..6]);
+                let limb = dot(&u[i * m + lo..i * m + c + 1], &row[lo..c + 1]);
+                row[i] = -(base + limb);
             }
             for k in (0..6).chain(lo..c + 1) {
                 row[k] *= s.inv_sqrt_d[k];
@@ -378,7 +381,7 @@ impl ContactNullSpace {
         for (x, sd) in w[..m].iter_mut().zip(&s.inv_sqrt_d) {
             *x *= sd;
         }
-        self.dynamic.times(&w[..m], &mut self.ddq_c);
+        self.dynamic.times([&w[..m]], [&mut self.ddq_c]);
         for (a, p) in self.ddq_c.iter_mut().zip(&s.particular) {
             *a = p - *a;
         }
