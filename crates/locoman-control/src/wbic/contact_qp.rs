@@ -119,9 +119,14 @@ impl ContactQp {
             wa.row_mut(k).scale_mut(config.base_weights[k]);
         }
         let b = &mut self.buffers[nc];
-        b.hessian.copy_from(&a.tr_mul(&wa).view((0, 0), (nf, nf)));
-        for i in 0..nf {
-            b.hessian[(i, i)] += config.force_weight;
+        // Only the stance feet's columns: the upper triangle, mirrored.
+        for j in 0..nf {
+            for i in 0..=j {
+                let h = a.column(i).dot(&wa.column(j));
+                b.hessian[(i, j)] = h;
+                b.hessian[(j, i)] = h;
+            }
+            b.hessian[(j, j)] += config.force_weight;
         }
         b.gradient.copy_from(&wa.tr_mul(&delta0).rows(0, nf));
         let f: &[f64] = if nf == 0 {

@@ -16,6 +16,9 @@
 //!   space. As `Z_dᵀ M Z_d = I`, `(J Z_d)(J Z_d)ᵀ` below the contacts is the dynamically
 //!   consistent `J_pre M⁻¹ J_preᵀ`, so the dynamic levels are the kinematic algorithm on
 //!   `J Z_d`, with the thresholds of the dynamically consistent inverse.
+//! * A stack whose every level keeps full rank is solved at once ([`Stacked`]: one Cholesky
+//!   factor of its Gram matrix, which also certifies each level's rank by the whitener's
+//!   test); the level-by-level hierarchy runs where a level would lose rank.
 //! * At the end `Δq = Z_k x`, `q̇ = Z_k x'` and `q̈ = q̈_c + Z_d y`.
 //!
 //! Every pass of the joint-limit task starts from the same contact null space. Results equal

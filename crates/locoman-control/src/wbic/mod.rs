@@ -39,8 +39,9 @@
 //! The tick runs in stages, one file each in `wbic/`, over buffers allocated once:
 //! `rigid_body.rs` (`M`, its factor, `h`, the kinematics), `contact_set.rs` (stance-foot
 //! Jacobians and drifts), `tasks.rs` (the task stack), `hierarchy.rs` (the contact null space
-//! in `null_space/`, the levels in `levels.rs`, the passes of the joint-limit task in
-//! `joint_limits.rs`), `safety.rs`, `contact_qp.rs` and `torques.rs`
+//! in `null_space/`, the whole stack at once in `stacked.rs` or level by level in
+//! `levels.rs`, the passes of the joint-limit task in `joint_limits.rs`), `safety.rs`,
+//! `contact_qp.rs` and `torques.rs`
 //! ([`WbcStage`]). Each stage's wall time can be recorded
 //! ([`WholeBodyController::set_stage_timing`]; `locoman bench wbc --stages` prints them).
 //!

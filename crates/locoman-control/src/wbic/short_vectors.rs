@@ -11,6 +11,37 @@ pub(super) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
+/// [`axpy`] on the first `lead` entries, unrolled where `lead` is the base's six
+/// coordinates (the structured null space's leading block).
+#[inline]
+pub(super) fn axpy_lead(alpha: f64, x: &[f64], y: &mut [f64], lead: usize) {
+    if lead == 6 {
+        let (x, y): (&[f64; 6], &mut [f64; 6]) = (
+            x[..6].try_into().expect("six entries"),
+            (&mut y[..6]).try_into().expect("six entries"),
+        );
+        for (yi, xi) in y.iter_mut().zip(x) {
+            *yi += alpha * xi;
+        }
+    } else {
+        axpy(alpha, &x[..lead], &mut y[..lead]);
+    }
+}
+
+/// [`dot`] on the first `lead` entries, unrolled where `lead` is six (see [`axpy_lead`]).
+#[inline(always)]
+pub(super) fn dot_lead(a: &[f64], b: &[f64], lead: usize) -> f64 {
+    if lead == 6 {
+        let (a, b): (&[f64; 6], &[f64; 6]) = (
+            a[..6].try_into().expect("six entries"),
+            b[..6].try_into().expect("six entries"),
+        );
+        a.iter().zip(b).map(|(x, y)| x * y).sum()
+    } else {
+        dot(&a[..lead], &b[..lead])
+    }
+}
+
 /// `a · b` in one accumulator (over the shorter of the two).
 #[inline]
 pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -25,7 +56,7 @@ pub(super) const ALL: Support = u64::MAX;
 /// The smallest range `[start, end)` that holds a support, clipped to `n` coordinates (a
 /// frame's row after the base's coordinates have dropped out is one limb: one stretch; the
 /// few zeros a range may hold cost less than walking the stretches).
-#[inline]
+#[inline(always)]
 pub(super) fn span(support: Support, n: usize) -> (usize, usize) {
     if support == 0 {
         (0, 0)
@@ -38,11 +69,20 @@ pub(super) fn span(support: Support, n: usize) -> (usize, usize) {
     }
 }
 
-/// `a · b` over `support`.
-#[inline]
+/// The first six coordinates (the base's, in the contact null space's coordinates).
+const LEAD6: Support = 0b11_1111;
+
+/// `a · b` over `support`. A support that holds the first six coordinates and more (a task
+/// row on the base and a limb) takes them apart, unrolled, and the span of the rest.
+#[inline(always)]
 pub(super) fn dot_on(a: &[f64], b: &[f64], support: Support, n: usize) -> f64 {
-    let (s, e) = span(support, n);
-    dot(&a[s..e], &b[s..e])
+    if support & LEAD6 == LEAD6 && support != ALL && n >= 6 && n <= 64 {
+        let (s, e) = span(support & !LEAD6, n);
+        dot_lead(a, b, 6) + dot(&a[s..e], &b[s..e])
+    } else {
+        let (s, e) = span(support, n);
+        dot(&a[s..e], &b[s..e])
+    }
 }
 
 /// `y += alpha x` over `support`.

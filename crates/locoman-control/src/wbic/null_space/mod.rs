@@ -33,7 +33,7 @@ use locoman_model::{FrameIndex, Model};
 use super::contact_set::ContactSet;
 use super::levels::Levels;
 use super::pinv::Whitener;
-use super::short_vectors::{axpy, below, dot, Support, ALL};
+use super::short_vectors::{axpy, axpy_lead, below, dot, dot_lead, Support, ALL};
 
 /// Where a row of `Z` may be nonzero: columns `0..lead` and `span.0..span.1`.
 #[derive(Debug, Clone, Copy, Default)]
@@ -74,7 +74,7 @@ impl Basis {
         for &(j, v) in nonzeros {
             let row = &self.values[j * m..(j + 1) * m];
             let RowSupport { lead, span } = self.support[j];
-            axpy(v, &row[..lead], &mut out[..lead]);
+            axpy_lead(v, row, out, lead);
             axpy(v, &row[span.0..span.1], &mut out[span.0..span.1]);
             support |= below(lead) | (below(span.1) & !below(span.0));
         }
@@ -94,7 +94,7 @@ impl Basis {
             let RowSupport { lead, span } = self.support[r];
             let (lo, hi) = span;
             for (x, out) in xs.iter().zip(outs.iter_mut()) {
-                out[r] = dot(&row[..lead], &x[..lead]) + dot(&row[lo..hi], &x[lo..hi]);
+                out[r] = dot_lead(row, x, lead) + dot(&row[lo..hi], &x[lo..hi]);
             }
         }
     }
