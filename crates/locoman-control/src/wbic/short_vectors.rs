@@ -76,7 +76,7 @@ const LEAD6: Support = 0b11_1111;
 /// row on the base and a limb) takes them apart, unrolled, and the span of the rest.
 #[inline(always)]
 pub(super) fn dot_on(a: &[f64], b: &[f64], support: Support, n: usize) -> f64 {
-    if support & LEAD6 == LEAD6 && support != ALL && n >= 6 && n <= 64 {
+    if support & LEAD6 == LEAD6 && support != ALL && (6..=64).contains(&n) {
         let (s, e) = span(support & !LEAD6, n);
         dot_lead(a, b, 6) + dot(&a[s..e], &b[s..e])
     } else {
