@@ -133,8 +133,21 @@ impl Hierarchy {
         let mut p = 0;
         for &(start, k) in &self.levels[..count] {
             for r in start..start + k {
+                // The row's nonzeros, in DoF order, over the DoFs its frame hangs from.
                 self.nonzeros.clear();
-                for (j, &v) in stack.j.row(r).iter().enumerate() {
+                let mut dofs = stack.dofs[r];
+                if dofs == u64::MAX {
+                    dofs = 0;
+                    for (j, &v) in stack.j.row(r).iter().enumerate() {
+                        if v != 0.0 {
+                            self.nonzeros.push((j, v));
+                        }
+                    }
+                }
+                while dofs != 0 {
+                    let j = dofs.trailing_zeros() as usize;
+                    dofs &= dofs - 1;
+                    let v = stack.j[(r, j)];
                     if v != 0.0 {
                         self.nonzeros.push((j, v));
                     }

@@ -58,6 +58,7 @@ impl JointLimitTask {
             let row = LIMIT_ROW + r;
             stack.j.row_mut(row).fill(0.0);
             stack.j[(row, k)] = 1.0;
+            stack.dofs[row] = if k < 64 { 1 << k } else { u64::MAX };
             stack.err[row] = limit - q[iq];
             stack.vel[row] = 0.0;
         }

@@ -66,6 +66,25 @@ impl FrameTerms {
     }
 }
 
+/// The DoFs where a frame's Jacobian may be nonzero, bit `d` for DoF `d`: its parent joint's
+/// and every ancestor's (the base's included). Every bit where the model has more than 64
+/// DoFs.
+pub(super) fn frame_dofs(model: &Model, frame: FrameIndex) -> u64 {
+    if model.nv > 64 {
+        return u64::MAX;
+    }
+    let joint = model.joint(model.frames[frame].parent_joint);
+    match joint.kind.nv() {
+        0 => 0,
+        nv => {
+            let last = joint.idx_v + nv - 1;
+            model.dof_ancestors[last]
+                .iter()
+                .fold(1u64 << last, |mask, &d| mask | 1 << d)
+        }
+    }
+}
+
 /// The frame's full 6 × nv LWA Jacobian into `jac`, and its 6D drift and velocity. The
 /// kinematics in `data` are those of `rigid_body.rs`.
 fn frame_motion(
@@ -124,6 +143,8 @@ pub(super) struct TaskStack {
     pub acc: DVector<f64>,
     /// Drifts `J̇ q̇`.
     pub drift: DVector<f64>,
+    /// Per row, the DoFs where its Jacobian row may be nonzero ([`frame_dofs`]).
+    pub dofs: Vec<u64>,
     /// `(first row, rows)` of each regular task, in priority order.
     pub rows: [(usize, usize); MAX_TASKS],
     /// How many regular tasks `rows` holds.
@@ -142,6 +163,7 @@ const MAX_FRAMES: usize = 7;
 #[derive(Debug, Clone)]
 struct CachedFrame {
     frame: FrameIndex,
+    dofs: u64,
     jac: DMatrix<f64>,
     drift: Motion,
     velocity: Motion,
@@ -156,11 +178,13 @@ impl TaskStack {
             vel: DVector::zeros(LIMIT_ROW + nv),
             acc: DVector::zeros(LIMIT_ROW + nv),
             drift: DVector::zeros(LIMIT_ROW + nv),
+            dofs: vec![0; LIMIT_ROW + nv],
             rows: [(0, 0); MAX_TASKS],
             count: 0,
             frames: (0..MAX_FRAMES)
                 .map(|_| CachedFrame {
                     frame: 0,
+                    dofs: 0,
                     jac: DMatrix::zeros(6, nv),
                     drift: Motion::default(),
                     velocity: Motion::default(),
@@ -192,6 +216,7 @@ impl TaskStack {
                     })?;
                 (slot.drift, slot.velocity) = frame_motion(model, data, frame, &mut slot.jac)?;
                 slot.frame = frame;
+                slot.dofs = frame_dofs(model, frame);
                 self.cached += 1;
                 self.cached - 1
             }
@@ -202,6 +227,7 @@ impl TaskStack {
         self.j
             .rows_mut(row, 3)
             .copy_from(&cached.jac.rows(first, 3));
+        self.dofs[row..row + 3].fill(cached.dofs);
         Ok(terms)
     }
 
@@ -315,5 +341,38 @@ impl TaskStack {
         }
         self.count = count;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wbic::rigid_body::rigid_body_terms;
+    use locoman_model::assets;
+
+    /// Every frame's Jacobian is zero outside [`frame_dofs`], at a configuration away from
+    /// the symmetric standing one (the hierarchy reads a task row on those DoFs only).
+    #[test]
+    fn a_frame_jacobian_lives_on_the_frame_dofs() {
+        let model = assets::locoman();
+        let mut q = assets::standing_configuration(&model, 0.28);
+        for (i, x) in q[7..].iter_mut().enumerate() {
+            *x += 0.1 + 0.05 * i as f64;
+        }
+        let v = vec![0.0; model.nv];
+        let mut data = Data::new(&model);
+        rigid_body_terms(&model, &mut data, &q, &v, &[], &[], &v).unwrap();
+        let mut jac = DMatrix::zeros(6, model.nv);
+        for frame in 0..model.frames.len() {
+            let mask = frame_dofs(&model, frame);
+            frame_motion(&model, &data, frame, &mut jac).unwrap();
+            for d in 0..model.nv {
+                let column = jac.column(d).amax();
+                if mask & (1 << d) == 0 {
+                    assert_eq!(column, 0.0, "frame {frame}, DoF {d} outside its mask");
+                }
+            }
+            assert!(mask.count_ones() as usize <= model.nv);
+        }
     }
 }

@@ -271,8 +271,15 @@ impl ContactNullSpace {
                     }
                     set(ca, u);
                 }
-                for i in 0..6 {
-                    set(i, u);
+                // The six base rows at once: one pass over the subtree, six sums.
+                let mut dotted = [0.0f64; 6];
+                for (k, t) in tmp.iter().enumerate().take(hi).skip(lo) {
+                    for (i, acc) in dotted.iter_mut().enumerate() {
+                        *acc += u[i * m + k] * t;
+                    }
+                }
+                for (i, acc) in dotted.iter().enumerate() {
+                    u[i * m + j] = (g[i * m + j] - acc) * inv;
                 }
             } else {
                 for i in 0..j {
@@ -292,19 +299,30 @@ impl ContactNullSpace {
         zd.m = m;
         zd.block = 6;
         let u = &s.upper;
+        // U's base block (unit upper) and D^{-1/2} there, as arrays: the base coordinates'
+        // back-substitution is the same 6 × 6 one in every row.
+        let u6: [[f64; 6]; 6] = std::array::from_fn(|i| std::array::from_fn(|k| u[i * m + k]));
+        let sd6: [f64; 6] = std::array::from_fn(|i| s.inv_sqrt_d[i]);
+        // w_i = x_i − Σ_{k > i} U_ik w_k over the base block, then scaled.
+        let base_block = |x: [f64; 6], row: &mut [f64]| {
+            let mut w = [0.0f64; 6];
+            for i in (0..6).rev() {
+                let mut v = x[i];
+                for k in i + 1..6 {
+                    v -= u6[i][k] * w[k];
+                }
+                w[i] = v;
+            }
+            for (z, (wi, sd)) in row[..6].iter_mut().zip(w.iter().zip(&sd6)) {
+                *z = wi * sd;
+            }
+        };
         for r in 0..n {
             let row = &mut zd.values[r * m..(r + 1) * m];
             let c = s.coord[r];
             if c == NONE {
                 // A base or stance-leg DoF: N_r lives on the base coordinates.
-                let x = s.base_part(b, r);
-                for i in (0..6).rev() {
-                    let w = x[i] - dot(&u[i * m + i + 1..i * m + 6], &row[i + 1..6]);
-                    row[i] = w;
-                }
-                for (z, sd) in row[..6].iter_mut().zip(&s.inv_sqrt_d) {
-                    *z *= sd;
-                }
+                base_block(s.base_part(b, r), row);
                 zd.support[r] = RowSupport {
                     lead: 6,
                     span: (0, 0),
@@ -331,14 +349,18 @@ impl ContactNullSpace {
                 }
                 row[ca] = -dot(&u[ca * m + ca + 1..ca * m + c + 1], &row[ca + 1..c + 1]);
             }
-            for i in (0..6).rev() {
-                let base = dot(&u[i * m + i + 1..i * m + 6], &row[i + 1..6]);
-                let limb = dot(&u[i * m + lo..i * m + c + 1], &row[lo..c + 1]);
-                row[i] = -(base + limb);
+            // The base coordinates: the limb's part of the six sums in one pass, then the
+            // base block's back-substitution.
+            let mut limb = [0.0f64; 6];
+            for (k, w) in row.iter().enumerate().take(c + 1).skip(lo) {
+                for (i, acc) in limb.iter_mut().enumerate() {
+                    *acc += u[i * m + k] * w;
+                }
             }
-            for k in (0..6).chain(lo..c + 1) {
-                row[k] *= s.inv_sqrt_d[k];
+            for (z, sd) in row[lo..c + 1].iter_mut().zip(&s.inv_sqrt_d[lo..c + 1]) {
+                *z *= sd;
             }
+            base_block(limb.map(|v| -v), row);
             zd.support[r] = RowSupport {
                 lead: 6,
                 span: (lo, c + 1),
@@ -407,6 +429,7 @@ impl ContactNullSpace {
             return false;
         }
         let t = &self.whitener.t;
+        let t6: [[f64; 6]; 6] = std::array::from_fn(|k| std::array::from_fn(|j| t[(k, j)]));
         let zk = &mut self.kinematic;
         zk.m = m;
         zk.block = 6;
@@ -415,8 +438,8 @@ impl ContactNullSpace {
             let c = s.coord[r];
             if c == NONE {
                 let x = s.base_part(b, r);
-                for (k, z) in row[..6].iter_mut().enumerate() {
-                    *z = (0..6).map(|j| x[j] * t[(k, j)]).sum();
+                for (z, tk) in row[..6].iter_mut().zip(&t6) {
+                    *z = x.iter().zip(tk).map(|(a, b)| a * b).sum();
                 }
                 zk.support[r] = RowSupport {
                     lead: 6,
