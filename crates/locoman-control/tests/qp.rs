@@ -250,3 +250,47 @@ fn typed_failures() {
         Err(QpError::Dimensions { .. })
     ));
 }
+
+/// The warm start: on 500 random inequality-only QPs, the last solve's active set as the guess
+/// ends at once at the same solution; a wrong guess (the active set of another problem, or
+/// a violated subset) falls back to the dual iterations and the same solution.
+#[test]
+fn a_guessed_active_set_gives_the_cold_solution() {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(17);
+    let mut solver = GoldfarbIdnani::new(18, 30);
+    let (mut warm_hits, mut constrained) = (0, 0);
+    let mut previous: Vec<usize> = Vec::new();
+    for _ in 0..500 {
+        let mut qp = random_qp(&mut rng);
+        qp.ae = DMatrix::zeros(0, qp.g.nrows());
+        qp.be = DVector::zeros(0);
+        let cold = solver.solve(&qp.problem()).unwrap().to_vec();
+        let active = solver.active_set().to_vec();
+        assert!(!solver.warm_started);
+        for guess in [&active, &previous] {
+            let warm = solver.solve_from(&qp.problem(), guess).unwrap().to_vec();
+            let gap = cold
+                .iter()
+                .zip(&warm)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+            let scale = cold.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            assert!(
+                gap <= 1e-9 * scale,
+                "warm start {gap} off (guess {guess:?})"
+            );
+            assert_kkt(&qp, &warm, solver.multipliers(), 1e-7);
+        }
+        // The right guess is taken (unless the unconstrained minimum is the answer).
+        solver.solve_from(&qp.problem(), &active).unwrap();
+        if !active.is_empty() {
+            constrained += 1;
+            warm_hits += usize::from(solver.warm_started);
+        }
+        previous = active;
+    }
+    assert!(constrained > 400, "{constrained} constrained problems");
+    assert!(
+        warm_hits >= constrained * 99 / 100,
+        "the right guess ended at once on {warm_hits} of {constrained}"
+    );
+}

@@ -98,6 +98,8 @@ pub struct GoldfarbIdnani {
     slack: Vec<f64>,
     /// Iterations of the last solve.
     pub iterations: usize,
+    /// Whether the last solve ended at its guessed active set ([`Self::solve_from`]).
+    pub warm_started: bool,
     /// Objective value of the last solution.
     pub objective: f64,
 }
@@ -146,6 +148,7 @@ impl GoldfarbIdnani {
             chol: vec![0.0; n_max * n_max],
             slack: vec![0.0; m_max],
             iterations: 0,
+            warm_started: false,
             objective: 0.0,
         }
     }
@@ -170,6 +173,17 @@ impl GoldfarbIdnani {
 impl GoldfarbIdnani {
     /// Solves `problem`; on success the solution is [`Self::solution`].
     pub fn solve(&mut self, p: &QpProblem<'_>) -> Result<&[f64], QpError> {
+        self.solve_from(p, &[])
+    }
+
+    /// [`Self::solve`], trying first the inequalities `guess` (indices among the inequality
+    /// rows, e.g. the last solve's [`Self::active_set`] of a problem like this one) as the
+    /// active set: where the QP has no equality, the minimum with those inequalities held as
+    /// equalities is the solution if it meets every other inequality and its multipliers are
+    /// not negative (the KKT conditions; the minimiser of a strictly convex QP is unique). If
+    /// not, the dual iterations run from the unconstrained minimum as in [`Self::solve`].
+    /// [`Self::warm_started`] says which happened.
+    pub fn solve_from(&mut self, p: &QpProblem<'_>, guess: &[usize]) -> Result<&[f64], QpError> {
         let n = p.hessian.nrows();
         let meq = p.eq_matrix.nrows();
         let mi = p.ineq_matrix.nrows();
@@ -224,6 +238,7 @@ impl GoldfarbIdnani {
         self.is_active[..m].fill(false);
         self.multipliers.fill(0.0);
         self.iterations = 0;
+        self.warm_started = false;
         // With no equality it may already satisfy every inequality (step 1 below would add
         // none): then it is the solution, and the dual iterations (and J) are not needed.
         if meq == 0 {
@@ -235,8 +250,12 @@ impl GoldfarbIdnani {
             if !violated {
                 return Ok(&self.x.as_slice()[..n]);
             }
+            if !guess.is_empty() && self.try_active_set(p, n, mi, guess) {
+                return Ok(&self.x.as_slice()[..n]);
+            }
         }
         // J = L⁻ᵀ: solve Lᵀ J = I column by column (J upper triangular).
+        let l = &self.chol;
         let j = &mut self.j;
         j[..n * n].fill(0.0);
         for c in 0..n {
@@ -402,6 +421,98 @@ impl GoldfarbIdnani {
             self.multipliers[c] = self.active_sign[k] * self.u[k];
         }
         Ok(&self.x.as_slice()[..n])
+    }
+
+    /// The warm start of [`Self::solve_from`], from the unconstrained minimum `x₀` in `x` and
+    /// the Cholesky factor `L` of `G` in `chol`: with `V = L⁻¹ Aᵀ` over the guessed rows `A`,
+    /// `(V Vᵀ) λ = b − A x₀` and `x = x₀ + L⁻ᵀ V λ`. True, with the solution, multipliers and
+    /// active set written, when that point meets the KKT conditions; false (nothing written
+    /// but scratch) otherwise.
+    fn try_active_set(&mut self, p: &QpProblem<'_>, n: usize, mi: usize, guess: &[usize]) -> bool {
+        let k = guess.len();
+        if k > n || guess.iter().any(|&c| c >= mi) {
+            return false;
+        }
+        let l = &self.chol;
+        // V's rows (L v = a_c) in `j`, row c at c * n.
+        for (row, &c) in guess.iter().enumerate() {
+            for i in 0..n {
+                let s = p.ineq_matrix[(c, i)]
+                    - (0..i)
+                        .map(|t| l[i * n + t] * self.j[row * n + t])
+                        .sum::<f64>();
+                self.j[row * n + i] = s / l[i * n + i];
+            }
+        }
+        // S = V Vᵀ, its Cholesky factor in `r` (lower, row-major), and λ in `u`.
+        for a in 0..k {
+            for b in 0..=a {
+                let mut s: f64 = (0..n).map(|t| self.j[a * n + t] * self.j[b * n + t]).sum();
+                s -= (0..b)
+                    .map(|t| self.r[a * n + t] * self.r[b * n + t])
+                    .sum::<f64>();
+                if a == b {
+                    if s.is_nan() || s <= EPS {
+                        return false;
+                    }
+                    self.r[a * n + a] = s.sqrt();
+                } else {
+                    self.r[a * n + b] = s / self.r[b * n + b];
+                }
+            }
+        }
+        for (a, &c) in guess.iter().enumerate() {
+            // b − A x₀ is minus the slack at x₀.
+            let s = -self.slack[c] - (0..a).map(|t| self.r[a * n + t] * self.z[t]).sum::<f64>();
+            self.z[a] = s / self.r[a * n + a];
+        }
+        for a in (0..k).rev() {
+            let s = self.z[a]
+                - (a + 1..k)
+                    .map(|t| self.r[t * n + a] * self.u[t])
+                    .sum::<f64>();
+            self.u[a] = s / self.r[a * n + a];
+        }
+        if self.u[..k]
+            .iter()
+            .any(|&lambda| lambda.is_nan() || lambda < 0.0)
+        {
+            return false;
+        }
+        // x = x₀ + L⁻ᵀ (Vᵀ λ), into `rv` first: x₀ stays until the point is accepted.
+        for i in 0..n {
+            self.d[i] = (0..k).map(|a| self.j[a * n + i] * self.u[a]).sum();
+        }
+        for i in (0..n).rev() {
+            let s = self.d[i] - (i + 1..n).map(|t| l[t * n + i] * self.rv[t]).sum::<f64>();
+            self.rv[i] = s / l[i * n + i];
+        }
+        for i in 0..n {
+            self.rv[i] += self.x[i];
+        }
+        inequality_slacks(p, &self.rv[..n], &mut self.slack[..mi]);
+        let feasible = self.slack[..mi]
+            .iter()
+            .zip(p.ineq_rhs.iter())
+            .all(|(s, b)| *s >= -violation_tolerance(*b));
+        if !feasible {
+            return false;
+        }
+        self.x.as_mut_slice()[..n].copy_from_slice(&self.rv[..n]);
+        self.objective = (0..n)
+            .map(|i| {
+                let gx: f64 = (0..n).map(|t| p.hessian[(i, t)] * self.x[t]).sum();
+                self.x[i] * (0.5 * gx + p.gradient[i])
+            })
+            .sum();
+        for (a, &c) in guess.iter().enumerate() {
+            self.multipliers[c] = self.u[a];
+            self.active.push(c);
+            self.active_sign.push(1.0);
+            self.is_active[c] = true;
+        }
+        self.warm_started = true;
+        true
     }
 
     /// Givens rotations that zero `d[iq+1..n]` (applied to the columns of `J`), then `R`'s

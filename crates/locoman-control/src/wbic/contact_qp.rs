@@ -7,7 +7,10 @@
 //! `δ = δ₀ + A f` with `δ₀ = M_bb⁻¹ r` and `A = M_bb⁻¹ J_c,bᵀ` (one 6 × 6 Cholesky), so the QP
 //! is over the `3 n_c` forces alone, `½ fᵀ (AᵀWA + w_f I) f + (AᵀW δ₀)ᵀ f`, with inequality
 //! rows only. Same minimiser (the problem is strictly convex), and in stance none of the
-//! inequalities is active, so the dual solver stops at the unconstrained minimum.
+//! inequalities is active, so the dual solver stops at the unconstrained minimum. Where some
+//! are (the friction of an upright stance on two feet), the last tick's active set is tried
+//! first ([`GoldfarbIdnani::solve_from`]): kept if it meets the KKT conditions, else the dual
+//! iterations run as before.
 
 use nalgebra::{DMatrix, DVector, Matrix6, SMatrix, Vector6};
 
@@ -66,6 +69,11 @@ impl QpBuffers {
 pub(super) struct ContactQp {
     solver: GoldfarbIdnani,
     buffers: Vec<QpBuffers>,
+    /// The last solve's stance-foot count and active set: the next solve's guess when the
+    /// count is the same (the active friction and force bounds rarely change from one tick
+    /// to the next).
+    last_count: usize,
+    last_active: Vec<usize>,
     #[cfg(feature = "clarabel")]
     clarabel_x: Vec<f64>,
 }
@@ -76,6 +84,8 @@ impl ContactQp {
         Self {
             solver: GoldfarbIdnani::new(12, 24),
             buffers: (0..=4).map(|nc| QpBuffers::new(nc, config)).collect(),
+            last_count: usize::MAX,
+            last_active: Vec::with_capacity(24),
             #[cfg(feature = "clarabel")]
             clarabel_x: Vec::new(),
         }
@@ -141,7 +151,18 @@ impl ContactQp {
                 ineq_rhs: &b.ineq_rhs,
             };
             match config.qp_solver {
-                QpSolver::GoldfarbIdnani => self.solver.solve(&problem)?,
+                QpSolver::GoldfarbIdnani => {
+                    if self.last_count != nc {
+                        self.last_active.clear();
+                    }
+                    // Forget the guess until this solve succeeds.
+                    self.last_count = usize::MAX;
+                    self.solver.solve_from(&problem, &self.last_active)?;
+                    self.last_count = nc;
+                    self.last_active.clear();
+                    self.last_active.extend_from_slice(self.solver.active_set());
+                    self.solver.solution()
+                }
                 #[cfg(feature = "clarabel")]
                 QpSolver::Clarabel => {
                     crate::qp::clarabel_backend::solve(&problem, &mut self.clarabel_x)?;
