@@ -144,6 +144,8 @@ impl Hierarchy {
                         }
                     }
                 }
+                // (A third of those entries are zero: the base's linear rows of a point task
+                // are the identity, for one.)
                 while dofs != 0 {
                     let j = dofs.trailing_zeros() as usize;
                     dofs &= dofs - 1;
