@@ -169,45 +169,52 @@ impl Hierarchy {
         }
         let levels = &self.levels[..count];
         let sizes = || levels.iter().map(|&(_, k)| k);
-        // Kinematic levels: the whole stack at once where every level keeps its rank.
-        let targets = [&self.err_target[..p], &self.vel_target[..p]];
-        if self.stacked_kinematic.factor(sizes(), true, zk.block) {
-            self.stacked_kinematic
-                .solve(targets, [&mut self.x_delta_q, &mut self.x_qdot]);
-        } else {
-            by_levels(
-                &mut self.kinematic,
-                &self.stacked_kinematic,
-                (mk, zk.block),
-                sizes(),
-                targets,
-                [&mut self.x_delta_q[..mk], &mut self.x_qdot[..mk]],
-            );
-        }
+        // Kinematic levels.
+        solve_levels(
+            &mut self.stacked_kinematic,
+            &mut self.kinematic,
+            (mk, zk.block, true),
+            sizes,
+            [&self.err_target[..p], &self.vel_target[..p]],
+            [&mut self.x_delta_q[..mk], &mut self.x_qdot[..mk]],
+        );
         zk.times(
             [&self.x_delta_q, &self.x_qdot],
             [self.delta_q.as_mut_slice(), self.qdot.as_mut_slice()],
         );
         if dynamic {
             // Dynamic levels, in M-orthonormal coordinates.
-            if self.stacked_dynamic.factor(sizes(), false, zd.block) {
-                self.stacked_dynamic
-                    .solve([&self.acc_target[..p]], [&mut self.y]);
-            } else {
-                by_levels(
-                    &mut self.dynamic,
-                    &self.stacked_dynamic,
-                    (md, zd.block),
-                    sizes(),
-                    [&self.acc_target[..p]],
-                    [&mut self.y[..md]],
-                );
-            }
+            solve_levels(
+                &mut self.stacked_dynamic,
+                &mut self.dynamic,
+                (md, zd.block, false),
+                sizes,
+                [&self.acc_target[..p]],
+                [&mut self.y[..md]],
+            );
             zd.times([&self.y], [self.ddq.as_mut_slice()]);
             for (a, c) in self.ddq.iter_mut().zip(&ns.ddq_c) {
                 *a += c;
             }
         }
+    }
+}
+
+/// One hierarchy on the rows of `stacked`, in dimension `m` with the leading block `block`
+/// (`squared_singular`: the kinematic thresholds), for levels of the sizes `sizes()`: the whole
+/// stack at once where every level keeps its rank, else level by level.
+fn solve_levels<const R: usize, S: Iterator<Item = usize>>(
+    stacked: &mut Stacked,
+    levels: &mut Levels,
+    (m, block, squared_singular): (usize, usize, bool),
+    sizes: impl Fn() -> S,
+    targets: [&[f64]; R],
+    solutions: [&mut [f64]; R],
+) {
+    if stacked.factor(sizes(), squared_singular, block) {
+        stacked.solve(targets, solutions);
+    } else {
+        by_levels(levels, stacked, (m, block), sizes(), targets, solutions);
     }
 }
 
