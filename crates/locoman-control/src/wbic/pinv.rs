@@ -120,6 +120,19 @@ pub(super) fn eigenvalue_cut(lmax: f64, squared_singular: bool) -> f64 {
     }
 }
 
+/// The whitener's fast-path test: a Gram matrix of trace `trace` whose Cholesky factor's
+/// inverse has `‖L⁻¹‖_F² = inverse_norm2` keeps every eigenvalue. `‖G⁻¹‖_F = ‖L⁻ᵀ L⁻¹‖_F ≤
+/// ‖L⁻¹‖_F²`, so `1 / ‖L⁻¹‖_F² ≤ λ_min`: when it clears the cut for the trace (≥ `λ_max`), no
+/// eigenvalue is cut (a bound within `√k` of the one from `‖G⁻¹‖_F` itself). The stacked
+/// solve certifies each level by the same test (`stacked.rs`).
+pub(super) fn keeps_every_eigenvalue(
+    trace: f64,
+    inverse_norm2: f64,
+    squared_singular: bool,
+) -> bool {
+    inverse_norm2.is_finite() && 1.0 / inverse_norm2 > eigenvalue_cut(trace, squared_singular)
+}
+
 /// Scratch space and result of [`Whitener::factor`] for Gram matrices up to `k_max × k_max`.
 ///
 /// For a symmetric positive semi-definite `G` (a Gram matrix `J Jᵀ`) it finds `T` (`r × k`)
@@ -158,10 +171,8 @@ impl Whitener {
     /// Returns the rank kept.
     pub fn factor(&mut self, k: usize, squared_singular: bool) -> usize {
         let trace = (0..k).map(|i| self.gram[(i, i)]).sum::<f64>(); // ≥ λ_max
-        let cut = |lmax: f64| eigenvalue_cut(lmax, squared_singular);
         if self.cholesky_inverse(k) {
-            // ‖G⁻¹‖_F = ‖Tᵀ T‖_F ≤ ‖T‖_F², so 1 / ‖T‖_F² ≤ λ_min: when it clears the threshold,
-            // no eigenvalue is cut (a bound within √k of the one from ‖G⁻¹‖_F itself).
+            // T = L⁻¹.
             let t = self.t.as_slice();
             let rows = self.t.nrows();
             let mut frob2 = 0.0;
@@ -171,13 +182,13 @@ impl Whitener {
                     .map(|x| x * x)
                     .sum::<f64>();
             }
-            if frob2.is_finite() && 1.0 / frob2 > cut(trace) {
+            if keeps_every_eigenvalue(trace, frob2, squared_singular) {
                 return k;
             }
         }
         symmetric_eigen(&mut self.gram, k, &mut self.vecs, &mut self.values);
         let lmax = (0..k).fold(0.0f64, |m, i| m.max(self.values[i]));
-        let cut = cut(lmax);
+        let cut = eigenvalue_cut(lmax, squared_singular);
         let mut r = 0;
         for e in 0..k {
             let l = self.values[e];

@@ -70,7 +70,7 @@ pub(super) fn span(support: Support, n: usize) -> (usize, usize) {
 }
 
 /// The first six coordinates (the base's, in the contact null space's coordinates).
-pub(super) const LEAD6: Support = 0b11_1111;
+const LEAD6: Support = 0b11_1111;
 
 /// `a · b` over `support`. A support that holds the first six coordinates and more (a task
 /// row on the base and a limb) takes them apart, unrolled, and the span of the rest.

@@ -14,8 +14,8 @@
 //! in one factorisation of a `p × p` matrix (`p` the stack's rows) in place of one
 //! projection, Gram matrix, whitener and basis update per level.
 
-use super::pinv::eigenvalue_cut;
-use super::short_vectors::{axpy_on, below, dot, dot_lead, dot_on, span, Support, LEAD6};
+use super::pinv::keeps_every_eigenvalue;
+use super::short_vectors::{axpy_on, below, dot, dot_on, Support};
 
 /// Most levels of one stack (the joint-limit task and five regular tasks).
 const MAX_LEVELS: usize = 8;
@@ -41,12 +41,9 @@ pub(super) struct Stacked {
     /// The rows `A`, row `r` at `r * m_max`, and where each may be nonzero.
     rows: Vec<f64>,
     support: Vec<Support>,
-    /// Per row: its level, where its projected row may be nonzero, and that as whether it
-    /// touches the first six coordinates plus the span of the others (the Gram entries'
-    /// products: every entry of a stored row outside its support is zero).
+    /// Per row: its level, and where its projected row may be nonzero.
     level: Vec<usize>,
     projected: Vec<Support>,
-    parts: Vec<(bool, (usize, usize))>,
     /// The rows in factor order: by group, each group in priority order; group `g` holds
     /// `order[group_start[g]..group_start[g + 1]]`, and the first group is the leading
     /// block's when `lead > 0`.
@@ -83,7 +80,6 @@ impl Stacked {
             support: vec![0; p_max],
             level: vec![0; p_max],
             projected: vec![0; p_max],
-            parts: vec![(false, (0, 0)); p_max],
             order: vec![0; p_max],
             group_start: vec![0; p_max + 2],
             groups: 0,
@@ -121,7 +117,7 @@ impl Stacked {
     /// Factors the Gram matrix of the stack's first rows, whose levels have the sizes `levels`
     /// in priority order, where the first `block` coordinates may be a leading block (see
     /// the type's doc; 0: none); `squared_singular`: the kinematic thresholds, else the
-    /// dynamically consistent ones (see [`eigenvalue_cut`]). True when every level keeps full
+    /// dynamically consistent ones (see [`super::pinv::eigenvalue_cut`]). True when every level keeps full
     /// rank by the certificate of the module doc; false otherwise (nothing is solved then).
     pub fn factor(
         &mut self,
@@ -171,15 +167,6 @@ impl Stacked {
         {
             *projected = if r < lead { support } else { support & outside };
         }
-        // Each projected row as the first six coordinates (unrolled, where it touches them)
-        // and the span of the rest.
-        for (part, &projected) in self.parts[..p].iter_mut().zip(&self.projected[..p]) {
-            *part = if self.m >= 6 && self.m <= 64 {
-                (projected & LEAD6 != 0, span(projected & !LEAD6, self.m))
-            } else {
-                (false, span(projected, self.m))
-            };
-        }
         // The other rows' groups: the coordinates of each set of rows that share some, grown
         // row by row (a row that meets several groups joins them into one). A row without
         // coordinates has lost its rank.
@@ -225,8 +212,7 @@ impl Stacked {
             }
         }
         let certified = (0..count).all(|l| {
-            let frob2 = self.inverse_norm2[l];
-            frob2.is_finite() && 1.0 / frob2 > eigenvalue_cut(self.trace[l], squared_singular)
+            keeps_every_eigenvalue(self.trace[l], self.inverse_norm2[l], squared_singular)
         });
         self.p = p;
         certified
@@ -239,20 +225,15 @@ impl Stacked {
         let (m, mm, pm) = (self.m, self.m_max, self.p_max);
         for q in gs..ge {
             let r = self.order[q];
-            let row_r = &self.rows[r * mm..r * mm + m];
-            let (lead_r, (rs, re)) = self.parts[r];
+            let (row_r, support_r) = (&self.rows[r * mm..r * mm + m], self.projected[r]);
             for q2 in gs..=q {
                 let r2 = self.order[q2];
-                let row_r2 = &self.rows[r2 * mm..r2 * mm + m];
-                let (lead_r2, (s2, e2)) = self.parts[r2];
-                let mut gram = 0.0;
-                if lead_r && lead_r2 {
-                    gram = dot_lead(row_r, row_r2, 6);
-                }
-                let (s, e) = (rs.max(s2), re.min(e2));
-                if s < e {
-                    gram += dot(&row_r[s..e], &row_r2[s..e]);
-                }
+                let overlap = support_r & self.projected[r2];
+                let gram = if overlap == 0 {
+                    0.0
+                } else {
+                    dot_on(row_r, &self.rows[r2 * mm..r2 * mm + m], overlap, m)
+                };
                 let s = gram
                     - dot(
                         &self.factor[q * pm + gs..q * pm + q2],
