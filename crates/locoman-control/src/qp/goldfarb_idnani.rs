@@ -125,6 +125,51 @@ fn inequality_slacks(p: &QpProblem<'_>, x: &[f64], slack: &mut [f64]) {
     }
 }
 
+/// `S = L Lᵀ` for the `k × k` matrix whose lower triangle is `entry(i, j)`: `L` lower
+/// triangular, row-major with row stride `stride`. False where a pivot is not finite or not
+/// above `floor`.
+fn cholesky(
+    k: usize,
+    stride: usize,
+    entry: impl Fn(usize, usize) -> f64,
+    l: &mut [f64],
+    floor: f64,
+) -> bool {
+    for i in 0..k {
+        for j in 0..=i {
+            let mut s = entry(i, j);
+            for t in 0..j {
+                s -= l[i * stride + t] * l[j * stride + t];
+            }
+            if i == j {
+                if s.is_nan() || s <= floor || s.is_infinite() {
+                    return false;
+                }
+                l[i * stride + i] = s.sqrt();
+            } else {
+                l[i * stride + j] = s / l[j * stride + j];
+            }
+        }
+    }
+    true
+}
+
+/// `L out = rhs` over the first `k` rows of a [`cholesky`] factor `L` (row stride `stride`).
+fn forward(l: &[f64], stride: usize, k: usize, rhs: impl Fn(usize) -> f64, out: &mut [f64]) {
+    for i in 0..k {
+        let s = rhs(i) - (0..i).map(|t| l[i * stride + t] * out[t]).sum::<f64>();
+        out[i] = s / l[i * stride + i];
+    }
+}
+
+/// `Lᵀ out = rhs` over the first `k` rows of a [`cholesky`] factor `L` (row stride `stride`).
+fn backward(l: &[f64], stride: usize, k: usize, rhs: impl Fn(usize) -> f64, out: &mut [f64]) {
+    for i in (0..k).rev() {
+        let s = rhs(i) - (i + 1..k).map(|t| l[t * stride + i] * out[t]).sum::<f64>();
+        out[i] = s / l[i * stride + i];
+    }
+}
+
 impl GoldfarbIdnani {
     /// A solver for up to `n_max` variables and `m_max` constraints in all.
     pub fn new(n_max: usize, m_max: usize) -> Self {
@@ -206,32 +251,13 @@ impl GoldfarbIdnani {
         self.last_m = m;
 
         // Cholesky G = L Lᵀ (lower, row-major in `chol`).
-        let l = &mut self.chol;
-        for i in 0..n {
-            for k in 0..=i {
-                let mut s = p.hessian[(i, k)];
-                for t in 0..k {
-                    s -= l[i * n + t] * l[k * n + t];
-                }
-                if i == k {
-                    if s <= 0.0 || !s.is_finite() {
-                        return Err(QpError::NotPositiveDefinite);
-                    }
-                    l[i * n + i] = s.sqrt();
-                } else {
-                    l[i * n + k] = s / l[k * n + k];
-                }
-            }
+        if !cholesky(n, n, |i, k| p.hessian[(i, k)], &mut self.chol, 0.0) {
+            return Err(QpError::NotPositiveDefinite);
         }
         // x = −G⁻¹ g, the unconstrained minimum, by two triangular solves.
-        for i in 0..n {
-            let s = -p.gradient[i] - (0..i).map(|t| l[i * n + t] * self.d[t]).sum::<f64>();
-            self.d[i] = s / l[i * n + i];
-        }
-        for i in (0..n).rev() {
-            let s = self.d[i] - (i + 1..n).map(|t| l[t * n + i] * self.x[t]).sum::<f64>();
-            self.x[i] = s / l[i * n + i];
-        }
+        let l = &self.chol;
+        forward(l, n, n, |i| -p.gradient[i], &mut self.d);
+        backward(l, n, n, |i| self.d[i], self.x.as_mut_slice());
         self.objective = 0.5 * (0..n).map(|i| p.gradient[i] * self.x[i]).sum::<f64>();
         self.active.clear();
         self.active_sign.clear();
@@ -436,43 +462,17 @@ impl GoldfarbIdnani {
         let l = &self.chol;
         // V's rows (L v = a_c) in `j`, row c at c * n.
         for (row, &c) in guess.iter().enumerate() {
-            for i in 0..n {
-                let s = p.ineq_matrix[(c, i)]
-                    - (0..i)
-                        .map(|t| l[i * n + t] * self.j[row * n + t])
-                        .sum::<f64>();
-                self.j[row * n + i] = s / l[i * n + i];
-            }
+            forward(l, n, n, |i| p.ineq_matrix[(c, i)], &mut self.j[row * n..]);
         }
-        // S = V Vᵀ, its Cholesky factor in `r` (lower, row-major), and λ in `u`.
-        for a in 0..k {
-            for b in 0..=a {
-                let mut s: f64 = (0..n).map(|t| self.j[a * n + t] * self.j[b * n + t]).sum();
-                s -= (0..b)
-                    .map(|t| self.r[a * n + t] * self.r[b * n + t])
-                    .sum::<f64>();
-                if a == b {
-                    if s.is_nan() || s <= EPS {
-                        return false;
-                    }
-                    self.r[a * n + a] = s.sqrt();
-                } else {
-                    self.r[a * n + b] = s / self.r[b * n + b];
-                }
-            }
+        // S = V Vᵀ, its Cholesky factor in `r` (lower, row-major), and λ in `u`, with
+        // b − A x₀ minus the slack at x₀.
+        let v = &self.j;
+        let s_entry = |a: usize, b: usize| (0..n).map(|t| v[a * n + t] * v[b * n + t]).sum();
+        if !cholesky(k, n, s_entry, &mut self.r, EPS) {
+            return false;
         }
-        for (a, &c) in guess.iter().enumerate() {
-            // b − A x₀ is minus the slack at x₀.
-            let s = -self.slack[c] - (0..a).map(|t| self.r[a * n + t] * self.z[t]).sum::<f64>();
-            self.z[a] = s / self.r[a * n + a];
-        }
-        for a in (0..k).rev() {
-            let s = self.z[a]
-                - (a + 1..k)
-                    .map(|t| self.r[t * n + a] * self.u[t])
-                    .sum::<f64>();
-            self.u[a] = s / self.r[a * n + a];
-        }
+        forward(&self.r, n, k, |a| -self.slack[guess[a]], &mut self.z);
+        backward(&self.r, n, k, |a| self.z[a], &mut self.u);
         if self.u[..k]
             .iter()
             .any(|&lambda| lambda.is_nan() || lambda < 0.0)
@@ -483,10 +483,7 @@ impl GoldfarbIdnani {
         for i in 0..n {
             self.d[i] = (0..k).map(|a| self.j[a * n + i] * self.u[a]).sum();
         }
-        for i in (0..n).rev() {
-            let s = self.d[i] - (i + 1..n).map(|t| l[t * n + i] * self.rv[t]).sum::<f64>();
-            self.rv[i] = s / l[i * n + i];
-        }
+        backward(l, n, n, |i| self.d[i], &mut self.rv);
         for i in 0..n {
             self.rv[i] += self.x[i];
         }
